@@ -1,0 +1,64 @@
+#include "cli/command.h"
+
+#include <unistd.h>
+
+#include <cstdio>
+#include <iostream>
+#include <sstream>
+
+namespace motiondb::cli {
+
+namespace po = boost::program_options;
+
+bool parse_command_line(const std::vector<std::string>& args, const std::string& usage,
+                        const po::options_description& options,
+                        const po::positional_options_description* positional, po::variables_map* vm,
+                        int* exit_code) {
+  try {
+    po::command_line_parser parser(args);
+    parser.options(options);
+    if (positional != nullptr) parser.positional(*positional);
+    po::store(parser.run(), *vm);
+    if (vm->count("help") != 0) {
+      std::cout << usage << "\n\n" << options << "\n";
+      *exit_code = kExitOk;
+      return false;
+    }
+    po::notify(*vm);
+  } catch (const po::error& e) {
+    std::cerr << "motiondb: " << e.what() << "\n\n" << usage << "\n\n" << options << "\n";
+    *exit_code = kExitUsage;
+    return false;
+  }
+  return true;
+}
+
+int report(const Error& error) {
+  std::cerr << "motiondb: " << error.to_string() << "\n";
+  return kExitFailure;
+}
+
+Progress::Progress(std::string label, std::size_t total)
+    : label_(std::move(label)), total_(total), enabled_(isatty(STDERR_FILENO) == 1) {}
+
+Progress::~Progress() { finish(); }
+
+void Progress::update(std::size_t done, const std::string& item) {
+  if (!enabled_ || total_ == 0) return;
+  constexpr int kWidth = 30;
+  const int filled = static_cast<int>(kWidth * done / total_);
+  std::ostringstream line;
+  line << '\r' << label_ << " [" << std::string(filled, '#') << std::string(kWidth - filled, ' ')
+       << "] " << done << '/' << total_;
+  if (!item.empty()) line << ' ' << item.substr(0, 40);
+  line << "\x1b[K";
+  std::cerr << line.str() << std::flush;
+}
+
+void Progress::finish() {
+  if (!enabled_ || finished_) return;
+  finished_ = true;
+  std::cerr << "\r\x1b[K" << std::flush;
+}
+
+}  // namespace motiondb::cli

@@ -1,0 +1,57 @@
+// What every `motiondb` subcommand shares: the command table entry, exit codes, the progress bar
+// and the Error -> message mapping. Each stage folder (importers/, indexer/, query/) implements its
+// commands as `int run_xxx(const std::vector<std::string>& args)` (args exclude the program and
+// subcommand names) and registers them in cli/main.cc.
+#ifndef MOTIONDB_CLI_COMMAND_H_
+#define MOTIONDB_CLI_COMMAND_H_
+
+#include <boost/program_options.hpp>
+#include <cstddef>
+#include <functional>
+#include <iosfwd>
+#include <string>
+#include <vector>
+
+#include "motiondb/error.h"
+
+namespace motiondb::cli {
+
+constexpr int kExitOk = 0;
+constexpr int kExitFailure = 1;  // bad input or a failed operation
+constexpr int kExitUsage = 2;    // wrong command line
+
+struct Command {
+  std::string name;
+  std::string summary;
+  std::function<int(const std::vector<std::string>&)> run;
+};
+
+// Parses args against options (and positional, if given) into vm. On --help prints usage (to
+// stdout) and returns kExitOk in *exit_code; on a usage error prints the message and usage to
+// stderr and returns kExitUsage. Returns true when the command should go on.
+bool parse_command_line(const std::vector<std::string>& args, const std::string& usage,
+                        const boost::program_options::options_description& options,
+                        const boost::program_options::positional_options_description* positional,
+                        boost::program_options::variables_map* vm, int* exit_code);
+
+// Prints "motiondb: <where: what>" to stderr and returns kExitFailure.
+int report(const Error& error);
+
+// A one-line progress bar on stderr, drawn only when stderr is a terminal.
+class Progress {
+ public:
+  Progress(std::string label, std::size_t total);
+  ~Progress();
+  void update(std::size_t done, const std::string& item = "");
+  void finish();
+
+ private:
+  std::string label_;
+  std::size_t total_;
+  bool enabled_;
+  bool finished_ = false;
+};
+
+}  // namespace motiondb::cli
+
+#endif  // MOTIONDB_CLI_COMMAND_H_

@@ -1,0 +1,58 @@
+// Forward kinematics and the derived signals the later stages read: world and root-relative joint
+// positions and orientations for every frame, and finite-difference derivatives.
+//
+// Frames: the world frame is the file's (Y up). The root-relative frame of a frame t has its origin
+// at the root joint's position projected on the floor (y kept) and is turned so that the root's
+// heading (yaw about +Y) is zero; see root_heading().
+#ifndef MOTIONDB_KINEMATICS_H_
+#define MOTIONDB_KINEMATICS_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <vector>
+
+#include "motiondb/motion.h"
+
+namespace motiondb {
+
+// Joint poses of a whole take: index [frame * num_joints + joint].
+struct PoseTrack {
+  int num_frames = 0;
+  int num_joints = 0;
+  std::vector<Eigen::Vector3d> positions;
+  std::vector<Eigen::Quaterniond> orientations;
+
+  const Eigen::Vector3d& position(int frame, int joint) const {
+    return positions[static_cast<size_t>(frame) * num_joints + joint];
+  }
+  const Eigen::Quaterniond& orientation(int frame, int joint) const {
+    return orientations[static_cast<size_t>(frame) * num_joints + joint];
+  }
+};
+
+// World-space pose of every joint in every frame (lengths in skeleton units).
+PoseTrack forward_kinematics(const Motion& motion);
+// World-space pose of every joint at rest (all channels zero, offsets only): one frame.
+PoseTrack rest_pose(const Skeleton& skeleton);
+
+// Heading of the root in radians: yaw about +Y of the root's forward axis (local +Z, or local +X
+// turned by 90 degrees when +Z is near vertical).
+double root_heading(const Eigen::Quaterniond& root_orientation);
+
+// Expresses every pose of `world` in its frame's root-relative frame (see above).
+PoseTrack root_relative(const PoseTrack& world);
+
+// Central differences inside, one-sided (second order) at the two ends; dt in seconds. A signal of
+// one sample has derivative zero.
+std::vector<Eigen::Vector3d> differentiate(const std::vector<Eigen::Vector3d>& signal, double dt);
+std::vector<double> differentiate(const std::vector<double>& signal, double dt);
+// Angular velocity (rad/s, world axes) of an orientation track by differences of q(t+1) q(t-1)^-1.
+std::vector<Eigen::Vector3d> angular_velocity(const std::vector<Eigen::Quaterniond>& track,
+                                              double dt);
+
+// Geodesic angle between two orientations in [0, pi].
+double rotation_angle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_KINEMATICS_H_

@@ -1,0 +1,29 @@
+find_package(Catch2 2 REQUIRED)
+include(Catch)
+
+add_executable(motiondb_tests
+  error_test.cc
+  motion_test.cc
+  bvh_test.cc
+  asf_amc_test.cc
+  kinematics_test.cc
+  hand_rig_test.cc
+  generator_test.cc
+  store_test.cc
+  sha256_test.cc
+  import_test.cc
+  test_util.cc
+)
+target_compile_definitions(motiondb_tests PRIVATE
+  MOTIONDB_TEST_DATA_DIR="${MOTIONDB_TEST_DATA_DIR}"
+  MOTIONDB_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain)
+
+# Unit tests: one CTest entry per TEST_CASE, real-data ones excluded.
+catch_discover_tests(motiondb_tests TEST_SPEC "~[realdata]" TEST_PREFIX "unit: ")
+
+# Real-data tests: one entry that reports "skipped" (exit 77) where ../shared/data is absent.
+add_test(NAME realdata
+         COMMAND sh -c "if [ ! -d '${MOTIONDB_TEST_DATA_DIR}' ]; then echo 'real captures not found: ${MOTIONDB_TEST_DATA_DIR}'; exit 77; fi; exec \"$0\" '[realdata]'"
+                 $<TARGET_FILE:motiondb_tests>)
+set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77)

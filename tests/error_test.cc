@@ -1,0 +1,45 @@
+#include "motiondb/error.h"
+
+#include <catch2/catch.hpp>
+
+namespace motiondb {
+namespace {
+
+Result<int> half(int x) {
+  if (x % 2 != 0) return Error(ErrorCode::kInvalidInput, "half", std::to_string(x) + " is odd");
+  return x / 2;
+}
+
+Result<int> quarter(int x) {
+  MOTIONDB_TRY(const int h, half(x));
+  MOTIONDB_TRY(const int q, half(h));
+  return q;
+}
+
+Status check_even(int x) {
+  MOTIONDB_TRY_STATUS(half(x).ok() ? Status() : Status(half(x).error()));
+  return {};
+}
+
+TEST_CASE("Error prints as where: what", "[error]") {
+  const Error error(ErrorCode::kCorrupt, "a.bvh:3", "bad number");
+  CHECK(error.to_string() == "a.bvh:3: bad number");
+  CHECK(error.code() == ErrorCode::kCorrupt);
+  CHECK(Error(ErrorCode::kIoError, "", "disk full").to_string() == "disk full");
+  CHECK(std::string(error_code_name(ErrorCode::kStale)) == "stale");
+  CHECK(at_line("walk.bvh", 212) == "walk.bvh:212");
+}
+
+TEST_CASE("MOTIONDB_TRY propagates the first error and unwraps values", "[error]") {
+  REQUIRE(quarter(8).ok());
+  CHECK(quarter(8).value() == 2);
+  const Result<int> failed = quarter(6);
+  REQUIRE_FALSE(failed.ok());
+  CHECK(failed.error().to_string() == "half: 3 is odd");
+  CHECK(check_even(4).ok());
+  REQUIRE_FALSE(check_even(5).ok());
+  CHECK(check_even(5).error().code() == ErrorCode::kInvalidInput);
+}
+
+}  // namespace
+}  // namespace motiondb

@@ -1,0 +1,147 @@
+#include "test_util.h"
+
+#include <unistd.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <fstream>
+#include <random>
+#include <sstream>
+
+namespace motiondb::test {
+
+std::filesystem::path data_dir() { return MOTIONDB_TEST_DATA_DIR; }
+
+std::filesystem::path source_dir() { return MOTIONDB_TEST_SOURCE_DIR; }
+
+std::string read_file(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::ostringstream out;
+  out << in.rdbuf();
+  return out.str();
+}
+
+namespace {
+
+struct TempRoot {
+  std::filesystem::path path;
+  TempRoot() {
+    path = std::filesystem::temp_directory_path() /
+           ("motiondb_tests_" + std::to_string(static_cast<long>(getpid())));
+    std::filesystem::remove_all(path);
+    std::filesystem::create_directories(path);
+  }
+  ~TempRoot() {
+    std::error_code ignored;
+    std::filesystem::remove_all(path, ignored);
+  }
+};
+
+}  // namespace
+
+std::filesystem::path temp_dir(const std::string& name) {
+  static TempRoot root;
+  static int counter = 0;
+  const std::filesystem::path dir = root.path / (name + "_" + std::to_string(++counter));
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+namespace {
+
+const std::vector<ChannelType> kZYX = {ChannelType::kZrotation, ChannelType::kYrotation,
+                                       ChannelType::kXrotation};
+
+int add_joint(Skeleton* skeleton, const std::string& name, int parent, Eigen::Vector3d offset,
+              std::vector<ChannelType> channels, int* column) {
+  Joint joint;
+  joint.name = name;
+  joint.parent = parent;
+  joint.offset = offset;
+  joint.channels = std::move(channels);
+  joint.first_channel = *column;
+  *column += static_cast<int>(joint.channels.size());
+  skeleton->joints.push_back(joint);
+  return skeleton->num_joints() - 1;
+}
+
+int add_end_site(Skeleton* skeleton, int parent, Eigen::Vector3d offset, int column) {
+  Joint joint;
+  joint.parent = parent;
+  joint.offset = offset;
+  joint.end_site = true;
+  joint.first_channel = column;
+  skeleton->joints.push_back(joint);
+  return skeleton->num_joints() - 1;
+}
+
+void add_arm(Skeleton* skeleton, const std::string& side, double sign, int spine, bool fingers,
+             int* column) {
+  const int arm = add_joint(skeleton, side + "Arm", spine, {sign * 15, 20, 0}, kZYX, column);
+  const int fore = add_joint(skeleton, side + "ForeArm", arm, {sign * 28, 0, 0}, kZYX, column);
+  const int hand = add_joint(skeleton, side + "Hand", fore, {sign * 25, 0, 0}, kZYX, column);
+  if (!fingers) {
+    add_end_site(skeleton, hand, {sign * 8, 0, 0}, *column);
+    return;
+  }
+  const char* names[] = {"Thumb", "Index", "Middle", "Ring", "Pinky"};
+  for (int f = 0; f < 5; ++f) {
+    int parent = hand;
+    for (int k = 1; k <= 3; ++k) {
+      const Eigen::Vector3d offset =
+          k == 1 ? Eigen::Vector3d(sign * 8, 0, 3.0 - 1.5 * f) : Eigen::Vector3d(sign * 3, 0, 0);
+      parent = add_joint(skeleton, side + "Hand" + names[f] + std::to_string(k), parent, offset,
+                         kZYX, column);
+    }
+    add_end_site(skeleton, parent, {sign * 2, 0, 0}, *column);
+  }
+}
+
+}  // namespace
+
+Skeleton test_skeleton() {
+  Skeleton skeleton;
+  skeleton.name = "test_skeleton";
+  skeleton.metres_per_unit = 0.01;
+  int column = 0;
+  const int hips =
+      add_joint(&skeleton, "Hips", -1, {0, 90, 0},
+                {ChannelType::kXposition, ChannelType::kYposition, ChannelType::kZposition,
+                 ChannelType::kZrotation, ChannelType::kYrotation, ChannelType::kXrotation},
+                &column);
+  const int spine = add_joint(&skeleton, "Spine", hips, {0, 20, 0}, kZYX, &column);
+  const int head = add_joint(&skeleton, "Head", spine, {0, 30, 0}, kZYX, &column);
+  add_end_site(&skeleton, head, {0, 15, 0}, column);
+  add_arm(&skeleton, "Right", -1.0, spine, true, &column);
+  add_arm(&skeleton, "Left", 1.0, spine, true, &column);
+  return skeleton;
+}
+
+Motion random_motion(const Skeleton& skeleton, int frames, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> amplitude(-0.6, 0.6);
+  std::uniform_real_distribution<double> frequency(0.2, 2.0);
+  std::uniform_real_distribution<double> phase(0.0, 2 * M_PI);
+  Motion motion;
+  motion.skeleton = skeleton;
+  motion.frame_time = 1.0 / 30.0;
+  const int channels = skeleton.num_channels();
+  motion.channels.resize(frames, channels);
+  for (const Joint& joint : skeleton.joints) {
+    for (size_t c = 0; c < joint.channels.size(); ++c) {
+      const bool rotation = is_rotation(joint.channels[c]);
+      const double a = rotation ? amplitude(rng) : 40.0 * amplitude(rng);
+      const double w = frequency(rng);
+      const double p = phase(rng);
+      const double base = rotation ? 0.0 : joint.offset[channel_axis(joint.channels[c])];
+      for (int f = 0; f < frames; ++f) {
+        const double t = f * motion.frame_time;
+        motion.channels(f, joint.first_channel + static_cast<int>(c)) =
+            base + a * std::sin(2 * M_PI * w * t + p);
+      }
+    }
+  }
+  return motion;
+}
+
+}  // namespace motiondb::test
