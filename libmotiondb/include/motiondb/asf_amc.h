@@ -3,14 +3,19 @@
 //
 // ASF: `:units` (mass, length, angle deg|rad), `:root` (order, axis, position, orientation),
 // `:bonedata` (id, name, direction, length, axis + axis order, dof + dof order, limits),
-// `:hierarchy`. AMC: `:FULLY-SPECIFIED`, `:DEGREES`/`:RADIANS`, frames with any subset of bones in
-// any order; frame numbers must count up by one. Errors carry "source:line: what".
+// `:hierarchy`. AMC: `:FULLY-SPECIFIED` (then every bone with dofs must appear in every frame),
+// `:DEGREES`/`:RADIANS` (default: the ASF's angle unit), frames with any subset of bones in any
+// order (a bone absent from a frame is at rest, value 0, in that frame); frame numbers must count
+// up by one. Errors carry "source:line: what".
 //
 // Model mapping: each ASF bone becomes a joint at the bone's start, whose offset is the parent
-// bone's direction * length (the root's children: offset zero plus root position), whose `axis` is
-// the bone's axis C, and whose channels are its dofs in dof order; a tip joint (end_site) is added
-// at the end of every leaf bone. Lengths are in ASF length units (metres_per_unit from `:units
-// length`, CMU convention: inches / length), angles in radians.
+// bone's direction * length (the root's children: offset zero; the root's offset is `:root
+// position`), whose `axis` is the bone's axis C, and whose channels are its dofs in REVERSE dof
+// order: Acclaim applies the first listed rotation first (`dof rx ry rz` is M = Rz Ry Rx, as
+// `axis a b c XYZ` is C = Rz(c) Ry(b) Rx(a)), while Joint composes channels in listed order. AMC
+// translation values are added to the rest offset. A tip joint (end_site, named "<bone>_end") is
+// added at the end of every leaf bone. Lengths are in ASF length units (metres_per_unit = 0.0254 /
+// `:units length`, the CMU convention), angles in radians. The `l` (length) dof is refused.
 #ifndef MOTIONDB_ASF_AMC_H_
 #define MOTIONDB_ASF_AMC_H_
 
@@ -36,7 +41,7 @@ struct AsfLimits {
 struct AsfSkeleton {
   Skeleton skeleton;
   bool angles_in_degrees = true;  // :units angle
-  // Per joint of `skeleton`: the dof limits as declared (empty where none), for inspection.
+  // Per joint of `skeleton`: the dof limits as declared, in dof order (empty where none).
   std::vector<std::vector<AsfBoneLimit>> limits;
 };
 
