@@ -62,7 +62,8 @@ class [[nodiscard]] Result {
     assert(ok());
     return std::get<0>(state_);
   }
-  T&& value() && {
+  // By value, so that `for (auto& x : f().value())` on a temporary Result stays valid.
+  T value() && {
     assert(ok());
     return std::get<0>(std::move(state_));
   }

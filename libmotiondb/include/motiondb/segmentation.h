@@ -1,0 +1,110 @@
+// Splits each hand's motion into phases (Mousas & Anagnostopoulos 2017, Sect. 3.1): the wrist's
+// distance from its rest position d(t) and its speed u(t) are smoothed, the take is cut at their
+// local extrema, and each piece is labelled by how d and u change from its first to its last frame:
+//   P1 d up, u up;  P2 d up, u down;  P3 d and u static;  P4 d down, u up;  P5 d down, u down.
+// Also the two-phase split of Jörg et al. 2012 (motion vs hold by wrist speed), for the baseline.
+//
+// Units: d in arm lengths (shoulder-elbow + elbow-wrist at rest), u in arm lengths per second, so
+// every threshold below means the same on any skeleton. Positions are root-relative (kinematics.h).
+#ifndef MOTIONDB_SEGMENTATION_H_
+#define MOTIONDB_SEGMENTATION_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <string>
+#include <vector>
+
+#include "motiondb/error.h"
+#include "motiondb/hand_rig.h"
+#include "motiondb/kinematics.h"
+#include "motiondb/motion.h"
+
+namespace motiondb {
+
+enum class Phase { kP1 = 1, kP2, kP3, kP4, kP5, kMotion, kHold };
+constexpr int kNumPhases = 5;  // the five-phase scheme; kMotion/kHold belong to the two-phase one
+
+// "P1".."P5", "motion", "hold".
+const char* phase_name(Phase phase);
+// Parses phase_name's output; kInvalidInput otherwise.
+Result<Phase> parse_phase(std::string_view name);
+
+enum class Scheme { kFivePhase, kTwoPhase };
+const char* scheme_name(Scheme scheme);  // "five_phase", "two_phase"
+
+// One arm's motion, root-relative, for segmentation and features. Index = frame.
+struct HandTrack {
+  Side side = Side::kRight;
+  double frame_time = 1.0 / 30.0;
+  double arm_length = 1.0;  // skeleton units: |shoulder-elbow| + |elbow-wrist| at rest
+  std::vector<Eigen::Vector3d> shoulder, elbow, wrist;  // positions
+  std::vector<Eigen::Quaterniond> shoulder_orientation, elbow_orientation, wrist_orientation;
+  std::vector<Eigen::Quaterniond> shoulder_local, elbow_local, wrist_local;  // joint rotations
+
+  int num_frames() const { return static_cast<int>(wrist.size()); }
+};
+
+// Extracts one side's track. kNotFound (naming the side) if the rig has no arm on that side.
+Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& root_relative_poses,
+                                     const HandRig& rig, Side side);
+
+// Every threshold of both segmentations. Defaults measured on ../shared/data (doc/segmentation.md).
+struct SegmentationOptions {
+  double smoothing_seconds = 0.05;    // Gaussian sigma applied to d and u
+  double distance_prominence = 0.08;  // arm lengths: smaller swings of d are not extrema
+  double speed_prominence = 0.3;      // arm lengths/s: smaller swings of u are not extrema
+  double distance_tolerance = 0.02;   // |d_N - d_1| below this is "d static"
+  double speed_tolerance = 0.05;      // |u_N - u_1| below this is "u static"
+  double static_speed = 0.15;         // arm lengths/s: a "d static" piece slower than this is P3
+  double min_segment_seconds = 0.2;   // no segment shorter than this (except a take shorter)
+  double rest_height_fraction = 0.2;  // rest = median of the lowest this-fraction of wrist frames
+  double hold_speed = 0.25;           // two-phase: below this speed the wrist holds
+
+  // "smoothing_seconds=0.05;distance_prominence=0.03;..." — stored with every segment.
+  std::string to_string() const;
+  // Parses to_string()'s format (any subset of keys); kInvalidInput names the bad key.
+  static Result<SegmentationOptions> parse(std::string_view text);
+};
+
+// A piece of one hand's motion: frames [first_frame, last_frame], inclusive.
+struct Segment {
+  Side hand = Side::kRight;
+  Phase phase = Phase::kP3;
+  int first_frame = 0;
+  int last_frame = 0;
+  double d_first = 0, d_last = 0, u_first = 0, u_last = 0;  // smoothed, arm lengths (/s)
+
+  int num_frames() const { return last_frame - first_frame + 1; }
+};
+
+// The smoothed signals the segmentation works on (exposed for plots and tests).
+struct WristSignals {
+  std::vector<double> distance;                             // d(t), arm lengths
+  std::vector<double> speed;                                // u(t), arm lengths / s
+  Eigen::Vector3d rest_position = Eigen::Vector3d::Zero();  // root-relative, skeleton units
+};
+WristSignals wrist_signals(const HandTrack& track, const SegmentationOptions& options);
+
+// Cut frames at the alternating extrema of x whose swings are at least `prominence` (a zig-zag with
+// hysteresis), in increasing order, excluding the first and last sample. Where an extremum is a
+// plateau (neighbours within kPlateauFraction * prominence of it), both of its ends are returned,
+// so a flat hold becomes its own piece.
+std::vector<int> find_extrema(const std::vector<double>& x, double prominence);
+constexpr double kPlateauFraction = 0.05;
+
+// The phase of a piece from its end values, by the documented rule (doc/segmentation.md).
+Phase classify_phase(double d_first, double d_last, double u_first, double u_last,
+                     double mean_speed, const SegmentationOptions& options);
+
+// Five-phase segmentation. The segments tile [0, track.num_frames()) in order. kInvalidInput if the
+// track is empty.
+Result<std::vector<Segment>> segment_hand(const HandTrack& track,
+                                          const SegmentationOptions& options);
+// Jörg et al. 2012: motion (u >= hold_speed) vs hold, runs shorter than min_segment_seconds merged
+// into their neighbours. Tiles the take like segment_hand.
+Result<std::vector<Segment>> segment_two_phase(const HandTrack& track,
+                                               const SegmentationOptions& options);
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_SEGMENTATION_H_

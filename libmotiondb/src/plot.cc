@@ -1,0 +1,124 @@
+#include "motiondb/plot.h"
+
+#include <algorithm>
+#include <cstdio>
+#include <sstream>
+
+namespace motiondb {
+
+namespace {
+
+const char* phase_colour(Phase phase) {
+  switch (phase) {
+    case Phase::kP1:
+      return "#fde0c5";
+    case Phase::kP2:
+      return "#facba6";
+    case Phase::kP3:
+      return "#e5e5e5";
+    case Phase::kP4:
+      return "#c9e4de";
+    case Phase::kP5:
+      return "#a8d5e2";
+    case Phase::kMotion:
+      return "#f6c6c6";
+    case Phase::kHold:
+      return "#dcdcf0";
+  }
+  return "#ffffff";
+}
+
+std::string escape(const std::string& text) {
+  std::string out;
+  for (char c : text) {
+    switch (c) {
+      case '<':
+        out += "&lt;";
+        break;
+      case '>':
+        out += "&gt;";
+        break;
+      case '&':
+        out += "&amp;";
+        break;
+      case '"':
+        out += "&quot;";
+        break;
+      default:
+        // Control bytes are not allowed in XML 1.0.
+        if (static_cast<unsigned char>(c) < 0x20 && c != '\t') {
+          out += '?';
+        } else {
+          out += c;
+        }
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string segmentation_svg(const WristSignals& signals, const std::vector<Segment>& segments,
+                             double frame_time, const std::string& title) {
+  constexpr double kWidth = 1000, kHeight = 360, kLeft = 60, kRight = 60, kTop = 40, kBottom = 40;
+  const int n = static_cast<int>(signals.distance.size());
+  const double plot_w = kWidth - kLeft - kRight;
+  const double plot_h = kHeight - kTop - kBottom;
+  const double max_d = std::max(
+      1e-9, n > 0 ? *std::max_element(signals.distance.begin(), signals.distance.end()) : 1.0);
+  const double max_u =
+      std::max(1e-9, n > 0 ? *std::max_element(signals.speed.begin(), signals.speed.end()) : 1.0);
+  auto x_of = [&](double frame) { return kLeft + plot_w * frame / std::max(1, n - 1); };
+  auto y_of = [&](double value, double max) { return kTop + plot_h * (1.0 - value / max); };
+
+  std::ostringstream svg;
+  svg.precision(6);
+  svg << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
+      << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << kWidth << "\" height=\"" << kHeight
+      << "\" viewBox=\"0 0 " << kWidth << ' ' << kHeight
+      << "\" font-family=\"sans-serif\" font-size=\"11\">\n"
+      << "<title>" << escape(title) << "</title>\n"
+      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  for (const Segment& s : segments) {
+    const double x0 = x_of(s.first_frame);
+    const double x1 = x_of(s.last_frame + 1 <= n - 1 ? s.last_frame + 1 : n - 1);
+    svg << "<rect class=\"band\" data-phase=\"" << phase_name(s.phase) << "\" data-first=\""
+        << s.first_frame << "\" data-last=\"" << s.last_frame << "\" x=\"" << x0 << "\" y=\""
+        << kTop << "\" width=\"" << std::max(0.5, x1 - x0) << "\" height=\"" << plot_h
+        << "\" fill=\"" << phase_colour(s.phase) << "\"/>\n";
+    svg << "<text x=\"" << (x0 + x1) / 2 << "\" y=\"" << kTop - 6
+        << "\" text-anchor=\"middle\" fill=\"#555\">" << phase_name(s.phase) << "</text>\n";
+  }
+  auto polyline = [&](const std::vector<double>& values, double max, const char* cls,
+                      const char* colour) {
+    svg << "<polyline class=\"" << cls << "\" fill=\"none\" stroke=\"" << colour
+        << "\" stroke-width=\"1.5\" points=\"";
+    for (int t = 0; t < n; ++t) svg << x_of(t) << ',' << y_of(values[t], max) << ' ';
+    svg << "\"/>\n";
+  };
+  polyline(signals.speed, max_u, "speed", "#d62728");
+  polyline(signals.distance, max_d, "distance", "#1f77b4");
+  // Axes and legend.
+  svg << "<line x1=\"" << kLeft << "\" y1=\"" << kTop + plot_h << "\" x2=\"" << kLeft + plot_w
+      << "\" y2=\"" << kTop + plot_h << "\" stroke=\"black\"/>\n";
+  const double seconds = std::max(0, n - 1) * frame_time;
+  for (int i = 0; i <= 5; ++i) {
+    const double t = seconds * i / 5.0;
+    char label[32];
+    std::snprintf(label, sizeof(label), "%.2f s", t);
+    svg << "<text x=\"" << kLeft + plot_w * i / 5.0 << "\" y=\"" << kTop + plot_h + 16
+        << "\" text-anchor=\"middle\">" << label << "</text>\n";
+  }
+  char axis[96];
+  std::snprintf(axis, sizeof(axis), "speed u (max %.2f arm/s)", max_u);
+  svg << "<text x=\"" << kLeft << "\" y=\"" << kHeight - 6 << "\" fill=\"#d62728\">" << axis
+      << "</text>\n";
+  std::snprintf(axis, sizeof(axis), "distance d (max %.2f arm)", max_d);
+  svg << "<text x=\"" << kLeft + 260 << "\" y=\"" << kHeight - 6 << "\" fill=\"#1f77b4\">" << axis
+      << "</text>\n";
+  svg << "<text x=\"" << kLeft << "\" y=\"16\" font-size=\"13\">" << escape(title) << "</text>\n";
+  svg << "</svg>\n";
+  return svg.str();
+}
+
+}  // namespace motiondb

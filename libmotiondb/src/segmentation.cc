@@ -1,0 +1,396 @@
+#include "motiondb/segmentation.h"
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <sstream>
+
+namespace motiondb {
+
+const char* phase_name(Phase phase) {
+  switch (phase) {
+    case Phase::kP1:
+      return "P1";
+    case Phase::kP2:
+      return "P2";
+    case Phase::kP3:
+      return "P3";
+    case Phase::kP4:
+      return "P4";
+    case Phase::kP5:
+      return "P5";
+    case Phase::kMotion:
+      return "motion";
+    case Phase::kHold:
+      return "hold";
+  }
+  return "?";
+}
+
+Result<Phase> parse_phase(std::string_view name) {
+  for (Phase phase :
+       {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5, Phase::kMotion, Phase::kHold}) {
+    if (name == phase_name(phase)) return phase;
+  }
+  return Error(ErrorCode::kInvalidInput, "phase",
+               "unknown phase '" + std::string(name) + "' (expected P1..P5, motion or hold)");
+}
+
+const char* scheme_name(Scheme scheme) {
+  return scheme == Scheme::kFivePhase ? "five_phase" : "two_phase";
+}
+
+namespace {
+
+struct OptionField {
+  const char* key;
+  double SegmentationOptions::*member;
+};
+
+constexpr OptionField kOptionFields[] = {
+    {"smoothing_seconds", &SegmentationOptions::smoothing_seconds},
+    {"distance_prominence", &SegmentationOptions::distance_prominence},
+    {"speed_prominence", &SegmentationOptions::speed_prominence},
+    {"distance_tolerance", &SegmentationOptions::distance_tolerance},
+    {"speed_tolerance", &SegmentationOptions::speed_tolerance},
+    {"static_speed", &SegmentationOptions::static_speed},
+    {"min_segment_seconds", &SegmentationOptions::min_segment_seconds},
+    {"rest_height_fraction", &SegmentationOptions::rest_height_fraction},
+    {"hold_speed", &SegmentationOptions::hold_speed},
+};
+
+}  // namespace
+
+std::string SegmentationOptions::to_string() const {
+  std::ostringstream out;
+  out.precision(17);
+  bool first = true;
+  for (const OptionField& field : kOptionFields) {
+    if (!first) out << ';';
+    first = false;
+    out << field.key << '=' << this->*field.member;
+  }
+  return out.str();
+}
+
+Result<SegmentationOptions> SegmentationOptions::parse(std::string_view text) {
+  SegmentationOptions options;
+  while (!text.empty()) {
+    const size_t end = std::min(text.find(';'), text.size());
+    const std::string_view item = text.substr(0, end);
+    text.remove_prefix(std::min(end + 1, text.size()));
+    if (item.empty()) continue;
+    const size_t eq = item.find('=');
+    const std::string_view key = item.substr(0, eq);
+    const OptionField* field = nullptr;
+    for (const OptionField& candidate : kOptionFields) {
+      if (key == candidate.key) field = &candidate;
+    }
+    if (field == nullptr || eq == std::string_view::npos) {
+      return Error(ErrorCode::kInvalidInput, "segmentation options",
+                   "unknown setting '" + std::string(item) + "'");
+    }
+    const std::string value(item.substr(eq + 1));
+    double parsed = 0;
+    const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), parsed);
+    if (ec != std::errc() || ptr != value.data() + value.size() || !std::isfinite(parsed) ||
+        parsed < 0) {
+      return Error(
+          ErrorCode::kInvalidInput, "segmentation options",
+          "setting '" + std::string(key) + "' needs a non-negative number, got '" + value + "'");
+    }
+    options.*(field->member) = parsed;
+  }
+  return options;
+}
+
+Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& poses,
+                                     const HandRig& rig, Side side) {
+  const ArmRig& arm = rig.arm(side);
+  if (!arm.has_arm()) {
+    return Error(ErrorCode::kNotFound, motion.skeleton.name,
+                 std::string("no ") + side_name(side) + " arm (shoulder, elbow, wrist) in the rig");
+  }
+  HandTrack track;
+  track.side = side;
+  track.frame_time = motion.frame_time;
+  const PoseTrack rest = rest_pose(motion.skeleton);
+  track.arm_length = (rest.position(0, arm.elbow) - rest.position(0, arm.shoulder)).norm() +
+                     (rest.position(0, arm.wrist) - rest.position(0, arm.elbow)).norm();
+  if (!(track.arm_length > 0)) {
+    return Error(ErrorCode::kInvalidInput, motion.skeleton.name,
+                 std::string("the ") + side_name(side) + " arm has zero length at rest");
+  }
+  const int frames = poses.num_frames;
+  for (auto* v : {&track.shoulder, &track.elbow, &track.wrist}) v->resize(frames);
+  for (auto* v : {&track.shoulder_orientation, &track.elbow_orientation, &track.wrist_orientation,
+                  &track.shoulder_local, &track.elbow_local, &track.wrist_local}) {
+    v->resize(frames);
+  }
+  const Skeleton& skeleton = motion.skeleton;
+  for (int f = 0; f < frames; ++f) {
+    const double* row = motion.channels.row(f).data();
+    track.shoulder[f] = poses.position(f, arm.shoulder);
+    track.elbow[f] = poses.position(f, arm.elbow);
+    track.wrist[f] = poses.position(f, arm.wrist);
+    track.shoulder_orientation[f] = poses.orientation(f, arm.shoulder);
+    track.elbow_orientation[f] = poses.orientation(f, arm.elbow);
+    track.wrist_orientation[f] = poses.orientation(f, arm.wrist);
+    track.shoulder_local[f] = joint_rotation(skeleton.joints[arm.shoulder], row);
+    track.elbow_local[f] = joint_rotation(skeleton.joints[arm.elbow], row);
+    track.wrist_local[f] = joint_rotation(skeleton.joints[arm.wrist], row);
+  }
+  return track;
+}
+
+namespace {
+
+std::vector<double> gaussian_smooth(const std::vector<double>& x, double sigma_frames) {
+  if (sigma_frames < 0.5 || x.size() < 3) return x;
+  const int radius = static_cast<int>(std::ceil(3 * sigma_frames));
+  std::vector<double> kernel(2 * radius + 1);
+  for (int k = -radius; k <= radius; ++k) {
+    kernel[k + radius] = std::exp(-0.5 * k * k / (sigma_frames * sigma_frames));
+  }
+  const int n = static_cast<int>(x.size());
+  std::vector<double> out(n);
+  for (int t = 0; t < n; ++t) {
+    double sum = 0;
+    double weight = 0;
+    for (int k = -radius; k <= radius; ++k) {
+      const int i = t + k;
+      if (i < 0 || i >= n) continue;  // renormalized at the ends: no padding bias
+      sum += kernel[k + radius] * x[i];
+      weight += kernel[k + radius];
+    }
+    out[t] = sum / weight;
+  }
+  return out;
+}
+
+Eigen::Vector3d rest_position(const HandTrack& track, double fraction) {
+  const int n = track.num_frames();
+  std::vector<int> order(n);
+  for (int i = 0; i < n; ++i) order[i] = i;
+  // Lowest wrist frames relative to the shoulder: arms hanging at the sides.
+  auto height = [&](int f) { return track.wrist[f].y() - track.shoulder[f].y(); };
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return height(a) < height(b); });
+  const int count = std::max(1, static_cast<int>(std::round(fraction * n)));
+  Eigen::Vector3d rest;
+  for (int axis = 0; axis < 3; ++axis) {
+    std::vector<double> values(count);
+    for (int i = 0; i < count; ++i) values[i] = track.wrist[order[i]][axis];
+    std::nth_element(values.begin(), values.begin() + count / 2, values.end());
+    rest[axis] = values[count / 2];
+  }
+  return rest;
+}
+
+}  // namespace
+
+WristSignals wrist_signals(const HandTrack& track, const SegmentationOptions& options) {
+  WristSignals signals;
+  const int n = track.num_frames();
+  if (n == 0) return signals;
+  signals.rest_position = rest_position(track, options.rest_height_fraction);
+  std::vector<double> distance(n);
+  for (int f = 0; f < n; ++f) {
+    distance[f] = (track.wrist[f] - signals.rest_position).norm() / track.arm_length;
+  }
+  const std::vector<Eigen::Vector3d> velocity = differentiate(track.wrist, track.frame_time);
+  std::vector<double> speed(n);
+  for (int f = 0; f < n; ++f) speed[f] = velocity[f].norm() / track.arm_length;
+  const double sigma = options.smoothing_seconds / track.frame_time;
+  signals.distance = gaussian_smooth(distance, sigma);
+  signals.speed = gaussian_smooth(speed, sigma);
+  return signals;
+}
+
+namespace {
+
+// Pushes the ends of the plateau around extremum c: the contiguous frames within `tolerance` of
+// x[c]. A flat hold thus yields a cut where it starts and one where it ends.
+void push_plateau(const std::vector<double>& x, int c, double tolerance, std::vector<int>* out) {
+  int first = c;
+  int last = c;
+  const int n = static_cast<int>(x.size());
+  while (first > 0 && std::abs(x[first - 1] - x[c]) <= tolerance) --first;
+  while (last + 1 < n && std::abs(x[last + 1] - x[c]) <= tolerance) ++last;
+  out->push_back(first);
+  if (last != first) out->push_back(last);
+}
+
+}  // namespace
+
+std::vector<int> find_extrema(const std::vector<double>& x, double prominence) {
+  std::vector<int> extrema;
+  const int n = static_cast<int>(x.size());
+  if (n < 3 || !(prominence > 0)) return extrema;
+  const double plateau = kPlateauFraction * prominence;
+  // Zig-zag: follow the running extreme; confirm it once the signal has turned by `prominence`.
+  int direction = 0;  // +1 rising (tracking a maximum), -1 falling (tracking a minimum)
+  int candidate = 0;
+  int low = 0;
+  int high = 0;
+  for (int t = 1; t < n; ++t) {
+    if (direction == 0) {
+      if (x[t] > x[high]) high = t;
+      if (x[t] < x[low]) low = t;
+      if (x[high] - x[low] >= prominence) {
+        direction = high > low ? 1 : -1;
+        candidate = high > low ? high : low;
+        push_plateau(x, high > low ? low : high, plateau, &extrema);
+      }
+      continue;
+    }
+    const bool beyond = direction > 0 ? x[t] > x[candidate] : x[t] < x[candidate];
+    if (beyond) {
+      candidate = t;
+    } else if (std::abs(x[candidate] - x[t]) >= prominence) {
+      push_plateau(x, candidate, plateau, &extrema);
+      direction = -direction;
+      candidate = t;
+    }
+  }
+  // The last running extreme already lies a full swing from the previous extremum: where it is a
+  // plateau reaching the end (the wrist back at rest), its start is a cut too.
+  if (direction != 0) push_plateau(x, candidate, plateau, &extrema);
+  std::sort(extrema.begin(), extrema.end());
+  extrema.erase(std::unique(extrema.begin(), extrema.end()), extrema.end());
+  extrema.erase(
+      std::remove_if(extrema.begin(), extrema.end(), [&](int i) { return i <= 0 || i >= n - 1; }),
+      extrema.end());
+  return extrema;
+}
+
+Phase classify_phase(double d_first, double d_last, double u_first, double u_last,
+                     double mean_speed, const SegmentationOptions& options) {
+  const double dd = d_last - d_first;
+  const double du = u_last - u_first;
+  const bool d_static = std::abs(dd) < options.distance_tolerance;
+  const bool u_static = std::abs(du) < options.speed_tolerance;
+  if (d_static && u_static) return Phase::kP3;
+  // d static but u changes: a hold if the wrist is slow, else the sign of d decides.
+  if (d_static && mean_speed < options.static_speed) return Phase::kP3;
+  // u static but d changes: the sign of u decides; an exact tie counts as "not decreasing".
+  const bool d_up = dd > 0;
+  const bool u_up = du >= 0;
+  if (d_up) return u_up ? Phase::kP1 : Phase::kP2;
+  return u_up ? Phase::kP4 : Phase::kP5;
+}
+
+namespace {
+
+int min_frames(const HandTrack& track, const SegmentationOptions& options) {
+  return std::max(2, static_cast<int>(std::lround(options.min_segment_seconds / track.frame_time)));
+}
+
+// Accepts cuts in order, dropping any that would leave a piece shorter than `min_len` frames.
+// A cut c starts a new segment at frame c.
+std::vector<int> filter_cuts(std::vector<int> cuts, int n, int min_len) {
+  std::sort(cuts.begin(), cuts.end());
+  cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
+  std::vector<int> kept;
+  int last = 0;
+  for (int cut : cuts) {
+    if (cut - last >= min_len && n - cut >= min_len) {
+      kept.push_back(cut);
+      last = cut;
+    }
+  }
+  return kept;
+}
+
+Segment make_segment(Side side, int first, int last, const WristSignals& s) {
+  Segment segment;
+  segment.hand = side;
+  segment.first_frame = first;
+  segment.last_frame = last;
+  segment.d_first = s.distance[first];
+  segment.d_last = s.distance[last];
+  segment.u_first = s.speed[first];
+  segment.u_last = s.speed[last];
+  return segment;
+}
+
+}  // namespace
+
+Result<std::vector<Segment>> segment_hand(const HandTrack& track,
+                                          const SegmentationOptions& options) {
+  const int n = track.num_frames();
+  if (n == 0) {
+    return Error(ErrorCode::kInvalidInput, side_name(track.side), "cannot segment an empty take");
+  }
+  const WristSignals signals = wrist_signals(track, options);
+  std::vector<int> cuts = find_extrema(signals.distance, options.distance_prominence);
+  const std::vector<int> speed_cuts = find_extrema(signals.speed, options.speed_prominence);
+  cuts.insert(cuts.end(), speed_cuts.begin(), speed_cuts.end());
+  const std::vector<int> kept = filter_cuts(std::move(cuts), n, min_frames(track, options));
+
+  std::vector<Segment> segments;
+  int first = 0;
+  for (size_t i = 0; i <= kept.size(); ++i) {
+    const int last = i < kept.size() ? kept[i] - 1 : n - 1;
+    Segment segment = make_segment(track.side, first, last, signals);
+    double mean_speed = 0;
+    for (int f = first; f <= last; ++f) mean_speed += signals.speed[f];
+    mean_speed /= segment.num_frames();
+    segment.phase = classify_phase(segment.d_first, segment.d_last, segment.u_first, segment.u_last,
+                                   mean_speed, options);
+    segments.push_back(segment);
+    first = last + 1;
+  }
+  return segments;
+}
+
+Result<std::vector<Segment>> segment_two_phase(const HandTrack& track,
+                                               const SegmentationOptions& options) {
+  const int n = track.num_frames();
+  if (n == 0) {
+    return Error(ErrorCode::kInvalidInput, side_name(track.side), "cannot segment an empty take");
+  }
+  const WristSignals signals = wrist_signals(track, options);
+  // Runs of equal state.
+  struct Run {
+    int first, last;
+    bool moving;
+  };
+  std::vector<Run> runs;
+  for (int f = 0; f < n; ++f) {
+    const bool moving = signals.speed[f] >= options.hold_speed;
+    if (runs.empty() || runs.back().moving != moving) {
+      runs.push_back({f, f, moving});
+    } else {
+      runs.back().last = f;
+    }
+  }
+  // Merge short runs into the previous run (or the next, for the first), then re-join equal states.
+  const int min_len = min_frames(track, options);
+  std::vector<Run> merged;
+  for (const Run& run : runs) {
+    if (!merged.empty() &&
+        (run.last - run.first + 1 < min_len || merged.back().moving == run.moving)) {
+      merged.back().last = run.last;
+    } else if (!merged.empty() && merged.back().last - merged.back().first + 1 < min_len) {
+      merged.back().last = run.last;
+      merged.back().moving = run.moving;
+    } else {
+      merged.push_back(run);
+    }
+  }
+  std::vector<Segment> segments;
+  for (const Run& run : merged) {
+    Segment segment = make_segment(track.side, run.first, run.last, signals);
+    segment.phase = run.moving ? Phase::kMotion : Phase::kHold;
+    if (!segments.empty() && segments.back().phase == segment.phase) {
+      segments.back().last_frame = run.last;
+      segments.back().d_last = segment.d_last;
+      segments.back().u_last = segment.u_last;
+    } else {
+      segments.push_back(segment);
+    }
+  }
+  return segments;
+}
+
+}  // namespace motiondb

@@ -1,0 +1,191 @@
+#include "motiondb/segmentation.h"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "test_util.h"
+
+namespace motiondb {
+namespace {
+
+// A track whose wrist moves along +Z from rest by d(t) (arm length 1), shoulder fixed above.
+HandTrack track_from_distance(const std::vector<double>& d, double dt) {
+  HandTrack track;
+  track.frame_time = dt;
+  track.arm_length = 1.0;
+  for (double value : d) {
+    track.shoulder.emplace_back(0.2, 1.4, 0.0);
+    track.elbow.emplace_back(0.2, 1.1, 0.5 * value);
+    track.wrist.emplace_back(0.2, 0.8, value);
+    for (auto* q : {&track.shoulder_orientation, &track.elbow_orientation, &track.wrist_orientation,
+                    &track.shoulder_local, &track.elbow_local, &track.wrist_local}) {
+      q->push_back(Eigen::Quaterniond::Identity());
+    }
+  }
+  return track;
+}
+
+double min_jerk(double s) { return s * s * s * (10 - 15 * s + 6 * s * s); }
+
+// rest, out (min-jerk), hold, back, rest: the paper's ideal gesture (Fig. 1).
+std::vector<double> ideal_gesture(double dt) {
+  std::vector<double> d;
+  auto add = [&](double seconds, auto profile) {
+    const int frames = static_cast<int>(std::lround(seconds / dt));
+    for (int i = 0; i < frames; ++i) d.push_back(profile(static_cast<double>(i) / frames));
+  };
+  add(0.4, [](double) { return 0.0; });
+  add(0.6, [](double s) { return 0.5 * min_jerk(s); });
+  add(0.5, [](double) { return 0.5; });
+  add(0.6, [](double s) { return 0.5 * (1 - min_jerk(s)); });
+  add(0.4, [](double) { return 0.0; });
+  return d;
+}
+
+TEST_CASE("phase names round-trip", "[segmentation]") {
+  for (Phase phase :
+       {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5, Phase::kMotion, Phase::kHold}) {
+    const Result<Phase> parsed = parse_phase(phase_name(phase));
+    REQUIRE(parsed.ok());
+    CHECK(parsed.value() == phase);
+  }
+  CHECK_FALSE(parse_phase("P6").ok());
+  CHECK(std::string(scheme_name(Scheme::kFivePhase)) == "five_phase");
+  CHECK(std::string(scheme_name(Scheme::kTwoPhase)) == "two_phase");
+}
+
+TEST_CASE("SegmentationOptions round-trip through text", "[segmentation]") {
+  SegmentationOptions options;
+  options.speed_prominence = 0.123;
+  options.min_segment_seconds = 0.4;
+  const Result<SegmentationOptions> parsed = SegmentationOptions::parse(options.to_string());
+  REQUIRE(parsed.ok());
+  CHECK(parsed.value().to_string() == options.to_string());
+  CHECK(SegmentationOptions::parse("hold_speed=0.5").value().hold_speed == 0.5);
+  REQUIRE_FALSE(SegmentationOptions::parse("colour=3").ok());
+  CHECK(SegmentationOptions::parse("colour=3").error().what() == "unknown setting 'colour=3'");
+  CHECK_FALSE(SegmentationOptions::parse("hold_speed=-1").ok());
+  CHECK_FALSE(SegmentationOptions::parse("hold_speed=abc").ok());
+}
+
+TEST_CASE("find_extrema follows swings above the prominence", "[segmentation]") {
+  std::vector<double> x;
+  for (int t = 0; t < 400; ++t) x.push_back(std::sin(2 * M_PI * t / 100.0) + 0.01 * ((t * 7) % 3));
+  const std::vector<int> extrema = find_extrema(x, 0.5);
+  // Maxima near 25, 125, ...; minima near 75, 175, ...: each gives one or two cuts (the ends of
+  // its near-flat top), every cut lies near one of them and each has at least one.
+  std::vector<int> hits(8, 0);
+  for (int e : extrema) {
+    const int nearest = static_cast<int>(std::lround((e - 25) / 50.0));
+    REQUIRE(nearest >= 0);
+    REQUIRE(nearest < 8);
+    CHECK(std::abs(e - (25 + 50 * nearest)) <= 5);
+    ++hits[nearest];
+  }
+  for (int h : hits) CHECK(h >= 1);
+  CHECK(find_extrema(x, 5.0).empty());
+  CHECK(find_extrema({1.0, 2.0}, 0.1).empty());
+}
+
+TEST_CASE("find_extrema cuts both ends of a plateau", "[segmentation]") {
+  std::vector<double> x(30, 0.0);
+  for (int t = 10; t < 20; ++t) x[t] = 1.0;
+  CHECK(find_extrema(x, 0.5) == std::vector<int>{9, 10, 19, 20});
+}
+
+TEST_CASE("classify_phase follows the paper's table and the documented open cases",
+          "[segmentation]") {
+  const SegmentationOptions o;
+  CHECK(classify_phase(0.1, 0.5, 0.1, 0.9, 1.0, o) == Phase::kP1);
+  CHECK(classify_phase(0.1, 0.5, 0.9, 0.1, 1.0, o) == Phase::kP2);
+  CHECK(classify_phase(0.3, 0.3, 0.2, 0.2, 0.0, o) == Phase::kP3);
+  CHECK(classify_phase(0.5, 0.1, 0.1, 0.9, 1.0, o) == Phase::kP4);
+  CHECK(classify_phase(0.5, 0.1, 0.9, 0.1, 1.0, o) == Phase::kP5);
+  // d static, u changes: slow -> P3, fast -> sign of d.
+  CHECK(classify_phase(0.3, 0.301, 0.0, 0.1, 0.05, o) == Phase::kP3);
+  CHECK(classify_phase(0.3, 0.301, 0.2, 0.9, 0.8, o) == Phase::kP1);
+  CHECK(classify_phase(0.3, 0.299, 0.9, 0.2, 0.8, o) == Phase::kP5);
+  // u static, d changes: the sign of u decides; a tie counts as not decreasing.
+  CHECK(classify_phase(0.1, 0.5, 0.5, 0.5, 0.5, o) == Phase::kP1);
+  CHECK(classify_phase(0.5, 0.1, 0.5, 0.49, 0.5, o) == Phase::kP5);
+}
+
+TEST_CASE("the ideal gesture segments into rest, P1, P2, hold, P4, P5, rest", "[segmentation]") {
+  for (double fps : {30.0, 120.0}) {
+    INFO("fps " << fps);
+    const HandTrack track = track_from_distance(ideal_gesture(1.0 / fps), 1.0 / fps);
+    const Result<std::vector<Segment>> segments = segment_hand(track, SegmentationOptions());
+    REQUIRE(segments.ok());
+    std::vector<Phase> phases;
+    for (const Segment& s : segments.value()) phases.push_back(s.phase);
+    CHECK(phases == std::vector<Phase>{Phase::kP3, Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4,
+                                       Phase::kP5, Phase::kP3});
+  }
+}
+
+TEST_CASE("two-phase segmentation separates motion from holds", "[segmentation]") {
+  const double dt = 1.0 / 60.0;
+  const HandTrack track = track_from_distance(ideal_gesture(dt), dt);
+  const Result<std::vector<Segment>> segments = segment_two_phase(track, SegmentationOptions());
+  REQUIRE(segments.ok());
+  std::vector<Phase> phases;
+  for (const Segment& s : segments.value()) phases.push_back(s.phase);
+  CHECK(phases == std::vector<Phase>{Phase::kHold, Phase::kMotion, Phase::kHold, Phase::kMotion,
+                                     Phase::kHold});
+}
+
+void check_tiling(const std::vector<Segment>& segments, int frames, int min_len) {
+  REQUIRE_FALSE(segments.empty());
+  CHECK(segments.front().first_frame == 0);
+  CHECK(segments.back().last_frame == frames - 1);
+  for (size_t i = 0; i < segments.size(); ++i) {
+    CHECK(segments[i].last_frame >= segments[i].first_frame);
+    if (segments.size() > 1) CHECK(segments[i].num_frames() >= min_len);
+    if (i > 0) CHECK(segments[i].first_frame == segments[i - 1].last_frame + 1);
+  }
+}
+
+TEST_CASE("segments tile random takes in order, without gaps or overlaps",
+          "[segmentation][property]") {
+  const std::uint32_t seed = GENERATE(range(1u, 33u));
+  INFO("seed " << seed);
+  const Skeleton skeleton = test::test_skeleton();
+  const Motion motion = test::random_motion(skeleton, 30 + static_cast<int>(seed * 13 % 300), seed);
+  const PoseTrack poses = root_relative(forward_kinematics(motion));
+  HandRig rig;
+  rig.arms[1].shoulder = skeleton.find("RightArm");
+  rig.arms[1].elbow = skeleton.find("RightForeArm");
+  rig.arms[1].wrist = skeleton.find("RightHand");
+  const Result<HandTrack> track = extract_hand_track(motion, poses, rig, Side::kRight);
+  REQUIRE(track.ok());
+  const SegmentationOptions options;
+  const int min_len =
+      static_cast<int>(std::lround(options.min_segment_seconds / motion.frame_time));
+  check_tiling(segment_hand(track.value(), options).value(), motion.num_frames(), min_len);
+  check_tiling(segment_two_phase(track.value(), options).value(), motion.num_frames(), min_len);
+  // No left arm in this rig.
+  const Result<HandTrack> left = extract_hand_track(motion, poses, rig, Side::kLeft);
+  REQUIRE_FALSE(left.ok());
+  CHECK(left.error().code() == ErrorCode::kNotFound);
+}
+
+TEST_CASE("wrist_signals: rest from the lowest frames, d and u in arm lengths", "[segmentation]") {
+  const double dt = 0.01;
+  const HandTrack track = track_from_distance(ideal_gesture(dt), dt);
+  SegmentationOptions options;
+  options.smoothing_seconds = 0;
+  const WristSignals s = wrist_signals(track, options);
+  CHECK((s.rest_position - Eigen::Vector3d(0.2, 0.8, 0.0)).norm() < 1e-12);
+  CHECK(s.distance[100] == Approx(0.5));  // in the hold
+  CHECK(*std::max_element(s.speed.begin(), s.speed.end()) ==
+        Approx(0.5 * 1.875 / 0.6).epsilon(0.01));
+}
+
+TEST_CASE("an empty track is refused", "[segmentation]") {
+  const HandTrack empty;
+  CHECK_FALSE(segment_hand(empty, SegmentationOptions()).ok());
+  CHECK_FALSE(segment_two_phase(empty, SegmentationOptions()).ok());
+}
+
+}  // namespace
+}  // namespace motiondb
