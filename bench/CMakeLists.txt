@@ -1,0 +1,15 @@
+find_package(benchmark REQUIRED)
+find_package(assimp CONFIG QUIET)
+if(TARGET assimp::assimp)
+  set(MOTIONDB_BENCH_ASSIMP assimp::assimp)
+else()
+  find_library(MOTIONDB_BENCH_ASSIMP assimp REQUIRED)
+endif()
+
+# motiondb_bench_import: parse_bvh vs assimp's BVH loader vs a std::from_chars floor over every
+# BVH in MOTIONDB_TEST_DATA_DIR (or the directory given as the first argument).
+add_executable(motiondb_bench_import import_bench.cc)
+target_compile_definitions(motiondb_bench_import PRIVATE
+  MOTIONDB_BENCH_DATA_DIR="${MOTIONDB_TEST_DATA_DIR}")
+target_link_libraries(motiondb_bench_import PRIVATE motiondb motiondb_warnings
+                      benchmark::benchmark ${MOTIONDB_BENCH_ASSIMP})

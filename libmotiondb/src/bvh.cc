@@ -1,0 +1,1003 @@
+#include "motiondb/bvh.h"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <new>
+#include <string>
+#include <unordered_set>
+#include <utility>
+#include <vector>
+
+namespace motiondb {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kRadiansPerDegree = kPi / 180.0;
+constexpr double kDegreesPerRadian = 180.0 / kPi;
+
+// ---------------------------------------------------------------------------------------------
+// Characters and tokens
+
+// Character classes by table: one load instead of five compares in the frame loop.
+constexpr unsigned char kBlank = 1;    // ' ', '\t', '\r', '\v', '\f'
+constexpr unsigned char kNewline = 2;  // '\n'
+struct CharClasses {
+  unsigned char of[256] = {};
+  constexpr CharClasses() {
+    for (unsigned char c : {' ', '\t', '\r', '\v', '\f'}) of[c] = kBlank;
+    of[static_cast<unsigned char>('\n')] = kNewline;
+  }
+};
+constexpr CharClasses kClasses;
+
+inline bool is_blank(char c) { return kClasses.of[static_cast<unsigned char>(c)] == kBlank; }
+inline bool is_space(char c) { return kClasses.of[static_cast<unsigned char>(c)] != 0; }
+inline bool is_brace(char c) { return c == '{' || c == '}'; }
+
+char ascii_lower(char c) { return (c >= 'A' && c <= 'Z') ? static_cast<char>(c - 'A' + 'a') : c; }
+
+// Case-insensitive comparison with a lower-case ASCII keyword.
+bool keyword_is(std::string_view token, std::string_view keyword) {
+  if (token.size() != keyword.size()) return false;
+  for (size_t i = 0; i < token.size(); ++i) {
+    if (ascii_lower(token[i]) != keyword[i]) return false;
+  }
+  return true;
+}
+
+// A token for an error message: quoted, at most 40 characters, non-printable bytes escaped, so a
+// hostile file cannot make a message huge or unreadable.
+std::string shown(std::string_view token) {
+  constexpr size_t kMaxShown = 40;
+  std::string out = "'";
+  for (size_t i = 0; i < token.size() && i < kMaxShown; ++i) {
+    const auto c = static_cast<unsigned char>(token[i]);
+    if (c >= 0x20 && c < 0x7f) {
+      out += static_cast<char>(c);
+    } else {
+      char hex[8];
+      std::snprintf(hex, sizeof(hex), "\\x%02X", c);
+      out += hex;
+    }
+  }
+  if (token.size() > kMaxShown) out += "...";
+  out += "'";
+  return out;
+}
+
+std::string describe(std::string_view token) {
+  return token.empty() ? std::string("the end of the line") : shown(token);
+}
+
+enum class NumberStatus { kOk, kNotANumber, kOutOfRange, kNotFinite };
+
+// Parses a whole token as a double (optional leading '+', as some exporters write it).
+NumberStatus parse_double(std::string_view token, double* value) {
+  const char* first = token.data();
+  const char* last = token.data() + token.size();
+  if (first != last && *first == '+' && last - first > 1 && first[1] != '-') ++first;
+  const auto [ptr, ec] = std::from_chars(first, last, *value);
+  if (ec == std::errc::result_out_of_range) return NumberStatus::kOutOfRange;
+  if (ec != std::errc() || ptr != last) return NumberStatus::kNotANumber;
+  return std::isfinite(*value) ? NumberStatus::kOk : NumberStatus::kNotFinite;
+}
+
+// Walks the text, counting lines. Tokens are runs of non-space characters; '{' and '}' are tokens
+// of their own even when glued to a word. Tokens never span lines, so line() after reading a token
+// is that token's line.
+class Scanner {
+ public:
+  explicit Scanner(std::string_view text) : p_(text.data()), end_(text.data() + text.size()) {}
+
+  long line() const { return line_; }
+  // The line to name at the end of the input: the last line that has text, not the empty one
+  // after a final newline.
+  long end_line() const { return (line_ > 1 && p_ == end_ && p_[-1] == '\n') ? line_ - 1 : line_; }
+  const char* pos() const { return p_; }
+  const char* end() const { return end_; }
+  bool at_end() const { return p_ == end_; }
+
+  void skip_blanks() {
+    while (p_ != end_ && is_blank(*p_)) ++p_;
+  }
+  void skip_space() {
+    while (p_ != end_ && is_space(*p_)) {
+      if (*p_ == '\n') ++line_;
+      ++p_;
+    }
+  }
+  bool at_line_end() {
+    skip_blanks();
+    return p_ == end_ || *p_ == '\n';
+  }
+  // The next token on any line; empty at the end of the input.
+  std::string_view next_token() {
+    skip_space();
+    return read_token();
+  }
+  // The next token on the current line; empty at the end of the line.
+  std::string_view next_token_on_line() {
+    skip_blanks();
+    return read_token();
+  }
+  // Consumes `word` (lower-case, matched case-insensitively) if the text continues with it.
+  bool consume(std::string_view word) {
+    if (static_cast<size_t>(end_ - p_) < word.size()) return false;
+    for (size_t i = 0; i < word.size(); ++i) {
+      if (ascii_lower(p_[i]) != word[i]) return false;
+    }
+    p_ += word.size();
+    return true;
+  }
+  bool consume_char(char c) {
+    if (p_ == end_ || *p_ != c) return false;
+    ++p_;
+    return true;
+  }
+  // Moves back to an earlier position on the current line.
+  void rewind(const char* position) { p_ = position; }
+  void skip_bom() {
+    if (end_ - p_ >= 3 && std::memcmp(p_, "\xEF\xBB\xBF", 3) == 0) p_ += 3;
+  }
+
+ private:
+  std::string_view read_token() {
+    if (p_ == end_ || *p_ == '\n') return {};
+    const char* start = p_;
+    if (is_brace(*p_)) {
+      ++p_;
+    } else {
+      while (p_ != end_ && !is_space(*p_) && !is_brace(*p_)) ++p_;
+    }
+    return {start, static_cast<size_t>(p_ - start)};
+  }
+
+  const char* p_;
+  const char* end_;
+  long line_ = 1;
+};
+
+bool parse_channel_name(std::string_view token, ChannelType* type) {
+  static constexpr std::pair<std::string_view, ChannelType> kNames[] = {
+      {"xposition", ChannelType::kXposition}, {"yposition", ChannelType::kYposition},
+      {"zposition", ChannelType::kZposition}, {"xrotation", ChannelType::kXrotation},
+      {"yrotation", ChannelType::kYrotation}, {"zrotation", ChannelType::kZrotation},
+  };
+  for (const auto& [name, value] : kNames) {
+    if (keyword_is(token, name)) {
+      *type = value;
+      return true;
+    }
+  }
+  return false;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Unit guess (the rule is documented in bvh.h)
+
+double rest_pose_size(const Skeleton& skeleton) {
+  if (skeleton.joints.empty()) return 0.0;
+  std::vector<Eigen::Vector3d> position(skeleton.joints.size());
+  // The origin counts: the root's OFFSET (the hips' height above the floor) is part of the scale.
+  Eigen::Vector3d low = Eigen::Vector3d::Zero();
+  Eigen::Vector3d high = Eigen::Vector3d::Zero();
+  for (size_t i = 0; i < skeleton.joints.size(); ++i) {
+    const Joint& joint = skeleton.joints[i];
+    const bool has_parent = joint.parent >= 0 && static_cast<size_t>(joint.parent) < i;
+    position[i] = joint.offset + (has_parent ? position[joint.parent] : Eigen::Vector3d::Zero());
+    low = low.cwiseMin(position[i]);
+    high = high.cwiseMax(position[i]);
+  }
+  const double size = (high - low).maxCoeff();
+  return std::isfinite(size) ? size : 0.0;
+}
+
+double guess_metres_per_unit(double rest_size) {
+  if (rest_size <= 20.0) return 1.0;
+  if (rest_size <= 1000.0) return 0.01;
+  return 0.001;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Parser
+
+class BvhParser {
+ public:
+  BvhParser(std::string_view text, std::string_view source, const BvhLimits& limits)
+      : text_(text), source_(source), limits_(limits), scan_(text) {}
+
+  Result<Motion> parse() {
+    MOTIONDB_TRY_STATUS(check_line_lengths());
+    MOTIONDB_TRY_STATUS(parse_hierarchy());
+    MOTIONDB_TRY_STATUS(parse_motion_header());
+    MOTIONDB_TRY_STATUS(parse_frames());
+    Skeleton& skeleton = motion_.skeleton;
+    skeleton.metres_per_unit = guess_metres_per_unit(rest_pose_size(skeleton));
+    MOTIONDB_TRY_STATUS(skeleton.validate(source_));
+    return std::move(motion_);
+  }
+
+ private:
+  struct OpenBlock {
+    int joint;
+    long open_line;
+    bool has_offset = false;
+    bool has_channels = false;
+    bool has_children = false;
+  };
+
+  Error fail(long line, std::string what, ErrorCode code = ErrorCode::kInvalidInput) const {
+    return Error(code, at_line(source_, line), std::move(what));
+  }
+
+  std::string joint_label(int index) const {
+    const Joint& joint = motion_.skeleton.joints[index];
+    if (!joint.end_site) return "joint " + shown(joint.name);
+    return "the End Site of " + shown(motion_.skeleton.joints[joint.parent].name);
+  }
+
+  // Bounds every line before anything is copied out of one (names, messages). Skipped when the
+  // whole input is shorter than the limit.
+  Status check_line_lengths() const {
+    const auto limit = static_cast<size_t>(std::max(limits_.max_line_bytes, 1L));
+    if (text_.size() <= limit) return {};
+    const char* p = text_.data();
+    const char* end = p + text_.size();
+    long line = 1;
+    while (p != end) {
+      const void* found = std::memchr(p, '\n', static_cast<size_t>(end - p));
+      const char* line_end = found ? static_cast<const char*>(found) : end;
+      if (static_cast<size_t>(line_end - p) > limit) {
+        return fail(line,
+                    "line is " + std::to_string(line_end - p) +
+                        " bytes long, more than the limit of " + std::to_string(limit) +
+                        " (BvhLimits::max_line_bytes)",
+                    ErrorCode::kLimitExceeded);
+      }
+      p = found ? line_end + 1 : end;
+      ++line;
+    }
+    return {};
+  }
+
+  Status parse_hierarchy() {
+    scan_.skip_bom();
+    std::string_view token = scan_.next_token();
+    if (!keyword_is(token, "hierarchy")) {
+      return fail(scan_.line(), token.empty() ? "empty input: expected HIERARCHY"
+                                              : "expected HIERARCHY, found " + shown(token));
+    }
+    token = scan_.next_token();
+    if (!keyword_is(token, "root")) {
+      return fail(scan_.line(), "expected ROOT after HIERARCHY, found " + describe_any(token));
+    }
+    MOTIONDB_TRY_STATUS(open_joint(-1, /*end_site=*/false));
+    while (!stack_.empty()) {
+      token = scan_.next_token();
+      const long line = scan_.line();
+      OpenBlock& top = stack_.back();
+      const bool in_end_site = motion_.skeleton.joints[top.joint].end_site;
+      if (token.empty()) {
+        return fail(scan_.end_line(), "input ends inside the block of " + joint_label(top.joint) +
+                                          " opened at line " + std::to_string(top.open_line) +
+                                          ": missing '}'");
+      } else if (keyword_is(token, "offset")) {
+        if (top.has_offset) return fail(line, "second OFFSET in " + joint_label(top.joint));
+        if (top.has_children) {
+          return fail(line, "OFFSET of " + joint_label(top.joint) + " after its child joints");
+        }
+        MOTIONDB_TRY_STATUS(parse_offset(top.joint));
+        top.has_offset = true;
+      } else if (keyword_is(token, "channels")) {
+        if (in_end_site) return fail(line, "an End Site cannot have CHANNELS");
+        if (top.has_channels) return fail(line, "second CHANNELS in " + joint_label(top.joint));
+        if (top.has_children) {
+          return fail(line, "CHANNELS of " + joint_label(top.joint) + " after its child joints");
+        }
+        MOTIONDB_TRY_STATUS(parse_channels(top.joint));
+        top.has_channels = true;
+      } else if (keyword_is(token, "joint") || keyword_is(token, "end")) {
+        const bool end_site = keyword_is(token, "end");
+        if (in_end_site) return fail(line, "an End Site cannot have child joints");
+        if (!top.has_offset) {
+          return fail(line, joint_label(top.joint) + " has no OFFSET before its first child");
+        }
+        if (end_site) {
+          const std::string_view site = scan_.next_token_on_line();
+          if (!keyword_is(site, "site")) {
+            return fail(line, "expected 'End Site', found 'End' followed by " + describe(site));
+          }
+        }
+        top.has_children = true;
+        MOTIONDB_TRY_STATUS(open_joint(top.joint, end_site));
+      } else if (token == "}") {
+        if (!top.has_offset) return fail(line, joint_label(top.joint) + " has no OFFSET");
+        root_closed_line_ = line;
+        stack_.pop_back();
+      } else if (keyword_is(token, "motion")) {
+        return fail(line, "MOTION before the block of " + joint_label(top.joint) +
+                              " (opened at line " + std::to_string(top.open_line) +
+                              ") is closed: missing '}'");
+      } else if (keyword_is(token, "root")) {
+        return fail(line, "ROOT inside the block of " + joint_label(top.joint));
+      } else {
+        return fail(line,
+                    "unexpected " + shown(token) + " in the block of " + joint_label(top.joint));
+      }
+    }
+    token = scan_.next_token();
+    const long line = scan_.line();
+    if (keyword_is(token, "motion")) {
+      if (!scan_.at_line_end()) {
+        return fail(line, "unexpected " + shown(scan_.next_token_on_line()) + " after MOTION");
+      }
+      return {};
+    }
+    const std::string closed =
+        " (the root's block closed at line " + std::to_string(root_closed_line_) + ")";
+    if (token.empty()) {
+      return fail(scan_.end_line(), "input ends after the hierarchy: no MOTION section");
+    }
+    if (token == "}") return fail(line, "unmatched '}'" + closed);
+    if (keyword_is(token, "joint") || keyword_is(token, "end") || keyword_is(token, "offset") ||
+        keyword_is(token, "channels")) {
+      return fail(line, shown(token) + " outside any joint's braces" + closed);
+    }
+    if (keyword_is(token, "root")) {
+      return fail(line, "a second ROOT: only one skeleton per file is supported",
+                  ErrorCode::kUnsupported);
+    }
+    return fail(line, "expected MOTION after the hierarchy, found " + shown(token));
+  }
+
+  std::string describe_any(std::string_view token) const {
+    return token.empty() ? std::string("the end of the input") : shown(token);
+  }
+
+  // After ROOT, JOINT or End Site: reads the name (not for End Site) and the opening brace.
+  Status open_joint(int parent, bool end_site) {
+    const long line = scan_.line();
+    Joint joint;
+    joint.parent = parent;
+    joint.end_site = end_site;
+    joint.first_channel = column_;
+    const char* keyword = parent < 0 ? "ROOT" : "JOINT";
+    if (!end_site) {
+      const std::string_view name = scan_.next_token_on_line();
+      if (name.empty() || is_brace(name[0])) {
+        return fail(line, std::string(keyword) + " without a name");
+      }
+      if (!names_.insert(name).second) {
+        return fail(line, "duplicate joint name " + shown(name));
+      }
+      joint.name = std::string(name);
+    }
+    if (!scan_.at_line_end() && *scan_.pos() != '{') {
+      return fail(line, "unexpected " + shown(scan_.next_token_on_line()) + " after " +
+                            (end_site ? std::string("End Site")
+                                      : std::string(keyword) + " " + shown(joint.name)));
+    }
+    const std::string_view brace = scan_.next_token();
+    if (brace != "{") {
+      return fail(scan_.line(), "expected '{' after " +
+                                    (end_site ? std::string("End Site")
+                                              : std::string(keyword) + " " + shown(joint.name)) +
+                                    ", found " + describe_any(brace));
+    }
+    if (motion_.skeleton.num_joints() >= limits_.max_joints) {
+      return fail(line,
+                  "more than " + std::to_string(limits_.max_joints) +
+                      " joints (BvhLimits::max_joints; End Sites count)",
+                  ErrorCode::kLimitExceeded);
+    }
+    if (static_cast<long>(stack_.size()) >= limits_.max_depth) {
+      return fail(line,
+                  "joints nested more than " + std::to_string(limits_.max_depth) +
+                      " deep (BvhLimits::max_depth)",
+                  ErrorCode::kLimitExceeded);
+    }
+    motion_.skeleton.joints.push_back(std::move(joint));
+    stack_.push_back(OpenBlock{motion_.skeleton.num_joints() - 1, line});
+    return {};
+  }
+
+  Status parse_offset(int joint_index) {
+    const long line = scan_.line();
+    Eigen::Vector3d offset;
+    for (int axis = 0; axis < 3; ++axis) {
+      const std::string_view token = scan_.next_token_on_line();
+      if (token.empty()) {
+        return fail(line, "OFFSET of " + joint_label(joint_index) + " needs 3 numbers, found " +
+                              std::to_string(axis));
+      }
+      switch (parse_double(token, &offset[axis])) {
+        case NumberStatus::kOk:
+          break;
+        case NumberStatus::kNotFinite:
+        case NumberStatus::kOutOfRange:
+          return fail(line,
+                      "OFFSET of " + joint_label(joint_index) + " is not finite: " + shown(token));
+        case NumberStatus::kNotANumber:
+          return fail(line, "OFFSET of " + joint_label(joint_index) + ": " + shown(token) +
+                                " is not a number");
+      }
+    }
+    if (!scan_.at_line_end()) {
+      return fail(line, "OFFSET of " + joint_label(joint_index) + " has more than 3 numbers");
+    }
+    motion_.skeleton.joints[joint_index].offset = offset;
+    return {};
+  }
+
+  Status parse_channels(int joint_index) {
+    const long line = scan_.line();
+    Joint& joint = motion_.skeleton.joints[joint_index];
+    const std::string_view count_token = scan_.next_token_on_line();
+    long count = 0;
+    const auto [ptr, ec] =
+        std::from_chars(count_token.data(), count_token.data() + count_token.size(), count);
+    if (count_token.empty() || ec != std::errc() ||
+        ptr != count_token.data() + count_token.size() || count < 0) {
+      return fail(line, "CHANNELS of " + joint_label(joint_index) +
+                            " needs a channel count, found " + describe(count_token));
+    }
+    if (count > limits_.max_channels_per_joint) {
+      return fail(line,
+                  "CHANNELS of " + joint_label(joint_index) + " declares " + std::to_string(count) +
+                      " channels, more than the limit of " +
+                      std::to_string(limits_.max_channels_per_joint) +
+                      " (BvhLimits::max_channels_per_joint)",
+                  ErrorCode::kLimitExceeded);
+    }
+    long listed = 0;
+    for (std::string_view name = scan_.next_token_on_line(); !name.empty();
+         name = scan_.next_token_on_line(), ++listed) {
+      if (listed >= count) continue;
+      ChannelType type;
+      if (!parse_channel_name(name, &type)) {
+        return fail(line, "unknown channel name " + shown(name) + " in " +
+                              joint_label(joint_index) +
+                              " (expected Xposition, Yposition, Zposition, Xrotation, Yrotation "
+                              "or Zrotation)");
+      }
+      for (ChannelType seen : joint.channels) {
+        if (seen == type) {
+          return fail(line, "channel " + std::string(channel_name(type)) + " listed twice in " +
+                                joint_label(joint_index));
+        }
+      }
+      joint.channels.push_back(type);
+    }
+    if (listed != count) {
+      return fail(line, "CHANNELS of " + joint_label(joint_index) + " declares " +
+                            std::to_string(count) + " channels but lists " +
+                            std::to_string(listed));
+    }
+    joint.first_channel = column_;
+    column_ += static_cast<int>(count);
+    return {};
+  }
+
+  // "Frames: N" and "Frame Time: T", in either order, on their own lines, with any blanks around
+  // the colon.
+  Status parse_motion_header() {
+    bool have_frames = false;
+    bool have_time = false;
+    while (!have_frames || !have_time) {
+      scan_.skip_space();
+      const long line = scan_.line();
+      if (scan_.at_end()) {
+        return fail(scan_.end_line(), have_frames ? "MOTION has no 'Frame Time:' line"
+                                                  : "MOTION has no 'Frames:' line");
+      }
+      const char* field_start = scan_.pos();
+      const bool is_frames = scan_.consume("frames") && !is_word_char_here();
+      if (!is_frames) {
+        scan_.rewind(field_start);
+        const bool is_time = scan_.consume("frame") && skip_blanks_then("time");
+        if (!is_time) {
+          scan_.rewind(field_start);
+          return fail(line, "expected 'Frames:' or 'Frame Time:' after MOTION, found " +
+                                shown(scan_.next_token_on_line()));
+        }
+      }
+      scan_.skip_blanks();
+      scan_.consume_char(':');
+      const std::string_view value = scan_.next_token_on_line();
+      if (is_frames) {
+        if (have_frames) return fail(line, "second 'Frames:' line");
+        MOTIONDB_TRY_STATUS(parse_frame_count(value, line));
+        have_frames = true;
+      } else {
+        if (have_time) return fail(line, "second 'Frame Time:' line");
+        MOTIONDB_TRY_STATUS(parse_frame_time(value, line));
+        have_time = true;
+      }
+      if (!scan_.at_line_end()) {
+        return fail(line, "unexpected " + shown(scan_.next_token_on_line()) + " after " +
+                              (is_frames ? "'Frames:'" : "'Frame Time:'") + " value");
+      }
+    }
+    return {};
+  }
+
+  bool is_word_char_here() const {
+    if (scan_.at_end()) return false;
+    const char c = *scan_.pos();
+    return !is_space(c) && c != ':';
+  }
+  bool skip_blanks_then(std::string_view word) {
+    scan_.skip_blanks();
+    return scan_.consume(word);
+  }
+
+  Status parse_frame_count(std::string_view value, long line) {
+    long long frames = 0;
+    const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), frames);
+    if (ec == std::errc::result_out_of_range) {
+      return fail(line, "'Frames: " + std::string(value.substr(0, 40)) + "' is out of range",
+                  ErrorCode::kLimitExceeded);
+    }
+    if (value.empty() || ec != std::errc() || ptr != value.data() + value.size() || frames < 0) {
+      return fail(line,
+                  "'Frames:' needs a frame count (a whole number >= 0), found " + describe(value));
+    }
+    if (frames > limits_.max_frames) {
+      return fail(line,
+                  "MOTION declares 'Frames: " + std::to_string(frames) +
+                      "', more than the limit of " + std::to_string(limits_.max_frames) +
+                      " (BvhLimits::max_frames)",
+                  ErrorCode::kLimitExceeded);
+    }
+    declared_frames_ = frames;
+    frames_line_ = line;
+    return {};
+  }
+
+  Status parse_frame_time(std::string_view value, long line) {
+    double frame_time = 0;
+    switch (parse_double(value, &frame_time)) {
+      case NumberStatus::kOk:
+        break;
+      case NumberStatus::kNotANumber:
+        return fail(line, "'Frame Time:' needs a number of seconds, found " + describe(value));
+      case NumberStatus::kOutOfRange:
+      case NumberStatus::kNotFinite:
+        return fail(
+            line, "'Frame Time: " + std::string(value.substr(0, 40)) + "' is not a finite number");
+    }
+    if (frame_time <= 0) {
+      return fail(line, "'Frame Time: " + std::string(value.substr(0, 40)) + "' must be positive");
+    }
+    motion_.frame_time = frame_time;
+    return {};
+  }
+
+  // The hot loop: one pass over the MOTION block, numbers parsed in place with std::from_chars,
+  // no per-token allocation. Rows are stored directly into the channel matrix when the declared
+  // count is plausible for the bytes left; otherwise (the count must be wrong) into a scratch
+  // row, only to find the line of the error.
+  Status parse_frames() {
+    const int columns = column_;
+    const char* p = scan_.pos();
+    const char* const end = scan_.end();
+    long line = scan_.line();
+    if (columns == 0) {
+      scan_.skip_space();
+      if (!scan_.at_end()) {
+        return fail(scan_.line(), "unexpected " + shown(scan_.next_token_on_line()) +
+                                      ": the hierarchy declares no channels");
+      }
+      motion_.channels.resize(declared_frames_, 0);
+      return {};
+    }
+    // A frame line holds at least one character and one separator per value.
+    const auto remaining = static_cast<unsigned long long>(end - p);
+    const unsigned long long max_plausible_rows = remaining / (2ULL * columns) + 1;
+    const bool fits = static_cast<unsigned long long>(declared_frames_) <= max_plausible_rows;
+    motion_.channels.resize(fits ? declared_frames_ : 0, columns);
+    std::vector<double> scratch(fits ? 0 : static_cast<size_t>(columns));
+    std::vector<double> scale(static_cast<size_t>(columns), 1.0);
+    for (const Joint& joint : motion_.skeleton.joints) {
+      for (size_t c = 0; c < joint.channels.size(); ++c) {
+        if (is_rotation(joint.channels[c])) scale[joint.first_channel + c] = kRadiansPerDegree;
+      }
+    }
+    double* const data = motion_.channels.data();
+    const double* const scales = scale.data();
+
+    long long row = 0;
+    for (;;) {
+      while (p != end && is_space(*p)) {
+        if (*p == '\n') ++line;
+        ++p;
+      }
+      if (p == end) break;
+      if (row == declared_frames_) return extra_frame_lines(p, end, line);
+      double* out = fits ? data + static_cast<size_t>(row) * columns : scratch.data();
+      for (int c = 0; c < columns; ++c) {
+        while (p != end && is_blank(*p)) ++p;
+        if (p == end || *p == '\n') {
+          return fail(line, "frame " + std::to_string(row + 1) + " has " + std::to_string(c) +
+                                " values, expected " + std::to_string(columns) +
+                                " (one per channel)");
+        }
+        double value;
+        std::from_chars_result parsed = std::from_chars(p, end, value);
+        if (parsed.ec != std::errc() && *p == '+' && end - p > 1 && p[1] != '-') {  // "+1.5"
+          parsed = std::from_chars(p + 1, end, value);
+        }
+        if (parsed.ec != std::errc() || (parsed.ptr != end && !is_space(*parsed.ptr)) ||
+            !std::isfinite(value)) {
+          return bad_value(p, end, line, row, c);
+        }
+        out[c] = value * scales[c];
+        p = parsed.ptr;
+      }
+      while (p != end && is_blank(*p)) ++p;
+      if (p != end && *p != '\n') return extra_values(p, end, line, row, columns);
+      ++row;
+    }
+    if (row < declared_frames_) {
+      const long end_line = (line > 1 && text_.back() == '\n') ? line - 1 : line;
+      return fail(frames_line_, "MOTION declares 'Frames: " + std::to_string(declared_frames_) +
+                                    "' but only " + std::to_string(row) +
+                                    " frame lines follow (the input ends at line " +
+                                    std::to_string(end_line) + ")");
+    }
+    return {};
+  }
+
+  static std::string_view token_at(const char* p, const char* end) {
+    const char* q = p;
+    while (q != end && !is_space(*q)) ++q;
+    return {p, static_cast<size_t>(q - p)};
+  }
+
+  Error bad_value(const char* p, const char* end, long line, long long row, int column) const {
+    const std::string_view token = token_at(p, end);
+    double value;
+    const NumberStatus status = parse_double(token, &value);
+    const std::string where =
+        " (frame " + std::to_string(row + 1) + ", value " + std::to_string(column + 1) + ")";
+    if (status == NumberStatus::kNotFinite || status == NumberStatus::kOutOfRange) {
+      return fail(line, "value " + shown(token) + " is not a finite number" + where);
+    }
+    return fail(line, "expected a number, found " + shown(token) + where);
+  }
+
+  Error extra_values(const char* p, const char* end, long line, long long row, int columns) const {
+    double value;
+    if (parse_double(token_at(p, end), &value) == NumberStatus::kNotANumber) {
+      return fail(line, "unexpected " + shown(token_at(p, end)) + " after the " +
+                            std::to_string(columns) + " values of frame " +
+                            std::to_string(row + 1));
+    }
+    long values = columns;
+    while (p != end && *p != '\n') {
+      if (is_blank(*p)) {
+        ++p;
+        continue;
+      }
+      ++values;
+      while (p != end && !is_space(*p)) ++p;
+    }
+    return fail(line, "frame " + std::to_string(row + 1) + " has " + std::to_string(values) +
+                          " values, expected " + std::to_string(columns) + " (one per channel)");
+  }
+
+  // A non-blank line after the last declared frame: either more frames than declared or trailing
+  // text.
+  Error extra_frame_lines(const char* p, const char* end, long line) const {
+    const std::string_view token = token_at(p, end);
+    double value;
+    if (parse_double(token, &value) == NumberStatus::kNotANumber) {
+      return fail(line, "unexpected " + shown(token) +
+                            " after the last frame (MOTION declares "
+                            "'Frames: " +
+                            std::to_string(declared_frames_) + "' at line " +
+                            std::to_string(frames_line_) + ")");
+    }
+    long long lines = declared_frames_;
+    while (p != end) {
+      const void* found = std::memchr(p, '\n', static_cast<size_t>(end - p));
+      const char* line_end = found ? static_cast<const char*>(found) : end;
+      bool blank = true;
+      for (const char* q = p; q != line_end && blank; ++q) blank = is_blank(*q);
+      if (!blank) ++lines;
+      p = found ? line_end + 1 : end;
+    }
+    return fail(line, "MOTION declares 'Frames: " + std::to_string(declared_frames_) + "' (line " +
+                          std::to_string(frames_line_) + ") but " + std::to_string(lines) +
+                          " frame lines follow");
+  }
+
+  std::string_view text_;
+  std::string_view source_;
+  BvhLimits limits_;
+  Scanner scan_;
+  Motion motion_;
+  std::vector<OpenBlock> stack_;
+  std::unordered_set<std::string_view> names_;
+  int column_ = 0;
+  long root_closed_line_ = 0;
+  long long declared_frames_ = 0;
+  long frames_line_ = 0;
+};
+
+// ---------------------------------------------------------------------------------------------
+// Writer
+
+// Fixed notation with 9 decimals, trailing zeros dropped: exact for values read from typical
+// files (6 decimals), far inside the 1e-6 round-trip tolerance otherwise, and deterministic.
+// Magnitudes beyond 1e15 (never real motion) use the shortest exact form.
+char* format_number(char* out, char* limit, double value) {
+  if (std::fabs(value) < 1e15) {
+    char* last = std::to_chars(out, limit, value, std::chars_format::fixed, 9).ptr;
+    while (last[-1] == '0') --last;
+    if (last[-1] == '.') --last;
+    if (last - out == 2 && out[0] == '-' && out[1] == '0') {
+      out[0] = '0';
+      last = out + 1;
+    }
+    return last;
+  }
+  return std::to_chars(out, limit, value).ptr;
+}
+
+void append_number(std::string* out, double value) {
+  char buffer[64];
+  out->append(buffer, format_number(buffer, buffer + sizeof(buffer), value));
+}
+
+bool has_identity_axis(const Joint& joint) {
+  const Eigen::Vector4d q = joint.axis.coeffs();
+  return q.w() == 1.0 && q.x() == 0.0 && q.y() == 0.0 && q.z() == 0.0;
+}
+
+// BVH has no unit, so the reader guesses one from the rest-pose size. Lengths are written in the
+// motion's own unit when that guess gives it back, else in the unit (cm, m or mm) whose guess does.
+double written_metres_per_unit(const Skeleton& skeleton) {
+  const double unit = skeleton.metres_per_unit;
+  const double size = rest_pose_size(skeleton);
+  if (!(unit > 0) || !std::isfinite(unit) || guess_metres_per_unit(size) == unit) return unit;
+  const double size_m = size * unit;
+  if (size_m <= 0.2) return 1.0;
+  if (size_m <= 10.0) return 0.01;
+  return 0.001;
+}
+
+std::string joint_name_for_bvh(const Joint& joint, int index) {
+  if (joint.name.empty()) return "joint" + std::to_string(index);
+  std::string name = joint.name;
+  for (char& c : name) {
+    if (is_space(c) || is_brace(c)) c = '_';
+  }
+  return name;
+}
+
+std::string write_text(const Motion& motion) {
+  const Skeleton& skeleton = motion.skeleton;
+  const int n = skeleton.num_joints();
+  const double unit = skeleton.metres_per_unit;
+  const double written_unit = written_metres_per_unit(skeleton);
+  const double length_scale = written_unit == unit ? 1.0 : unit / written_unit;
+
+  std::vector<std::vector<int>> children(static_cast<size_t>(n));
+  std::vector<int> roots;
+  for (int i = 0; i < n; ++i) {
+    const int parent = skeleton.joints[i].parent;
+    if (parent >= 0 && parent < i) {
+      children[parent].push_back(i);
+    } else {
+      roots.push_back(i);
+    }
+  }
+  auto written_as_end_site = [&](int j) {
+    return skeleton.joints[j].end_site && skeleton.joints[j].channels.empty() &&
+           children[j].empty() && skeleton.joints[j].parent >= 0;
+  };
+
+  std::string out = "HIERARCHY\n";
+  std::vector<std::pair<int, double>> columns;  // (matrix column, scale) in file order
+  // Indentation is capped so that text size stays linear in the joint count at any depth.
+  constexpr size_t kMaxIndent = 64;
+  auto indent = [&](size_t depth) { out.append(std::min(depth, kMaxIndent), '\t'); };
+  auto write_offset = [&](const Joint& joint, size_t depth) {
+    indent(depth);
+    out += "OFFSET";
+    for (int axis = 0; axis < 3; ++axis) {
+      out += ' ';
+      append_number(&out, joint.offset[axis] * length_scale);
+    }
+    out += '\n';
+  };
+  auto open = [&](int j, size_t depth) {
+    const Joint& joint = skeleton.joints[j];
+    indent(depth);
+    if (written_as_end_site(j)) {
+      out += "End Site\n";
+    } else {
+      out += depth == 0 ? "ROOT " : "JOINT ";
+      out += joint_name_for_bvh(joint, j);
+      out += '\n';
+    }
+    indent(depth);
+    out += "{\n";
+    write_offset(joint, depth + 1);
+    if (written_as_end_site(j)) return;
+    indent(depth + 1);
+    out += "CHANNELS ";
+    out += std::to_string(joint.channels.size());
+    for (size_t c = 0; c < joint.channels.size(); ++c) {
+      out += ' ';
+      out += channel_name(joint.channels[c]);
+      const double scale = is_rotation(joint.channels[c]) ? kDegreesPerRadian : length_scale;
+      columns.emplace_back(joint.first_channel + static_cast<int>(c), scale);
+    }
+    out += '\n';
+  };
+
+  // Depth-first with an explicit stack, so any depth is safe.
+  struct Open {
+    int joint;
+    size_t next_child;
+  };
+  std::vector<Open> stack;
+  for (int root : roots) {
+    open(root, 0);
+    stack.push_back({root, 0});
+    while (!stack.empty()) {
+      const size_t depth = stack.size();
+      const int joint = stack.back().joint;
+      if (stack.back().next_child < children[joint].size()) {
+        const int child = children[joint][stack.back().next_child++];
+        open(child, depth);
+        stack.push_back({child, 0});
+      } else {
+        indent(depth - 1);
+        out += "}\n";
+        stack.pop_back();
+      }
+    }
+  }
+
+  out += "MOTION\nFrames: ";
+  out += std::to_string(motion.num_frames());
+  out += "\nFrame Time: ";
+  char buffer[64];
+  out.append(buffer, std::to_chars(buffer, buffer + sizeof(buffer), motion.frame_time).ptr);
+  out += '\n';
+  out.reserve(out.size() + static_cast<size_t>(motion.num_frames()) * columns.size() * 11);
+  for (int f = 0; f < motion.num_frames(); ++f) {
+    const double* row = motion.channels.row(f).data();
+    for (size_t c = 0; c < columns.size(); ++c) {
+      if (c > 0) out += ' ';
+      append_number(&out, row[columns[c].first] * columns[c].second);
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+Error io_error(ErrorCode code, const std::filesystem::path& path, const std::string& what) {
+  return Error(code, path.string(), what + ": " + std::strerror(errno));
+}
+
+}  // namespace
+
+Result<Motion> parse_bvh(std::string_view text, std::string_view source_name,
+                         const BvhLimits& limits) {
+  try {
+    return BvhParser(text, source_name, limits).parse();
+  } catch (const std::bad_alloc&) {
+    return Error(ErrorCode::kLimitExceeded, std::string(source_name),
+                 "out of memory while parsing BVH");
+  } catch (const std::exception& e) {
+    return Error(ErrorCode::kInternal, std::string(source_name), e.what());
+  }
+}
+
+Result<Motion> read_bvh(const std::filesystem::path& path, const BvhLimits& limits) {
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) {
+    return io_error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIoError, path,
+                    "cannot open BVH file");
+  }
+  std::string text;
+  try {
+    struct stat info;
+    if (::fstat(fd, &info) == 0 && info.st_size > 0) {
+      text.reserve(static_cast<size_t>(info.st_size));
+    }
+    char buffer[1 << 16];
+    for (;;) {
+      const ssize_t got = ::read(fd, buffer, sizeof(buffer));
+      if (got < 0 && errno == EINTR) continue;
+      if (got < 0) {
+        Error error = io_error(ErrorCode::kIoError, path, "cannot read BVH file");
+        ::close(fd);
+        return error;
+      }
+      if (got == 0) break;
+      text.append(buffer, static_cast<size_t>(got));
+    }
+  } catch (const std::bad_alloc&) {
+    ::close(fd);
+    return Error(ErrorCode::kLimitExceeded, path.string(), "file too large to read into memory");
+  }
+  ::close(fd);
+  return parse_bvh(text, path.string(), limits);
+}
+
+std::string write_bvh(const Motion& motion) {
+  for (const Joint& joint : motion.skeleton.joints) {
+    if (!has_identity_axis(joint)) return write_text(with_euler_channels(motion));
+  }
+  return write_text(motion);
+}
+
+Status save_bvh(const Motion& motion, const std::filesystem::path& path) {
+  const std::string where = path.string();
+  if (!motion.channels.allFinite()) {
+    return Error(ErrorCode::kInvalidInput, where, "motion has non-finite channel values");
+  }
+  if (!(motion.frame_time > 0) || !std::isfinite(motion.frame_time)) {
+    return Error(ErrorCode::kInvalidInput, where, "frame time must be a positive number");
+  }
+  if (motion.channels.cols() != motion.skeleton.num_channels()) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 "channel matrix has " + std::to_string(motion.channels.cols()) +
+                     " columns but the skeleton has " +
+                     std::to_string(motion.skeleton.num_channels()) + " channels");
+  }
+  MOTIONDB_TRY_STATUS(motion.skeleton.validate(where));
+  std::string text;
+  try {
+    text = write_bvh(motion);
+  } catch (const std::bad_alloc&) {
+    return Error(ErrorCode::kLimitExceeded, where, "out of memory while writing BVH");
+  }
+  std::filesystem::path temp = path;
+  temp += ".tmp";
+  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) return io_error(ErrorCode::kIoError, temp, "cannot create");
+  auto abandon = [&](const char* what) {
+    Error error = io_error(ErrorCode::kIoError, temp, what);
+    ::close(fd);
+    ::unlink(temp.c_str());
+    return error;
+  };
+  const char* p = text.data();
+  size_t left = text.size();
+  while (left > 0) {
+    const ssize_t written = ::write(fd, p, left);
+    if (written < 0 && errno == EINTR) continue;
+    if (written < 0) return abandon("cannot write");
+    p += written;
+    left -= static_cast<size_t>(written);
+  }
+  if (::fsync(fd) != 0) return abandon("cannot sync");
+  if (::close(fd) != 0) {
+    Error error = io_error(ErrorCode::kIoError, temp, "cannot close");
+    ::unlink(temp.c_str());
+    return error;
+  }
+  if (std::rename(temp.c_str(), path.c_str()) != 0) {
+    Error error = io_error(ErrorCode::kIoError, path, "cannot rename " + temp.string() + " to");
+    ::unlink(temp.c_str());
+    return error;
+  }
+  return {};
+}
+
+}  // namespace motiondb
