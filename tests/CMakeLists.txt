@@ -7,17 +7,25 @@ add_executable(motiondb_tests
   bvh_test.cc
   asf_amc_test.cc
   kinematics_test.cc
+  segmentation_test.cc
+  features_test.cc
+  analysis_test.cc
+  plot_test.cc
   hand_rig_test.cc
   generator_test.cc
   store_test.cc
   sha256_test.cc
+  phase_index_test.cc
   import_test.cc
+  rbm_test.cc
+  metric_test.cc
   test_util.cc
 )
 target_compile_definitions(motiondb_tests PRIVATE
   MOTIONDB_TEST_DATA_DIR="${MOTIONDB_TEST_DATA_DIR}"
   MOTIONDB_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
-target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain)
+target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain
+                      SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
 
 # Unit tests: one CTest entry per TEST_CASE, real-data ones excluded.
 catch_discover_tests(motiondb_tests TEST_SPEC "~[realdata]" TEST_PREFIX "unit: ")
@@ -27,3 +35,9 @@ add_test(NAME realdata
          COMMAND sh -c "if [ ! -d '${MOTIONDB_TEST_DATA_DIR}' ]; then echo 'real captures not found: ${MOTIONDB_TEST_DATA_DIR}'; exit 77; fi; exec \"$0\" '[realdata]'"
                  $<TARGET_FILE:motiondb_tests>)
 set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77)
+
+# The exported CMake package works for a project outside this tree.
+add_test(NAME install_consumer
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
+set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints 3 frames 1 head_y 105")
+include(cli/import_cli.cmake)

@@ -1,0 +1,317 @@
+// The store: one SQLite file holding everything the pipeline learns from — import sessions,
+// skeletons (joints, offsets, channel layouts, rig roles), takes and their channel matrices — so
+// that later stages never need the source files again. Segments, features and models are added by
+// later schema migrations (schemas/0002_....sql) with their own typed reads and writes here.
+//
+// Only store*.cc know SQL; this header shows typed rows. The schema (doc/schema.md) is applied as
+// numbered migrations by Store::open, which refuses a store written by a newer motiondb, a file
+// that is not a motiondb store, and a store whose tables do not match its recorded version.
+//
+// Writes of one logical object (a skeleton with its joints, a take with its channels) are atomic
+// on their own; group several in a Transaction (begin() ... commit()) to make them all-or-nothing.
+// A Store is one SQLite connection: use it from one thread at a time. Several processes may open
+// the same file; writers wait up to StoreOptions::busy_timeout_ms for each other.
+#ifndef MOTIONDB_STORE_H_
+#define MOTIONDB_STORE_H_
+
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "motiondb/error.h"
+#include "motiondb/features.h"
+#include "motiondb/model.h"
+#include "motiondb/hand_rig.h"
+#include "motiondb/motion.h"
+
+namespace motiondb {
+
+using SessionId = std::int64_t;
+using SkeletonId = std::int64_t;
+using TakeId = std::int64_t;
+
+// PRAGMA application_id of every motiondb store ("MDB1" as a big-endian 32-bit integer).
+constexpr std::int32_t kStoreApplicationId = 0x4d444231;
+
+struct StoreOptions {
+  bool create_if_missing = true;  // false: a missing file is kNotFound
+  bool read_only = false;         // true: no writes; a store needing migration is refused (kStale)
+  int busy_timeout_ms = 5000;     // how long a write waits for another process's lock
+};
+
+// One row of `take`.
+struct TakeRecord {
+  TakeId id = 0;
+  SessionId session_id = 0;
+  std::string source_path;                     // absolute path of the file the take came from
+  std::string name;                            // file stem
+  std::string sha256;                          // 64 hex digits of the file's bytes
+  std::string format;                          // "bvh" or "amc"
+  std::optional<std::string> skeleton_source;  // AMC: path of the ASF file; BVH: none
+  double frame_time = 0.0;                     // seconds
+  std::int64_t frame_count = 0;
+  std::optional<std::string> gesture;  // label, or none
+  bool has_fingers = false;            // finger joints exist and move in this take
+  SkeletonId skeleton_id = 0;
+};
+
+// What insert_take needs besides the motion: provenance and labels of the new row.
+struct NewTake {
+  std::string source_path;
+  std::string name;
+  std::string sha256;  // 64 hex digits
+  std::string format;  // "bvh" or "amc"
+  std::optional<std::string> skeleton_source;
+  std::optional<std::string> gesture;  // must not be empty when present
+  bool has_fingers = false;
+};
+
+// A skeleton as stored: the structure, the rig rebuilt from the joints' roles, and its identity.
+struct StoredSkeleton {
+  SkeletonId id = 0;
+  Skeleton skeleton;
+  std::vector<std::string> roles;  // per joint, "" where none (HandRig::role spelling)
+  HandRig rig;                     // rebuilt from roles
+  bool has_fingers = false;
+  std::string sha256;  // structure hash, see skeleton_sha256()
+};
+
+// A take with everything later stages need: its row, its motion and its skeleton's rig.
+struct StoredTake {
+  TakeRecord record;
+  Motion motion;
+  HandRig rig;
+};
+
+// What `motiondb info` prints.
+struct StoreSummary {
+  struct FormatCount {
+    std::string format;
+    std::int64_t takes = 0;
+    std::int64_t frames = 0;
+    double seconds = 0.0;
+  };
+  struct SkeletonInfo {
+    SkeletonId id = 0;
+    std::string name;
+    int joint_count = 0;
+    int channel_count = 0;
+    double metres_per_unit = 0.0;
+    bool has_fingers = false;
+    std::int64_t takes = 0;
+    std::vector<std::string> joint_names;  // per joint
+    HandRig rig;                           // rebuilt from the stored roles
+  };
+  struct GestureCount {
+    std::string gesture;
+    std::int64_t takes = 0;
+    std::int64_t frames = 0;
+    double seconds = 0.0;
+  };
+  int schema_version = 0;
+  std::int64_t sessions = 0;
+  std::int64_t takes = 0;
+  std::int64_t takes_with_fingers = 0;
+  std::vector<FormatCount> formats;     // by format name
+  std::vector<SkeletonInfo> skeletons;  // by id
+  std::vector<GestureCount> gestures;   // by label
+  std::int64_t unlabelled_takes = 0;
+};
+
+// One row of `segment` with its features.
+struct SegmentRecord {
+  std::int64_t id = 0;
+  TakeId take_id = 0;
+  std::string take_name;
+  std::int64_t params_id = 0;
+  Scheme scheme = Scheme::kFivePhase;
+  int ordinal = 0;
+  Segment segment;  // hand, phase, frames, d/u end values
+  std::optional<std::string> gesture;
+  FeatureVector features;
+};
+
+// Where a model came from (the model table's provenance columns).
+struct ModelProvenance {
+  std::string source = "labels";  // "labels", "finger_motion" or "transferred"
+  std::optional<std::string> source_store;
+  std::optional<std::int64_t> segmentation_params_id;
+  std::int64_t training_segments = 0;
+  std::string training_set_sha256;  // TrainingSet::sha256()
+};
+
+// One row of `model`, without the blobs.
+struct ModelRecord {
+  std::int64_t id = 0;
+  std::string created_at;
+  ModelProvenance provenance;
+  std::string spec;
+  std::optional<std::string> rbm_sha256;
+  // SHA-256 of each phase's serialized metric, by phase.
+  std::map<Phase, std::string> metric_sha256;
+};
+
+// One row of `phase_index`.
+struct PhaseIndexRecord {
+  std::int64_t model_id = 0;
+  Phase phase = Phase::kP1;
+  std::string header_path;
+  std::int64_t points = 0;
+  int dimension = 0;
+  std::string algorithm;
+  std::string header_sha256;
+};
+
+// One row of `evaluation`.
+struct EvaluationRecord {
+  std::string protocol;
+  std::string configuration;
+  std::string spec;
+  std::string dataset_sha256;
+  std::int64_t segments = 0;
+  std::optional<double> accuracy;
+  std::optional<double> take_vote_accuracy;
+  std::string result_json;
+  std::optional<std::int64_t> model_id;
+};
+
+class Transaction;
+
+class Store {
+ public:
+  // Opens (creating it if allowed) and migrates the store at path. Sets foreign keys on, WAL
+  // journal, synchronous=NORMAL and the busy timeout. Fails with kUnsupported for a store newer
+  // than this library, kCorrupt for a file that is not a motiondb store or whose tables do not
+  // match its version, kNotFound for a missing file when !create_if_missing; each message names
+  // the file.
+  static Result<Store> open(const std::filesystem::path& path, const StoreOptions& options = {});
+
+  Store(Store&& other) noexcept;
+  Store& operator=(Store&& other) noexcept;
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+  ~Store();
+
+  // The schema version this library writes (= the number of embedded migrations).
+  static int library_schema_version();
+  // PRAGMA user_version of this store (after migration: library_schema_version()).
+  int schema_version() const;
+  const std::filesystem::path& path() const;
+
+  // BEGIN IMMEDIATE: takes the write lock now, waiting up to busy_timeout_ms.
+  Result<Transaction> begin();
+  bool in_transaction() const;
+
+  // A new import_session row (started now, UTC; tool_version = this library's version).
+  Result<SessionId> insert_import_session(std::string_view command_line);
+
+  // The id of the skeleton with this structure and rig, inserting it (with its joints) if the store
+  // has none yet. Fails with kInvalidInput if skeleton.validate() fails.
+  Result<SkeletonId> insert_skeleton(const Skeleton& skeleton, const HandRig& rig);
+  // Inserts a take row and its channel matrix. motion.skeleton must have the stored skeleton's
+  // channel count; take.sha256 must be new (kInvalidInput names the existing take otherwise).
+  Result<TakeId> insert_take(SessionId session, const NewTake& take, SkeletonId skeleton,
+                             const Motion& motion);
+  // Deletes a take with its channels and every row that references it (ON DELETE CASCADE in later
+  // tables), and its skeleton if no other take uses it. kNotFound if there is no such take.
+  Status delete_take(TakeId take);
+
+  Result<std::optional<TakeId>> find_take_by_sha256(std::string_view sha256_hex) const;
+  // kNotFound if there is no such take.
+  Result<TakeRecord> get_take(TakeId take) const;
+  // Every take, by id.
+  Result<std::vector<TakeRecord>> list_takes() const;
+
+  // The skeleton row with its joints, checked with Skeleton::validate (kCorrupt on failure).
+  Result<StoredSkeleton> load_skeleton(SkeletonId skeleton) const;
+  // The take's motion exactly as inserted: skeleton, frame time and every channel value.
+  Result<Motion> load_motion(TakeId take) const;
+  // load_motion plus the take row and the skeleton's rig.
+  Result<StoredTake> load_take(TakeId take) const;
+
+  Result<StoreSummary> summary() const;
+
+  // A canonical text dump of the store: user_version, application_id, the schema, and every row of
+  // every table in a fixed order (blobs as length + SHA-256). Equal dumps mean equal content; tests
+  // use it to show that a failed operation changed nothing.
+  Result<std::string> dump() const;
+
+  // --- Segments and features (schema 2; store_segments.cc) ---------------------------------
+  // The id of the segmentation_params row with these settings (SegmentationOptions::to_string()),
+  // inserting it if new.
+  Result<std::int64_t> insert_segmentation_params(std::string_view settings);
+  // Inserts the segments of one take (with their features), numbering them per take, scheme and
+  // hand in the given order. Every segment inherits `gesture`. Atomic on its own.
+  Status insert_segments(TakeId take, std::int64_t params_id,
+                         const std::vector<DescribedSegment>& segments,
+                         const std::optional<std::string>& gesture);
+  // Deletes every segment (and its features) of every take; used before a re-segmentation inside
+  // a Transaction.
+  Status delete_all_segments();
+  // Segments of one scheme (optionally one phase), by id, with their features and take name.
+  Result<std::vector<SegmentRecord>> list_segments(Scheme scheme,
+                                                   std::optional<Phase> phase = std::nullopt) const;
+  // Number of segments of one scheme.
+  Result<std::int64_t> count_segments(Scheme scheme) const;
+  // Fills feature_def from features.h's feature_defs() if it is empty (done by open()).
+  Status ensure_feature_defs();
+
+  // --- Models, phase indices, evaluations (schema 3; store_models.cc) ---------------------
+  // Inserts a trained model with its per-phase metrics. Atomic on its own.
+  Result<std::int64_t> insert_model(const Model& model, const ModelProvenance& provenance);
+  // The stored model, rebuilt and checked (kCorrupt names the row for damaged blobs).
+  Result<Model> load_model(std::int64_t model) const;
+  Result<ModelRecord> get_model(std::int64_t model) const;
+  // The newest model, or none.
+  Result<std::optional<std::int64_t>> latest_model() const;
+  // Replaces the phase_index row of (model, phase).
+  Status upsert_phase_index(const PhaseIndexRecord& record);
+  Result<std::vector<PhaseIndexRecord>> list_phase_indices(std::int64_t model) const;
+  Result<std::int64_t> insert_evaluation(const EvaluationRecord& record);
+
+  struct Impl;  // defined in src/store_impl.h, for the store*.cc files of later modules
+
+ private:
+  explicit Store(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+// An open write transaction (BEGIN IMMEDIATE). Rolled back by the destructor unless commit() was
+// called. The Store must outlive it (moving the Store is fine); one at a time per Store.
+class Transaction {
+ public:
+  Transaction(Transaction&& other) noexcept;
+  Transaction& operator=(Transaction&& other) noexcept;
+  Transaction(const Transaction&) = delete;
+  Transaction& operator=(const Transaction&) = delete;
+  ~Transaction();
+
+  // Makes every write since begin() durable. After a failed commit the transaction is rolled back.
+  Status commit();
+  // Undoes every write since begin(). Also done by the destructor.
+  Status rollback();
+  bool active() const { return impl_ != nullptr; }
+
+ private:
+  friend class Store;
+  explicit Transaction(Store::Impl* impl) : impl_(impl) {}
+  Store::Impl* impl_;
+};
+
+// SHA-256 (hex) identifying a skeleton's structure and rig: metres_per_unit and every joint's name,
+// parent, offset, axis, channels, first channel, end-site flag and role. The skeleton's name is not
+// part of it. Byte layout: doc/schema.md.
+std::string skeleton_sha256(const Skeleton& skeleton, const HandRig& rig);
+
+// Rebuilds a rig from per-joint roles in HandRig::role() spelling; unknown roles are ignored.
+HandRig rig_from_roles(const std::vector<std::string>& roles);
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_STORE_H_

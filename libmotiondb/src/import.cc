@@ -1,0 +1,255 @@
+#include "motiondb/import.h"
+
+#include <algorithm>
+#include <cctype>
+#include <fstream>
+#include <limits>
+#include <sstream>
+#include <system_error>
+
+#include "motiondb/bvh.h"
+#include "motiondb/sha256.h"
+
+namespace motiondb {
+namespace {
+
+namespace fs = std::filesystem;
+
+Result<std::string> read_bytes(const fs::path& path, std::string_view what) {
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (!fs::exists(status)) {
+    return Error(ErrorCode::kNotFound, path.string(), "no such " + std::string(what));
+  }
+  if (fs::is_directory(status)) {
+    return Error(ErrorCode::kInvalidInput, path.string(), "is a directory");
+  }
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return Error(ErrorCode::kIoError, path.string(), "cannot open the " + std::string(what));
+  try {
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    if (in.bad()) return Error(ErrorCode::kIoError, path.string(), "read failed");
+    return bytes.str();
+  } catch (const std::bad_alloc&) {
+    return Error(ErrorCode::kLimitExceeded, path.string(), "file too large to read into memory");
+  }
+}
+
+std::string lower(std::string text) {
+  for (char& c : text) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  return text;
+}
+
+std::string absolute_path(const fs::path& path) {
+  std::error_code ec;
+  fs::path full = fs::weakly_canonical(path, ec);
+  if (ec) full = fs::absolute(path, ec);
+  if (ec) full = path;
+  return full.string();
+}
+
+// Errors from the store or a hook do not name the input file; prefix it.
+Error about(const fs::path& path, const Error& error) {
+  return Error(error.code(), path.string(), error.to_string());
+}
+
+// Parses the file's bytes by extension.
+Result<Motion> parse_take(const fs::path& path, const std::string& format, const std::string& bytes,
+                          const ImportOptions& options) {
+  if (format == "bvh") return parse_bvh(bytes, path.string());
+  return parse_amc(bytes, path.string(), *options.asf, options.amc_frame_time);
+}
+
+Result<std::string> take_format(const fs::path& path, const ImportOptions& options) {
+  const std::string extension = lower(path.extension().string());
+  if (extension == ".bvh") return std::string("bvh");
+  if (extension == ".amc") {
+    if (!options.asf.has_value()) {
+      return Error(ErrorCode::kInvalidInput, path.string(),
+                   "an AMC file needs its skeleton: pass the ASF file with --skeleton");
+    }
+    return std::string("amc");
+  }
+  if (extension == ".asf") {
+    return Error(ErrorCode::kInvalidInput, path.string(),
+                 "an ASF file is a skeleton, not a take: pass it with --skeleton and import its "
+                 ".amc files");
+  }
+  return Error(ErrorCode::kInvalidInput, path.string(),
+               "unsupported file type '" + path.extension().string() + "' (expected .bvh or .amc)");
+}
+
+}  // namespace
+
+bool take_has_finger_motion(const Motion& motion, const HandRig& rig) {
+  if (motion.num_frames() < 2) return false;
+  for (const ArmRig& arm : rig.arms) {
+    for (int joint_index : arm.finger_joints()) {
+      if (joint_index < 0 || joint_index >= motion.skeleton.num_joints()) continue;
+      const Joint& joint = motion.skeleton.joints[static_cast<std::size_t>(joint_index)];
+      for (std::size_t k = 0; k < joint.channels.size(); ++k) {
+        if (!is_rotation(joint.channels[k])) continue;
+        const auto column = motion.channels.col(joint.first_channel + static_cast<int>(k));
+        if (column.maxCoeff() - column.minCoeff() > kFingerMotionThreshold) return true;
+      }
+    }
+  }
+  return false;
+}
+
+Result<RigOverrides> read_rig_overrides(const std::filesystem::path& path) {
+  MOTIONDB_TRY(const std::string text, read_bytes(path, "rig override file"));
+  return parse_rig_overrides(text, path.string());
+}
+
+Result<std::optional<std::string>> find_label(const ImportOptions& options,
+                                              const std::filesystem::path& path) {
+  if (options.labels.has_value()) {
+    const std::optional<std::size_t> row = options.labels->find(path);
+    if (!row.has_value()) return std::optional<std::string>();
+    return std::optional<std::string>(options.labels->rows[*row].gesture);
+  }
+  if (options.label_pattern.has_value()) {
+    return options.label_pattern->match(path.filename().string());
+  }
+  return std::optional<std::string>();
+}
+
+std::vector<std::string> unused_label_rows(const LabelTable& labels,
+                                           const std::vector<std::filesystem::path>& paths) {
+  std::vector<bool> used(labels.rows.size(), false);
+  for (const fs::path& path : paths) {
+    const std::optional<std::size_t> row = labels.find(path);
+    if (row.has_value()) used[*row] = true;
+  }
+  std::vector<std::string> warnings;
+  for (std::size_t i = 0; i < labels.rows.size(); ++i) {
+    if (used[i]) continue;
+    warnings.push_back(at_line(labels.source, labels.rows[i].line) + ": '" + labels.rows[i].file +
+                       "' is not among the files to import");
+  }
+  return warnings;
+}
+
+Result<ImportedTake> import_file(Store& store, const std::filesystem::path& path,
+                                 const ImportOptions& options, ImportSession* session) {
+  MOTIONDB_TRY(const std::string format, take_format(path, options));
+  MOTIONDB_TRY(const std::string bytes, read_bytes(path, "file"));
+  const std::string digest = to_hex(sha256(bytes));
+
+  ImportedTake result;
+  result.name = path.stem().string();
+  result.format = format;
+  auto skipped = [&](TakeId existing) -> Result<ImportedTake> {
+    MOTIONDB_TRY(const TakeRecord record, store.get_take(existing));
+    result.status = ImportStatus::kSkipped;
+    result.take_id = existing;
+    result.skeleton_id = record.skeleton_id;
+    result.frames = record.frame_count;
+    result.seconds = static_cast<double>(record.frame_count) * record.frame_time;
+    result.gesture = record.gesture;
+    result.has_fingers = record.has_fingers;
+    return result;
+  };
+  {
+    Result<std::optional<TakeId>> existing = store.find_take_by_sha256(digest);
+    if (!existing.ok()) return about(path, existing.error());
+    if (existing.value().has_value() && !options.replace) return skipped(*existing.value());
+  }
+
+  // Parse and check everything before taking the store's write lock.
+  MOTIONDB_TRY(const Motion motion, parse_take(path, format, bytes, options));
+  MOTIONDB_TRY(const HandRig rig, find_hand_rig(motion.skeleton, options.rig_overrides));
+  MOTIONDB_TRY(result.gesture, find_label(options, path));
+  if (!result.gesture.has_value() && (options.labels.has_value() || options.label_pattern)) {
+    result.warnings.push_back(path.string() + ": no gesture label for this file (" +
+                              (options.labels.has_value()
+                                   ? "not listed in " + options.labels->source
+                                   : "its name does not match --label-pattern") +
+                              "); imported unlabelled");
+  }
+  NewTake take;
+  take.source_path = absolute_path(path);
+  take.name = result.name;
+  take.sha256 = digest;
+  take.format = format;
+  if (format == "amc") take.skeleton_source = absolute_path(options.asf_path);
+  take.gesture = result.gesture;
+  take.has_fingers = take_has_finger_motion(motion, rig);
+
+  const SessionId session_before = session->id;
+  auto write = [&]() -> Status {
+    MOTIONDB_TRY(Transaction transaction, store.begin());
+    // Check again under the lock: another process may have imported the file meanwhile.
+    MOTIONDB_TRY(const std::optional<TakeId> existing, store.find_take_by_sha256(digest));
+    if (existing.has_value()) {
+      if (!options.replace) {
+        result.status = ImportStatus::kSkipped;
+        result.take_id = *existing;
+        return Status();
+      }
+      MOTIONDB_TRY_STATUS(store.delete_take(*existing));
+      result.status = ImportStatus::kReplaced;
+      result.replaced_take = *existing;
+    }
+    if (session->id == 0) {
+      MOTIONDB_TRY(session->id, store.insert_import_session(session->command_line));
+    }
+    MOTIONDB_TRY(result.skeleton_id, store.insert_skeleton(motion.skeleton, rig));
+    MOTIONDB_TRY(result.take_id, store.insert_take(session->id, take, result.skeleton_id, motion));
+    if (options.after_insert) {
+      MOTIONDB_TRY_STATUS(options.after_insert(store, result.take_id, motion, rig));
+    }
+    return transaction.commit();
+  };
+  Status written = write();
+  if (!written.ok()) {
+    session->id = session_before;  // the session row was rolled back with the take
+    return about(path, written.error());
+  }
+  if (result.status == ImportStatus::kSkipped) return skipped(result.take_id);
+  result.frames = motion.num_frames();
+  result.seconds = motion.duration();
+  result.has_fingers = take.has_fingers;
+  return result;
+}
+
+ImportReport import_files(Store& store, const std::vector<std::filesystem::path>& paths,
+                          const ImportOptions& options, ImportSession* session,
+                          const std::function<void(std::size_t, const FileOutcome&)>& on_file) {
+  ImportReport report;
+  if (options.labels.has_value()) report.warnings = unused_label_rows(*options.labels, paths);
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    FileOutcome outcome;
+    outcome.path = paths[i];
+    Result<ImportedTake> imported = import_file(store, paths[i], options, session);
+    if (imported.ok()) {
+      const ImportedTake& take = imported.value();
+      switch (take.status) {
+        case ImportStatus::kImported:
+          ++report.imported;
+          break;
+        case ImportStatus::kReplaced:
+          ++report.replaced;
+          break;
+        case ImportStatus::kSkipped:
+          ++report.skipped;
+          break;
+      }
+      if (take.status != ImportStatus::kSkipped) {
+        report.frames += take.frames;
+        report.seconds += take.seconds;
+      }
+      outcome.take = std::move(imported).value();
+    } else {
+      ++report.failed;
+      outcome.error = imported.error();
+    }
+    if (on_file) on_file(i, outcome);
+    report.files.push_back(std::move(outcome));
+  }
+  return report;
+}
+
+}  // namespace motiondb

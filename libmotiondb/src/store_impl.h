@@ -1,0 +1,88 @@
+// Store::Impl: the SQLite connection behind a Store. Private to libmotiondb. A later module that
+// adds tables (segments, features, models) implements its Store methods in its own store_*.cc by
+// including this header, preparing Statements on impl_->db and naming rows with where().
+#ifndef MOTIONDB_SRC_STORE_IMPL_H_
+#define MOTIONDB_SRC_STORE_IMPL_H_
+
+#include <sqlite3.h>
+
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <utility>
+
+#include "motiondb/store.h"
+#include "sqlite_statement.h"
+
+namespace motiondb {
+
+struct Store::Impl {
+  ~Impl() {
+    if (db != nullptr) sqlite3_close_v2(db);
+  }
+
+  // "gestures.db"
+  std::string where() const { return path.string(); }
+  // "gestures.db: table take"
+  std::string where(std::string_view table) const {
+    return path.string() + ": table " + std::string(table);
+  }
+  // "gestures.db: table take, id 4" (or another key name)
+  std::string where(std::string_view table, std::int64_t id, std::string_view key = "id") const {
+    return where(table) + ", " + std::string(key) + " " + std::to_string(id);
+  }
+
+  Result<sqlite::Statement> prepare(std::string_view sql, std::string where_text) const {
+    return sqlite::Statement::prepare(db, sql, std::move(where_text));
+  }
+
+  std::filesystem::path path;
+  sqlite3* db = nullptr;
+  int schema_version = 0;
+  bool in_transaction = false;  // a Transaction is open
+  int savepoint_depth = 0;      // nesting of internal savepoints
+};
+
+// An internal SAVEPOINT making one multi-statement write atomic, inside or outside a Transaction.
+// Rolled back to (and released) by the destructor unless release() was called.
+class Savepoint {
+ public:
+  static Result<Savepoint> begin(Store::Impl* impl) {
+    const std::string name = "motiondb_" + std::to_string(impl->savepoint_depth);
+    MOTIONDB_TRY_STATUS(sqlite::execute(impl->db, ("SAVEPOINT " + name).c_str(), impl->where(),
+                                        "starting a savepoint"));
+    ++impl->savepoint_depth;
+    return Savepoint(impl, name);
+  }
+  Savepoint(Savepoint&& other) noexcept
+      : impl_(std::exchange(other.impl_, nullptr)), name_(std::move(other.name_)) {}
+  Savepoint& operator=(Savepoint&&) = delete;
+  Savepoint(const Savepoint&) = delete;
+  Savepoint& operator=(const Savepoint&) = delete;
+  ~Savepoint() {
+    if (impl_ == nullptr) return;
+    // Undo, then drop the savepoint; errors here leave nothing more to do.
+    (void)sqlite::execute(impl_->db, ("ROLLBACK TO " + name_ + "; RELEASE " + name_).c_str(),
+                          impl_->where(), "rolling back a savepoint");
+    --impl_->savepoint_depth;
+  }
+
+  Status release() {
+    Store::Impl* impl = impl_;
+    MOTIONDB_TRY_STATUS(sqlite::execute(impl->db, ("RELEASE " + name_).c_str(), impl->where(),
+                                        "releasing a savepoint"));
+    impl_ = nullptr;
+    --impl->savepoint_depth;
+    return Status();
+  }
+
+ private:
+  Savepoint(Store::Impl* impl, std::string name) : impl_(impl), name_(std::move(name)) {}
+  Store::Impl* impl_;
+  std::string name_;
+};
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_SRC_STORE_IMPL_H_

@@ -1,0 +1,40 @@
+# CLI tests of `motiondb import` and `motiondb info`: each runs the binary through sh, appends
+# "exit=<code>" to the output and matches the whole output against a regular expression.
+set(motiondb_cli_dir ${CMAKE_CURRENT_BINARY_DIR}/cli_import)
+file(MAKE_DIRECTORY ${motiondb_cli_dir})
+
+function(motiondb_cli_test name expected)
+  add_test(NAME cli_${name}
+           COMMAND sh -c "cd '${motiondb_cli_dir}' && \"$0\" \"$@\" 2>&1; echo \"exit=$?\""
+                   $<TARGET_FILE:motiondb_cli> ${ARGN})
+  set_tests_properties(cli_${name} PROPERTIES PASS_REGULAR_EXPRESSION "${expected}")
+endfunction()
+
+motiondb_cli_test(import_help "usage: motiondb import --db FILE.*exit=0" import --help)
+motiondb_cli_test(import_no_files "no files to import.*exit=2" import --db usage.db)
+motiondb_cli_test(import_no_db "'--db' is required.*exit=2" import a.bvh)
+motiondb_cli_test(import_two_label_sources "exclude each other.*exit=2"
+                  import --db usage.db --labels l.csv --label-pattern "(x)" a.bvh)
+motiondb_cli_test(import_bad_label_pattern "exactly one capture group.*exit=2"
+                  import --db usage.db --label-pattern "(a)_(b)" a.bvh)
+motiondb_cli_test(import_bad_label_csv
+                  "one_field.csv:2: expected 2 fields \\(file,gesture\\), found 1.*exit=1"
+                  import --db usage.db --labels ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/csv/one_field.csv
+                  a.bvh)
+motiondb_cli_test(import_missing_file "missing.bvh: no such file.*failed 1.*exit=1"
+                  import --db missing.db missing.bvh)
+motiondb_cli_test(import_asf_file "an ASF file is a skeleton, not a take.*exit=1"
+                  import --db asf.db ${MOTIONDB_TEST_DATA_DIR}/cmu_subject02/02.asf)
+motiondb_cli_test(info_missing_store "nothere.db: no such store.*exit=1"
+                  info --db nothere.db)
+motiondb_cli_test(info_help "usage: motiondb info --db FILE.*exit=0" info --help)
+
+if(IS_DIRECTORY ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures)
+  file(GLOB motiondb_cli_bandai ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures/*.bvh)
+  add_test(NAME cli_import_info_realdata
+           COMMAND sh -c "cd '${motiondb_cli_dir}' && rm -f real.db* && \"$0\" import --db real.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$@\" && \"$0\" import --db real.db \"$@\" && \"$0\" info --db real.db; echo \"exit=$?\""
+                   $<TARGET_FILE:motiondb_cli> ${motiondb_cli_bandai})
+  set_tests_properties(cli_import_info_realdata PROPERTIES
+    PASS_REGULAR_EXPRESSION
+    "imported [1-9][0-9]* takes, replaced 0 .*failed 0.*already imported as take 1 .*imported 0 takes.*skipped [1-9][0-9]*, failed 0.*gestures: [1-9][0-9]* labels.*bow: [1-9][0-9]* takes.*unlabelled takes: 0.*exit=0")
+endif()
