@@ -1,0 +1,172 @@
+// Store methods for schema 2: segmentation settings, segments and their features.
+#include <string>
+
+#include "motiondb/store.h"
+#include "store_impl.h"
+
+namespace motiondb {
+
+namespace {
+
+// "INSERT INTO segment_features (segment_id, wrist_path_length, ...) VALUES (?, ?, ...)"
+std::string feature_insert_sql() {
+  std::string columns = "segment_id";
+  std::string values = "?";
+  for (const FeatureDef& def : feature_defs()) {
+    columns += ", " + def.name;
+    values += ", ?";
+  }
+  return "INSERT INTO segment_features (" + columns + ") VALUES (" + values + ")";
+}
+
+std::string feature_columns(std::string_view table) {
+  std::string columns;
+  for (const FeatureDef& def : feature_defs()) {
+    columns += ", ";
+    columns += table;
+    columns += '.';
+    columns += def.name;
+  }
+  return columns;
+}
+
+}  // namespace
+
+Status Store::ensure_feature_defs() {
+  MOTIONDB_TRY(const std::int64_t count,
+               sqlite::query_int(impl_->db, "SELECT count(*) FROM feature_def",
+                                 impl_->where("feature_def")));
+  if (count == kNumFeatures) return Status();
+  MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
+  MOTIONDB_TRY_STATUS(sqlite::execute(impl_->db, "DELETE FROM feature_def",
+                                      impl_->where("feature_def"), "clearing feature_def"));
+  MOTIONDB_TRY(sqlite::Statement insert,
+               impl_->prepare("INSERT INTO feature_def (idx, name, unit, definition) "
+                              "VALUES (?, ?, ?, ?)",
+                              impl_->where("feature_def")));
+  for (const FeatureDef& def : feature_defs()) {
+    MOTIONDB_TRY_STATUS(insert.bind_all(def.index, def.name, def.unit, def.definition));
+    MOTIONDB_TRY_STATUS(insert.run());
+    MOTIONDB_TRY_STATUS(insert.reset());
+  }
+  return savepoint.release();
+}
+
+Result<std::int64_t> Store::insert_segmentation_params(std::string_view settings) {
+  MOTIONDB_TRY(sqlite::Statement find,
+               impl_->prepare("SELECT id FROM segmentation_params WHERE settings = ?",
+                              impl_->where("segmentation_params")));
+  MOTIONDB_TRY_STATUS(find.bind(1, settings));
+  MOTIONDB_TRY(const bool found, find.step());
+  if (found) return find.column_int64(0);
+  MOTIONDB_TRY(sqlite::Statement insert,
+               impl_->prepare("INSERT INTO segmentation_params (settings, created_at) "
+                              "VALUES (?, strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))",
+                              impl_->where("segmentation_params")));
+  MOTIONDB_TRY_STATUS(insert.bind(1, settings));
+  MOTIONDB_TRY_STATUS(insert.run());
+  return static_cast<std::int64_t>(sqlite3_last_insert_rowid(impl_->db));
+}
+
+Status Store::insert_segments(TakeId take, std::int64_t params_id,
+                              const std::vector<DescribedSegment>& segments,
+                              const std::optional<std::string>& gesture) {
+  MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
+  MOTIONDB_TRY_STATUS(ensure_feature_defs());
+  MOTIONDB_TRY(sqlite::Statement insert,
+               impl_->prepare("INSERT INTO segment (take_id, params_id, scheme, hand, ordinal, "
+                              "first_frame, last_frame, phase, gesture, d_first, d_last, u_first, "
+                              "u_last) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                              impl_->where("segment")));
+  MOTIONDB_TRY(sqlite::Statement insert_features,
+               impl_->prepare(feature_insert_sql(), impl_->where("segment_features")));
+  int ordinal = 0;
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const DescribedSegment& s = segments[i];
+    if (i > 0 &&
+        (segments[i - 1].scheme != s.scheme || segments[i - 1].segment.hand != s.segment.hand)) {
+      ordinal = 0;
+    }
+    MOTIONDB_TRY_STATUS(insert.bind_all(
+        take, params_id, scheme_name(s.scheme), side_name(s.segment.hand), ordinal++,
+        s.segment.first_frame, s.segment.last_frame, phase_name(s.segment.phase), gesture,
+        s.segment.d_first, s.segment.d_last, s.segment.u_first, s.segment.u_last));
+    MOTIONDB_TRY_STATUS(insert.run());
+    MOTIONDB_TRY_STATUS(insert.reset());
+    const std::int64_t segment_id = sqlite3_last_insert_rowid(impl_->db);
+    MOTIONDB_TRY_STATUS(insert_features.bind(1, segment_id));
+    for (int f = 0; f < kNumFeatures; ++f) {
+      MOTIONDB_TRY_STATUS(insert_features.bind(f + 2, s.features[f]));
+    }
+    MOTIONDB_TRY_STATUS(insert_features.run());
+    MOTIONDB_TRY_STATUS(insert_features.reset());
+  }
+  return savepoint.release();
+}
+
+Status Store::delete_all_segments() {
+  return sqlite::execute(impl_->db, "DELETE FROM segment", impl_->where("segment"),
+                         "deleting segments");
+}
+
+Result<std::int64_t> Store::count_segments(Scheme scheme) const {
+  MOTIONDB_TRY(sqlite::Statement count,
+               impl_->prepare("SELECT count(*) FROM segment WHERE scheme = ?",
+                              impl_->where("segment")));
+  MOTIONDB_TRY_STATUS(count.bind(1, scheme_name(scheme)));
+  MOTIONDB_TRY(const bool row, count.step());
+  return row ? count.column_int64(0) : 0;
+}
+
+Result<std::vector<SegmentRecord>> Store::list_segments(Scheme scheme,
+                                                        std::optional<Phase> phase) const {
+  const std::string sql =
+      "SELECT segment.id, segment.take_id, take.name, segment.params_id, segment.ordinal, "
+      "segment.hand, segment.phase, segment.first_frame, segment.last_frame, segment.gesture, "
+      "segment.d_first, segment.d_last, segment.u_first, segment.u_last" +
+      feature_columns("segment_features") +
+      " FROM segment JOIN take ON take.id = segment.take_id"
+      " JOIN segment_features ON segment_features.segment_id = segment.id"
+      " WHERE segment.scheme = ?1 AND (?2 IS NULL OR segment.phase = ?2) ORDER BY segment.id";
+  MOTIONDB_TRY(sqlite::Statement select, impl_->prepare(sql, impl_->where("segment")));
+  MOTIONDB_TRY_STATUS(select.bind(1, scheme_name(scheme)));
+  if (phase.has_value()) {
+    MOTIONDB_TRY_STATUS(select.bind(2, phase_name(*phase)));
+  } else {
+    MOTIONDB_TRY_STATUS(select.bind_null(2));
+  }
+  std::vector<SegmentRecord> out;
+  while (true) {
+    MOTIONDB_TRY(const bool row, select.step());
+    if (!row) break;
+    SegmentRecord r;
+    r.id = select.column_int64(0);
+    r.take_id = select.column_int64(1);
+    r.take_name = select.column_text(2);
+    r.params_id = select.column_int64(3);
+    r.scheme = scheme;
+    r.ordinal = static_cast<int>(select.column_int64(4));
+    const std::string hand = select.column_text(5);
+    if (hand != "left" && hand != "right") {
+      return Error(ErrorCode::kCorrupt, impl_->where("segment", r.id),
+                   "unknown hand '" + hand + "'");
+    }
+    r.segment.hand = hand == "left" ? Side::kLeft : Side::kRight;
+    Result<Phase> parsed = parse_phase(select.column_text(6));
+    if (!parsed.ok())
+      return Error(ErrorCode::kCorrupt, impl_->where("segment", r.id), parsed.error().what());
+    r.segment.phase = parsed.value();
+    r.segment.first_frame = static_cast<int>(select.column_int64(7));
+    r.segment.last_frame = static_cast<int>(select.column_int64(8));
+    r.gesture = select.column_optional_text(9);
+    r.segment.d_first = select.column_double(10);
+    r.segment.d_last = select.column_double(11);
+    r.segment.u_first = select.column_double(12);
+    r.segment.u_last = select.column_double(13);
+    for (int f = 0; f < kNumFeatures; ++f) r.features[f] = select.column_double(14 + f);
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
+}  // namespace motiondb
