@@ -8,6 +8,10 @@
 #include "importers/generate_command.h"
 #include "importers/import_command.h"
 #include "importers/info_command.h"
+#include "importers/segment_command.h"
+#include "indexer/evaluate_command.h"
+#include "indexer/index_command.h"
+#include "query/query_command.h"
 
 namespace {
 
@@ -19,6 +23,15 @@ const std::vector<Command>& commands() {
        motiondb::cli::run_generate},
       {"import", "import BVH or ASF/AMC captures into a store", motiondb::cli::run_import},
       {"info", "summarize what a store holds", motiondb::cli::run_info},
+      {"segment", "recompute every take's segments and features with new settings",
+       motiondb::cli::run_segment},
+      {"plot", "plot segments: wrist speed and distance with phase bands (SVG)",
+       motiondb::cli::run_plot},
+      {"index", "train the model and build the per-phase indices", motiondb::cli::run_index},
+      {"evaluate", "leave-one-take/segment-out gesture estimation: full, no-rbm, jorg2012, ...",
+       motiondb::cli::run_evaluate},
+      {"query", "top-k finger segments for new body motion; --synthesize writes a BVH",
+       motiondb::cli::run_query},
   };
   return table;
 }

@@ -7,6 +7,8 @@ add_library(motiondb_importers STATIC
   import_command.h
   info_command.cc
   info_command.h
+  segment_command.cc
+  segment_command.h
 )
 target_include_directories(motiondb_importers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(motiondb_importers

@@ -93,6 +93,25 @@ TEST_CASE("compute_features refuses a segment outside the track", "[features]") 
   CHECK(f.error().what() == "segment frames 5..20 are outside the track's 20 frames");
 }
 
+TEST_CASE("jorg_features: wrist position and orientation at three frames", "[features]") {
+  HandTrack track = circle_track(0.3, 1.0, 0.01, 21);
+  track.wrist_orientation[20] = Eigen::Quaterniond(-0.5, 0.5, -0.5, 0.5);
+  Segment segment;
+  segment.first_frame = 0;
+  segment.last_frame = 20;
+  const Result<Eigen::VectorXd> f = jorg_features(track, segment);
+  REQUIRE(f.ok());
+  REQUIRE(f.value().size() == kNumJorgFeatures);
+  CHECK((f.value().segment<3>(0) - (track.wrist[0] - track.shoulder[0])).norm() < 1e-12);
+  CHECK((f.value().segment<3>(7) - (track.wrist[10] - track.shoulder[10])).norm() < 1e-12);
+  CHECK(f.value()[3] == Approx(1.0));  // identity orientation
+  // A quaternion with w < 0 is flipped to its w >= 0 twin.
+  CHECK(f.value()[17] == Approx(0.5));
+  CHECK(f.value()[18] == Approx(-0.5));
+  segment.last_frame = 21;
+  CHECK_FALSE(jorg_features(track, segment).ok());
+}
+
 HandRig test_rig(const Skeleton& skeleton) {
   HandRig rig;
   for (Side side : {Side::kLeft, Side::kRight}) {

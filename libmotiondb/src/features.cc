@@ -220,6 +220,27 @@ Result<FeatureVector> compute_features(const HandTrack& track, const Segment& se
   return compute_features(track, track_derivatives(track), segment);
 }
 
+Result<Eigen::VectorXd> jorg_features(const HandTrack& track, const Segment& segment) {
+  const int a = segment.first_frame;
+  const int b = segment.last_frame;
+  if (a < 0 || b < a || b >= track.num_frames()) {
+    return Error(ErrorCode::kInvalidInput, side_name(track.side),
+                 "segment frames " + std::to_string(a) + ".." + std::to_string(b) +
+                     " are outside the track's " + std::to_string(track.num_frames()) + " frames");
+  }
+  Eigen::VectorXd out(kNumJorgFeatures);
+  int i = 0;
+  for (int frame : {a, (a + b) / 2, b}) {
+    const Eigen::Vector3d p = (track.wrist[frame] - track.shoulder[frame]) / track.arm_length;
+    Eigen::Quaterniond q = track.wrist_orientation[frame].normalized();
+    if (q.w() < 0) q.coeffs() *= -1.0;
+    out.segment<3>(i) = p;
+    out.segment<4>(i + 3) << q.w(), q.x(), q.y(), q.z();
+    i += 7;
+  }
+  return out;
+}
+
 Result<std::vector<DescribedSegment>> describe_take(const Motion& motion, const HandRig& rig,
                                                     const SegmentationOptions& options) {
   std::vector<DescribedSegment> out;

@@ -110,24 +110,81 @@ Status Store::delete_all_segments() {
 }
 
 Result<std::int64_t> Store::count_segments(Scheme scheme) const {
-  MOTIONDB_TRY(sqlite::Statement count,
-               impl_->prepare("SELECT count(*) FROM segment WHERE scheme = ?",
-                              impl_->where("segment")));
+  MOTIONDB_TRY(
+      sqlite::Statement count,
+      impl_->prepare("SELECT count(*) FROM segment WHERE scheme = ?", impl_->where("segment")));
   MOTIONDB_TRY_STATUS(count.bind(1, scheme_name(scheme)));
   MOTIONDB_TRY(const bool row, count.step());
   return row ? count.column_int64(0) : 0;
 }
 
+namespace {
+
+std::string segment_select_sql(std::string_view where_clause) {
+  return "SELECT segment.id, segment.take_id, take.name, segment.params_id, segment.ordinal, "
+         "segment.hand, segment.phase, segment.first_frame, segment.last_frame, segment.gesture, "
+         "segment.d_first, segment.d_last, segment.u_first, segment.u_last, segment.scheme" +
+         feature_columns("segment_features") +
+         " FROM segment JOIN take ON take.id = segment.take_id"
+         " JOIN segment_features ON segment_features.segment_id = segment.id WHERE " +
+         std::string(where_clause) + " ORDER BY segment.id";
+}
+
+Result<SegmentRecord> read_segment_row(const sqlite::Statement& select, const Store::Impl& impl) {
+  SegmentRecord r;
+  r.id = select.column_int64(0);
+  r.take_id = select.column_int64(1);
+  r.take_name = select.column_text(2);
+  r.params_id = select.column_int64(3);
+  r.ordinal = static_cast<int>(select.column_int64(4));
+  const std::string hand = select.column_text(5);
+  if (hand != "left" && hand != "right") {
+    return Error(ErrorCode::kCorrupt, impl.where("segment", r.id), "unknown hand '" + hand + "'");
+  }
+  r.segment.hand = hand == "left" ? Side::kLeft : Side::kRight;
+  Result<Phase> parsed = parse_phase(select.column_text(6));
+  if (!parsed.ok()) {
+    return Error(ErrorCode::kCorrupt, impl.where("segment", r.id), parsed.error().what());
+  }
+  r.segment.phase = parsed.value();
+  r.segment.first_frame = static_cast<int>(select.column_int64(7));
+  r.segment.last_frame = static_cast<int>(select.column_int64(8));
+  r.gesture = select.column_optional_text(9);
+  r.segment.d_first = select.column_double(10);
+  r.segment.d_last = select.column_double(11);
+  r.segment.u_first = select.column_double(12);
+  r.segment.u_last = select.column_double(13);
+  r.scheme = select.column_text(14) == "two_phase" ? Scheme::kTwoPhase : Scheme::kFivePhase;
+  for (int f = 0; f < kNumFeatures; ++f) r.features[f] = select.column_double(15 + f);
+  return r;
+}
+
+}  // namespace
+
+Result<SegmentRecord> Store::get_segment(std::int64_t segment) const {
+  MOTIONDB_TRY(sqlite::Statement select,
+               impl_->prepare(segment_select_sql("segment.id = ?1"), impl_->where("segment")));
+  MOTIONDB_TRY_STATUS(select.bind(1, segment));
+  MOTIONDB_TRY(const bool row, select.step());
+  if (!row) return Error(ErrorCode::kNotFound, impl_->where("segment", segment), "no such segment");
+  return read_segment_row(select, *impl_);
+}
+
+Result<std::optional<std::string>> Store::segmentation_settings() const {
+  MOTIONDB_TRY(sqlite::Statement select,
+               impl_->prepare("SELECT settings FROM segmentation_params WHERE id = (SELECT "
+                              "params_id FROM segment GROUP BY params_id ORDER BY count(*) DESC, "
+                              "params_id DESC LIMIT 1)",
+                              impl_->where("segmentation_params")));
+  MOTIONDB_TRY(const bool row, select.step());
+  if (!row) return std::optional<std::string>();
+  return std::optional<std::string>(select.column_text(0));
+}
+
 Result<std::vector<SegmentRecord>> Store::list_segments(Scheme scheme,
                                                         std::optional<Phase> phase) const {
   const std::string sql =
-      "SELECT segment.id, segment.take_id, take.name, segment.params_id, segment.ordinal, "
-      "segment.hand, segment.phase, segment.first_frame, segment.last_frame, segment.gesture, "
-      "segment.d_first, segment.d_last, segment.u_first, segment.u_last" +
-      feature_columns("segment_features") +
-      " FROM segment JOIN take ON take.id = segment.take_id"
-      " JOIN segment_features ON segment_features.segment_id = segment.id"
-      " WHERE segment.scheme = ?1 AND (?2 IS NULL OR segment.phase = ?2) ORDER BY segment.id";
+      segment_select_sql("segment.scheme = ?1 AND (?2 IS NULL OR segment.phase = ?2)");
   MOTIONDB_TRY(sqlite::Statement select, impl_->prepare(sql, impl_->where("segment")));
   MOTIONDB_TRY_STATUS(select.bind(1, scheme_name(scheme)));
   if (phase.has_value()) {
@@ -139,31 +196,7 @@ Result<std::vector<SegmentRecord>> Store::list_segments(Scheme scheme,
   while (true) {
     MOTIONDB_TRY(const bool row, select.step());
     if (!row) break;
-    SegmentRecord r;
-    r.id = select.column_int64(0);
-    r.take_id = select.column_int64(1);
-    r.take_name = select.column_text(2);
-    r.params_id = select.column_int64(3);
-    r.scheme = scheme;
-    r.ordinal = static_cast<int>(select.column_int64(4));
-    const std::string hand = select.column_text(5);
-    if (hand != "left" && hand != "right") {
-      return Error(ErrorCode::kCorrupt, impl_->where("segment", r.id),
-                   "unknown hand '" + hand + "'");
-    }
-    r.segment.hand = hand == "left" ? Side::kLeft : Side::kRight;
-    Result<Phase> parsed = parse_phase(select.column_text(6));
-    if (!parsed.ok())
-      return Error(ErrorCode::kCorrupt, impl_->where("segment", r.id), parsed.error().what());
-    r.segment.phase = parsed.value();
-    r.segment.first_frame = static_cast<int>(select.column_int64(7));
-    r.segment.last_frame = static_cast<int>(select.column_int64(8));
-    r.gesture = select.column_optional_text(9);
-    r.segment.d_first = select.column_double(10);
-    r.segment.d_last = select.column_double(11);
-    r.segment.u_first = select.column_double(12);
-    r.segment.u_last = select.column_double(13);
-    for (int f = 0; f < kNumFeatures; ++f) r.features[f] = select.column_double(14 + f);
+    MOTIONDB_TRY(SegmentRecord r, read_segment_row(select, *impl_));
     out.push_back(std::move(r));
   }
   return out;

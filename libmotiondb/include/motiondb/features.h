@@ -54,6 +54,12 @@ Result<FeatureVector> compute_features(const HandTrack& track, const TrackDeriva
 // Convenience: computes the derivatives too (use the other overload for many segments).
 Result<FeatureVector> compute_features(const HandTrack& track, const Segment& segment);
 
+// The wrist-only description of Jörg et al. 2012, for the baseline: the wrist's position relative
+// to the shoulder (arm lengths) and its root-relative orientation (unit quaternion w, x, y, z with
+// w >= 0) at the segment's first, middle and last frame: 3 x (3 + 4) = 21 values.
+constexpr int kNumJorgFeatures = 21;
+Result<Eigen::VectorXd> jorg_features(const HandTrack& track, const Segment& segment);
+
 // One segment of a take with its features, as the store keeps it.
 struct DescribedSegment {
   Scheme scheme = Scheme::kFivePhase;

@@ -257,6 +257,11 @@ class Store {
   // Segments of one scheme (optionally one phase), by id, with their features and take name.
   Result<std::vector<SegmentRecord>> list_segments(Scheme scheme,
                                                    std::optional<Phase> phase = std::nullopt) const;
+  // One segment with its features; kNotFound if there is none with that id.
+  Result<SegmentRecord> get_segment(std::int64_t segment) const;
+  // The settings (SegmentationOptions::to_string()) of the store's segments: the most used one,
+  // or none when the store has no segments.
+  Result<std::optional<std::string>> segmentation_settings() const;
   // Number of segments of one scheme.
   Result<std::int64_t> count_segments(Scheme scheme) const;
   // Fills feature_def from features.h's feature_defs() if it is empty (done by open()).

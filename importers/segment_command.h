@@ -1,0 +1,17 @@
+// `motiondb segment --db FILE [--set key=value ...]`: recomputes every take's segments and
+// features with new segmentation settings, atomically. `motiondb plot segments --db FILE --take ID
+// --hand left|right -o seg.svg`: the wrist speed and distance of one take with its phase bands.
+#ifndef MOTIONDB_IMPORTERS_SEGMENT_COMMAND_H_
+#define MOTIONDB_IMPORTERS_SEGMENT_COMMAND_H_
+
+#include <string>
+#include <vector>
+
+namespace motiondb::cli {
+
+int run_segment(const std::vector<std::string>& args);
+int run_plot(const std::vector<std::string>& args);
+
+}  // namespace motiondb::cli
+
+#endif  // MOTIONDB_IMPORTERS_SEGMENT_COMMAND_H_

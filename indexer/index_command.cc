@@ -1,0 +1,153 @@
+#include "indexer/index_command.h"
+
+#include <cstdio>
+#include <iostream>
+#include <optional>
+
+#include "cli/command.h"
+#include "motiondb/indexing.h"
+
+namespace motiondb::cli {
+
+namespace po = boost::program_options;
+
+namespace {
+
+Result<TripletSource> parse_triplets(const std::string& text) {
+  if (text == "auto") return TripletSource::kAuto;
+  if (text == "labels") return TripletSource::kLabels;
+  if (text == "finger-motion") return TripletSource::kFingerMotion;
+  return Error(ErrorCode::kInvalidInput, "--triplets",
+               "'" + text + "' is not one of auto, labels, finger-motion");
+}
+
+}  // namespace
+
+int run_index(const std::vector<std::string>& args) {
+  std::string db;
+  std::string index_dir;
+  std::string model_from;
+  std::string triplets = "auto";
+  TrainOptions train;
+  IndexBuildOptions build;
+  bool no_rbm = false;
+  bool train_only = false;
+  std::uint64_t seed = 1;
+  po::options_description options("options");
+  // clang-format off
+  options.add_options()
+      ("help,h", "show this help")
+      ("db", po::value(&db)->required(), "the store (SQLite file)")
+      ("index", po::value(&index_dir), "folder for the index files (default: <db>.indices)")
+      ("model-from", po::value(&model_from),
+       "use the newest model of this (labelled) store instead of training one here")
+      ("triplets", po::value(&triplets)->default_value("auto"),
+       "auto | labels | finger-motion: what the metric learns from")
+      ("hidden", po::value(&train.spec.rbm.hidden)->default_value(train.spec.rbm.hidden),
+       "RBM hidden units")
+      ("epochs", po::value(&train.spec.rbm.epochs)->default_value(train.spec.rbm.epochs),
+       "RBM training epochs")
+      ("weight-lr", po::value(&train.spec.rbm.weight_learning_rate)
+           ->default_value(train.spec.rbm.weight_learning_rate),
+       "RBM learning rate of the weights (the paper's lr1)")
+      ("bias-lr", po::value(&train.spec.rbm.bias_learning_rate)
+           ->default_value(train.spec.rbm.bias_learning_rate),
+       "RBM learning rate of the biases (the paper's lr2)")
+      ("no-rbm", po::bool_switch(&no_rbm),
+       "skip the RBM: the metric weighs the standardized features")
+      ("c", po::value(&train.spec.metric.c)->default_value(train.spec.metric.c),
+       "SVM C: weight of the triplet hinge losses")
+      ("max-triplets", po::value(&train.spec.triplets.max_triplets)
+           ->default_value(train.spec.triplets.max_triplets),
+       "triplets per phase (seeded subsample beyond this)")
+      ("seed", po::value(&seed)->default_value(1),
+       "seed of the RBM, the triplet sampling and the solver")
+      ("exact", po::bool_switch(&build.exact), "exact (linear) search in every index")
+      ("train-only", po::bool_switch(&train_only), "store the model, build no indices");
+  // clang-format on
+  int exit_code = kExitOk;
+  po::variables_map vm;
+  if (!parse_command_line(args, "usage: motiondb index --db FILE [options]", options, nullptr, &vm,
+                          &exit_code)) {
+    return exit_code;
+  }
+  const Result<TripletSource> source = parse_triplets(triplets);
+  if (!source.ok()) {
+    std::cerr << "motiondb: " << source.error().to_string() << "\n";
+    return kExitUsage;
+  }
+  train.triplets = source.value();
+  train.spec.use_rbm = !no_rbm;
+  train.spec.rbm.seed = seed;
+  train.spec.triplets.seed = seed;
+  train.spec.metric.seed = seed;
+  train.finger.seed = seed;
+  build.seed = seed;
+
+  Result<Store> opened = Store::open(db, StoreOptions{false, false, 5000});
+  if (!opened.ok()) return report(opened.error());
+  Store store = std::move(opened).value();
+
+  std::int64_t model_id = 0;
+  if (!model_from.empty()) {
+    Result<Store> source_store = Store::open(model_from, StoreOptions{false, true, 5000});
+    if (!source_store.ok()) return report(source_store.error());
+    const Result<std::optional<std::int64_t>> latest = source_store.value().latest_model();
+    if (!latest.ok()) return report(latest.error());
+    if (!latest.value().has_value()) {
+      return report(Error(ErrorCode::kNotFound, model_from,
+                          "has no model; run `motiondb index --db " + model_from + "` first"));
+    }
+    const Result<std::int64_t> copied =
+        transfer_model(store, source_store.value(), *latest.value());
+    if (!copied.ok()) return report(copied.error());
+    model_id = copied.value();
+    std::cout << "model " << model_id << ": copied from " << model_from << " (model "
+              << *latest.value() << ")\n";
+  } else {
+    Progress progress("training", static_cast<std::size_t>(train.spec.rbm.epochs));
+    const Result<std::int64_t> trained =
+        train_store_model(store, train, [&](const TrainingProgress& p) {
+          if (p.stage == "rbm") progress.update(static_cast<std::size_t>(p.step), "RBM epoch");
+        });
+    progress.finish();
+    if (!trained.ok()) return report(trained.error());
+    model_id = trained.value();
+    const Result<ModelRecord> record = store.get_model(model_id);
+    if (!record.ok()) return report(record.error());
+    std::cout << "model " << model_id << ": trained on "
+              << record.value().provenance.training_segments << " segments ("
+              << record.value().provenance.source << " triplets)\n";
+    const Result<Model> model = store.load_model(model_id);
+    if (!model.ok()) return report(model.error());
+    if (model.value().rbm().has_value() && !model.value().rbm()->reconstruction_errors().empty()) {
+      const auto& errors = model.value().rbm()->reconstruction_errors();
+      std::printf("  RBM %d hidden units, reconstruction error %.4f -> %.4f over %zu epochs\n",
+                  model.value().rbm()->hidden(), errors.front(), errors.back(), errors.size());
+    }
+    for (const auto& [phase, metric] : model.value().metrics()) {
+      const MetricReport& r = metric.report;
+      std::printf(
+          "  %-6s triplets %8lld  violated %7lld  nonzero weights %4lld/%-4lld  gap %.2e  %s\n",
+          phase_name(phase), static_cast<long long>(r.triplets), static_cast<long long>(r.violated),
+          static_cast<long long>((metric.weights.array() > 0).count()),
+          static_cast<long long>(metric.weights.size()), r.duality_gap,
+          r.converged ? "converged" : "iteration limit");
+    }
+  }
+  if (train_only) return kExitOk;
+
+  const std::filesystem::path dir =
+      index_dir.empty() ? default_index_dir(db) : std::filesystem::path(index_dir);
+  const Result<std::vector<BuiltIndex>> built = build_store_indices(store, model_id, dir, build);
+  if (!built.ok()) return report(built.error());
+  for (const BuiltIndex& b : built.value()) {
+    std::printf("  index %-3s %7lld points x %4d dims  %-7s %8.2f s  %10llu bytes  %s\n",
+                phase_name(b.record.phase), static_cast<long long>(b.record.points),
+                b.record.dimension, b.record.algorithm.c_str(), b.build_seconds,
+                static_cast<unsigned long long>(b.bytes_on_disk), b.record.header_path.c_str());
+  }
+  return kExitOk;
+}
+
+}  // namespace motiondb::cli

@@ -1,0 +1,115 @@
+// The learned model of Mousas & Anagnostopoulos 2017 Sect. 4 as one artefact: standardization of
+// the segment features, the optional RBM transform, and one metric (weights a >= 0) per phase.
+// embed() maps raw segment features of one phase to the space a phase index searches, where the
+// Euclidean distance equals the learned weighted distance: sqrt(a) ⊙ rbm(standardize(x)).
+//
+// Data flow: store segments -> TrainingSet -> Model::train -> store (model, metric tables)
+// -> Model::embed -> phase indices / evaluation.
+#ifndef MOTIONDB_MODEL_H_
+#define MOTIONDB_MODEL_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "motiondb/error.h"
+#include "motiondb/metric.h"
+#include "motiondb/rbm.h"
+#include "motiondb/segmentation.h"
+
+namespace motiondb {
+
+// Which description of a segment the model reads.
+enum class FeatureSet {
+  kPaper69,    // the 69 features of features.h
+  kJorgWrist,  // Jörg et al. 2012: wrist position and orientation (jorg_features in features.h)
+};
+const char* feature_set_name(FeatureSet set);  // "paper69", "jorg_wrist"
+Result<FeatureSet> parse_feature_set(std::string_view name);
+
+RbmOptions pipeline_rbm_options();
+TripletOptions pipeline_triplet_options();
+
+struct ModelSpec {
+  FeatureSet feature_set = FeatureSet::kPaper69;
+  Scheme scheme = Scheme::kFivePhase;
+  bool use_rbm = true;        // false: standardized features go to the metric directly
+  bool learn_weights = true;  // false: every weight is 1 (plain Euclidean on the transform)
+  // The pipeline's RBM defaults differ from RbmOptions' (the paper's Table 2) in the learning
+  // rates: 0.05 / 0.1 diverge on standardized features with Gaussian visible units (measured on the
+  // default set: reconstruction error 2e72 after one epoch); 0.01 / 0.01 train stably.
+  RbmOptions rbm = pipeline_rbm_options();
+  MetricOptions metric;
+  // 20000 triplets per phase: training time stays in seconds at 750 dimensions.
+  TripletOptions triplets = pipeline_triplet_options();
+  int min_phase_segments = 3;  // phases with fewer training segments get no metric
+
+  // One line of text: "feature_set=paper69;scheme=five_phase;use_rbm=1;hidden=750;...".
+  std::string to_string() const;
+  static Result<ModelSpec> parse(std::string_view text);
+};
+
+// Rows of one model's training data: raw features with the phase and label of each row.
+struct TrainingSet {
+  Eigen::MatrixXd features;              // rows = segments
+  std::vector<Phase> phases;             // per row
+  std::vector<int> labels;               // per row: index into label_names, -1 = unlabelled
+  std::vector<std::string> label_names;  // gesture names
+  // Optional triplets per phase, used instead of label triplets (e.g. from
+  // finger-motion similarity for stores without gesture labels). Indices count the rows of that
+  // phase only, in their order in `features`.
+  std::map<Phase, std::vector<Triplet>> triplets;
+
+  // SHA-256 (hex) over the features, phases and labels: identifies what a model was trained on.
+  std::string sha256() const;
+};
+
+struct TrainingProgress {
+  std::string stage;  // "rbm" or "metric P2" ...
+  int step = 0;
+  int total = 0;
+  double value = 0;  // reconstruction error or objective
+};
+
+class Model {
+ public:
+  // Standardizes, trains the RBM (if spec.use_rbm) on all rows, then learns one metric per phase
+  // with at least spec.min_phase_segments rows. kInvalidInput if the set is empty or malformed.
+  static Result<Model> train(const TrainingSet& data, const ModelSpec& spec,
+                             const std::function<void(const TrainingProgress&)>& on_progress = {});
+  // A model from stored parts (store_models.cc); checks the dimensions agree.
+  static Result<Model> from_parts(ModelSpec spec, Eigen::VectorXd mean, Eigen::VectorXd stddev,
+                                  std::optional<Rbm> rbm, std::map<Phase, MetricWeights> metrics,
+                                  std::string where);
+
+  // Standardized (and RBM-transformed, if the model has one) rows: the space the metric weighs.
+  Result<Eigen::MatrixXd> transform(const Eigen::MatrixXd& raw) const;
+  // transform() scaled by sqrt(a) of the phase: Euclidean distance there = learned distance.
+  // kNotFound if the model has no metric for the phase.
+  Result<Eigen::MatrixXd> embed(const Eigen::MatrixXd& raw, Phase phase) const;
+
+  const ModelSpec& spec() const { return spec_; }
+  int input_dimension() const { return static_cast<int>(mean_.size()); }
+  int output_dimension() const;
+  bool has_metric(Phase phase) const { return metrics_.count(phase) != 0; }
+  const std::map<Phase, MetricWeights>& metrics() const { return metrics_; }
+  const std::optional<Rbm>& rbm() const { return rbm_; }
+  const Eigen::VectorXd& mean() const { return mean_; }
+  const Eigen::VectorXd& stddev() const { return stddev_; }
+
+ private:
+  Model() = default;
+
+  ModelSpec spec_;
+  Eigen::VectorXd mean_, stddev_;  // of the raw features (used when there is no RBM)
+  std::optional<Rbm> rbm_;
+  std::map<Phase, MetricWeights> metrics_;
+};
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_MODEL_H_

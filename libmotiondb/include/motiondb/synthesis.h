@@ -1,0 +1,117 @@
+// Finger motion for body-only motion, from ranked matches (Mousas & Anagnostopoulos 2017 Sect. 5,
+// motion-graph style; transition cost as Jörg et al. 2012): per hand, choose one candidate per
+// query segment by dynamic programming over the top-k (match cost + transition cost = finger-pose
+// difference at the seam), time-warp each chosen finger segment to its query segment's length
+// (quaternion slerp), blend across the seams over a short window, and write the query's body
+// motion plus finger channels. If the query skeleton has no fingers, the matched store skeleton's
+// finger chains are attached under the query's wrists, offsets scaled to the query's hand.
+#ifndef MOTIONDB_SYNTHESIS_H_
+#define MOTIONDB_SYNTHESIS_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "motiondb/error.h"
+#include "motiondb/hand_rig.h"
+#include "motiondb/motion.h"
+#include "motiondb/segmentation.h"
+
+namespace motiondb {
+
+// One candidate finger segment for a query segment.
+struct FingerCandidate {
+  std::int64_t take_id = 0;  // store take the fingers come from
+  Side hand = Side::kRight;  // which hand of that take
+  int first_frame = 0;       // inclusive, in the source take
+  int last_frame = 0;
+  double distance = 0;  // match cost (learned distance), >= 0
+};
+
+// One query segment (of one hand) with its ranked candidates (best first, at least one).
+struct QuerySegmentMatches {
+  Segment segment;  // in the query's frames; hand = the query hand
+  std::vector<FingerCandidate> candidates;
+};
+
+// A source take as synthesis needs it: its motion and rig (from Store::load_take).
+struct FingerSource {
+  const Motion* motion = nullptr;
+  const HandRig* rig = nullptr;
+};
+
+struct SynthesisOptions {
+  double transition_weight = 1.0;  // weight of the seam cost against the match cost
+  // Total width of the cross-fade window centred on each seam (clamped to half of each adjacent
+  // segment); below one frame the seam is a hard cut.
+  double blend_seconds = 0.1;
+  // Match costs are divided by their median over all candidates and seam costs by theirs, so
+  // the two terms are comparable whatever the metric's scale.
+  bool normalize_costs = true;
+};
+
+struct SynthesisReport {
+  // Per hand (index = Side), the chosen candidate index per query segment.
+  std::array<std::vector<int>, 2> chosen;
+  // Sum over both hands of the chosen paths' costs (normalized match costs + transition_weight *
+  // normalized seam costs).
+  double total_cost = 0;
+  // Per hand: the divisors applied to match and seam costs (1 when normalize_costs is off or the
+  // median is zero), and whether finger chains were attached to the query skeleton.
+  std::array<double, 2> match_cost_scale{1.0, 1.0};
+  std::array<double, 2> seam_cost_scale{1.0, 1.0};
+  std::array<bool, 2> attached{false, false};
+};
+
+struct SynthesisResult {
+  Motion motion;  // the query's body motion (unchanged channels) plus finger channels
+  HandRig rig;    // rig of `motion` (finger chains included)
+  SynthesisReport report;
+};
+
+// matches: per hand (index = Side), the query segments of that hand in frame order (segment.hand
+// = that side; each segment after the previous one; normally they tile the query's frames, a gap
+// continues the previous segment's source motion); a hand with no entries keeps its fingers as
+// they are (or at rest if attached). sources(take_id) returns the stored take a candidate refers
+// to (kNotFound if unknown); its pointers must stay valid for the duration of the call.
+//
+// Finger joints are mapped between source and query through the rigs (finger, index along the
+// chain), never by name; local rotations are carried over through the rest-geometry alignment of
+// the two hands (doc/synthesis.md), mirrored when the candidate's hand is the other side. A query
+// finger joint with no counterpart in the source stays at rest. If the query has no finger joints
+// on a side, the chains of the first candidate's take (of that side's first segment, else of the
+// other side's) are attached under the query's wrist, replacing its End Site. Body channels are
+// copied bit for bit. Fails with kInvalidInput (naming hand, segment and candidate) on bad
+// segments, candidates, options or rigs; passes on the error of `sources`.
+Result<SynthesisResult> synthesize_fingers(
+    const Motion& query, const HandRig& query_rig,
+    const std::array<std::vector<QuerySegmentMatches>, 2>& matches,
+    const std::function<Result<FingerSource>(std::int64_t take_id)>& sources,
+    const SynthesisOptions& options = {});
+
+// The building blocks, exposed for tests and for callers with their own costs.
+
+// Viterbi over a chain of candidate sets: one index c_i per step minimizing
+//   sum_i match_costs[i][c_i] + transition_weight * sum_i seam_costs[i](c_i, c_{i+1}),
+// where seam_costs[i] is match_costs[i].size() x match_costs[i + 1].size(). Ties go to the lower
+// candidate index (at each step's predecessor and at the end), so the result is deterministic.
+// kInvalidInput on empty steps, mismatched sizes or non-finite values; no steps give an empty path.
+struct CandidatePath {
+  std::vector<int> chosen;
+  double total_cost = 0;
+};
+Result<CandidatePath> choose_candidates(const std::vector<std::vector<double>>& match_costs,
+                                        const std::vector<Eigen::MatrixXd>& seam_costs,
+                                        double transition_weight);
+
+// Spherical linear interpolation along the shorter arc: a at t = 0, b at t = 1 (b's sign is flipped
+// when a.b < 0). Inputs unit quaternions; t in [0, 1]. Exact for rotations about one axis.
+Eigen::Quaterniond slerp_shortest(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b,
+                                  double t);
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_SYNTHESIS_H_

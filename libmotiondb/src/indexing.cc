@@ -1,0 +1,255 @@
+#include "motiondb/indexing.h"
+
+#include <chrono>
+#include <fstream>
+#include <set>
+#include <sstream>
+
+#include "motiondb/features.h"
+#include "motiondb/sha256.h"
+
+namespace motiondb {
+
+namespace {
+
+std::string run_index_hint(const Store& store) {
+  return "run `motiondb index --db " + store.path().string() + "`";
+}
+
+Result<Sha256Digest> digest_from_hex(const std::optional<std::string>& hex,
+                                     const std::string& where) {
+  if (!hex.has_value()) return Sha256Digest{};
+  Result<Sha256Digest> digest = sha256_from_hex(*hex);
+  if (!digest.ok()) return Error(ErrorCode::kCorrupt, where, digest.error().what());
+  return digest.value();
+}
+
+Result<IndexIdentity> expected_identity(const Store& store, const ModelRecord& model, Phase phase) {
+  IndexIdentity identity;
+  identity.db_schema_version = static_cast<std::uint32_t>(store.schema_version());
+  identity.phase = static_cast<std::uint32_t>(phase);
+  identity.model_id = model.id;
+  const std::string where = store.path().string() + ": table model, id " + std::to_string(model.id);
+  MOTIONDB_TRY(identity.rbm_sha256, digest_from_hex(model.rbm_sha256, where));
+  const auto metric = model.metric_sha256.find(phase);
+  if (metric == model.metric_sha256.end()) {
+    return Error(ErrorCode::kNotFound, where,
+                 std::string("the model has no metric for phase ") + phase_name(phase));
+  }
+  MOTIONDB_TRY(identity.metric_weights_sha256, digest_from_hex(metric->second, where));
+  MOTIONDB_TRY(identity.segments_sha256, phase_segments_sha256(store, phase));
+  return identity;
+}
+
+// Finger descriptors of the segments, loading each take once.
+Result<std::vector<Eigen::VectorXd>> segment_finger_descriptors(
+    const Store& store, const std::vector<SegmentRecord>& segments) {
+  std::map<TakeId, StoredTake> takes;
+  std::vector<Eigen::VectorXd> out;
+  out.reserve(segments.size());
+  for (const SegmentRecord& s : segments) {
+    auto it = takes.find(s.take_id);
+    if (it == takes.end()) {
+      MOTIONDB_TRY(StoredTake take, store.load_take(s.take_id));
+      it = takes.emplace(s.take_id, std::move(take)).first;
+    }
+    Result<Eigen::VectorXd> d = finger_descriptor(it->second.motion, it->second.rig, s.segment.hand,
+                                                  s.segment.first_frame, s.segment.last_frame);
+    out.push_back(d.ok() ? std::move(d).value() : Eigen::VectorXd());
+  }
+  return out;
+}
+
+}  // namespace
+
+Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptions& options) {
+  MOTIONDB_TRY(const std::vector<SegmentRecord> segments, store.list_segments(options.spec.scheme));
+  if (segments.empty()) {
+    return Error(ErrorCode::kNotFound, store.path().string(),
+                 "the store has no segments to train on; import takes first (`motiondb import`)");
+  }
+  StoreTrainingSet out;
+  std::set<std::string> gestures;
+  for (const SegmentRecord& s : segments) {
+    if (s.gesture.has_value()) gestures.insert(*s.gesture);
+  }
+  out.data.label_names.assign(gestures.begin(), gestures.end());
+  const int features =
+      options.spec.feature_set == FeatureSet::kPaper69 ? kNumFeatures : kNumJorgFeatures;
+  if (options.spec.feature_set != FeatureSet::kPaper69) {
+    return Error(ErrorCode::kUnsupported, store.path().string(),
+                 "indices are built on the paper's 69 features only");
+  }
+  out.data.features.resize(static_cast<Eigen::Index>(segments.size()), features);
+  for (size_t i = 0; i < segments.size(); ++i) {
+    const SegmentRecord& s = segments[i];
+    out.data.features.row(static_cast<Eigen::Index>(i)) = s.features.transpose();
+    out.data.phases.push_back(s.segment.phase);
+    int label = -1;
+    if (s.gesture.has_value()) {
+      label = static_cast<int>(
+          std::lower_bound(out.data.label_names.begin(), out.data.label_names.end(), *s.gesture) -
+          out.data.label_names.begin());
+    }
+    out.data.labels.push_back(label);
+    out.segment_ids.push_back(s.id);
+    out.take_ids.push_back(s.take_id);
+  }
+  TripletSource source = options.triplets;
+  if (source == TripletSource::kAuto) {
+    source = gestures.size() >= 2 ? TripletSource::kLabels : TripletSource::kFingerMotion;
+  }
+  if (source == TripletSource::kLabels) {
+    if (gestures.size() < 2) {
+      return Error(ErrorCode::kInvalidInput, store.path().string(),
+                   "label triplets need at least two gestures; the store has " +
+                       std::to_string(gestures.size()) +
+                       " (use finger-motion triplets or --model-from a labelled store)");
+    }
+    out.source = "labels";
+    return out;
+  }
+  out.source = "finger_motion";
+  MOTIONDB_TRY(const std::vector<Eigen::VectorXd> descriptors,
+               segment_finger_descriptors(store, segments));
+  std::map<Phase, std::vector<Eigen::VectorXd>> by_phase;
+  for (size_t i = 0; i < segments.size(); ++i) {
+    by_phase[segments[i].segment.phase].push_back(descriptors[i]);
+  }
+  size_t usable = 0;
+  for (const auto& [phase, rows] : by_phase) {
+    FingerTripletOptions finger = options.finger;
+    finger.seed = options.finger.seed + static_cast<std::uint64_t>(phase);
+    out.data.triplets[phase] = finger_triplets(rows, finger);
+    usable += out.data.triplets[phase].size();
+  }
+  if (usable == 0) {
+    return Error(ErrorCode::kInvalidInput, store.path().string(),
+                 "no gesture labels and no finger motion to learn from; import finger captures or "
+                 "use --model-from a labelled store");
+  }
+  return out;
+}
+
+Result<std::int64_t> train_store_model(
+    Store& store, const TrainOptions& options,
+    const std::function<void(const TrainingProgress&)>& on_progress) {
+  MOTIONDB_TRY(const StoreTrainingSet training, store_training_set(store, options));
+  MOTIONDB_TRY(const Model model, Model::train(training.data, options.spec, on_progress));
+  ModelProvenance provenance;
+  provenance.source = training.source;
+  provenance.training_segments = training.data.features.rows();
+  provenance.training_set_sha256 = training.data.sha256();
+  return store.insert_model(model, provenance);
+}
+
+Result<std::int64_t> transfer_model(Store& target, const Store& source, std::int64_t model_id) {
+  MOTIONDB_TRY(const Model model, source.load_model(model_id));
+  MOTIONDB_TRY(const ModelRecord record, source.get_model(model_id));
+  ModelProvenance provenance = record.provenance;
+  provenance.source = "transferred";
+  provenance.source_store = source.path().string() + " (model " + std::to_string(model_id) + ")";
+  provenance.segmentation_params_id.reset();
+  return target.insert_model(model, provenance);
+}
+
+std::filesystem::path default_index_dir(const std::filesystem::path& store_path) {
+  std::filesystem::path dir = store_path;
+  dir += ".indices";
+  return dir;
+}
+
+Result<Sha256Digest> phase_segments_sha256(const Store& store, Phase phase) {
+  MOTIONDB_TRY(const std::vector<SegmentRecord> segments,
+               store.list_segments(Scheme::kFivePhase, phase));
+  Sha256 hash;
+  for (const SegmentRecord& s : segments) hash.update(&s.id, sizeof(s.id));
+  return hash.finish();
+}
+
+Result<std::vector<BuiltIndex>> build_store_indices(
+    Store& store, std::int64_t model_id, const std::filesystem::path& dir,
+    const IndexBuildOptions& options,
+    const std::function<void(Phase, std::size_t, std::size_t)>& on_phase) {
+  MOTIONDB_TRY(const Model model, store.load_model(model_id));
+  MOTIONDB_TRY(const ModelRecord record, store.get_model(model_id));
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  if (ec) {
+    return Error(ErrorCode::kIoError, dir.string(),
+                 "cannot create the index folder: " + ec.message());
+  }
+  std::vector<BuiltIndex> built;
+  size_t done = 0;
+  for (const auto& [phase, metric] : model.metrics()) {
+    ++done;
+    if (phase == Phase::kMotion || phase == Phase::kHold) continue;
+    MOTIONDB_TRY(const std::vector<SegmentRecord> segments,
+                 store.list_segments(Scheme::kFivePhase, phase));
+    if (segments.empty()) continue;
+    Eigen::MatrixXd raw(static_cast<Eigen::Index>(segments.size()), kNumFeatures);
+    std::vector<std::int64_t> ids;
+    for (size_t i = 0; i < segments.size(); ++i) {
+      raw.row(static_cast<Eigen::Index>(i)) = segments[i].features.transpose();
+      ids.push_back(segments[i].id);
+    }
+    MOTIONDB_TRY(const Eigen::MatrixXd embedded, model.embed(raw, phase));
+    MOTIONDB_TRY(const IndexIdentity identity, expected_identity(store, record, phase));
+    const auto start = std::chrono::steady_clock::now();
+    MOTIONDB_TRY(const PhaseIndex index,
+                 PhaseIndex::build(embedded.cast<float>(), std::move(ids), identity, options));
+    const std::string stem = std::string("phase_") + phase_name(phase);
+    MOTIONDB_TRY_STATUS(index.save(dir, stem));
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const std::filesystem::path header = dir / (stem + kIndexHeaderExtension);
+    std::ifstream in(header, std::ios::binary);
+    std::ostringstream bytes;
+    bytes << in.rdbuf();
+    BuiltIndex out;
+    out.record.model_id = model_id;
+    out.record.phase = phase;
+    out.record.header_path = std::filesystem::absolute(header).string();
+    out.record.points = index.size();
+    out.record.dimension = index.feature_dim();
+    out.record.algorithm = index_algorithm_name(index.algorithm());
+    out.record.header_sha256 = to_hex(sha256(bytes.str()));
+    out.build_seconds = seconds;
+    out.bytes_on_disk = bytes.str().size();
+    if (!index.info().payload_name.empty()) {
+      out.bytes_on_disk += std::filesystem::file_size(dir / index.info().payload_name, ec);
+    }
+    MOTIONDB_TRY_STATUS(store.upsert_phase_index(out.record));
+    built.push_back(std::move(out));
+    if (on_phase) on_phase(phase, done, model.metrics().size());
+  }
+  return built;
+}
+
+Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::int64_t> model_id) {
+  if (!model_id.has_value()) {
+    MOTIONDB_TRY(model_id, store.latest_model());
+    if (!model_id.has_value()) {
+      return Error(ErrorCode::kNotFound, store.path().string(),
+                   "the store has no model yet; " + run_index_hint(store));
+    }
+  }
+  MOTIONDB_TRY(Model model, store.load_model(*model_id));
+  MOTIONDB_TRY(const ModelRecord record, store.get_model(*model_id));
+  MOTIONDB_TRY(const std::vector<PhaseIndexRecord> records, store.list_phase_indices(*model_id));
+  if (records.empty()) {
+    return Error(
+        ErrorCode::kNotFound, store.path().string(),
+        "model " + std::to_string(*model_id) + " has no indices; " + run_index_hint(store));
+  }
+  std::map<Phase, PhaseIndex> indices;
+  for (const PhaseIndexRecord& r : records) {
+    MOTIONDB_TRY(const IndexIdentity identity, expected_identity(store, record, r.phase));
+    MOTIONDB_TRY(PhaseIndex index,
+                 PhaseIndex::load(r.header_path, identity, store.path().string()));
+    indices.emplace(r.phase, std::move(index));
+  }
+  return LoadedIndices{*model_id, std::move(model), std::move(indices)};
+}
+
+}  // namespace motiondb

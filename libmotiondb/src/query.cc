@@ -1,0 +1,94 @@
+#include "motiondb/query.h"
+
+#include <algorithm>
+#include <map>
+
+#include "motiondb/features.h"
+
+namespace motiondb {
+
+std::vector<Neighbour> brute_force_search(const PhaseIndex& index,
+                                          const Eigen::Ref<const Eigen::RowVectorXf>& query,
+                                          int k) {
+  const IndexMatrix& points = index.points();
+  const std::vector<std::int64_t>& ids = index.segment_ids();
+  std::vector<Neighbour> all(static_cast<size_t>(points.rows()));
+  const Eigen::RowVectorXd q = query.cast<double>();
+  for (Eigen::Index i = 0; i < points.rows(); ++i) {
+    const double d = (points.row(i).cast<double>() - q).norm();
+    all[static_cast<size_t>(i)] = {ids[static_cast<size_t>(i)], static_cast<float>(d)};
+  }
+  std::sort(all.begin(), all.end(), [](const Neighbour& a, const Neighbour& b) {
+    return a.distance != b.distance ? a.distance < b.distance : a.segment_id < b.segment_id;
+  });
+  if (static_cast<int>(all.size()) > k) all.resize(static_cast<size_t>(std::max(0, k)));
+  return all;
+}
+
+Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
+                                 const Motion& query, const HandRig& rig,
+                                 const QueryOptions& options) {
+  if (options.k < 1) return Error(ErrorCode::kInvalidInput, "query", "k must be at least 1");
+  QueryResult result;
+  MOTIONDB_TRY(const std::optional<std::string> settings, store.segmentation_settings());
+  SegmentationOptions segmentation;
+  if (settings.has_value()) {
+    MOTIONDB_TRY(segmentation, SegmentationOptions::parse(*settings));
+  }
+  result.segmentation_settings = segmentation.to_string();
+
+  MOTIONDB_TRY(const std::vector<DescribedSegment> described,
+               describe_take(query, rig, segmentation));
+  std::map<std::string, int> votes;
+  for (const DescribedSegment& d : described) {
+    if (d.scheme != Scheme::kFivePhase) continue;
+    if (options.hand.has_value() && d.segment.hand != *options.hand) continue;
+    QuerySegment out;
+    out.segment = d.segment;
+    const auto index = indices.indices.find(d.segment.phase);
+    if (index == indices.indices.end()) {
+      out.note = std::string("no index for phase ") + phase_name(d.segment.phase);
+      result.segments.push_back(std::move(out));
+      continue;
+    }
+    Eigen::MatrixXd raw(1, kNumFeatures);
+    raw.row(0) = d.features.transpose();
+    MOTIONDB_TRY(const Eigen::MatrixXd embedded, indices.model.embed(raw, d.segment.phase));
+    const Eigen::RowVectorXf point = embedded.row(0).cast<float>();
+    std::vector<Neighbour> neighbours;
+    if (options.exact) {
+      neighbours = brute_force_search(index->second, point, options.k);
+    } else {
+      MOTIONDB_TRY(neighbours, index->second.search(point, options.k));
+    }
+    for (size_t rank = 0; rank < neighbours.size(); ++rank) {
+      MOTIONDB_TRY(const SegmentRecord record, store.get_segment(neighbours[rank].segment_id));
+      QueryMatch match;
+      match.rank = static_cast<int>(rank) + 1;
+      match.distance = neighbours[rank].distance;
+      match.segment_id = record.id;
+      match.take_id = record.take_id;
+      match.take = record.take_name;
+      match.gesture = record.gesture;
+      match.phase = record.segment.phase;
+      match.hand = record.segment.hand;
+      match.first_frame = record.segment.first_frame;
+      match.last_frame = record.segment.last_frame;
+      out.matches.push_back(std::move(match));
+    }
+    if (!out.matches.empty() && out.matches.front().gesture.has_value()) {
+      ++votes[*out.matches.front().gesture];
+    }
+    result.segments.push_back(std::move(out));
+  }
+  int best = 0;
+  for (const auto& [gesture, count] : votes) {  // alphabetical: the first of equal counts wins
+    if (count > best) {
+      best = count;
+      result.gesture_vote = gesture;
+    }
+  }
+  return result;
+}
+
+}  // namespace motiondb

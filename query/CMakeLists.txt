@@ -1,0 +1,2 @@
+add_library(motiondb_query STATIC query_command.cc query_command.h)
+target_link_libraries(motiondb_query PUBLIC motiondb_cli_common PRIVATE motiondb_warnings)

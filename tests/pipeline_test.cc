@@ -1,0 +1,236 @@
+// The stages after segmentation, end to end on a small generated store: model training (model.h),
+// finger-motion triplets (finger_motion.h), the store's model tables, index building and loading
+// (indexing.h) and queries (query.h).
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "motiondb/analysis.h"
+#include "motiondb/finger_motion.h"
+#include "motiondb/generator.h"
+#include "motiondb/indexing.h"
+#include "motiondb/query.h"
+#include "test_util.h"
+
+namespace motiondb {
+namespace {
+
+ModelSpec small_spec() {
+  ModelSpec spec;
+  spec.rbm.hidden = 16;
+  spec.rbm.epochs = 5;
+  spec.triplets.max_triplets = 2000;
+  spec.metric.max_iterations = 200;
+  return spec;
+}
+
+// A store of 2 variations x 8 gestures of the default generator, segmented on import.
+struct GeneratedStore {
+  std::filesystem::path path;
+  Store store;
+  std::vector<GeneratedTake> takes;
+};
+
+GeneratedStore generated_store(int variations, bool labelled) {
+  GeneratorOptions options;
+  options.variations = variations;
+  options.fps = 60;
+  const std::filesystem::path path = test::temp_dir("pipeline") / "store.db";
+  Store store = Store::open(path).value();
+  std::vector<GeneratedTake> takes = generate_gesture_set(options);
+  const SessionId session = store.insert_import_session("pipeline_test").value();
+  int i = 0;
+  for (const GeneratedTake& take : takes) {
+    const HandRig rig = find_hand_rig(take.motion.skeleton).value();
+    Transaction txn = store.begin().value();
+    const SkeletonId skeleton = store.insert_skeleton(take.motion.skeleton, rig).value();
+    NewTake row;
+    row.source_path = "/generated/" + take.name + ".bvh";
+    row.name = take.name;
+    row.sha256 = std::string(56, '0') + std::to_string(10000000 + i++);
+    row.format = "bvh";
+    if (labelled) row.gesture = take.gesture;
+    row.has_fingers = true;
+    const TakeId id = store.insert_take(session, row, skeleton, take.motion).value();
+    REQUIRE(segment_stored_take(store, id, take.motion, rig, SegmentationOptions()).ok());
+    REQUIRE(txn.commit().ok());
+  }
+  return {path, std::move(store), std::move(takes)};
+}
+
+TEST_CASE("ModelSpec round-trips through text", "[model]") {
+  ModelSpec spec = small_spec();
+  spec.use_rbm = false;
+  spec.metric.c = 0.25;
+  spec.scheme = Scheme::kTwoPhase;
+  const Result<ModelSpec> parsed = ModelSpec::parse(spec.to_string());
+  REQUIRE(parsed.ok());
+  CHECK(parsed.value().to_string() == spec.to_string());
+  CHECK_FALSE(ModelSpec::parse("hidden=abc").ok());
+  CHECK_FALSE(ModelSpec::parse("colour=3").ok());
+  CHECK(parse_feature_set("jorg_wrist").value() == FeatureSet::kJorgWrist);
+  CHECK_FALSE(parse_feature_set("x").ok());
+}
+
+TEST_CASE("Model::train: standardization, RBM, a metric per phase, embed", "[model]") {
+  TrainingSet data;
+  data.label_names = {"a", "b"};
+  const int rows = 60;
+  data.features.resize(rows, 4);
+  for (int r = 0; r < rows; ++r) {
+    const int label = r % 2;
+    data.features.row(r) << label * 3.0 + 0.1 * std::sin(r), std::cos(r * 1.3), 5.0, r * 0.01;
+    data.labels.push_back(label);
+    data.phases.push_back(r < 40 ? Phase::kP1 : Phase::kP2);
+  }
+  for (bool rbm : {false, true}) {
+    ModelSpec spec = small_spec();
+    spec.use_rbm = rbm;
+    const Result<Model> model = Model::train(data, spec);
+    REQUIRE(model.ok());
+    CHECK(model.value().has_metric(Phase::kP1));
+    CHECK(model.value().has_metric(Phase::kP2));
+    CHECK_FALSE(model.value().has_metric(Phase::kP3));
+    CHECK(model.value().output_dimension() == (rbm ? 16 : 4));
+    const Result<Eigen::MatrixXd> embedded = model.value().embed(data.features, Phase::kP1);
+    REQUIRE(embedded.ok());
+    CHECK(embedded.value().cols() == model.value().output_dimension());
+    CHECK_FALSE(model.value().embed(data.features, Phase::kP3).ok());
+    CHECK_FALSE(model.value().transform(Eigen::MatrixXd::Zero(2, 3)).ok());
+    if (!rbm) {
+      // The constant column is standardized with stddev 1, not divided by zero.
+      CHECK(model.value().stddev()[2] == 1.0);
+      // The weight goes to the informative first feature.
+      const Eigen::VectorXd& a = model.value().metrics().at(Phase::kP1).weights;
+      CHECK(a[0] >= a.maxCoeff() - 1e-12);
+    }
+  }
+  TrainingSet empty;
+  CHECK_FALSE(Model::train(empty, small_spec()).ok());
+  CHECK(data.sha256() == data.sha256());
+  TrainingSet other = data;
+  other.labels[0] = 1;
+  CHECK(other.sha256() != data.sha256());
+}
+
+TEST_CASE("finger triplets order segments by finger motion", "[model]") {
+  std::vector<Eigen::VectorXd> descriptors;
+  for (int i = 0; i < 30; ++i) descriptors.push_back(Eigen::VectorXd::Constant(3, i * 1.0));
+  descriptors.push_back(Eigen::VectorXd());  // no fingers: in no triplet
+  const std::vector<Triplet> triplets = finger_triplets(descriptors, FingerTripletOptions());
+  REQUIRE_FALSE(triplets.empty());
+  for (const Triplet& t : triplets) {
+    CHECK(std::abs(t.f - t.r) < std::abs(t.g - t.r));
+    CHECK(t.r != 30);
+    CHECK(t.f != 30);
+    CHECK(t.g != 30);
+  }
+  CHECK(finger_triplets(descriptors, FingerTripletOptions()) == triplets);  // deterministic
+}
+
+TEST_CASE("finger_descriptor samples the hand's finger rotations", "[model]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const Motion motion = test::random_motion(skeleton, 40, 3);
+  const HandRig rig = find_hand_rig(skeleton).value();
+  const Result<Eigen::VectorXd> d = finger_descriptor(motion, rig, Side::kRight, 5, 30, 4);
+  REQUIRE(d.ok());
+  CHECK(d.value().size() ==
+        4 * 3 * static_cast<Eigen::Index>(rig.arm(Side::kRight).finger_joints().size()));
+  CHECK_FALSE(finger_descriptor(motion, rig, Side::kRight, 5, 40, 4).ok());
+  HandRig no_fingers = rig;
+  for (auto& chain : no_fingers.arms[1].fingers) chain.clear();
+  CHECK(finger_descriptor(motion, no_fingers, Side::kRight, 0, 10).error().code() ==
+        ErrorCode::kNotFound);
+}
+
+TEST_CASE("index, load and query a store; exact equals brute force; stale after a change",
+          "[indexing][query]") {
+  GeneratedStore g = generated_store(2, true);
+  TrainOptions train;
+  train.spec = small_spec();
+  const Result<std::int64_t> model = train_store_model(g.store, train);
+  REQUIRE(model.ok());
+  CHECK(g.store.latest_model().value() == model.value());
+  const ModelRecord record = g.store.get_model(model.value()).value();
+  CHECK(record.provenance.source == "labels");
+  // The stored model equals the trained one in what it computes.
+  const Model loaded_model = g.store.load_model(model.value()).value();
+  CHECK(loaded_model.spec().to_string() == train.spec.to_string());
+
+  IndexBuildOptions build;
+  build.exact = true;
+  const std::filesystem::path dir = default_index_dir(g.path);
+  const Result<std::vector<BuiltIndex>> built =
+      build_store_indices(g.store, model.value(), dir, build);
+  REQUIRE(built.ok());
+  REQUIRE_FALSE(built.value().empty());
+  const Result<LoadedIndices> indices = load_store_indices(g.store);
+  REQUIRE(indices.ok());
+
+  // Query with a stored take: each of its segments finds itself first, at distance ~0.
+  const GeneratedTake& take = g.takes[3];
+  const HandRig rig = find_hand_rig(take.motion.skeleton).value();
+  QueryOptions options;
+  options.k = 4;
+  const Result<QueryResult> result =
+      query_motion(g.store, indices.value(), take.motion, rig, options);
+  REQUIRE(result.ok());
+  REQUIRE_FALSE(result.value().segments.empty());
+  CHECK(result.value().gesture_vote == std::optional<std::string>(take.gesture));
+  int self_matches = 0;
+  for (const QuerySegment& s : result.value().segments) {
+    if (s.matches.empty()) continue;
+    CHECK(s.matches.size() <= 4u);
+    for (size_t i = 1; i < s.matches.size(); ++i)
+      CHECK(s.matches[i - 1].distance <= s.matches[i].distance);
+    if (s.matches[0].take == take.name && s.matches[0].first_frame == s.segment.first_frame) {
+      ++self_matches;
+      CHECK(s.matches[0].distance < 1e-3);
+    }
+  }
+  CHECK(self_matches > 0);
+  // Index search == brute force for every segment.
+  QueryOptions exact = options;
+  exact.exact = true;
+  const QueryResult brute = query_motion(g.store, indices.value(), take.motion, rig, exact).value();
+  REQUIRE(brute.segments.size() == result.value().segments.size());
+  for (size_t i = 0; i < brute.segments.size(); ++i) {
+    REQUIRE(brute.segments[i].matches.size() == result.value().segments[i].matches.size());
+    for (size_t m = 0; m < brute.segments[i].matches.size(); ++m) {
+      CHECK(brute.segments[i].matches[m].segment_id ==
+            result.value().segments[i].matches[m].segment_id);
+    }
+  }
+  // Re-segmenting changes the segments: the indices are stale and say what to run.
+  SegmentationOptions coarser;
+  coarser.min_segment_seconds = 0.5;
+  REQUIRE(resegment_store(g.store, coarser).ok());
+  const Result<LoadedIndices> stale = load_store_indices(g.store);
+  REQUIRE_FALSE(stale.ok());
+  CHECK(stale.error().code() == ErrorCode::kStale);
+  CHECK_THAT(stale.error().to_string(), Catch::Contains("motiondb index --db"));
+}
+
+TEST_CASE("unlabelled stores learn from finger motion; models transfer between stores",
+          "[indexing]") {
+  GeneratedStore unlabelled = generated_store(1, false);
+  TrainOptions train;
+  train.spec = small_spec();
+  const Result<StoreTrainingSet> set = store_training_set(unlabelled.store, train);
+  REQUIRE(set.ok());
+  CHECK(set.value().source == "finger_motion");
+  train.triplets = TripletSource::kLabels;
+  CHECK_FALSE(store_training_set(unlabelled.store, train).ok());
+
+  GeneratedStore labelled = generated_store(1, true);
+  train.triplets = TripletSource::kAuto;
+  const std::int64_t model = train_store_model(labelled.store, train).value();
+  const Result<std::int64_t> copied = transfer_model(unlabelled.store, labelled.store, model);
+  REQUIRE(copied.ok());
+  const ModelRecord record = unlabelled.store.get_model(copied.value()).value();
+  CHECK(record.provenance.source == "transferred");
+  CHECK(record.rbm_sha256 == labelled.store.get_model(model).value().rbm_sha256);
+  CHECK(load_store_indices(unlabelled.store).error().code() == ErrorCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace motiondb

@@ -1,0 +1,23 @@
+#!/bin/sh
+# The main job on the project's own default data: installs the packages, builds, generates the
+# labelled finger-gesture set, imports it, trains the model and builds the per-phase indices, then
+# queries a held-out take (a variation the store has never seen; its fingers are ignored) and
+# writes it back as BVH with synthesized fingers. Everything lands in out/.
+set -eu
+root=$(cd "$(dirname "$0")/.." && pwd)
+"$root/tools/install-deps.sh"
+build="$root/build/release"
+cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOTIONDB_BUILD_TESTS=OFF > /dev/null
+cmake --build "$build" -j 2 --target motiondb_cli
+motiondb="$build/cli/motiondb"
+out="$root/out"
+rm -rf "$out"
+mkdir -p "$out"
+set -x
+"$motiondb" generate --out "$out/default"
+"$motiondb" import --db "$out/default.db" --labels "$out/default/labels.csv" "$out/default"/*.bvh
+"$motiondb" index --db "$out/default.db"
+"$motiondb" generate --out "$out/held_out" --seed 7 --variations 1
+"$motiondb" query --db "$out/default.db" -k 3 --synthesize "$out/ok_with_fingers.bvh" \
+  "$out/held_out/ok_v1.bvh"
+"$motiondb" info --db "$out/default.db"
