@@ -4,15 +4,55 @@ add_library(motiondb
   src/bvh.cc
   src/asf_amc.cc
   src/kinematics.cc
+  src/segmentation.cc
+  src/features.cc
+  src/analysis.cc
+  src/plot.cc
   src/hand_rig.cc
   src/generator.cc
   src/store.cc
+  src/store_segments.cc
+  src/store_models.cc
+  src/store_impl.h
   src/sqlite_statement.h
+  src/schema_migrations.h
   src/sha256.cc
-  src/sha256.h
+  src/crc32c.cc
+  src/crc32c.h
+  src/phase_index.cc
   src/import.cc
+  src/labels.cc
+  src/rbm.cc
+  src/metric.cc
+  src/model.cc
+  src/evaluation.cc
+  src/evaluation_report.cc
+  src/synthesis.cc
+  src/finger_motion.cc
+  src/indexing.cc
+  src/query.cc
+  src/learning_codec.h
+  src/learning_random.h
 )
 add_library(motiondb::motiondb ALIAS motiondb)
+
+# The schema migrations, embedded as raw strings so that an installed binary needs no source tree.
+# Listed explicitly and in order; a new migration is one more line here (never edit a released one).
+set(MOTIONDB_SCHEMA_FILES
+  ${PROJECT_SOURCE_DIR}/schemas/0001_init.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0002_segments.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0003_models.sql
+)
+set(MOTIONDB_SCHEMA_CC ${CMAKE_CURRENT_BINARY_DIR}/generated/schema_migrations.cc)
+string(REPLACE ";" "|" motiondb_schema_inputs "${MOTIONDB_SCHEMA_FILES}")
+add_custom_command(
+  OUTPUT ${MOTIONDB_SCHEMA_CC}
+  COMMAND ${CMAKE_COMMAND} -DOUTPUT=${MOTIONDB_SCHEMA_CC} -DINPUTS=${motiondb_schema_inputs}
+          -P ${PROJECT_SOURCE_DIR}/schemas/embed_schemas.cmake
+  DEPENDS ${MOTIONDB_SCHEMA_FILES} ${PROJECT_SOURCE_DIR}/schemas/embed_schemas.cmake
+  COMMENT "Embedding schemas/*.sql into libmotiondb"
+  VERBATIM)
+target_sources(motiondb PRIVATE ${MOTIONDB_SCHEMA_CC})
 target_include_directories(motiondb PUBLIC
   $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
@@ -21,6 +61,25 @@ target_compile_definitions(motiondb PRIVATE
   MOTIONDB_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(motiondb
   PUBLIC Eigen3::Eigen
-  PRIVATE motiondb_warnings SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
+  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
           Threads::Threads)
 set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
+
+# Installation and the exported CMake package: find_package(motiondb) + motiondb::motiondb.
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+install(TARGETS motiondb EXPORT motiondbTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/motiondb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT motiondbTargets NAMESPACE motiondb::
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/motiondb)
+configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/motiondbConfig.cmake.in
+  ${CMAKE_CURRENT_BINARY_DIR}/motiondbConfig.cmake
+  INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/motiondb)
+write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/motiondbConfigVersion.cmake
+  COMPATIBILITY SameMinorVersion)
+install(FILES ${CMAKE_CURRENT_BINARY_DIR}/motiondbConfig.cmake
+              ${CMAKE_CURRENT_BINARY_DIR}/motiondbConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/motiondb)

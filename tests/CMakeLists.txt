@@ -11,6 +11,7 @@ add_executable(motiondb_tests
   features_test.cc
   analysis_test.cc
   plot_test.cc
+  pipeline_test.cc
   hand_rig_test.cc
   generator_test.cc
   store_test.cc
@@ -19,11 +20,16 @@ add_executable(motiondb_tests
   import_test.cc
   rbm_test.cc
   metric_test.cc
+  evaluation_test.cc
+  synthesis_test.cc
+  reliability_test.cc
   test_util.cc
 )
 target_compile_definitions(motiondb_tests PRIVATE
   MOTIONDB_TEST_DATA_DIR="${MOTIONDB_TEST_DATA_DIR}"
-  MOTIONDB_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  MOTIONDB_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
+  MOTIONDB_CLI_PATH="$<TARGET_FILE:motiondb_cli>")  # reliability_test runs the CLI
+add_dependencies(motiondb_tests motiondb_cli)
 target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain
                       SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
 
@@ -41,3 +47,4 @@ add_test(NAME install_consumer
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints 3 frames 1 head_y 105")
 include(cli/import_cli.cmake)
+add_subdirectory(consumers)

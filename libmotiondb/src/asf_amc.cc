@@ -34,6 +34,7 @@ namespace {
 constexpr double kDegreesToRadians = 3.14159265358979323846 / 180.0;
 constexpr double kMetresPerInch = 0.0254;
 constexpr size_t kMaxTokenInMessage = 48;
+constexpr size_t kMaxAmcTokens = 64;
 
 // ---------------------------------------------------------------------------------------------
 // Scanning
@@ -45,7 +46,9 @@ struct TokenLine {
 
 bool is_space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\v' || c == '\f'; }
 
-void tokenize(std::string_view line, std::vector<std::string_view>* tokens) {
+// Splits a line into at most max_tokens tokens; returns false if it holds more (the rest is not
+// looked at, so a line of millions of words costs no more than max_tokens string_views).
+bool tokenize(std::string_view line, std::vector<std::string_view>* tokens, size_t max_tokens) {
   tokens->clear();
   const size_t hash = line.find('#');
   if (hash != std::string_view::npos) line = line.substr(0, hash);
@@ -55,6 +58,7 @@ void tokenize(std::string_view line, std::vector<std::string_view>* tokens) {
       ++i;
       continue;
     }
+    if (tokens->size() == max_tokens) return false;
     if (line[i] == '(' || line[i] == ')') {
       tokens->push_back(line.substr(i, 1));
       ++i;
@@ -64,12 +68,14 @@ void tokenize(std::string_view line, std::vector<std::string_view>* tokens) {
     while (i < line.size() && !is_space(line[i]) && line[i] != '(' && line[i] != ')') ++i;
     tokens->push_back(line.substr(start, i - start));
   }
+  return true;
 }
 
-// Yields the lines that have tokens, with one line of lookahead.
+// Yields the lines that have tokens, with one line of lookahead. A line with more than max_tokens
+// tokens is cut there and remembered (overlong_line()); the parsers refuse the input then.
 class Scanner {
  public:
-  explicit Scanner(std::string_view text) : text_(text) {}
+  Scanner(std::string_view text, size_t max_tokens) : text_(text), max_tokens_(max_tokens) {}
 
   const TokenLine* peek() {
     if (!peeked_) {
@@ -86,6 +92,9 @@ class Scanner {
   }
   // Number of the last line read (the last line of the text once the end is reached).
   long last_line() const { return std::max(line_, 1L); }
+  // The first line that had more than max_tokens tokens, or 0.
+  long overlong_line() const { return overlong_line_; }
+  size_t max_tokens() const { return max_tokens_; }
 
  private:
   bool read(TokenLine* out) {
@@ -95,7 +104,9 @@ class Scanner {
       const std::string_view line = text_.substr(pos_, end - pos_);
       pos_ = end + 1;
       ++line_;
-      tokenize(line, &out->tokens);
+      if (!tokenize(line, &out->tokens, max_tokens_) && overlong_line_ == 0) {
+        overlong_line_ = line_;
+      }
       if (!out->tokens.empty()) {
         out->number = line_;
         return true;
@@ -105,8 +116,10 @@ class Scanner {
   }
 
   std::string_view text_;
+  size_t max_tokens_;
   size_t pos_ = 0;
   long line_ = 0;
+  long overlong_line_ = 0;
   TokenLine lookahead_;
   bool peeked_ = false;
   bool peek_ok_ = false;
@@ -169,6 +182,14 @@ Error error_at(ErrorCode code, std::string_view source, long line, std::string w
   return Error(code, at_line(source, line), std::move(what));
 }
 
+// Fails if the scanner has cut a line (see Scanner).
+Status check_line_lengths(const Scanner& scanner, std::string_view source) {
+  if (scanner.overlong_line() == 0) return {};
+  return error_at(ErrorCode::kLimitExceeded, source, scanner.overlong_line(),
+                  "more than " + std::to_string(scanner.max_tokens()) +
+                      " words on one line; no valid line is that long");
+}
+
 // Rotation about the fixed axes in `order`, first letter applied first: for "XYZ",
 // Rz(angles[2]) Ry(angles[1]) Rx(angles[0]); angles[i] goes with order[i].
 Eigen::Quaterniond fixed_axes_rotation(const Eigen::Vector3d& angles, std::string_view order) {
@@ -215,7 +236,10 @@ struct BoneDef {
 class AsfParser {
  public:
   AsfParser(std::string_view text, std::string_view source, const AsfLimits& limits)
-      : scanner_(text), source_(source), limits_(limits) {}
+      // The longest valid ASF line is a :hierarchy line naming a parent and its children.
+      : scanner_(text, static_cast<size_t>(std::max(limits.max_bones, 0L)) + 16),
+        source_(source),
+        limits_(limits) {}
 
   Result<AsfSkeleton> run();
 
@@ -280,6 +304,7 @@ Status AsfParser::read_vector(const TokenLine& line, size_t first, Eigen::Vector
 Result<AsfSkeleton> AsfParser::run() {
   TokenLine line;
   while (scanner_.next(&line)) {
+    MOTIONDB_TRY_STATUS(check_line_lengths(scanner_, source_));
     const std::string_view key = line.tokens[0];
     auto once = [&](bool* seen) -> Status {
       if (*seen) return error(line.number, "section " + quote_token(key) + " appears twice");
@@ -313,6 +338,7 @@ Result<AsfSkeleton> AsfParser::run() {
                        quote_token(key));
     }
   }
+  MOTIONDB_TRY_STATUS(check_line_lengths(scanner_, source_));
   return build();
 }
 
@@ -553,6 +579,11 @@ Status AsfParser::parse_bone(long begin_line) {
   if (iequals(bone.name, "root")) {
     return error(bone.name_line, "a bone may not be called 'root' (the root is implicit)");
   }
+  if (all_digits(bone.name) || is_keyword(bone.name)) {
+    return error(bone.name_line, "bone name " + quote_token(bone.name) +
+                                     " cannot be used in an AMC file, where a number starts a "
+                                     "frame and ':' a keyword");
+  }
   const auto inserted = bone_index_.emplace(bone.name, static_cast<int>(bones_.size()));
   if (!inserted.second) {
     return error(bone.name_line,
@@ -713,7 +744,8 @@ class AmcParser {
  public:
   AmcParser(std::string_view text, std::string_view source, const AsfSkeleton& asf,
             const AsfLimits& limits)
-      : scanner_(text), source_(source), asf_(asf), limits_(limits) {}
+      // The longest valid AMC line is a bone name and its at most 6 values.
+      : text_(text), scanner_(text, kMaxAmcTokens), source_(source), asf_(asf), limits_(limits) {}
 
   Result<Motion> run(double frame_time);
 
@@ -722,10 +754,12 @@ class AmcParser {
     return error_at(code, source_, line, std::move(what));
   }
   void index_skeleton();
+  Status reserve_rows(std::string_view text);
   Status start_frame(const TokenLine& line);
   Status finish_frame(long line);
   Status read_bone(const TokenLine& line);
 
+  std::string_view text_;
   Scanner scanner_;
   std::string_view source_;
   const AsfSkeleton& asf_;
@@ -760,6 +794,40 @@ void AmcParser::index_skeleton() {
       }
     }
   }
+}
+
+// Counts the frame number lines (first word all digits, as in run()) before anything is
+// allocated: a bone absent from a frame is at rest, so a few bytes of text ("17\n") cost a whole
+// row of the channel matrix, and frames x channels must stay within AsfLimits::max_values.
+Status AmcParser::reserve_rows(std::string_view text) {
+  long long frames = 0;
+  long line = 0;
+  size_t pos = 0;
+  while (pos < text.size()) {
+    size_t end = text.find('\n', pos);
+    if (end == std::string_view::npos) end = text.size();
+    ++line;
+    size_t i = pos;
+    while (i < end && is_space(text[i])) ++i;
+    const size_t start = i;
+    while (i < end && !is_space(text[i]) && text[i] != '#' && text[i] != '(' && text[i] != ')') {
+      ++i;
+    }
+    pos = end + 1;
+    if (!all_digits(text.substr(start, i - start))) continue;
+    ++frames;
+    if (frames * num_channels_ > limits_.max_values) {
+      return error(line,
+                   "frame line " + std::to_string(frames) + " makes " +
+                       std::to_string(frames * num_channels_) + " channel values (" +
+                       std::to_string(num_channels_) +
+                       " channels per frame), more than the limit of " +
+                       std::to_string(limits_.max_values) + " (AsfLimits::max_values)",
+                   ErrorCode::kLimitExceeded);
+    }
+  }
+  data_.reserve(static_cast<size_t>(frames * num_channels_));
+  return {};
 }
 
 Status AmcParser::start_frame(const TokenLine& line) {
@@ -864,10 +932,12 @@ Result<Motion> AmcParser::run(double frame_time) {
   }
   MOTIONDB_TRY_STATUS(asf_.skeleton.validate(source_));
   index_skeleton();
+  MOTIONDB_TRY_STATUS(reserve_rows(text_));
   degrees_ = asf_.angles_in_degrees;
 
   TokenLine line;
   while (scanner_.next(&line)) {
+    MOTIONDB_TRY_STATUS(check_line_lengths(scanner_, source_));
     const std::string_view first = line.tokens[0];
     if (is_keyword(first)) {
       const bool known = iequals(first, ":FULLY-SPECIFIED") || iequals(first, ":DEGREES") ||

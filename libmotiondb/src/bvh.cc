@@ -919,6 +919,11 @@ Result<Motion> read_bvh(const std::filesystem::path& path, const BvhLimits& limi
     if (::fstat(fd, &info) == 0 && info.st_size > 0) {
       text.reserve(static_cast<size_t>(info.st_size));
     }
+    // Lines are measured while reading, so that a line of gigabytes (or a sparse file of zeros)
+    // is refused after max_line_bytes instead of after it is all in memory.
+    const auto line_limit = static_cast<size_t>(std::max(limits.max_line_bytes, 1L));
+    size_t line_bytes = 0;
+    long line = 1;
     char buffer[1 << 16];
     for (;;) {
       const ssize_t got = ::read(fd, buffer, sizeof(buffer));
@@ -929,6 +934,23 @@ Result<Motion> read_bvh(const std::filesystem::path& path, const BvhLimits& limi
         return error;
       }
       if (got == 0) break;
+      const char* p = buffer;
+      const char* const end = buffer + got;
+      for (;;) {
+        const void* found = std::memchr(p, '\n', static_cast<size_t>(end - p));
+        const char* line_end = found ? static_cast<const char*>(found) : end;
+        line_bytes += static_cast<size_t>(line_end - p);
+        if (line_bytes > line_limit) {
+          ::close(fd);
+          return Error(ErrorCode::kLimitExceeded, at_line(path.string(), line),
+                       "line is more than " + std::to_string(line_limit) +
+                           " bytes long (BvhLimits::max_line_bytes); stopped reading");
+        }
+        if (!found) break;
+        line_bytes = 0;
+        ++line;
+        p = line_end + 1;
+      }
       text.append(buffer, static_cast<size_t>(got));
     }
   } catch (const std::bad_alloc&) {

@@ -53,7 +53,10 @@ Status migrate(Store::Impl& impl, int from_version) {
     MOTIONDB_TRY(const std::int64_t current,
                  sqlite::query_int(impl.db, "PRAGMA user_version", where));
     if (current != from_version) {
-      if (current == internal::kNumSchemaMigrations) return Status();
+      // Nothing left to do, but the transaction must still end: it holds the write lock.
+      if (current == internal::kNumSchemaMigrations) {
+        return sqlite::execute(impl.db, "ROLLBACK", where, "ending the schema migration");
+      }
       return Error(ErrorCode::kCorrupt, where,
                    "schema version changed from " + std::to_string(from_version) + " to " +
                        std::to_string(current) + " during migration");

@@ -35,6 +35,9 @@ struct AsfBoneLimit {
 struct AsfLimits {
   long max_bones = 10000;
   long max_frames = 50'000'000;
+  // AMC frames x channels (8 bytes each; the default is 1 GiB), checked before the matrix is
+  // allocated: bones absent from a frame are at rest, so each short frame line costs a whole row.
+  long long max_values = 1LL << 27;
 };
 
 // A parsed ASF file: the skeleton in our model plus what the AMC reader needs.

@@ -1,0 +1,12 @@
+# `motiondb evaluate` (and, later, `motiondb index`): option parsing and output around
+# libmotiondb's evaluation and indexing. cli/main.cc registers the commands.
+add_library(motiondb_indexer STATIC
+  evaluate_command.cc
+  evaluate_command.h
+  index_command.cc
+  index_command.h
+)
+target_include_directories(motiondb_indexer PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(motiondb_indexer
+  PUBLIC motiondb motiondb_cli_common
+  PRIVATE motiondb_warnings Threads::Threads)

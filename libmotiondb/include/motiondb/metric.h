@@ -1,0 +1,113 @@
+// Per-phase metric learning (Mousas & Anagnostopoulos 2017, Sect. 4.2-4.4, Eq. 10-14, after
+// Schultz & Joachims 2003): a weighted Euclidean distance
+//   d_a(x, y) = sqrt(sum_i a_i (x_i - y_i)^2),  a_i >= 0                        (Eq. 10)
+// whose weights come from relative comparisons (triplets): for a reference segment r, a segment f
+// of the same gesture should be nearer than a segment g of another gesture (Eq. 11). With
+//   delta_i = (r_i - g_i)^2 - (r_i - f_i)^2                                       (Eq. 13)
+// the weights solve the SVM
+//   min_a 1/2 ||a||^2 + C sum_t max(0, 1 - a^T delta_t)   subject to a >= 0      (Eq. 14)
+// by dual coordinate ascent with an exact duality gap as stopping rule. doc/learning.md
+// describes the solver, the triplet sampling rule and the serialized layout (normative).
+//
+// Data flow: store (features of one phase, after the RBM transform) -> labelled_triplets (or
+// triplets from another source) -> learn_metric -> serialize_metric -> store (metric.weights);
+// index: scale_by_metric gives rows whose plain Euclidean distance is d_a.
+#ifndef MOTIONDB_METRIC_H_
+#define MOTIONDB_METRIC_H_
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "motiondb/error.h"
+
+namespace motiondb {
+
+// One relative comparison: row f should be nearer to row r than row g is. Indices are rows of the
+// feature matrix given to learn_metric.
+struct Triplet {
+  int r = 0, f = 0, g = 0;
+  friend bool operator==(const Triplet& x, const Triplet& y) {
+    return x.r == y.r && x.f == y.f && x.g == y.g;
+  }
+};
+
+struct TripletOptions {
+  // Upper bound on the number of triplets returned (the full set has sum_r |F_r| |G_r| members).
+  std::int64_t max_triplets = 200000;
+  std::uint64_t seed = 1;  // seeds the subsampling; unused when the full set fits
+};
+
+// Triplets from gesture labels, one label per row of one phase's feature matrix (paper Sect. 4.3):
+// for every reference row r, F_r = the other rows with r's label, G_r = the rows with another
+// label; rows with a negative label are unlabelled and take part in no triplet. If the full set
+// fits in max_triplets it is returned whole, ordered by (r, f, g). Otherwise each reference r gets
+// a quota m_r (max_triplets shared as evenly as possible among the references, a reference with
+// fewer than its share of pairs keeping all of them and leaving the rest to the others) and
+// m_r distinct pairs (f, g) drawn uniformly without replacement from F_r x G_r; output ordered
+// by (r, f, g). Deterministic for a given seed. kInvalidInput if max_triplets < 1 or there are
+// more than INT32_MAX rows.
+Result<std::vector<Triplet>> labelled_triplets(const std::vector<int>& labels,
+                                               const TripletOptions& options);
+
+struct MetricOptions {
+  double c = 1.0;  // C of Eq. 14: weight of the summed hinge losses against 1/2 ||a||^2
+  // Stop when the duality gap P(a) - D(alpha) <= tolerance * P(a): a relative gap (P is the
+  // primal objective, D the dual; since D <= optimum <= P, P is then within a factor
+  // 1 / (1 - tolerance) of the optimum).
+  double tolerance = 1e-3;
+  int max_iterations = 1000;  // passes over the triplets; the gap is checked after every pass
+  std::uint64_t seed = 1;     // seeds the order in which each pass visits the triplets
+};
+
+struct MetricReport {
+  double objective = 0.0;       // primal P(a) = 1/2 ||a||^2 + C sum_t max(0, 1 - a^T delta_t)
+  double dual_objective = 0.0;  // D(alpha) = sum_t alpha_t - 1/2 ||a||^2; D <= optimum <= P
+  double duality_gap = 0.0;     // P - D, >= 0
+  int iterations = 0;           // passes run
+  std::int64_t triplets = 0;
+  std::int64_t violated = 0;    // triplets with a^T delta < 1 - 1e-6 (margin not met, slack > 0)
+  std::int64_t misordered = 0;  // triplets with a^T delta <= 0 (g at least as near as f)
+  // true: stopped because the gap met the tolerance; false: max_iterations ran out first.
+  bool converged = false;
+};
+
+struct MetricWeights {
+  Eigen::VectorXd weights;  // a, one per feature, every entry >= 0 and finite
+  MetricReport report;
+  MetricOptions options;  // what produced them
+};
+
+// Solves Eq. 14 for the rows of features (rows = segments of one phase, cols = features) and the
+// given triplets. Memory: the features (copied once, transposed) plus 24 bytes per triplet; delta
+// vectors are computed on the fly, never stored. An empty triplet list gives a = 0 (converged).
+// kInvalidInput for non-finite features, a triplet index outside [0, rows), or bad options.
+Result<MetricWeights> learn_metric(const Eigen::MatrixXd& features,
+                                   const std::vector<Triplet>& triplets,
+                                   const MetricOptions& options);
+
+// d_a(x, y) of Eq. 10. The three vectors must have the same size; otherwise returns NaN.
+double weighted_distance(const Eigen::VectorXd& weights, const Eigen::VectorXd& x,
+                         const Eigen::VectorXd& y);
+
+// Rows scaled column-wise by sqrt(a), so that the Euclidean distance of two scaled rows equals
+// d_a of the originals (what a phase index stores). kInvalidInput if rows.cols() != a.size() or
+// a has a negative or non-finite entry.
+Result<Eigen::MatrixXd> scale_by_metric(const Eigen::VectorXd& weights,
+                                        const Eigen::MatrixXd& rows);
+
+// Versioned little-endian blob (doc/learning.md): magic "MDBMET\r\n", version, dimension, options,
+// report, weights, SHA-256 of all preceding bytes.
+std::string serialize_metric(const MetricWeights& metric);
+// Parses serialize_metric()'s output; every count is bounded by the blob size before allocating.
+// kCorrupt naming `where` for a wrong magic, truncation, trailing bytes, a digest mismatch or bad
+// values (negative or non-finite weights), kUnsupported for another format version.
+Result<MetricWeights> deserialize_metric(std::string_view bytes, std::string_view where);
+
+constexpr std::uint32_t kMetricFormatVersion = 1;
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_METRIC_H_

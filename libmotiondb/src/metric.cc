@@ -1,0 +1,523 @@
+#include "motiondb/metric.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <map>
+#include <numeric>
+#include <random>
+#include <sstream>
+#include <string>
+#include <unordered_set>
+#include <utility>
+#include <vector>
+
+#include "learning_codec.h"
+#include "learning_random.h"
+
+namespace motiondb {
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using learning_codec::ByteReader;
+using learning_codec::ByteWriter;
+
+constexpr char kMagic[8] = {'M', 'D', 'B', 'M', 'E', 'T', '\r', '\n'};
+// magic, 6 x u32 (version, dim, max_iterations, iterations, flags, reserved),
+// u64 seed, 3 x i64 (triplets, violated, misordered), 5 x f64 (c, tolerance, P, D, gap).
+constexpr std::size_t kHeaderBytes = 8 + 6 * 4 + 8 + 3 * 8 + 5 * 8;
+constexpr std::uint32_t kFlagConverged = 1u << 0;
+constexpr std::uint32_t kMaxDimension = 1u << 24;
+// Work is split into chunks of this many triplets; each chunk is summed in order and the chunk
+// sums are added in order, so the result does not depend on the number of threads.
+constexpr Index kChunk = 2048;
+// A triplet counts as violated when a^T delta < 1 - kMarginSlack: support vectors sit on the
+// margin a^T delta = 1 and must not be counted because of rounding.
+constexpr double kMarginSlack = 1e-6;
+
+std::string str(double value) {
+  std::ostringstream out;
+  out.precision(6);
+  out << value;
+  return out.str();
+}
+
+// The triplets' delta vectors (Eq. 13), computed on demand from the transposed features, whose
+// columns are the segments (contiguous in memory).
+class DeltaSource {
+ public:
+  DeltaSource(const MatrixXd& features, const std::vector<Triplet>& triplets)
+      : columns_(features.transpose()), triplets_(triplets) {}
+
+  Index dimension() const { return columns_.rows(); }
+  Index size() const { return static_cast<Index>(triplets_.size()); }
+
+  // (r - g)^2 - (r - f)^2 = (f - g) (2r - f - g), element-wise.
+  void delta(Index t, VectorXd& out) const {
+    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
+    const auto r = columns_.col(triplet.r);
+    const auto f = columns_.col(triplet.f);
+    const auto g = columns_.col(triplet.g);
+    out = (f - g).cwiseProduct(2.0 * r - f - g);
+  }
+
+ private:
+  MatrixXd columns_;
+  const std::vector<Triplet>& triplets_;
+};
+
+// Calls body(t, delta_t) for every triplet t, in parallel over fixed chunks.
+template <class Body>
+void for_each_delta(const DeltaSource& source, const Body& body) {
+  const Index count = source.size();
+  const Index chunks = (count + kChunk - 1) / kChunk;
+#pragma omp parallel for schedule(dynamic, 1) if (chunks > 1)
+  for (Index chunk = 0; chunk < chunks; ++chunk) {
+    VectorXd delta(source.dimension());
+    const Index end = std::min(count, (chunk + 1) * kChunk);
+    for (Index t = chunk * kChunk; t < end; ++t) {
+      source.delta(t, delta);
+      body(t, delta);
+    }
+  }
+}
+
+// w = sum_t alpha_t delta_t, recomputed from scratch (the coordinate steps accumulate it
+// incrementally, which drifts by rounding).
+VectorXd weighted_delta_sum(const DeltaSource& source, const std::vector<double>& alpha) {
+  const Index count = source.size();
+  const Index chunks = (count + kChunk - 1) / kChunk;
+  MatrixXd partial = MatrixXd::Zero(source.dimension(), chunks);
+#pragma omp parallel for schedule(dynamic, 1) if (chunks > 1)
+  for (Index chunk = 0; chunk < chunks; ++chunk) {
+    VectorXd delta(source.dimension());
+    const Index end = std::min(count, (chunk + 1) * kChunk);
+    for (Index t = chunk * kChunk; t < end; ++t) {
+      const double a = alpha[static_cast<std::size_t>(t)];
+      if (a == 0.0) continue;
+      source.delta(t, delta);
+      partial.col(chunk) += a * delta;
+    }
+  }
+  VectorXd sum = VectorXd::Zero(source.dimension());
+  for (Index chunk = 0; chunk < chunks; ++chunk) sum += partial.col(chunk);
+  return sum;
+}
+
+struct Evaluation {
+  double primal = 0.0;
+  std::int64_t violated = 0, misordered = 0;
+};
+
+// The primal objective of a and its triplet counts; margin[t] = a^T delta_t.
+Evaluation evaluate_primal(const DeltaSource& source, const VectorXd& a, double c,
+                           std::vector<double>& margin) {
+  margin.resize(static_cast<std::size_t>(source.size()));
+  for_each_delta(source, [&](Index t, const VectorXd& delta) {
+    margin[static_cast<std::size_t>(t)] = a.dot(delta);
+  });
+  Evaluation out;
+  double hinge = 0.0;
+  for (const double m : margin) {
+    if (m < 1.0) hinge += 1.0 - m;
+    if (m < 1.0 - kMarginSlack) ++out.violated;
+    if (m <= 0.0) ++out.misordered;
+  }
+  out.primal = 0.5 * a.squaredNorm() + c * hinge;
+  return out;
+}
+
+double dual_objective(const VectorXd& a, const std::vector<double>& alpha) {
+  double alpha_sum = 0.0;
+  for (const double x : alpha) alpha_sum += x;
+  return alpha_sum - 0.5 * a.squaredNorm();
+}
+
+// The exact maximiser of the dual along coordinate t, returned as the step s for alpha_t:
+//   phi(s) = s - 1/2 ||max(0, w + s delta)||^2,   s in [-alpha_t, C - alpha_t].
+// phi is concave and piecewise quadratic: phi'(s) = 1 - delta . max(0, w + s delta) falls with
+// slope -h, h = sum of delta_i^2 over the coordinates with w_i + s delta_i > 0, and h changes
+// only where a coordinate crosses 0 (s = -w_i / delta_i). Walking these breakpoints in the
+// direction of ascent gives the root of phi' (or the bound) exactly, also where h = 0 and a
+// fixed-curvature step would crawl. O(dim log dim) per step at worst.
+double coordinate_step(const VectorXd& w, const VectorXd& a, const VectorXd& delta, double alpha_t,
+                       double c, std::vector<std::pair<double, Index>>& breakpoints) {
+  const double gradient = 1.0 - a.dot(delta);  // dD/dalpha_t at s = 0
+  if (gradient == 0.0) return 0.0;
+  const double sign = gradient > 0.0 ? 1.0 : -1.0;
+  const double bound = gradient > 0.0 ? c - alpha_t : alpha_t;  // distance u to the box edge
+  if (!(bound > 0.0)) return 0.0;
+  // Along u >= 0 (s = sign * u): g(u) = sign * phi'(s), g(0) = |gradient|, dg/du = -h.
+  double h = 0.0;
+  breakpoints.clear();
+  for (Index i = 0; i < w.size(); ++i) {
+    const double d = sign * delta(i);
+    if (d == 0.0) continue;
+    if (w(i) > 0.0 || (w(i) == 0.0 && d > 0.0)) h += d * d;  // positive just after u = 0
+    if ((w(i) < 0.0 && d > 0.0) || (w(i) > 0.0 && d < 0.0)) {
+      const double u = -w(i) / d;
+      if (u < bound) breakpoints.emplace_back(u, i);
+    }
+  }
+  std::sort(breakpoints.begin(), breakpoints.end());
+  double u = 0.0;
+  double g = std::abs(gradient);
+  for (const auto& [at, i] : breakpoints) {
+    if (h > 0.0 && u + g / h <= at) return sign * (u + g / h);
+    g -= h * (at - u);
+    if (g <= 0.0) return sign * at;  // rounding: the root is at this breakpoint
+    u = at;
+    const double d = sign * delta(i);
+    h = d > 0.0 ? h + d * d : std::max(0.0, h - d * d);  // entering or leaving
+  }
+  if (h > 0.0 && u + g / h < bound) return sign * (u + g / h);
+  return sign * bound;
+}
+
+std::string check_options(const MetricOptions& options) {
+  if (!(std::isfinite(options.c) && options.c > 0.0)) {
+    return "c must be finite and > 0, got " + str(options.c);
+  }
+  if (!(std::isfinite(options.tolerance) && options.tolerance > 0.0)) {
+    return "tolerance must be finite and > 0, got " + str(options.tolerance);
+  }
+  if (options.max_iterations < 1) {
+    return "max_iterations must be >= 1, got " + std::to_string(options.max_iterations);
+  }
+  return {};
+}
+
+// m distinct integers drawn uniformly from [0, k), ascending (Floyd's algorithm).
+std::vector<std::int64_t> sample_distinct(std::int64_t k, std::int64_t m, std::mt19937_64& rng) {
+  std::vector<std::int64_t> chosen;
+  if (m >= k) {
+    chosen.resize(static_cast<std::size_t>(k));
+    std::iota(chosen.begin(), chosen.end(), std::int64_t{0});
+    return chosen;
+  }
+  std::unordered_set<std::int64_t> set;
+  set.reserve(static_cast<std::size_t>(m) * 2);
+  for (std::int64_t j = k - m; j < k; ++j) {
+    const auto t = static_cast<std::int64_t>(
+        learning_random::uniform_below(rng, static_cast<std::uint64_t>(j) + 1));
+    if (!set.insert(t).second) set.insert(j);
+  }
+  chosen.assign(set.begin(), set.end());
+  std::sort(chosen.begin(), chosen.end());
+  return chosen;
+}
+
+// Shares budget among references with the given capacities (pairs available): a reference whose
+// capacity is below the even share keeps all its pairs, the rest is shared evenly among the others,
+// a remainder of one extra each going to the earliest. Capacities are in reference order.
+std::vector<std::int64_t> share_quotas(const std::vector<std::int64_t>& capacity,
+                                       std::int64_t budget) {
+  const std::size_t count = capacity.size();
+  std::vector<std::size_t> by_capacity(count);
+  std::iota(by_capacity.begin(), by_capacity.end(), std::size_t{0});
+  std::stable_sort(by_capacity.begin(), by_capacity.end(),
+                   [&](std::size_t x, std::size_t y) { return capacity[x] < capacity[y]; });
+  std::vector<std::int64_t> quota(count, 0);
+  std::vector<bool> full(count, false);
+  std::int64_t left = budget;
+  std::int64_t open = static_cast<std::int64_t>(count);
+  for (const std::size_t i : by_capacity) {
+    if (capacity[i] > left / open) break;
+    quota[i] = capacity[i];
+    full[i] = true;
+    left -= capacity[i];
+    --open;
+    if (open == 0) return quota;
+  }
+  const std::int64_t share = left / open;
+  std::int64_t extra = left % open;
+  for (std::size_t i = 0; i < count; ++i) {
+    if (full[i]) continue;
+    quota[i] = share + (extra > 0 ? 1 : 0);
+    if (extra > 0) --extra;
+  }
+  return quota;
+}
+
+std::int64_t saturating_add(std::int64_t x, std::int64_t y) {
+  return x > std::numeric_limits<std::int64_t>::max() - y ? std::numeric_limits<std::int64_t>::max()
+                                                          : x + y;
+}
+
+}  // namespace
+
+Result<std::vector<Triplet>> labelled_triplets(const std::vector<int>& labels,
+                                               const TripletOptions& options) {
+  const std::string where = "labelled_triplets";
+  if (options.max_triplets < 1) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 "max_triplets must be >= 1, got " + std::to_string(options.max_triplets));
+  }
+  if (labels.size() > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 std::to_string(labels.size()) + " rows exceed INT32_MAX");
+  }
+  const int rows = static_cast<int>(labels.size());
+  std::map<int, std::vector<int>> groups;  // label -> rows, ascending
+  std::int64_t labelled = 0;
+  for (int row = 0; row < rows; ++row) {
+    if (labels[static_cast<std::size_t>(row)] < 0) continue;
+    groups[labels[static_cast<std::size_t>(row)]].push_back(row);
+    ++labelled;
+  }
+
+  // References in row order with their pair counts |F_r| |G_r|.
+  std::vector<int> references;
+  std::vector<std::int64_t> capacity;
+  std::int64_t total = 0;
+  for (int row = 0; row < rows; ++row) {
+    const int label = labels[static_cast<std::size_t>(row)];
+    if (label < 0) continue;
+    const auto same = static_cast<std::int64_t>(groups[label].size());
+    const std::int64_t pairs = (same - 1) * (labelled - same);
+    if (pairs == 0) continue;
+    references.push_back(row);
+    capacity.push_back(pairs);
+    total = saturating_add(total, pairs);
+  }
+  std::vector<std::int64_t> quota = capacity;
+  if (total > options.max_triplets) quota = share_quotas(capacity, options.max_triplets);
+
+  std::vector<Triplet> triplets;
+  triplets.reserve(static_cast<std::size_t>(std::min(total, options.max_triplets)));
+  std::mt19937_64 rng(options.seed);
+  std::vector<int> others;
+  int others_label = -1;
+  for (std::size_t i = 0; i < references.size(); ++i) {
+    const int r = references[i];
+    const int label = labels[static_cast<std::size_t>(r)];
+    if (label != others_label) {  // G_r: every labelled row of another gesture, ascending
+      others.clear();
+      for (int row = 0; row < rows; ++row) {
+        const int other = labels[static_cast<std::size_t>(row)];
+        if (other >= 0 && other != label) others.push_back(row);
+      }
+      others_label = label;
+    }
+    std::vector<int> same;  // F_r
+    for (const int row : groups[label]) {
+      if (row != r) same.push_back(row);
+    }
+    const auto g_count = static_cast<std::int64_t>(others.size());
+    for (const std::int64_t k : sample_distinct(capacity[i], quota[i], rng)) {
+      triplets.push_back({r, same[static_cast<std::size_t>(k / g_count)],
+                          others[static_cast<std::size_t>(k % g_count)]});
+    }
+  }
+  return triplets;
+}
+
+Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<Triplet>& triplets,
+                                   const MetricOptions& options) {
+  const std::string where = "learn_metric";
+  if (const std::string problem = check_options(options); !problem.empty()) {
+    return Error(ErrorCode::kInvalidInput, where, problem);
+  }
+  if (!features.allFinite()) {
+    return Error(ErrorCode::kInvalidInput, where, "features contain NaN or infinity");
+  }
+  if (features.cols() > static_cast<Index>(kMaxDimension)) {
+    return Error(ErrorCode::kLimitExceeded, where,
+                 std::to_string(features.cols()) + " features exceed the limit of " +
+                     std::to_string(kMaxDimension));
+  }
+  const Index rows = features.rows();
+  for (std::size_t t = 0; t < triplets.size(); ++t) {
+    const Triplet& x = triplets[t];
+    if (x.r < 0 || x.f < 0 || x.g < 0 || x.r >= rows || x.f >= rows || x.g >= rows) {
+      return Error(ErrorCode::kInvalidInput, where,
+                   "triplet " + std::to_string(t) + " (" + std::to_string(x.r) + ", " +
+                       std::to_string(x.f) + ", " + std::to_string(x.g) +
+                       ") refers to a row outside [0, " + std::to_string(rows) + ")");
+    }
+  }
+
+  MetricWeights out;
+  out.options = options;
+  const Index dim = features.cols();
+  const DeltaSource source(features, triplets);
+  const Index count = source.size();
+  const double c = options.c;
+  out.report.triplets = static_cast<std::int64_t>(count);
+
+  std::vector<double> alpha(static_cast<std::size_t>(count), 0.0);
+  VectorXd w = VectorXd::Zero(dim);  // sum_t alpha_t delta_t
+  VectorXd a = VectorXd::Zero(dim);  // max(0, w): the primal weights for these alphas
+  std::mt19937_64 rng(options.seed);
+  VectorXd delta(dim);
+  std::vector<std::pair<double, Index>> breakpoints;
+  // The best primal point seen: the dual iterates' a = max(0, w) need not improve P monotonically,
+  // and any a >= 0 with the current dual value bounds the gap.
+  std::vector<double> margin;
+  Evaluation best = evaluate_primal(source, a, c, margin);
+  VectorXd best_a = a;
+  double dual = 0.0;
+  for (int iteration = 1; iteration <= options.max_iterations && count > 0; ++iteration) {
+    // Shrinking: a triplet with alpha_t = 0 whose margin already exceeded 1 at the last
+    // evaluation has a negative dual gradient there and would stay at 0; skip it this pass. The
+    // next evaluation sees every triplet again, so a skipped one that became violated returns.
+    std::vector<Index> active;
+    active.reserve(static_cast<std::size_t>(count));
+    for (Index t = 0; t < count; ++t) {
+      const auto i = static_cast<std::size_t>(t);
+      const bool settled =
+          (alpha[i] == 0.0 && margin[i] > 1.0) || (alpha[i] == c && margin[i] < 1.0);
+      if (!settled) active.push_back(t);
+    }
+    learning_random::shuffle(active, rng);
+    for (const Index t : active) {
+      source.delta(t, delta);
+      double& alpha_t = alpha[static_cast<std::size_t>(t)];
+      const double step = coordinate_step(w, a, delta, alpha_t, c, breakpoints);
+      if (step == 0.0) continue;
+      alpha_t += step;
+      if (alpha_t < 0.0) alpha_t = 0.0;  // rounding; the step was clipped to [0, C]
+      if (alpha_t > c) alpha_t = c;
+      w += step * delta;
+      a = w.cwiseMax(0.0);
+    }
+    w = weighted_delta_sum(source, alpha);
+    a = w.cwiseMax(0.0);
+    const Evaluation current = evaluate_primal(source, a, c, margin);
+    dual = dual_objective(a, alpha);
+    if (current.primal < best.primal) {
+      best = current;
+      best_a = a;
+    }
+    out.report.iterations = iteration;
+    if (best.primal - dual <= options.tolerance * best.primal) {
+      out.report.converged = true;
+      break;
+    }
+  }
+  if (count == 0) out.report.converged = true;
+  out.weights = best_a;
+  out.report.objective = best.primal;
+  out.report.dual_objective = dual;
+  out.report.duality_gap = std::max(0.0, best.primal - dual);
+  out.report.violated = best.violated;
+  out.report.misordered = best.misordered;
+  return out;
+}
+
+double weighted_distance(const VectorXd& weights, const VectorXd& x, const VectorXd& y) {
+  if (x.size() != weights.size() || y.size() != weights.size()) {
+    return std::numeric_limits<double>::quiet_NaN();
+  }
+  return std::sqrt(weights.dot((x - y).cwiseAbs2()));
+}
+
+Result<MatrixXd> scale_by_metric(const VectorXd& weights, const MatrixXd& rows) {
+  if (rows.cols() != weights.size()) {
+    return Error(ErrorCode::kInvalidInput, "scale_by_metric",
+                 "rows have " + std::to_string(rows.cols()) + " columns, the metric has " +
+                     std::to_string(weights.size()) + " weights");
+  }
+  if (!weights.allFinite() || (weights.array() < 0.0).any()) {
+    return Error(ErrorCode::kInvalidInput, "scale_by_metric",
+                 "metric weights must be finite and >= 0");
+  }
+  MatrixXd scaled = rows * weights.cwiseSqrt().asDiagonal();
+  return scaled;
+}
+
+std::string serialize_metric(const MetricWeights& metric) {
+  const MetricReport& report = metric.report;
+  ByteWriter out;
+  out.bytes(std::string_view(kMagic, sizeof kMagic));
+  out.u32(kMetricFormatVersion);
+  out.u32(static_cast<std::uint32_t>(metric.weights.size()));
+  out.u32(static_cast<std::uint32_t>(metric.options.max_iterations));
+  out.u32(static_cast<std::uint32_t>(report.iterations));
+  out.u32(report.converged ? kFlagConverged : 0u);
+  out.u32(0);  // reserved
+  out.u64(metric.options.seed);
+  out.i64(report.triplets);
+  out.i64(report.violated);
+  out.i64(report.misordered);
+  out.f64(metric.options.c);
+  out.f64(metric.options.tolerance);
+  out.f64(report.objective);
+  out.f64(report.dual_objective);
+  out.f64(report.duality_gap);
+  assert(out.size() == kHeaderBytes);
+  for (Index i = 0; i < metric.weights.size(); ++i) out.f64(metric.weights(i));
+  return out.finish_with_digest();
+}
+
+Result<MetricWeights> deserialize_metric(std::string_view bytes, std::string_view where_view) {
+  const std::string where(where_view);
+  auto corrupt = [&where](const std::string& what) {
+    return Error(ErrorCode::kCorrupt, where, "metric blob: " + what);
+  };
+  const std::size_t prefix = std::min(bytes.size(), sizeof kMagic);
+  if (bytes.substr(0, prefix) != std::string_view(kMagic, prefix)) {
+    return corrupt("bad magic (not a metric blob)");
+  }
+  if (bytes.size() < kHeaderBytes + learning_codec::kDigestBytes) {
+    return corrupt("truncated: " + std::to_string(bytes.size()) +
+                   " bytes, the header alone needs " +
+                   std::to_string(kHeaderBytes + learning_codec::kDigestBytes));
+  }
+  ByteReader in(bytes);
+  std::string_view magic;
+  std::uint32_t version = 0, dim = 0, max_iterations = 0, iterations = 0, flags = 0, reserved = 0;
+  MetricWeights metric;
+  MetricReport& report = metric.report;
+  (void)(in.bytes(sizeof kMagic, &magic) && in.u32(&version) && in.u32(&dim) &&
+         in.u32(&max_iterations) && in.u32(&iterations) && in.u32(&flags) && in.u32(&reserved) &&
+         in.u64(&metric.options.seed) && in.i64(&report.triplets) && in.i64(&report.violated) &&
+         in.i64(&report.misordered) && in.f64(&metric.options.c) &&
+         in.f64(&metric.options.tolerance) && in.f64(&report.objective) &&
+         in.f64(&report.dual_objective) && in.f64(&report.duality_gap));
+  if (version != kMetricFormatVersion) {
+    if (!learning_codec::digest_matches(bytes)) return corrupt("digest mismatch");
+    return Error(ErrorCode::kUnsupported, where,
+                 "metric blob format version " + std::to_string(version) + ", this library reads " +
+                     std::to_string(kMetricFormatVersion) + "; retrain with `motiondb index`");
+  }
+  if (dim > kMaxDimension) return corrupt("dimension " + std::to_string(dim) + " out of range");
+  const std::uint64_t expected = kHeaderBytes + 8ull * dim + learning_codec::kDigestBytes;
+  if (bytes.size() < expected) {
+    return corrupt("truncated: " + std::to_string(bytes.size()) + " bytes, the header declares " +
+                   std::to_string(expected));
+  }
+  if (bytes.size() > expected) {
+    return corrupt(std::to_string(bytes.size() - expected) + " trailing bytes after " +
+                   std::to_string(expected));
+  }
+  if (!learning_codec::digest_matches(bytes)) return corrupt("digest mismatch");
+  if ((flags & ~kFlagConverged) != 0 || reserved != 0) return corrupt("unknown flags");
+  if (max_iterations > static_cast<std::uint32_t>(std::numeric_limits<int>::max()) ||
+      iterations > max_iterations) {
+    return corrupt("iteration counts out of range");
+  }
+  metric.options.max_iterations = static_cast<int>(max_iterations);
+  report.iterations = static_cast<int>(iterations);
+  report.converged = (flags & kFlagConverged) != 0;
+  if (const std::string problem = check_options(metric.options); !problem.empty()) {
+    return corrupt("options: " + problem);
+  }
+  if (report.triplets < 0 || report.violated < 0 || report.violated > report.triplets ||
+      report.misordered < 0 || report.misordered > report.violated) {
+    return corrupt("triplet counts out of range");
+  }
+  metric.weights.resize(dim);
+  for (Index i = 0; i < Index{dim}; ++i) (void)in.f64(&metric.weights(i));
+  if (!metric.weights.allFinite() || (metric.weights.array() < 0.0).any()) {
+    return corrupt("weights must be finite and >= 0");
+  }
+  return metric;
+}
+
+}  // namespace motiondb

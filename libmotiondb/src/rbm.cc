@@ -1,0 +1,399 @@
+#include "motiondb/rbm.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cassert>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numeric>
+#include <sstream>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "learning_codec.h"
+#include "learning_random.h"
+
+namespace motiondb {
+namespace {
+
+using Eigen::Index;
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using learning_codec::ByteReader;
+using learning_codec::ByteWriter;
+
+constexpr char kMagic[8] = {'M', 'D', 'B', 'R', 'B', 'M', '\r', '\n'};
+// magic, 8 x u32 (version, visible, hidden, epochs, batch_size, cd_k, flags, error count),
+// 2 x u64 (seed, training rows), 6 x f64 (rates, momentum, cost, init stddev, threshold).
+constexpr std::size_t kHeaderBytes = 8 + 8 * 4 + 2 * 8 + 6 * 8;
+constexpr std::uint32_t kFlagSampleHidden = 1u << 0;
+constexpr std::uint32_t kFlagSampleVisible = 1u << 1;
+// W may hold at most this many entries (1 GiB of doubles).
+constexpr std::int64_t kMaxWeights = std::int64_t{1} << 27;
+constexpr int kMaxEpochs = 1000000;
+constexpr int kMaxCdSteps = 10000;
+
+std::string str(double value) {
+  std::ostringstream out;
+  out.precision(6);
+  out << value;
+  return out.str();
+}
+
+MatrixXd sigmoid(const MatrixXd& activation) {
+  return (1.0 + (-activation.array()).exp()).inverse().matrix();
+}
+
+// Bernoulli states of probabilities, one uniform draw per entry in storage (column-major) order.
+MatrixXd sample_bernoulli(const MatrixXd& probabilities, std::mt19937_64& rng) {
+  MatrixXd states(probabilities.rows(), probabilities.cols());
+  const double* p = probabilities.data();
+  double* s = states.data();
+  for (Index i = 0; i < probabilities.size(); ++i) {
+    s[i] = learning_random::uniform01(rng) < p[i] ? 1.0 : 0.0;
+  }
+  return states;
+}
+
+void add_standard_normal(MatrixXd& values, std::mt19937_64& rng) {
+  double* v = values.data();
+  for (Index i = 0; i < values.size(); ++i) v[i] += learning_random::standard_normal(rng);
+}
+
+bool finite_positive(double value) { return std::isfinite(value) && value > 0.0; }
+bool finite_nonnegative(double value) { return std::isfinite(value) && value >= 0.0; }
+
+// Empty string if the options are usable, else what is wrong with them.
+std::string check_options(const RbmOptions& options) {
+  if (options.hidden < 1) return "hidden must be >= 1, got " + std::to_string(options.hidden);
+  if (!finite_positive(options.weight_learning_rate)) {
+    return "weight_learning_rate must be finite and > 0, got " + str(options.weight_learning_rate);
+  }
+  if (!finite_nonnegative(options.bias_learning_rate)) {
+    return "bias_learning_rate must be finite and >= 0, got " + str(options.bias_learning_rate);
+  }
+  if (!(options.momentum >= 0.0 && options.momentum < 1.0)) {
+    return "momentum must be in [0, 1), got " + str(options.momentum);
+  }
+  if (!finite_nonnegative(options.weight_cost)) {
+    return "weight_cost must be finite and >= 0, got " + str(options.weight_cost);
+  }
+  if (options.epochs < 1 || options.epochs > kMaxEpochs) {
+    return "epochs must be in [1, " + std::to_string(kMaxEpochs) + "], got " +
+           std::to_string(options.epochs);
+  }
+  if (options.batch_size < 1) {
+    return "batch_size must be >= 1, got " + std::to_string(options.batch_size);
+  }
+  if (options.cd_k < 1 || options.cd_k > kMaxCdSteps) {
+    return "cd_k must be in [1, " + std::to_string(kMaxCdSteps) + "], got " +
+           std::to_string(options.cd_k);
+  }
+  if (!finite_nonnegative(options.init_weight_stddev)) {
+    return "init_weight_stddev must be finite and >= 0, got " + str(options.init_weight_stddev);
+  }
+  if (!(options.divergence_threshold > 0.0)) {
+    return "divergence_threshold must be > 0, got " + str(options.divergence_threshold);
+  }
+  return {};
+}
+
+bool parameters_finite(const RbmParameters& p) {
+  return p.weights.allFinite() && p.visible_bias.allFinite() && p.hidden_bias.allFinite();
+}
+
+}  // namespace
+
+RbmOptions paper_table2_options() {
+  RbmOptions options;
+  options.hidden = 750;
+  options.weight_learning_rate = 0.05;
+  options.bias_learning_rate = 0.1;
+  options.momentum = 0.1;
+  options.weight_cost = 2e-5;
+  return options;
+}
+
+double rbm_cd_update(const Eigen::Ref<const MatrixXd>& batch, const RbmOptions& options,
+                     RbmTrainingState& state, std::mt19937_64& rng) {
+  RbmParameters& p = state.parameters;
+  RbmParameters& velocity = state.velocity;
+  assert(batch.cols() == p.weights.rows());
+  assert(p.weights.cols() == p.hidden_bias.size());
+  assert(batch.rows() >= 1);
+  const double rows = static_cast<double>(batch.rows());
+
+  // Positive phase: P(h | v0) (Eq. 4) on the data.
+  const MatrixXd h0 = sigmoid((batch * p.weights).rowwise() + p.hidden_bias.transpose());
+  MatrixXd h = options.sample_hidden ? sample_bernoulli(h0, rng) : h0;
+  MatrixXd v;
+  MatrixXd hk;
+  double error = 0.0;
+  for (int step = 1; step <= options.cd_k; ++step) {
+    // Gaussian visible units, unit variance: E[v | h] = W h + b.
+    v = (h * p.weights.transpose()).rowwise() + p.visible_bias.transpose();
+    if (options.sample_visible) add_standard_normal(v, rng);
+    if (step == 1) error = (batch - v).squaredNorm();
+    hk = sigmoid((v * p.weights).rowwise() + p.hidden_bias.transpose());
+    if (step < options.cd_k) h = options.sample_hidden ? sample_bernoulli(hk, rng) : hk;
+  }
+
+  // Eq. 9: <v h>_0 - <v h>_k, with probabilities for h in both statistics, plus weight decay.
+  const MatrixXd weight_gradient =
+      (batch.transpose() * h0 - v.transpose() * hk) / rows - options.weight_cost * p.weights;
+  const VectorXd visible_gradient = (batch - v).colwise().sum().transpose() / rows;
+  const VectorXd hidden_gradient = (h0 - hk).colwise().sum().transpose() / rows;
+
+  velocity.weights =
+      options.momentum * velocity.weights + options.weight_learning_rate * weight_gradient;
+  velocity.visible_bias =
+      options.momentum * velocity.visible_bias + options.bias_learning_rate * visible_gradient;
+  velocity.hidden_bias =
+      options.momentum * velocity.hidden_bias + options.bias_learning_rate * hidden_gradient;
+  p.weights += velocity.weights;
+  p.visible_bias += velocity.visible_bias;
+  p.hidden_bias += velocity.hidden_bias;
+  return error;
+}
+
+Result<Rbm> Rbm::train(const MatrixXd& data, const RbmOptions& options,
+                       const std::function<void(int epoch, double error)>& on_epoch) {
+  const std::string where = "Rbm::train";
+  if (const std::string problem = check_options(options); !problem.empty()) {
+    return Error(ErrorCode::kInvalidInput, where, problem);
+  }
+  if (data.rows() < 1 || data.cols() < 1) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 "training data must have at least one row and one column, got " +
+                     std::to_string(data.rows()) + " x " + std::to_string(data.cols()));
+  }
+  if (data.cols() > kMaxUnits || options.hidden > kMaxUnits ||
+      data.cols() * static_cast<std::int64_t>(options.hidden) > kMaxWeights) {
+    return Error(ErrorCode::kLimitExceeded, where,
+                 std::to_string(data.cols()) + " visible x " + std::to_string(options.hidden) +
+                     " hidden units exceed the limit of " + std::to_string(kMaxWeights) +
+                     " weights");
+  }
+  if (!data.allFinite()) {
+    return Error(ErrorCode::kInvalidInput, where, "training data contains NaN or infinity");
+  }
+
+  const Index n = data.rows();
+  const Index visible = data.cols();
+  Rbm rbm;
+  rbm.options_ = options;
+  rbm.training_rows_ = static_cast<std::int64_t>(n);
+  rbm.mean_ = data.colwise().mean().transpose();
+  const MatrixXd centered = data.rowwise() - rbm.mean_.transpose();
+  rbm.stddev_ = (centered.colwise().squaredNorm() / static_cast<double>(n)).cwiseSqrt().transpose();
+  for (Index i = 0; i < visible; ++i) {
+    if (!(rbm.stddev_(i) > 1e-12 * std::max(1.0, std::abs(rbm.mean_(i))))) rbm.stddev_(i) = 1.0;
+  }
+  const MatrixXd standardized =
+      (centered.array().rowwise() / rbm.stddev_.transpose().array()).matrix();
+
+  std::mt19937_64 rng(options.seed);
+  RbmTrainingState state;
+  state.parameters.weights.resize(visible, options.hidden);
+  double* w = state.parameters.weights.data();
+  for (Index i = 0; i < state.parameters.weights.size(); ++i) {
+    w[i] = options.init_weight_stddev * learning_random::standard_normal(rng);
+  }
+  state.parameters.visible_bias = VectorXd::Zero(visible);
+  state.parameters.hidden_bias = VectorXd::Zero(options.hidden);
+  state.velocity.weights = MatrixXd::Zero(visible, options.hidden);
+  state.velocity.visible_bias = VectorXd::Zero(visible);
+  state.velocity.hidden_bias = VectorXd::Zero(options.hidden);
+
+  std::vector<Index> order(static_cast<std::size_t>(n));
+  std::iota(order.begin(), order.end(), Index{0});
+  const Index batch_size = std::min<Index>(options.batch_size, n);
+  MatrixXd batch(batch_size, visible);
+  const double units = static_cast<double>(n) * static_cast<double>(visible);
+  auto diverged = [&](int epoch, Index batch_number, double error) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 "training diverged at epoch " + std::to_string(epoch) + ", batch " +
+                     std::to_string(batch_number) + ": reconstruction error " + str(error) +
+                     " (threshold " + str(options.divergence_threshold) +
+                     ") with weight_learning_rate " + str(options.weight_learning_rate) +
+                     " and bias_learning_rate " + str(options.bias_learning_rate) + ", " +
+                     std::to_string(options.hidden) +
+                     " hidden units; use smaller learning rates (doc/learning.md)");
+  };
+  for (int epoch = 1; epoch <= options.epochs; ++epoch) {
+    learning_random::shuffle(order, rng);
+    double squared_error = 0.0;
+    for (Index first = 0; first < n; first += batch_size) {
+      const Index rows = std::min(batch_size, n - first);
+      if (rows != batch.rows()) batch.resize(rows, visible);
+      for (Index r = 0; r < rows; ++r) {
+        batch.row(r) = standardized.row(order[static_cast<std::size_t>(first + r)]);
+      }
+      const double batch_error = rbm_cd_update(batch, options, state, rng);
+      const double per_unit = batch_error / (static_cast<double>(rows) * visible);
+      if (!std::isfinite(per_unit) || per_unit > options.divergence_threshold) {
+        return diverged(epoch, first / batch_size + 1, per_unit);
+      }
+      squared_error += batch_error;
+    }
+    const double error = squared_error / units;
+    if (!parameters_finite(state.parameters)) return diverged(epoch, 0, error);
+    rbm.errors_.push_back(error);
+    if (on_epoch) on_epoch(epoch, error);
+  }
+  rbm.parameters_ = std::move(state.parameters);
+  return rbm;
+}
+
+Result<MatrixXd> Rbm::transform(const MatrixXd& data) const {
+  if (data.cols() != visible()) {
+    return Error(ErrorCode::kInvalidInput, "Rbm::transform",
+                 "input has " + std::to_string(data.cols()) + " columns, the RBM has " +
+                     std::to_string(visible()) + " visible units");
+  }
+  if (!data.allFinite()) {
+    return Error(ErrorCode::kInvalidInput, "Rbm::transform", "input contains NaN or infinity");
+  }
+  const MatrixXd standardized =
+      ((data.rowwise() - mean_.transpose()).array().rowwise() / stddev_.transpose().array())
+          .matrix();
+  return sigmoid((standardized * parameters_.weights).rowwise() +
+                 parameters_.hidden_bias.transpose());
+}
+
+std::string Rbm::serialize() const {
+  ByteWriter out;
+  out.bytes(std::string_view(kMagic, sizeof kMagic));
+  out.u32(kFormatVersion);
+  out.u32(static_cast<std::uint32_t>(visible()));
+  out.u32(static_cast<std::uint32_t>(hidden()));
+  out.u32(static_cast<std::uint32_t>(options_.epochs));
+  out.u32(static_cast<std::uint32_t>(options_.batch_size));
+  out.u32(static_cast<std::uint32_t>(options_.cd_k));
+  out.u32((options_.sample_hidden ? kFlagSampleHidden : 0u) |
+          (options_.sample_visible ? kFlagSampleVisible : 0u));
+  out.u32(static_cast<std::uint32_t>(errors_.size()));
+  out.u64(options_.seed);
+  out.u64(static_cast<std::uint64_t>(training_rows_));
+  out.f64(options_.weight_learning_rate);
+  out.f64(options_.bias_learning_rate);
+  out.f64(options_.momentum);
+  out.f64(options_.weight_cost);
+  out.f64(options_.init_weight_stddev);
+  out.f64(options_.divergence_threshold);
+  assert(out.size() == kHeaderBytes);
+  for (Index i = 0; i < mean_.size(); ++i) out.f64(mean_(i));
+  for (Index i = 0; i < stddev_.size(); ++i) out.f64(stddev_(i));
+  const MatrixXd& w = parameters_.weights;
+  for (Index i = 0; i < w.rows(); ++i) {
+    for (Index j = 0; j < w.cols(); ++j) out.f64(w(i, j));  // row-major: visible unit by unit
+  }
+  for (Index i = 0; i < parameters_.visible_bias.size(); ++i) out.f64(parameters_.visible_bias(i));
+  for (Index j = 0; j < parameters_.hidden_bias.size(); ++j) out.f64(parameters_.hidden_bias(j));
+  for (const double e : errors_) out.f64(e);
+  return out.finish_with_digest();
+}
+
+Result<Rbm> Rbm::deserialize(std::string_view bytes, std::string_view where_view) {
+  const std::string where(where_view);
+  auto corrupt = [&where](const std::string& what) {
+    return Error(ErrorCode::kCorrupt, where, "RBM blob: " + what);
+  };
+  const std::size_t prefix = std::min(bytes.size(), sizeof kMagic);
+  if (bytes.substr(0, prefix) != std::string_view(kMagic, prefix)) {
+    return corrupt("bad magic (not an RBM blob)");
+  }
+  if (bytes.size() < kHeaderBytes + learning_codec::kDigestBytes) {
+    return corrupt("truncated: " + std::to_string(bytes.size()) +
+                   " bytes, the header alone needs " +
+                   std::to_string(kHeaderBytes + learning_codec::kDigestBytes));
+  }
+  ByteReader in(bytes);
+  std::string_view magic;
+  std::uint32_t version = 0, visible = 0, hidden = 0, epochs = 0, batch_size = 0, cd_k = 0;
+  std::uint32_t flags = 0, error_count = 0;
+  std::uint64_t seed = 0, training_rows = 0;
+  RbmOptions options;
+  // The header fits (checked above), so these reads cannot fail.
+  (void)(in.bytes(sizeof kMagic, &magic) && in.u32(&version) && in.u32(&visible) &&
+         in.u32(&hidden) && in.u32(&epochs) && in.u32(&batch_size) && in.u32(&cd_k) &&
+         in.u32(&flags) && in.u32(&error_count) && in.u64(&seed) && in.u64(&training_rows) &&
+         in.f64(&options.weight_learning_rate) && in.f64(&options.bias_learning_rate) &&
+         in.f64(&options.momentum) && in.f64(&options.weight_cost) &&
+         in.f64(&options.init_weight_stddev) && in.f64(&options.divergence_threshold));
+  if (version != kFormatVersion) {
+    if (!learning_codec::digest_matches(bytes)) return corrupt("digest mismatch");
+    return Error(ErrorCode::kUnsupported, where,
+                 "RBM blob format version " + std::to_string(version) + ", this library reads " +
+                     std::to_string(kFormatVersion) + "; retrain with `motiondb index`");
+  }
+  if (visible < 1 || visible > static_cast<std::uint32_t>(kMaxUnits) || hidden < 1 ||
+      hidden > static_cast<std::uint32_t>(kMaxUnits)) {
+    return corrupt("dimensions " + std::to_string(visible) + " x " + std::to_string(hidden) +
+                   " out of range");
+  }
+  // visible, hidden <= 2^20 and error_count < 2^32: no overflow in 64 bits.
+  const std::uint64_t values =
+      3ull * visible + std::uint64_t{visible} * hidden + hidden + std::uint64_t{error_count};
+  const std::uint64_t expected = kHeaderBytes + 8 * values + learning_codec::kDigestBytes;
+  if (bytes.size() < expected) {
+    return corrupt("truncated: " + std::to_string(bytes.size()) + " bytes, the header declares " +
+                   std::to_string(expected));
+  }
+  if (bytes.size() > expected) {
+    return corrupt(std::to_string(bytes.size() - expected) + " trailing bytes after " +
+                   std::to_string(expected));
+  }
+  if (!learning_codec::digest_matches(bytes)) return corrupt("digest mismatch");
+
+  options.hidden = static_cast<int>(hidden);
+  options.epochs = static_cast<int>(std::min<std::uint32_t>(epochs, INT32_MAX));
+  options.batch_size = static_cast<int>(std::min<std::uint32_t>(batch_size, INT32_MAX));
+  options.cd_k = static_cast<int>(std::min<std::uint32_t>(cd_k, INT32_MAX));
+  options.sample_hidden = (flags & kFlagSampleHidden) != 0;
+  options.sample_visible = (flags & kFlagSampleVisible) != 0;
+  options.seed = seed;
+  if ((flags & ~(kFlagSampleHidden | kFlagSampleVisible)) != 0) {
+    return corrupt("unknown flags " + std::to_string(flags));
+  }
+  if (const std::string problem = check_options(options); !problem.empty()) {
+    return corrupt("options: " + problem);
+  }
+  if (error_count > epochs || training_rows < 1 || training_rows > INT64_MAX) {
+    return corrupt("inconsistent epoch or row counts");
+  }
+
+  Rbm rbm;
+  rbm.options_ = options;
+  rbm.training_rows_ = static_cast<std::int64_t>(training_rows);
+  auto read_vector = [&in](Index size, VectorXd* out) {
+    out->resize(size);
+    for (Index i = 0; i < size; ++i) (void)in.f64(&(*out)(i));
+  };
+  read_vector(visible, &rbm.mean_);
+  read_vector(visible, &rbm.stddev_);
+  rbm.parameters_.weights.resize(visible, hidden);
+  for (Index i = 0; i < Index{visible}; ++i) {
+    for (Index j = 0; j < Index{hidden}; ++j) (void)in.f64(&rbm.parameters_.weights(i, j));
+  }
+  read_vector(visible, &rbm.parameters_.visible_bias);
+  read_vector(hidden, &rbm.parameters_.hidden_bias);
+  rbm.errors_.resize(error_count);
+  for (double& e : rbm.errors_) (void)in.f64(&e);
+  assert(in.remaining() == learning_codec::kDigestBytes);
+
+  if (!rbm.mean_.allFinite() || !parameters_finite(rbm.parameters_)) {
+    return corrupt("non-finite mean or parameters");
+  }
+  if (!rbm.stddev_.allFinite() || !(rbm.stddev_.array() > 0.0).all()) {
+    return corrupt("standard deviations must be finite and > 0");
+  }
+  for (const double e : rbm.errors_) {
+    if (!std::isfinite(e) || e < 0.0) return corrupt("bad reconstruction error " + str(e));
+  }
+  return rbm;
+}
+
+}  // namespace motiondb

@@ -1,0 +1,811 @@
+#include "motiondb/evaluation.h"
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <cctype>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <memory>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "motiondb/analysis.h"
+#include "motiondb/generator.h"
+#include "motiondb/hand_rig.h"
+#include "motiondb/import.h"
+#include "motiondb/labels.h"
+#include "motiondb/sha256.h"
+#include "motiondb/store.h"
+#include "test_util.h"
+
+namespace {
+
+using Catch::Matchers::Contains;
+using motiondb::ConfigurationResult;
+using motiondb::EvaluationData;
+using motiondb::EvaluationOptions;
+using motiondb::FeatureSet;
+using motiondb::ModelSpec;
+using motiondb::Phase;
+using motiondb::Protocol;
+using motiondb::Scheme;
+
+// ---- a tiny JSON reader, enough to check that the reports parse -----------------------------
+
+struct Json {
+  enum class Type { kNull, kBool, kNumber, kString, kArray, kObject } type = Type::kNull;
+  double number = 0;
+  bool boolean = false;
+  std::string text;
+  std::vector<Json> items;
+  std::vector<std::pair<std::string, Json>> members;
+
+  const Json* find(const std::string& key) const {
+    for (const auto& [name, value] : members) {
+      if (name == key) return &value;
+    }
+    return nullptr;
+  }
+};
+
+class JsonReader {
+ public:
+  explicit JsonReader(const std::string& text) : text_(text) {}
+
+  // The document, or nullptr on any syntax error or trailing garbage.
+  std::unique_ptr<Json> parse() {
+    auto value = std::make_unique<Json>();
+    if (!read_value(*value)) return nullptr;
+    skip_space();
+    return pos_ == text_.size() ? std::move(value) : nullptr;
+  }
+
+ private:
+  void skip_space() {
+    while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
+  }
+  bool literal(const char* word) {
+    const std::string w(word);
+    if (text_.compare(pos_, w.size(), w) != 0) return false;
+    pos_ += w.size();
+    return true;
+  }
+  bool read_string(std::string& out) {
+    if (pos_ >= text_.size() || text_[pos_] != '"') return false;
+    ++pos_;
+    while (pos_ < text_.size() && text_[pos_] != '"') {
+      const char c = text_[pos_++];
+      if (static_cast<unsigned char>(c) < 0x20) return false;
+      if (c != '\\') {
+        out += c;
+        continue;
+      }
+      if (pos_ >= text_.size()) return false;
+      const char e = text_[pos_++];
+      if (e == 'u') {
+        if (pos_ + 4 > text_.size()) return false;
+        for (int i = 0; i < 4; ++i) {
+          if (!std::isxdigit(static_cast<unsigned char>(text_[pos_ + i]))) return false;
+        }
+        out += static_cast<char>(std::stoi(text_.substr(pos_, 4), nullptr, 16));
+        pos_ += 4;
+      } else if (std::string("\"\\/bfnrt").find(e) != std::string::npos) {
+        out += e == 'n' ? '\n' : e == 't' ? '\t' : e == 'r' ? '\r' : e;
+      } else {
+        return false;
+      }
+    }
+    if (pos_ >= text_.size()) return false;
+    ++pos_;
+    return true;
+  }
+  bool read_number(double& out) {
+    const size_t start = pos_;
+    if (pos_ < text_.size() && text_[pos_] == '-') ++pos_;
+    if (pos_ >= text_.size() || !std::isdigit(static_cast<unsigned char>(text_[pos_]))) return false;
+    while (pos_ < text_.size() &&
+           (std::isdigit(static_cast<unsigned char>(text_[pos_])) ||
+            std::string(".eE+-").find(text_[pos_]) != std::string::npos)) {
+      ++pos_;
+    }
+    size_t used = 0;
+    out = std::stod(text_.substr(start, pos_ - start), &used);
+    return used == pos_ - start;
+  }
+  bool read_value(Json& out) {
+    skip_space();
+    if (pos_ >= text_.size()) return false;
+    const char c = text_[pos_];
+    if (c == '{') {
+      out.type = Json::Type::kObject;
+      ++pos_;
+      skip_space();
+      if (pos_ < text_.size() && text_[pos_] == '}') return ++pos_, true;
+      for (;;) {
+        skip_space();
+        std::string key;
+        if (!read_string(key)) return false;
+        skip_space();
+        if (pos_ >= text_.size() || text_[pos_++] != ':') return false;
+        Json value;
+        if (!read_value(value)) return false;
+        out.members.emplace_back(key, std::move(value));
+        skip_space();
+        if (pos_ >= text_.size()) return false;
+        if (text_[pos_] == ',') {
+          ++pos_;
+          continue;
+        }
+        return text_[pos_++] == '}';
+      }
+    }
+    if (c == '[') {
+      out.type = Json::Type::kArray;
+      ++pos_;
+      skip_space();
+      if (pos_ < text_.size() && text_[pos_] == ']') return ++pos_, true;
+      for (;;) {
+        Json value;
+        if (!read_value(value)) return false;
+        out.items.push_back(std::move(value));
+        skip_space();
+        if (pos_ >= text_.size()) return false;
+        if (text_[pos_] == ',') {
+          ++pos_;
+          continue;
+        }
+        return text_[pos_++] == ']';
+      }
+    }
+    if (c == '"') {
+      out.type = Json::Type::kString;
+      return read_string(out.text);
+    }
+    if (literal("true")) return out.type = Json::Type::kBool, out.boolean = true, true;
+    if (literal("false")) return out.type = Json::Type::kBool, true;
+    if (literal("null")) return out.type = Json::Type::kNull, true;
+    out.type = Json::Type::kNumber;
+    return read_number(out.number);
+  }
+
+  const std::string& text_;
+  size_t pos_ = 0;
+};
+
+// ---- synthetic data ----------------------------------------------------------------------------
+
+// `gestures` gestures x `takes_per_gesture` takes x `segments_per_take` segments, phases cycling
+// through P1..P3. Each row: its gesture's centre (well apart) + noise of `noise` in `dims`
+// dimensions. shuffle_labels: every take gets a random label instead (features still follow the
+// original gesture, so they carry no information about the label).
+EvaluationData synthetic(int gestures, int takes_per_gesture, int segments_per_take, int dims,
+                         double noise, std::uint32_t seed, bool shuffle_labels = false) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  std::vector<Eigen::VectorXd> centres;
+  for (int g = 0; g < gestures; ++g) {
+    Eigen::VectorXd centre = Eigen::VectorXd::Zero(dims);
+    for (int d = 0; d < dims; ++d) centre[d] = 10.0 * normal(rng);
+    centres.push_back(centre);
+  }
+  EvaluationData data;
+  for (int g = 0; g < gestures; ++g) data.label_names.push_back("gesture" + std::to_string(g));
+  std::vector<Eigen::VectorXd> rows;
+  std::int64_t segment_id = 100;
+  std::int64_t take_id = 1;
+  for (int g = 0; g < gestures; ++g) {
+    for (int t = 0; t < takes_per_gesture; ++t, ++take_id) {
+      const int label = shuffle_labels ? static_cast<int>(rng() % static_cast<unsigned>(gestures)) : g;
+      for (int s = 0; s < segments_per_take; ++s) {
+        Eigen::VectorXd row = centres[static_cast<size_t>(g)];
+        for (int d = 0; d < dims; ++d) row[d] += noise * normal(rng);
+        rows.push_back(row);
+        data.segment_ids.push_back(segment_id);
+        segment_id += 1 + static_cast<std::int64_t>(rng() % 3);
+        data.take_ids.push_back(take_id);
+        data.phases.push_back(static_cast<Phase>(1 + s % 3));
+        data.hands.push_back(motiondb::Side::kRight);
+        data.labels.push_back(label);
+      }
+    }
+  }
+  data.features.resize(static_cast<Eigen::Index>(rows.size()), dims);
+  for (size_t r = 0; r < rows.size(); ++r) {
+    data.features.row(static_cast<Eigen::Index>(r)) = rows[r].transpose();
+  }
+  return data;
+}
+
+// Every row of data twice, within its own take (fresh segment ids, same label).
+EvaluationData duplicated(const EvaluationData& data) {
+  EvaluationData out;
+  out.label_names = data.label_names;
+  out.features.resize(2 * data.features.rows(), data.features.cols());
+  for (int r = 0; r < data.rows(); ++r) {
+    for (int copy = 0; copy < 2; ++copy) {
+      const int row = 2 * r + copy;
+      out.features.row(row) = data.features.row(r);
+      out.segment_ids.push_back(row + 1);
+      out.take_ids.push_back(data.take_ids[static_cast<size_t>(r)]);
+      out.phases.push_back(data.phases[static_cast<size_t>(r)]);
+      out.hands.push_back(data.hands[static_cast<size_t>(r)]);
+      out.labels.push_back(data.labels[static_cast<size_t>(r)]);
+    }
+  }
+  return out;
+}
+
+// Training settings small enough for unit tests.
+ModelSpec small_spec(bool rbm, bool weights) {
+  ModelSpec spec;
+  spec.use_rbm = rbm;
+  spec.learn_weights = weights;
+  spec.rbm.hidden = 24;
+  spec.rbm.epochs = 8;
+  spec.triplets.max_triplets = 2000;
+  spec.metric.max_iterations = 200;
+  return spec;
+}
+
+ConfigurationResult evaluate(const EvaluationData& data, const ModelSpec& spec, Protocol protocol,
+                             int threads = 2, int folds = 0) {
+  EvaluationOptions options;
+  options.protocol = protocol;
+  options.threads = threads;
+  options.folds = folds;
+  auto result = motiondb::evaluate_configuration(data, "test", spec, options);
+  INFO((result.ok() ? std::string() : result.error().to_string()));
+  REQUIRE(result.ok());
+  return result.value();
+}
+
+ConfigurationResult without_timing(ConfigurationResult result) {
+  result.wall_seconds = result.train_seconds_sum = result.train_seconds_max = 0;
+  result.train_cpu_seconds_sum = 0;
+  return result;
+}
+
+}  // namespace
+
+TEST_CASE("protocol and grid axis names round-trip", "[evaluation]") {
+  for (Protocol p : {Protocol::kLeaveOneTakeOut, Protocol::kLeaveOneOut, Protocol::kTakeFolds}) {
+    REQUIRE(motiondb::parse_protocol(motiondb::protocol_name(p)).ok());
+    CHECK(motiondb::parse_protocol(motiondb::protocol_name(p)).value() == p);
+  }
+  CHECK_FALSE(motiondb::parse_protocol("jackknife").ok());
+  for (auto axis : {motiondb::GridAxis::kHidden, motiondb::GridAxis::kWeightLearningRate,
+                    motiondb::GridAxis::kBiasLearningRate, motiondb::GridAxis::kMomentum,
+                    motiondb::GridAxis::kWeightCost}) {
+    REQUIRE(motiondb::parse_grid_axis(motiondb::grid_axis_name(axis)).ok());
+    CHECK(motiondb::parse_grid_axis(motiondb::grid_axis_name(axis)).value() == axis);
+    CHECK_FALSE(motiondb::paper_grid_values(axis).empty());
+  }
+  CHECK_FALSE(motiondb::parse_grid_axis("dropout").ok());
+  const std::vector<double> hidden = motiondb::paper_grid_values(motiondb::GridAxis::kHidden);
+  CHECK(hidden == std::vector<double>{50, 100, 250, 500, 750, 1000, 1500, 2000});
+}
+
+TEST_CASE("EvaluationData::validate rejects inconsistent data", "[evaluation]") {
+  const EvaluationData good = synthetic(2, 2, 3, 4, 0.1, 1);
+  CHECK(good.validate().ok());
+  CHECK(good.takes() == 4);
+  EvaluationData bad = good;
+  bad.labels.pop_back();
+  CHECK_FALSE(bad.validate().ok());
+  bad = good;
+  bad.labels[0] = 2;
+  CHECK_THAT(bad.validate().error().to_string(), Contains("no valid label"));
+  bad = good;
+  bad.hands.clear();
+  CHECK_THAT(bad.validate().error().to_string(), Contains("one entry per row"));
+  bad = good;
+  bad.segment_ids[1] = bad.segment_ids[0];
+  CHECK_THAT(bad.validate().error().to_string(), Contains("strictly increasing"));
+  bad = good;
+  bad.features(0, 0) = std::nan("");
+  CHECK_FALSE(bad.validate().ok());
+  CHECK_FALSE(EvaluationData{}.validate().ok());
+}
+
+TEST_CASE("EvaluationData::sha256 follows the content", "[evaluation]") {
+  const EvaluationData data = synthetic(2, 2, 3, 4, 0.1, 1);
+  CHECK(data.sha256().size() == 64);
+  CHECK(data.sha256() == synthetic(2, 2, 3, 4, 0.1, 1).sha256());
+  EvaluationData changed = data;
+  changed.labels[0] = 1;
+  CHECK(changed.sha256() != data.sha256());
+  changed = data;
+  changed.features(2, 1) += 1e-9;
+  CHECK(changed.sha256() != data.sha256());
+}
+
+TEST_CASE("make_folds: every row once; loto and kfold never split a take", "[evaluation]") {
+  const EvaluationData data = synthetic(3, 5, 4, 3, 0.1, 2);
+  auto check_partition = [&](const std::vector<std::vector<int>>& folds) {
+    std::vector<int> seen;
+    for (const auto& fold : folds) seen.insert(seen.end(), fold.begin(), fold.end());
+    std::sort(seen.begin(), seen.end());
+    std::vector<int> all(static_cast<size_t>(data.rows()));
+    for (int r = 0; r < data.rows(); ++r) all[static_cast<size_t>(r)] = r;
+    CHECK(seen == all);
+  };
+  auto takes_of = [&](const std::vector<int>& fold) {
+    std::set<std::int64_t> takes;
+    for (int r : fold) takes.insert(data.take_ids[static_cast<size_t>(r)]);
+    return takes;
+  };
+
+  const auto loo = motiondb::make_folds(data, Protocol::kLeaveOneOut).value();
+  CHECK(loo.size() == static_cast<size_t>(data.rows()));
+  check_partition(loo);
+
+  const auto loto = motiondb::make_folds(data, Protocol::kLeaveOneTakeOut).value();
+  CHECK(loto.size() == 15);
+  check_partition(loto);
+  for (const auto& fold : loto) CHECK(takes_of(fold).size() == 1);
+
+  const auto kfold = motiondb::make_folds(data, Protocol::kTakeFolds, 5).value();
+  REQUIRE(kfold.size() == 5);
+  check_partition(kfold);
+  std::map<std::int64_t, int> fold_of_take;
+  for (size_t f = 0; f < kfold.size(); ++f) {
+    CHECK(takes_of(kfold[f]).size() == 3);  // 15 takes dealt into 5 folds
+    std::set<int> labels;
+    for (int r : kfold[f]) labels.insert(data.labels[static_cast<size_t>(r)]);
+    CHECK(labels.size() == 3);  // stratified: one take of each gesture
+    for (std::int64_t take : takes_of(kfold[f])) {
+      CHECK(fold_of_take.count(take) == 0);
+      fold_of_take[take] = static_cast<int>(f);
+    }
+  }
+  CHECK_FALSE(motiondb::make_folds(data, Protocol::kTakeFolds, 1).ok());
+  CHECK_FALSE(motiondb::make_folds(data, Protocol::kTakeFolds, 16).ok());
+}
+
+TEST_CASE("separable gestures are estimated perfectly by every configuration", "[evaluation]") {
+  const EvaluationData data = synthetic(4, 4, 6, 6, 0.2, 3);
+  for (const auto& [rbm, weights] : {std::pair{false, false}, std::pair{false, true},
+                                     std::pair{true, true}}) {
+    INFO("rbm " << rbm << " weights " << weights);
+    const ConfigurationResult result =
+        evaluate(data, small_spec(rbm, weights), Protocol::kLeaveOneTakeOut);
+    CHECK(result.segments.count == data.rows());
+    CHECK(result.segments.accuracy() == 1.0);
+    CHECK(result.takes.count == 16);
+    CHECK(result.takes.accuracy() == 1.0);
+    CHECK(result.unestimated == 0);
+    for (const auto& tally : result.per_gesture) CHECK(tally.accuracy() == 1.0);
+  }
+}
+
+TEST_CASE("random labels are estimated at about chance level", "[evaluation]") {
+  // 4 labels, 480 segments: chance is 0.25 with a standard deviation of about 0.02.
+  const EvaluationData data = synthetic(4, 20, 6, 5, 1.0, 4, /*shuffle_labels=*/true);
+  for (const bool weights : {false, true}) {
+    const ConfigurationResult result =
+        evaluate(data, small_spec(false, weights), Protocol::kLeaveOneTakeOut);
+    INFO("weights " << weights << " accuracy " << result.segments.accuracy());
+    CHECK(result.segments.accuracy() > 0.25 - 0.1);
+    CHECK(result.segments.accuracy() < 0.25 + 0.1);
+  }
+}
+
+TEST_CASE("loto never trains on the held-out take; loo does", "[evaluation]") {
+  // Random labels per take, each segment duplicated within its take: a segment's copy is at
+  // distance 0. loo keeps the copy in training (accuracy 1); loto holds it out with the take.
+  const EvaluationData data = duplicated(synthetic(4, 10, 4, 5, 1.0, 5, /*shuffle_labels=*/true));
+  for (const bool rbm : {false, true}) {
+    INFO("rbm " << rbm);
+    const ModelSpec spec = small_spec(rbm, rbm);
+    const ConfigurationResult loo = evaluate(data, spec, Protocol::kLeaveOneOut);
+    CHECK(loo.segments.accuracy() == 1.0);
+    const ConfigurationResult loto = evaluate(data, spec, Protocol::kLeaveOneTakeOut);
+    CHECK(loto.segments.accuracy() < 0.5);
+    for (int r = 0; r < data.rows(); ++r) {
+      const std::int64_t neighbour = loto.neighbour[static_cast<size_t>(r)];
+      const auto it = std::find(data.segment_ids.begin(), data.segment_ids.end(), neighbour);
+      REQUIRE(it != data.segment_ids.end());
+      const auto n = static_cast<size_t>(it - data.segment_ids.begin());
+      CHECK(data.take_ids[n] != data.take_ids[static_cast<size_t>(r)]);
+      CHECK(data.phases[n] == data.phases[static_cast<size_t>(r)]);
+    }
+    const ConfigurationResult kfold = evaluate(data, spec, Protocol::kTakeFolds, 2, 4);
+    CHECK(kfold.segments.accuracy() < 0.5);
+  }
+}
+
+TEST_CASE("results do not depend on the thread count", "[evaluation]") {
+  const EvaluationData data = synthetic(3, 4, 5, 5, 2.0, 6);
+  const ModelSpec spec = small_spec(true, true);
+  const ConfigurationResult one = without_timing(evaluate(data, spec, Protocol::kLeaveOneTakeOut, 1));
+  const ConfigurationResult three =
+      without_timing(evaluate(data, spec, Protocol::kLeaveOneTakeOut, 3));
+  CHECK(one.estimated == three.estimated);
+  CHECK(one.neighbour == three.neighbour);
+  CHECK(one.distance == three.distance);
+  CHECK(motiondb::configuration_json(one) == motiondb::configuration_json(three));
+  EvaluationOptions other_seed;
+  other_seed.seed = 2;
+  const auto reseeded = motiondb::evaluate_configuration(data, "test", spec, other_seed);
+  REQUIRE(reseeded.ok());
+  CHECK(reseeded.value().seed == 2);
+  CHECK(reseeded.value().distance != one.distance);  // the fold seeds come from the seed
+}
+
+TEST_CASE("the confusion matrix adds up to the per-gesture counts", "[evaluation]") {
+  const EvaluationData data = synthetic(3, 4, 5, 4, 6.0, 7);
+  const ConfigurationResult result = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
+  REQUIRE(result.confusion.size() == 3);
+  std::int64_t total = 0, diagonal = 0;
+  for (size_t t = 0; t < 3; ++t) {
+    REQUIRE(result.confusion[t].size() == 4);  // 3 gestures + unestimated
+    std::int64_t row = 0;
+    for (std::int64_t count : result.confusion[t]) row += count;
+    CHECK(row == result.per_gesture[t].count);
+    CHECK(result.confusion[t][t] == result.per_gesture[t].correct);
+    total += row;
+    diagonal += result.confusion[t][t];
+  }
+  CHECK(total == result.segments.count);
+  CHECK(diagonal == result.segments.correct);
+  std::int64_t phase_total = 0;
+  for (const auto& [phase, tally] : result.per_phase) phase_total += tally.count;
+  CHECK(phase_total == result.segments.count);
+  CHECK(result.segments.accuracy() < 1.0);  // noisy enough for off-diagonal cells
+}
+
+TEST_CASE("a phase without training segments leaves its rows unestimated", "[evaluation]") {
+  EvaluationData data = synthetic(2, 3, 3, 3, 0.1, 8);
+  data.phases[0] = Phase::kP5;  // the only P5 row: no training segment of its phase
+  const ConfigurationResult result = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
+  CHECK(result.estimated[0] == -1);
+  CHECK(result.neighbour[0] == -1);
+  CHECK(result.unestimated == 1);
+  CHECK(result.confusion[static_cast<size_t>(data.labels[0])][2] == 1);
+  CHECK(result.per_phase.at(Phase::kP5).count == 1);
+  CHECK(result.per_phase.at(Phase::kP5).correct == 0);
+}
+
+TEST_CASE("match_hand searches only segments of the same hand", "[evaluation]") {
+  // Gesture 0 moves the left hand like X and the right like Y; gesture 1 the other way round.
+  // Across hands the two gestures look alike; per hand they differ.
+  std::mt19937 rng(13);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  EvaluationData data;
+  data.label_names = {"left-x", "left-y"};
+  const Eigen::Vector3d x(5, 0, 0), y(0, 5, 0);
+  std::vector<Eigen::Vector3d> rows;
+  for (int take = 1; take <= 12; ++take) {
+    const int label = take % 2;
+    for (const motiondb::Side hand : {motiondb::Side::kLeft, motiondb::Side::kRight}) {
+      const bool is_x = (hand == motiondb::Side::kLeft) == (label == 0);
+      rows.push_back((is_x ? x : y) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      data.segment_ids.push_back(static_cast<std::int64_t>(data.segment_ids.size()) + 1);
+      data.take_ids.push_back(take);
+      data.phases.push_back(Phase::kP2);
+      data.hands.push_back(hand);
+      data.labels.push_back(label);
+    }
+  }
+  data.features.resize(static_cast<Eigen::Index>(rows.size()), 3);
+  for (size_t r = 0; r < rows.size(); ++r) {
+    data.features.row(static_cast<Eigen::Index>(r)) = rows[r].transpose();
+  }
+  EvaluationOptions options;
+  options.match_hand = true;
+  const auto matched =
+      motiondb::evaluate_configuration(data, "matched", small_spec(false, false), options);
+  REQUIRE(matched.ok());
+  CHECK(matched.value().match_hand);
+  CHECK(matched.value().segments.accuracy() == 1.0);
+  options.match_hand = false;
+  const auto any = motiondb::evaluate_configuration(data, "any", small_spec(false, false), options);
+  REQUIRE(any.ok());
+  CHECK(any.value().segments.accuracy() < 0.8);
+}
+
+TEST_CASE("take vote: majority of a take's estimates, ties alphabetical", "[evaluation]") {
+  EvaluationData data;
+  data.label_names = {"alpha", "beta", "gamma"};
+  // take 1 (alpha): alpha, alpha, beta -> alpha. take 2 (beta): alpha, beta -> tie -> alpha.
+  // take 3 (gamma): beta, alpha -> tie -> alpha. take 4 (beta): -1, beta -> beta.
+  // take 5 (gamma): -1 only -> no vote.
+  const std::vector<std::pair<std::int64_t, int>> rows = {{1, 0}, {1, 0}, {1, 0}, {2, 1}, {2, 1},
+                                                          {3, 2}, {3, 2}, {4, 1}, {4, 1}, {5, 2}};
+  const std::vector<int> estimated = {0, 0, 1, 0, 1, 1, 0, -1, 1, -1};
+  for (size_t i = 0; i < rows.size(); ++i) {
+    data.segment_ids.push_back(static_cast<std::int64_t>(i) + 1);
+    data.take_ids.push_back(rows[i].first);
+    data.labels.push_back(rows[i].second);
+    data.phases.push_back(Phase::kP1);
+    data.hands.push_back(motiondb::Side::kLeft);
+  }
+  data.features = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(rows.size()), 1);
+  const auto votes = motiondb::take_votes(data, estimated);
+  REQUIRE(votes.size() == 5);
+  const std::vector<int> expected_label = {0, 1, 2, 1, 2};
+  const std::vector<int> expected_vote = {0, 0, 0, 1, -1};
+  for (size_t t = 0; t < 5; ++t) {
+    INFO("take " << t + 1);
+    CHECK(votes[t].take_id == static_cast<std::int64_t>(t) + 1);
+    CHECK(votes[t].label == expected_label[t]);
+    CHECK(votes[t].vote == expected_vote[t]);
+  }
+}
+
+TEST_CASE("take vote accuracy beside segment accuracy", "[evaluation]") {
+  // Noisy gestures: some segments are wrong, but most of each take's segments are right.
+  const EvaluationData data = synthetic(3, 5, 9, 4, 5.0, 9);
+  const ConfigurationResult result = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
+  const auto votes = motiondb::take_votes(data, result.estimated);
+  std::int64_t correct = 0;
+  for (const auto& vote : votes) correct += vote.vote == vote.label ? 1 : 0;
+  CHECK(result.takes.count == static_cast<std::int64_t>(votes.size()));
+  CHECK(result.takes.correct == correct);
+  CHECK(result.segments.accuracy() < 1.0);
+  CHECK(result.takes.accuracy() > result.segments.accuracy());
+}
+
+TEST_CASE("evaluate_configuration rejects bad options and mismatched data", "[evaluation]") {
+  const EvaluationData data = synthetic(2, 2, 3, 3, 0.1, 10);
+  EvaluationOptions options;
+  options.threads = 0;
+  CHECK_FALSE(motiondb::evaluate_configuration(data, "x", small_spec(false, false), options).ok());
+  options.threads = 1;
+  ModelSpec jorg = small_spec(false, false);
+  jorg.feature_set = FeatureSet::kJorgWrist;
+  jorg.scheme = Scheme::kTwoPhase;
+  CHECK_THAT(motiondb::evaluate_configuration(data, "x", jorg, options).error().to_string(),
+             Contains("two_phase/jorg_wrist"));
+  options.protocol = Protocol::kTakeFolds;
+  options.folds = 9;
+  CHECK_FALSE(motiondb::evaluate_configuration(data, "x", small_spec(false, false), options).ok());
+}
+
+TEST_CASE("standard configurations are the paper's four", "[evaluation]") {
+  ModelSpec base;
+  base.rbm.hidden = 123;
+  const auto configurations = motiondb::standard_configurations(base);
+  REQUIRE(configurations.size() == 4);
+  CHECK(configurations[0].name == "full");
+  CHECK(configurations[0].spec.use_rbm);
+  CHECK(configurations[0].spec.learn_weights);
+  CHECK(configurations[0].spec.rbm.hidden == 123);
+  CHECK(configurations[1].name == "no-rbm");
+  CHECK_FALSE(configurations[1].spec.use_rbm);
+  CHECK(configurations[1].spec.learn_weights);
+  CHECK(configurations[2].name == "jorg2012");
+  CHECK(configurations[2].spec.feature_set == FeatureSet::kJorgWrist);
+  CHECK(configurations[2].spec.scheme == Scheme::kTwoPhase);
+  CHECK_FALSE(configurations[2].spec.use_rbm);
+  CHECK_FALSE(configurations[2].spec.learn_weights);
+  CHECK(configurations[3].name == "euclidean");
+  CHECK(configurations[3].spec.feature_set == FeatureSet::kPaper69);
+  CHECK_FALSE(configurations[3].spec.use_rbm);
+  CHECK_FALSE(configurations[3].spec.learn_weights);
+  CHECK(motiondb::standard_configuration("no-rbm", base).value().name == "no-rbm");
+  const auto diagnostics = motiondb::diagnostic_configurations(base);
+  REQUIRE(diagnostics.size() == 2);
+  CHECK(diagnostics[0].spec.feature_set == FeatureSet::kJorgWrist);
+  CHECK(diagnostics[0].spec.scheme == Scheme::kFivePhase);
+  CHECK(diagnostics[1].spec.feature_set == FeatureSet::kPaper69);
+  CHECK(diagnostics[1].spec.scheme == Scheme::kTwoPhase);
+  CHECK(motiondb::standard_configuration("jorg-five-phase", base).ok());
+  CHECK_FALSE(motiondb::standard_configuration("best", base).ok());
+}
+
+TEST_CASE("grid: one result per value, settings applied", "[evaluation]") {
+  CHECK(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kHidden, 50).value().rbm.hidden ==
+        50);
+  CHECK(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kMomentum, 0.25)
+            .value()
+            .rbm.momentum == 0.25);
+  CHECK(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kWeightCost, 0.001)
+            .value()
+            .rbm.weight_cost == 0.001);
+  CHECK(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kWeightLearningRate, 0.5)
+            .value()
+            .rbm.weight_learning_rate == 0.5);
+  CHECK(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kBiasLearningRate, 0.02)
+            .value()
+            .rbm.bias_learning_rate == 0.02);
+  CHECK_FALSE(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kHidden, 2.5).ok());
+  CHECK_FALSE(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kMomentum, 1.0).ok());
+  CHECK_FALSE(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kWeightCost, -1).ok());
+
+  const EvaluationData data = synthetic(3, 3, 4, 4, 0.5, 11);
+  const motiondb::Configuration full{"full", small_spec(true, true)};
+  EvaluationOptions options;
+  options.threads = 2;
+  const auto grid = motiondb::run_grid(data, full, motiondb::GridAxis::kHidden, {4, 16}, options);
+  REQUIRE(grid.ok());
+  REQUIRE(grid.value().results.size() == 2);
+  CHECK(grid.value().results[0].name == "full/hidden=4");
+  CHECK(grid.value().results[0].spec.rbm.hidden == 4);
+  CHECK(grid.value().results[1].spec.rbm.hidden == 16);
+  const std::string svg = motiondb::grid_svg(grid.value(), {{"no-rbm", 0.5}}, "grid");
+  CHECK(svg.rfind("<svg", 0) == 0);
+  size_t circles = 0;
+  for (size_t at = svg.find("<circle"); at != std::string::npos; at = svg.find("<circle", at + 1)) {
+    ++circles;
+  }
+  CHECK(circles == 4);  // 2 values x (segments, take vote)
+  CHECK_THAT(svg, Contains("class=\"reference\" data-rate=\"0.5\""));
+  CHECK_THAT(motiondb::grid_text(grid.value()), Contains("hidden"));
+  const motiondb::Configuration euclidean{"euclidean", small_spec(false, false)};
+  CHECK_FALSE(motiondb::run_grid(data, euclidean, motiondb::GridAxis::kHidden, {4}, options).ok());
+}
+
+TEST_CASE("reports: JSON parses and carries the numbers; text and SVG show them", "[evaluation]") {
+  EvaluationData data = synthetic(3, 3, 4, 4, 4.0, 12);
+  data.label_names[2] = "quote\"back\\slash";  // must be escaped
+  const ConfigurationResult a = evaluate(data, small_spec(false, true), Protocol::kLeaveOneTakeOut);
+  ConfigurationResult b = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
+  b.name = "euclidean";
+
+  motiondb::EvaluationReport report;
+  report.store = "some/store.db";
+  report.threads = 2;
+  report.data.push_back(motiondb::summarize(data));
+  report.configurations = {a, b};
+  const std::string json = motiondb::report_json(report);
+  const auto doc = JsonReader(json).parse();
+  INFO(json);
+  REQUIRE(doc != nullptr);
+  REQUIRE(doc->find("protocol") != nullptr);
+  CHECK(doc->find("protocol")->text == "loto");
+  REQUIRE(doc->find("settings") != nullptr);
+  REQUIRE(doc->find("data") != nullptr);
+  CHECK(doc->find("data")->find("store")->text == "some/store.db");
+  const Json* configurations = doc->find("configurations");
+  REQUIRE(configurations != nullptr);
+  REQUIRE(configurations->items.size() == 2);
+  const Json& first = configurations->items[0];
+  CHECK(first.find("name")->text == "test");
+  CHECK(first.find("accuracy")->number == Approx(a.segments.accuracy()));
+  CHECK(first.find("take_vote_accuracy")->number == Approx(a.takes.accuracy()));
+  CHECK(first.find("per_gesture")->find("quote\"back\\slash") != nullptr);
+  CHECK(first.find("per_phase")->find("P1")->find("segments")->number ==
+        a.per_phase.at(Phase::kP1).count);
+  const Json* counts = first.find("confusion")->find("counts");
+  REQUIRE(counts->items.size() == 3);
+  CHECK(counts->items[1].items[1].number == a.confusion[1][1]);
+
+  const auto single = JsonReader(motiondb::configuration_json(b)).parse();
+  REQUIRE(single != nullptr);
+  CHECK(single->find("name")->text == "euclidean");
+  CHECK(single->find("segments")->number == data.rows());
+
+  const std::string text = motiondb::report_text(report);
+  CHECK_THAT(text, Contains("confusion matrix of test (euclidean in parentheses)"));
+  CHECK_THAT(text, Contains("euclidean"));
+  CHECK_THAT(motiondb::confusion_text(a, &b), Contains(" ("));
+
+  const std::string svg = motiondb::confusion_svg(a, &b, "Fig. 4 <test>");
+  CHECK(svg.rfind("<svg", 0) == 0);
+  CHECK_THAT(svg, Contains("Fig. 4 &lt;test&gt;"));
+  size_t cells = 0;
+  for (size_t at = svg.find("class=\"cell\""); at != std::string::npos;
+       at = svg.find("class=\"cell\"", at + 1)) {
+    ++cells;
+  }
+  CHECK(cells == 9);
+
+  const std::string tsv = motiondb::estimates_tsv(data, a);
+  CHECK(static_cast<int>(std::count(tsv.begin(), tsv.end(), '\n')) == data.rows() + 1);
+  const motiondb::EvaluationRecord record = motiondb::evaluation_record(a);
+  CHECK(record.protocol == "loto");
+  CHECK(record.configuration == "test");
+  CHECK(record.segments == data.rows());
+  CHECK(*record.accuracy == a.segments.accuracy());
+  CHECK(record.result_json == motiondb::configuration_json(a));
+}
+
+namespace {
+
+// A store holding a small generated gesture set (2 variations of each gesture), segmented.
+std::filesystem::path generated_store() {
+  const std::filesystem::path path = motiondb::test::temp_dir("evaluation") / "generated.db";
+  motiondb::Store store = motiondb::Store::open(path).value();
+  motiondb::GeneratorOptions options;
+  options.variations = 2;
+  options.fps = 30;
+  const motiondb::SessionId session = store.insert_import_session("test").value();
+  for (const motiondb::GeneratedTake& take : motiondb::generate_gesture_set(options)) {
+    const motiondb::HandRig rig = motiondb::find_hand_rig(take.motion.skeleton).value();
+    const motiondb::SkeletonId skeleton =
+        store.insert_skeleton(take.motion.skeleton, rig).value();
+    motiondb::NewTake row;
+    row.source_path = "/generated/" + take.name + ".bvh";
+    row.name = take.name;
+    row.sha256 = motiondb::to_hex(motiondb::sha256(take.name));
+    row.format = "bvh";
+    row.gesture = take.gesture;
+    row.has_fingers = true;
+    const motiondb::TakeId id = store.insert_take(session, row, skeleton, take.motion).value();
+    REQUIRE(motiondb::segment_stored_take(store, id, take.motion, rig, {}).ok());
+  }
+  return path;
+}
+
+}  // namespace
+
+TEST_CASE("load_evaluation_data reads labelled segments and Jörg features from a store",
+          "[evaluation]") {
+  const std::filesystem::path path = generated_store();
+  const motiondb::Store store = motiondb::Store::open(path).value();
+  const auto five = motiondb::load_evaluation_data(store, FeatureSet::kPaper69, Scheme::kFivePhase);
+  REQUIRE(five.ok());
+  CHECK(five.value().rows() == store.count_segments(Scheme::kFivePhase).value());
+  CHECK(five.value().features.cols() == motiondb::kNumFeatures);
+  CHECK(five.value().takes() == 16);
+  CHECK(five.value().label_names.size() == 8);
+  CHECK(std::is_sorted(five.value().label_names.begin(), five.value().label_names.end()));
+  const auto jorg = motiondb::load_evaluation_data(store, FeatureSet::kJorgWrist, Scheme::kTwoPhase);
+  REQUIRE(jorg.ok());
+  CHECK(jorg.value().rows() == store.count_segments(Scheme::kTwoPhase).value());
+  CHECK(jorg.value().features.cols() == motiondb::kNumJorgFeatures);
+  for (Phase phase : jorg.value().phases) CHECK((phase == Phase::kMotion || phase == Phase::kHold));
+
+  // Every configuration runs on it; the take vote of the generated gestures is well above chance.
+  for (const auto& configuration : motiondb::standard_configurations(small_spec(true, true))) {
+    const EvaluationData& data = configuration.spec.feature_set == FeatureSet::kJorgWrist
+                                     ? jorg.value()
+                                     : five.value();
+    EvaluationOptions options;
+    options.threads = 2;
+    options.protocol = Protocol::kTakeFolds;
+    options.folds = 2;
+    const auto result =
+        motiondb::evaluate_configuration(data, configuration.name, configuration.spec, options);
+    REQUIRE(result.ok());
+    INFO(configuration.name << " " << result.value().segments.accuracy());
+    CHECK(result.value().segments.accuracy() > 2.0 / 8);
+  }
+
+  const std::filesystem::path empty = motiondb::test::temp_dir("evaluation") / "empty.db";
+  const motiondb::Store nothing = motiondb::Store::open(empty).value();
+  const auto none = motiondb::load_evaluation_data(nothing, FeatureSet::kPaper69, Scheme::kFivePhase);
+  REQUIRE_FALSE(none.ok());
+  CHECK(none.error().code() == motiondb::ErrorCode::kNotFound);
+}
+
+TEST_CASE("Bandai gestures: loto beats chance from arm features alone", "[evaluation][realdata]") {
+  const std::filesystem::path dir = motiondb::test::data_dir() / "bandai1_gestures";
+  REQUIRE(std::filesystem::is_directory(dir));
+  const std::filesystem::path path = motiondb::test::temp_dir("evaluation") / "bandai1.db";
+  motiondb::Store store = motiondb::Store::open(path).value();
+  motiondb::ImportOptions options;
+  options.label_pattern =
+      motiondb::LabelPattern::compile(R"(^dataset-\d+_(.+?)_[^_]+_\d+\.bvh$)").value();
+  options.after_insert = motiondb::segmenting_hook({});
+  std::vector<std::filesystem::path> files;
+  for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+    if (entry.path().extension() == ".bvh") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  motiondb::ImportSession session;
+  const motiondb::ImportReport imported = motiondb::import_files(store, files, options, &session);
+  REQUIRE(imported.failed == 0);
+  for (const auto& configuration : motiondb::standard_configurations(ModelSpec{})) {
+    if (configuration.spec.learn_weights) continue;  // the untrained baselines: fast
+    const auto data = motiondb::load_evaluation_data(store, configuration.spec.feature_set,
+                                                     configuration.spec.scheme);
+    REQUIRE(data.ok());
+    CHECK(data.value().takes() == static_cast<int>(files.size()));
+    EvaluationOptions evaluation;
+    evaluation.threads = 2;
+    const auto result = motiondb::evaluate_configuration(data.value(), configuration.name,
+                                                         configuration.spec, evaluation);
+    REQUIRE(result.ok());
+    INFO(configuration.name << " " << result.value().segments.accuracy());
+    const double chance = 1.0 / static_cast<double>(data.value().label_names.size());
+    CHECK(result.value().segments.accuracy() > chance);
+    CHECK(result.value().takes.accuracy() > chance);
+  }
+}

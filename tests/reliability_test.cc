@@ -1,0 +1,963 @@
+// Reliability: declared sizes refused before allocating (peak memory measured in a child process),
+// `motiondb import` killed at random moments, queries and a second import while an import runs,
+// hostile names through the whole import path, damaged stores. doc/reliability.md records what
+// these tests tried and what survived.
+//
+// Child processes: a test forks only while it holds no SQLite connection (no connection may cross
+// fork()), and the CLI runs are fork + exec of the `motiondb` binary built next to this test
+// (MOTIONDB_CLI_PATH). Environment knobs for longer runs: MOTIONDB_KILL_TRIALS (default 50),
+// MOTIONDB_CONCURRENT_RUNS (default 4).
+#include <fcntl.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <catch2/catch.hpp>
+#include <chrono>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <optional>
+#include <random>
+#include <set>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "motiondb/asf_amc.h"
+#include "motiondb/bvh.h"
+#include "motiondb/import.h"
+#include "motiondb/labels.h"
+#include "motiondb/store.h"
+#include "test_util.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using Catch::Contains;
+using motiondb::ErrorCode;
+using motiondb::Motion;
+using motiondb::Store;
+using motiondb::StoreOptions;
+
+// ---------------------------------------------------------------------------------------------
+// Processes
+
+long status_kb(const char* field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(field, 0) == 0) return std::strtol(line.c_str() + std::strlen(field), nullptr, 10);
+  }
+  return -1;
+}
+
+struct Measured {
+  bool exited = false;       // the child returned normally (no signal)
+  long extra_peak_kb = -1;   // peak RSS of the child above its RSS at fork
+  std::string outcome;       // what the body returned
+};
+
+// Runs body in a forked child and measures the child's peak resident memory above what it shared
+// with the parent at fork (VmHWM starts at the current RSS in a new process). The input should be
+// built before the call so that only the work under test counts.
+Measured measure_in_child(const std::function<std::string()>& body) {
+  int fds[2];
+  REQUIRE(pipe(fds) == 0);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    close(fds[0]);
+    const long start = status_kb("VmHWM:");
+    std::string outcome;
+    try {
+      outcome = body();
+    } catch (...) {
+      outcome = "exception";
+    }
+    const std::string text = std::to_string(status_kb("VmHWM:") - start) + "\n" + outcome;
+    const char* p = text.data();
+    std::size_t left = text.size();
+    while (left > 0) {
+      const ssize_t n = write(fds[1], p, left);
+      if (n <= 0) break;
+      p += n;
+      left -= static_cast<std::size_t>(n);
+    }
+    close(fds[1]);
+    std::_Exit(0);
+  }
+  close(fds[1]);
+  std::string text;
+  char buffer[4096];
+  for (;;) {
+    const ssize_t n = read(fds[0], buffer, sizeof(buffer));
+    if (n <= 0) break;
+    text.append(buffer, static_cast<std::size_t>(n));
+  }
+  close(fds[0]);
+  int status = 0;
+  REQUIRE(waitpid(pid, &status, 0) == pid);
+  Measured measured;
+  measured.exited = WIFEXITED(status) && WEXITSTATUS(status) == 0;
+  const std::size_t newline = text.find('\n');
+  if (newline != std::string::npos) {
+    measured.extra_peak_kb = std::strtol(text.c_str(), nullptr, 10);
+    measured.outcome = text.substr(newline + 1);
+  }
+  return measured;
+}
+
+// "ok", or "[code name] where: what".
+template <class T>
+std::string outcome_of(const motiondb::Result<T>& result) {
+  if (result.ok()) return "ok";
+  return "[" + std::string(motiondb::error_code_name(result.error().code())) + "] " +
+         result.error().to_string();
+}
+const std::string kLimitExceeded =
+    "[" + std::string(motiondb::error_code_name(ErrorCode::kLimitExceeded)) + "]";
+
+fs::path cli_path() { return MOTIONDB_CLI_PATH; }
+
+// Starts `motiondb args...` with stdout and stderr going to `output`.
+pid_t spawn_cli(const std::vector<std::string>& args, const fs::path& output) {
+  std::vector<std::string> argv_text = {cli_path().string()};
+  argv_text.insert(argv_text.end(), args.begin(), args.end());
+  std::vector<char*> argv;
+  for (std::string& arg : argv_text) argv.push_back(arg.data());
+  argv.push_back(nullptr);
+  const pid_t pid = fork();
+  REQUIRE(pid >= 0);
+  if (pid == 0) {
+    const int fd = open(output.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+    if (fd < 0) std::_Exit(126);
+    dup2(fd, STDOUT_FILENO);
+    dup2(fd, STDERR_FILENO);
+    execv(argv[0], argv.data());
+    std::_Exit(127);
+  }
+  return pid;
+}
+
+struct CliRun {
+  int exit_code = -1;  // -1: killed by a signal
+  int signal = 0;
+  std::string output;
+  long peak_kb = 0;  // the child's own peak RSS (wait4)
+};
+
+CliRun wait_cli(pid_t pid, const fs::path& output) {
+  int status = 0;
+  struct rusage usage {};
+  REQUIRE(wait4(pid, &status, 0, &usage) == pid);
+  CliRun run;
+  if (WIFEXITED(status)) run.exit_code = WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) run.signal = WTERMSIG(status);
+  run.output = motiondb::test::read_file(output);
+  run.peak_kb = usage.ru_maxrss;
+  return run;
+}
+
+CliRun run_cli(const std::vector<std::string>& args, const fs::path& output) {
+  return wait_cli(spawn_cli(args, output), output);
+}
+
+std::vector<std::string> import_args(const fs::path& db, const std::vector<fs::path>& files) {
+  std::vector<std::string> args = {"import", "--db", db.string()};
+  for (const fs::path& file : files) args.push_back(file.string());
+  return args;
+}
+
+int env_int(const char* name, int fallback) {
+  const char* value = std::getenv(name);
+  return value != nullptr && *value != '\0' ? std::atoi(value) : fallback;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Raw SQLite: checks that do not trust the Store code
+
+class RawDb {
+ public:
+  explicit RawDb(const fs::path& path) {
+    const int rc = sqlite3_open_v2(path.c_str(), &db_, SQLITE_OPEN_READWRITE, nullptr);
+    INFO(path.string() << ": " << sqlite3_errmsg(db_));
+    REQUIRE(rc == SQLITE_OK);
+    sqlite3_busy_timeout(db_, 10000);
+  }
+  ~RawDb() { sqlite3_close(db_); }
+  RawDb(const RawDb&) = delete;
+  RawDb& operator=(const RawDb&) = delete;
+
+  std::vector<std::vector<std::string>> rows(const std::string& sql) {
+    sqlite3_stmt* stmt = nullptr;
+    const int rc = sqlite3_prepare_v2(db_, sql.c_str(), -1, &stmt, nullptr);
+    INFO(sql << ": " << sqlite3_errmsg(db_));
+    REQUIRE(rc == SQLITE_OK);
+    std::vector<std::vector<std::string>> out;
+    int step;
+    while ((step = sqlite3_step(stmt)) == SQLITE_ROW) {
+      std::vector<std::string> row;
+      for (int c = 0; c < sqlite3_column_count(stmt); ++c) {
+        const auto* text = reinterpret_cast<const char*>(sqlite3_column_blob(stmt, c));
+        row.emplace_back(text != nullptr ? std::string(text, sqlite3_column_bytes(stmt, c)) : "");
+      }
+      out.push_back(std::move(row));
+    }
+    sqlite3_finalize(stmt);
+    INFO(sql << ": " << sqlite3_errmsg(db_));
+    REQUIRE(step == SQLITE_DONE);
+    return out;
+  }
+  std::string text(const std::string& sql) {
+    const auto all = rows(sql);
+    return all.empty() || all[0].empty() ? std::string() : all[0][0];
+  }
+
+ private:
+  sqlite3* db_ = nullptr;
+};
+
+// What a take looks like in the store, keyed by the SHA-256 of its file.
+struct TakeState {
+  std::string name;
+  std::int64_t frames = 0;
+  std::int64_t segments = 0;
+  std::int64_t features = 0;
+  bool operator==(const TakeState& o) const {
+    return name == o.name && frames == o.frames && segments == o.segments &&
+           features == o.features;
+  }
+};
+using TakeSet = std::map<std::string, TakeState>;
+
+// Checks that a store left behind by any run (finished, failed or killed) is consistent: SQLite's
+// integrity and foreign-key checks pass, every take has its channel blob of the right size, no
+// row is orphaned, no session or skeleton exists without a take; then that Store::open accepts it
+// and loads every take. Returns its takes. A missing file is an empty store.
+TakeSet check_store(const fs::path& db) {
+  TakeSet takes;
+  if (!fs::exists(db)) return takes;
+  {
+    RawDb raw(db);
+    REQUIRE(raw.text("PRAGMA integrity_check") == "ok");
+    REQUIRE(raw.rows("PRAGMA foreign_key_check").empty());
+    if (raw.text("SELECT count(*) FROM sqlite_master WHERE name = 'segment_features'") == "0") {
+      // Killed before the schema migration committed: nothing may be there.
+      REQUIRE(raw.text("SELECT count(*) FROM sqlite_master") == "0");
+      REQUIRE(raw.text("PRAGMA user_version") == "0");
+    } else {
+      const auto rows = raw.rows(
+          "SELECT t.sha256, t.name, t.frame_count, s.channel_count, "
+          "       coalesce(length(c.data), -1), "
+          "       (SELECT count(*) FROM segment g WHERE g.take_id = t.id), "
+          "       (SELECT count(*) FROM segment g JOIN segment_features f ON f.segment_id = g.id "
+          "        WHERE g.take_id = t.id) "
+          "FROM take t JOIN skeleton s ON s.id = t.skeleton_id "
+          "LEFT JOIN take_channels c ON c.take_id = t.id");
+      for (const auto& row : rows) {
+        INFO("take " << row[1]);
+        const std::int64_t frames = std::stoll(row[2]);
+        REQUIRE(std::stoll(row[4]) == frames * std::stoll(row[3]) * 8);
+        takes[row[0]] = TakeState{row[1], frames, std::stoll(row[5]), std::stoll(row[6])};
+      }
+      const char* orphans[] = {
+          "SELECT count(*) FROM take_channels WHERE take_id NOT IN (SELECT id FROM take)",
+          "SELECT count(*) FROM segment WHERE take_id NOT IN (SELECT id FROM take)",
+          "SELECT count(*) FROM segment_features WHERE segment_id NOT IN (SELECT id FROM segment)",
+          "SELECT count(*) FROM segment WHERE id NOT IN (SELECT segment_id FROM segment_features)",
+          "SELECT count(*) FROM import_session WHERE id NOT IN (SELECT session_id FROM take)",
+          "SELECT count(*) FROM skeleton WHERE id NOT IN (SELECT skeleton_id FROM take)",
+      };
+      for (const char* sql : orphans) {
+        INFO(sql);
+        REQUIRE(raw.text(sql) == "0");
+      }
+    }
+  }
+  auto store = Store::open(db);
+  INFO(outcome_of(store));
+  REQUIRE(store.ok());
+  auto listed = store.value().list_takes();
+  REQUIRE(listed.ok());
+  REQUIRE(listed.value().size() == takes.size());
+  for (const motiondb::TakeRecord& record : listed.value()) {
+    INFO("take " << record.id);
+    REQUIRE(store.value().load_take(record.id).ok());
+  }
+  return takes;
+}
+
+// Files of random motion on the test skeleton, written by save_bvh.
+std::vector<fs::path> write_takes(const fs::path& dir, int count, int frames, std::uint32_t seed) {
+  std::vector<fs::path> files;
+  for (int i = 0; i < count; ++i) {
+    const Motion motion = motiondb::test::random_motion(motiondb::test::test_skeleton(), frames,
+                                                        seed + static_cast<std::uint32_t>(i));
+    const fs::path path = dir / ("take_" + std::to_string(i) + ".bvh");
+    const motiondb::Status saved = motiondb::save_bvh(motion, path);
+    REQUIRE(saved.ok());
+    files.push_back(path);
+  }
+  return files;
+}
+
+void remove_store(const fs::path& db) {
+  for (const char* suffix : {"", "-wal", "-shm", "-journal"}) {
+    fs::remove(fs::path(db.string() + suffix));
+  }
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Limits: declared sizes are refused before anything is allocated for them
+
+// A BVH header of `joints` sibling joints under the root, then MOTION with `frames` declared.
+std::string bvh_with(long joints, const std::string& frames_line) {
+  std::string text = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition "
+                     "Zposition Zrotation Xrotation Yrotation\n";
+  for (long j = 0; j < joints; ++j) {
+    text += "JOINT j" + std::to_string(j) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation "
+            "Yrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n";
+  }
+  text += "}\nMOTION\n" + frames_line + "\nFrame Time: 0.01\n";
+  return text;
+}
+
+std::string two_frames(long joints) {
+  std::string frame = "0 0 0 0 0 0";
+  for (long j = 0; j < joints; ++j) frame += " 1 2 3";
+  return frame + "\n" + frame + "\n";
+}
+
+// 32 MiB above the child's starting point: far below any allocation of a declared size.
+constexpr long kBoundKb = 32 * 1024;
+
+TEST_CASE("a declared frame count is refused or bounded by the input before allocating",
+          "[reliability][limits]") {
+  const std::string huge = bvh_with(2, "Frames: 1000000000000") + two_frames(2);
+  Measured m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(huge, "huge.bvh")); });
+  REQUIRE(m.exited);
+  CHECK_THAT(m.outcome, Contains(kLimitExceeded) &&
+                            Contains("huge.bvh:") && Contains("more than the limit of 50000000"));
+  CHECK(m.extra_peak_kb < kBoundKb);
+
+  // Within BvhLimits::max_frames (50 M frames x 12 channels would be 4.8 GB) but the input holds
+  // two frame lines: the matrix is never sized by the declaration.
+  const std::string plausible = bvh_with(2, "Frames: 50000000") + two_frames(2);
+  m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(plausible, "p.bvh")); });
+  REQUIRE(m.exited);
+  CHECK_THAT(m.outcome, Contains("'Frames: 50000000' but only 2 frame lines follow"));
+  CHECK(m.extra_peak_kb < kBoundKb);
+}
+
+TEST_CASE("a million joints and 100000 levels of nesting are refused early and iteratively",
+          "[reliability][limits]") {
+  const std::string wide = bvh_with(1000000, "Frames: 2") + two_frames(1000000);
+  Measured m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(wide, "wide.bvh")); });
+  REQUIRE(m.exited);
+  // Either limit may trip first: the frame line of a million joints is also over max_line_bytes.
+  CHECK_THAT(m.outcome, Contains(kLimitExceeded) &&
+                            (Contains("more than 10000 joints") || Contains("max_line_bytes")));
+  CHECK(m.extra_peak_kb < kBoundKb);
+
+  std::string deep = "HIERARCHY\nROOT j0\n{\nOFFSET 0 1 0\nCHANNELS 1 Xrotation\n";
+  for (int i = 1; i < 100000; ++i) {
+    deep += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 1 Xrotation\n";
+  }
+  deep += std::string(100000, '}') + "\nMOTION\nFrames: 1\nFrame Time: 0.1\n";
+  m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(deep, "deep.bvh")); });
+  REQUIRE(m.exited);  // no stack overflow
+  CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("nested more than 1000 deep"));
+  CHECK(m.extra_peak_kb < kBoundKb);
+
+  std::string bones = ":root\n order RX\n:bonedata\n";
+  for (int b = 0; b < 1000000; ++b) {
+    bones += " begin\n name b" + std::to_string(b) + "\n direction 1 0 0\n length 1\n end\n";
+  }
+  m = measure_in_child([&] { return outcome_of(motiondb::parse_asf(bones, "bones.asf")); });
+  REQUIRE(m.exited);
+  CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("more than 10000 bones"));
+  CHECK(m.extra_peak_kb < kBoundKb);
+}
+
+// A chain of `bones` bones, each the child of the previous one, each with three rotation dofs.
+std::string asf_chain(int bones) {
+  std::string text = ":units\n length 1\n angle deg\n:root\n order TX TY TZ RX RY RZ\n"
+                     " axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\n";
+  for (int b = 0; b < bones; ++b) {
+    text += " begin\n name b" + std::to_string(b) +
+            "\n direction 0 1 0\n length 0.01\n axis 0 0 0 XYZ\n dof rx ry rz\n end\n";
+  }
+  text += ":hierarchy\n begin\n root b0\n";
+  for (int b = 0; b + 1 < bones; ++b) {
+    text += " b" + std::to_string(b) + " b" + std::to_string(b + 1) + "\n";
+  }
+  return text + " end\n";
+}
+
+TEST_CASE("a 10000-bone ASF chain parses iteratively and its AMC reads", "[reliability][limits]") {
+  const std::string text = asf_chain(10000);
+  std::string amc = ":FULLY-SPECIFIED\n1\nroot 0 0 0 0 0 0\n";
+  for (int b = 0; b < 10000; ++b) amc += "b" + std::to_string(b) + " 1 2 3\n";
+  const Measured m = measure_in_child([&]() -> std::string {
+    auto asf = motiondb::parse_asf(text, "chain.asf");
+    if (!asf.ok()) return outcome_of(asf);
+    auto motion = motiondb::parse_amc(amc, "chain.amc", asf.value());
+    if (!motion.ok()) return outcome_of(motion);
+    return "joints " + std::to_string(motion.value().skeleton.num_joints()) + " channels " +
+           std::to_string(motion.value().channels.cols());
+  });
+  REQUIRE(m.exited);
+  CHECK(m.outcome == "joints 10002 channels 30006");
+}
+
+TEST_CASE("AMC frame numbers beyond the limit are refused by value, not allocated",
+          "[reliability][limits]") {
+  const auto asf = motiondb::parse_asf(asf_chain(3), "chain.asf");
+  REQUIRE(asf.ok());
+  for (const char* number : {"1099511627776", "50000001", "99999999999999999999999999"}) {
+    INFO(number);
+    const std::string amc = std::string(number) + "\nb0 1 2 3\n";
+    const Measured m = measure_in_child(
+        [&] { return outcome_of(motiondb::parse_amc(amc, "big.amc", asf.value())); });
+    REQUIRE(m.exited);
+    CHECK_THAT(m.outcome, Contains(kLimitExceeded) &&
+                              Contains("big.amc:1: frame number '" + std::string(number)));
+    CHECK(m.extra_peak_kb < kBoundKb);
+  }
+}
+
+// A file of `size` bytes that starts with `head` and continues as a hole (zeros, no newline):
+// sparse, so it costs no disk or memory until someone reads it.
+fs::path sparse_file(const fs::path& path, const std::string& head, off_t size) {
+  {
+    std::ofstream out(path, std::ios::binary);
+    out << head;
+  }
+  REQUIRE(truncate(path.c_str(), size) == 0);
+  return path;
+}
+
+constexpr off_t kThreeGiB = off_t{3} << 30;
+
+TEST_CASE("a line of gigabytes is refused after BvhLimits::max_line_bytes, not read whole",
+          "[reliability][limits]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_long_line");
+  const fs::path zeros = sparse_file(dir / "zeros.bvh", "", kThreeGiB);
+  const fs::path late = sparse_file(dir / "late.bvh", bvh_with(2, "Frames: 2"), kThreeGiB);
+  for (const fs::path& file : {zeros, late}) {
+    INFO(file.string());
+    const Measured m = measure_in_child([&] { return outcome_of(motiondb::read_bvh(file)); });
+    REQUIRE(m.exited);
+    CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains(file.string() + ":") &&
+                              Contains("BvhLimits::max_line_bytes"));
+    CHECK(m.extra_peak_kb < 4 * kBoundKb);
+
+    const CliRun run = run_cli(import_args(dir / "store.db", {file}), dir / "import.out");
+    INFO(run.output);
+    CHECK(run.exit_code == 1);
+    CHECK_THAT(run.output, Contains(file.string() + ":") && Contains("failed 1"));
+    CHECK(run.peak_kb < 8 * kBoundKb);  // the whole process, not 3 GiB
+  }
+  const fs::path amc = sparse_file(dir / "zeros.amc", "", kThreeGiB);
+  const fs::path asf = dir / "chain.asf";
+  std::ofstream(asf) << asf_chain(3);
+  const CliRun run = run_cli(
+      {"import", "--db", (dir / "store.db").string(), "--skeleton", asf.string(), amc.string()},
+      dir / "amc.out");
+  INFO(run.output);
+  CHECK(run.exit_code == 1);
+  CHECK_THAT(run.output, Contains(amc.string() + ":1: "));
+  CHECK(run.peak_kb < 8 * kBoundKb);
+}
+
+TEST_CASE("an AMC line of millions of values is refused without a token per value",
+          "[reliability][limits]") {
+  const auto asf = motiondb::parse_asf(asf_chain(3), "chain.asf");
+  REQUIRE(asf.ok());
+  std::string amc = "1\nb0";
+  for (int i = 0; i < 10000000; ++i) amc += " 1";
+  amc += "\n";
+  const Measured m = measure_in_child(
+      [&] { return outcome_of(motiondb::parse_amc(amc, "wide.amc", asf.value())); });
+  REQUIRE(m.exited);
+  CHECK_THAT(m.outcome, Contains("wide.amc:2: "));
+  CHECK(m.extra_peak_kb < kBoundKb);  // 10 M tokens would be 160 MB of string_views
+}
+
+TEST_CASE("AMC frames x channels beyond AsfLimits::max_values are refused before allocating",
+          "[reliability][limits]") {
+  // A bone absent from a frame is at rest, so "1\n2\n3\n..." is a valid AMC file in which every
+  // two or three bytes cost a whole row of the channel matrix (here 30006 channels: 240 kB).
+  const auto asf = motiondb::parse_asf(asf_chain(10000), "chain.asf");
+  REQUIRE(asf.ok());
+  std::string amc;
+  for (int f = 1; f <= 1000000; ++f) amc += std::to_string(f) + "\n";  // 6.9 MB of text
+  Measured m = measure_in_child(
+      [&] { return outcome_of(motiondb::parse_amc(amc, "rows.amc", asf.value())); });
+  REQUIRE(m.exited);
+  CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("rows.amc:") &&
+                            Contains("AsfLimits::max_values"));
+  CHECK(m.extra_peak_kb < kBoundKb);  // the matrix would be 240 GB
+
+  motiondb::AsfLimits small;
+  small.max_values = 30006 * 3;
+  CHECK(motiondb::parse_amc("1\n2\n3\n", "three.amc", asf.value(), 0.01, small).ok());
+  auto four = motiondb::parse_amc("1\n2\n3\n4\n", "four.amc", asf.value(), 0.01, small);
+  REQUIRE_FALSE(four.ok());
+  CHECK(four.error().code() == ErrorCode::kLimitExceeded);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Findings of the fuzz targets' checks (tests/fuzz/regressions/): each input and its error
+
+TEST_CASE("issue: ASF bone names an AMC file cannot address are refused", "[reliability][fuzz]") {
+  // fuzz_asf writes an AMC file for every skeleton that parses; a bone named '123' made it fail
+  // ("a frame number line must hold only the number"), a bone named ':side' likewise.
+  const fs::path dir = motiondb::test::source_dir() / "fuzz" / "regressions" / "asf";
+  const std::pair<const char*, const char*> cases[] = {
+      {"bone_named_number.asf", ":18: bone name '123' cannot be used in an AMC file"},
+      {"bone_named_like_keyword.asf", ":39: bone name ':side' cannot be used in an AMC file"},
+  };
+  for (const auto& [file, expected] : cases) {
+    INFO(file);
+    auto asf = motiondb::read_asf(dir / file);
+    REQUIRE_FALSE(asf.ok());
+    CHECK(asf.error().code() == ErrorCode::kInvalidInput);
+    CHECK_THAT(asf.error().to_string(), Contains((dir / file).string() + expected));
+  }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Kills: `motiondb import` SIGKILLed at random moments
+
+// Imports `files` into a fresh store and returns its takes (the reference for a completed import)
+// and how long the run took.
+std::pair<TakeSet, double> clean_import(const fs::path& dir, const std::vector<fs::path>& files) {
+  const fs::path db = dir / "clean.db";
+  remove_store(db);
+  const auto start = std::chrono::steady_clock::now();
+  const CliRun run = run_cli(import_args(db, files), dir / "clean.out");
+  const double seconds = seconds_since(start);
+  INFO(run.output);
+  REQUIRE(run.exit_code == 0);
+  TakeSet takes = check_store(db);
+  REQUIRE(takes.size() == files.size());
+  for (const auto& [sha, take] : takes) {
+    INFO(take.name);
+    CHECK(take.segments > 0);  // segmentation ran inside the import, so kills can hit it too
+  }
+  return {takes, seconds};
+}
+
+TEST_CASE("motiondb import killed at random moments leaves whole takes that a rerun completes",
+          "[reliability][kill]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_kill");
+  const std::vector<fs::path> files = write_takes(dir, 6, 150, 500);
+  const auto [reference, import_seconds] = clean_import(dir, files);
+  const int trials = env_int("MOTIONDB_KILL_TRIALS", 50);
+  std::mt19937 rng(20240611u);
+  std::uniform_real_distribution<double> delay(0.0, import_seconds);
+  int kills = 0;
+  int finished_before_kill = 0;
+  std::map<std::size_t, int> takes_after_kill;  // number of takes present -> times seen
+  const fs::path db = dir / "killed.db";
+  for (int trial = 0; trial < trials; ++trial) {
+    INFO("trial " << trial << " (seed 20240611)");
+    remove_store(db);
+    const int kills_this_trial = 1 + static_cast<int>(rng() % 3);
+    for (int k = 0; k < kills_this_trial; ++k) {
+      const double wait = delay(rng);
+      const pid_t pid = spawn_cli(import_args(db, files), dir / "killed.out");
+      std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+      kill(pid, SIGKILL);
+      const CliRun run = wait_cli(pid, dir / "killed.out");
+      if (run.signal == SIGKILL) {
+        ++kills;
+      } else {
+        INFO(run.output);
+        REQUIRE(run.exit_code == 0);
+        ++finished_before_kill;
+      }
+      const TakeSet partial = check_store(db);
+      ++takes_after_kill[partial.size()];
+      for (const auto& [sha, take] : partial) {
+        INFO("take " << take.name << " after a kill " << wait << " s into the import");
+        REQUIRE(reference.count(sha) == 1);
+        REQUIRE(take == reference.at(sha));  // all of it or nothing
+      }
+    }
+    const CliRun rerun = run_cli(import_args(db, files), dir / "rerun.out");
+    INFO(rerun.output);
+    REQUIRE(rerun.exit_code == 0);
+    REQUIRE(check_store(db) == reference);
+  }
+  std::string histogram;
+  for (const auto& [count, times] : takes_after_kill) {
+    histogram += " " + std::to_string(count) + ":" + std::to_string(times);
+  }
+  WARN("kill trials: " << trials << ", SIGKILLs delivered: " << kills
+                       << ", runs that finished first: " << finished_before_kill
+                       << ", import time " << import_seconds << " s, takes present after a kill"
+                       << histogram);
+  CHECK(kills > trials / 2);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Concurrency: readers and a second writer while an import runs
+
+TEST_CASE("queries keep answering while an import runs in another process",
+          "[reliability][concurrency]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_readers");
+  const std::vector<fs::path> files = write_takes(dir, 10, 300, 700);
+  const fs::path db = dir / "store.db";
+  {
+    const CliRun first = run_cli(import_args(db, {files[0]}), dir / "first.out");
+    INFO(first.output);
+    REQUIRE(first.exit_code == 0);
+  }
+  const pid_t importer = spawn_cli(import_args(db, files), dir / "import.out");
+  int queries = 0;
+  int info_runs = 0;
+  std::size_t seen = 1;
+  int exited = 0;
+  while (waitpid(importer, &exited, WNOHANG) == 0) {
+    StoreOptions read_only;
+    read_only.read_only = true;
+    auto store = Store::open(db, read_only);
+    INFO(outcome_of(store));
+    REQUIRE(store.ok());
+    auto takes = store.value().list_takes();
+    INFO(outcome_of(takes));
+    REQUIRE(takes.ok());
+    REQUIRE(takes.value().size() >= seen);  // committed takes never disappear
+    seen = takes.value().size();
+    REQUIRE(store.value().load_take(takes.value().back().id).ok());
+    REQUIRE(store.value().summary().ok());
+    ++queries;
+    if (queries % 5 == 0) {
+      const CliRun info = run_cli({"info", "--db", db.string()}, dir / "info.out");
+      INFO(info.output);
+      REQUIRE(info.exit_code == 0);
+      REQUIRE_THAT(info.output, Contains("takes: "));
+      ++info_runs;
+    }
+  }
+  REQUIRE(WIFEXITED(exited));
+  REQUIRE(WEXITSTATUS(exited) == 0);
+  CHECK(check_store(db).size() == files.size());
+  WARN("queries answered during the import: " << queries << " (" << info_runs
+                                              << " of them `motiondb info`)");
+  CHECK(queries >= 3);
+}
+
+TEST_CASE("issue: a Store::open that waited out another's migration kept the write lock",
+          "[reliability][concurrency]") {
+  // Two connections find an empty store and both start migrating; the one that waits for the
+  // other's migration must end its own (empty) transaction, or its next begin() fails with
+  // "cannot start a transaction within a transaction" and it blocks every other writer.
+  const fs::path db = motiondb::test::temp_dir("reliability_migration_race") / "race.db";
+  sqlite3* holder = nullptr;
+  REQUIRE(sqlite3_open(db.c_str(), &holder) == SQLITE_OK);
+  REQUIRE(sqlite3_exec(holder, "PRAGMA journal_mode = WAL; BEGIN IMMEDIATE", nullptr, nullptr,
+                       nullptr) == SQLITE_OK);
+  std::vector<std::optional<motiondb::Result<Store>>> opened(2);
+  std::vector<std::thread> threads;
+  for (std::size_t i = 0; i < opened.size(); ++i) {
+    threads.emplace_back([&opened, &db, i] { opened[i].emplace(Store::open(db)); });
+  }
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // both wait for the lock
+  REQUIRE(sqlite3_exec(holder, "ROLLBACK", nullptr, nullptr, nullptr) == SQLITE_OK);
+  sqlite3_close(holder);
+  for (std::thread& thread : threads) thread.join();
+  for (auto& store : opened) {
+    REQUIRE(store.has_value());
+    INFO(outcome_of(*store));
+    REQUIRE(store->ok());
+    auto transaction = store->value().begin();
+    INFO(outcome_of(transaction));
+    REQUIRE(transaction.ok());
+    CHECK(transaction.value().commit().ok());
+  }
+}
+
+TEST_CASE("two imports into the same store at once neither corrupt nor lose takes",
+          "[reliability][concurrency]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_writers");
+  const std::vector<fs::path> files = write_takes(dir, 10, 150, 900);
+  const auto [reference, import_seconds] = clean_import(dir, files);
+  (void)import_seconds;
+  // A imports 0..6, B imports 3..9: four files overlap, so both try to insert the same takes.
+  const std::vector<fs::path> a(files.begin(), files.begin() + 7);
+  const std::vector<fs::path> b(files.begin() + 3, files.end());
+  const int runs = env_int("MOTIONDB_CONCURRENT_RUNS", 4);
+  int clean_failures = 0;
+  for (int run = 0; run < runs; ++run) {
+    INFO("run " << run);
+    const fs::path db = dir / ("both_" + std::to_string(run) + ".db");
+    if (run % 2 == 1) {  // odd runs: the store exists; even runs: both processes create it
+      const CliRun first = run_cli({"import", "--db", db.string(), files[0].string()},
+                                   dir / "first.out");
+      REQUIRE(first.exit_code == 0);
+    }
+    const pid_t pa = spawn_cli(import_args(db, a), dir / "a.out");
+    const pid_t pb = spawn_cli(import_args(db, b), dir / "b.out");
+    const CliRun ra = wait_cli(pa, dir / "a.out");
+    const CliRun rb = wait_cli(pb, dir / "b.out");
+    INFO("A: " << ra.output << "\nB: " << rb.output);
+    for (const CliRun* r : {&ra, &rb}) {
+      REQUIRE(r->signal == 0);
+      // Waiting is the rule; a failure must be clean and say why.
+      if (r->exit_code != 0) {
+        REQUIRE(r->exit_code == 1);
+        REQUIRE_THAT(r->output, Contains("locked") || Contains("busy"));
+        ++clean_failures;
+      }
+    }
+    const TakeSet after = check_store(db);
+    for (const auto& [sha, take] : after) REQUIRE(take == reference.at(sha));
+    if (ra.exit_code == 0 && rb.exit_code == 0) REQUIRE(after == reference);
+    // Whatever failed cleanly completes on a second run.
+    const CliRun rest = run_cli(import_args(db, files), dir / "rest.out");
+    REQUIRE(rest.exit_code == 0);
+    REQUIRE(check_store(db) == reference);
+  }
+  WARN("concurrent import runs: " << runs << ", clean failures: " << clean_failures);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Injection: names reach SQL only as bound parameters, through the whole import path
+
+// Names a BVH joint can carry (no whitespace or braces): quotes, SQL, comments, format and
+// parameter markers, invalid UTF-8.
+const std::vector<std::string> kNastyJointNames = {
+    "x');DROP/**/TABLE/**/take;--",
+    "O'Brien\"s;",
+    "\xff\xfe\x80\xc3\x28",
+    "%s%n?1:name@x$y",
+};
+const std::string kNastyStem = "it's \"x\"; DROP TABLE take; -- \xff\xfe\xc3\x28";
+const std::string kNastyLabel = "'); DELETE FROM take; -- \xfe\xff";
+
+std::set<std::string> schema_objects(const fs::path& db) {
+  RawDb raw(db);
+  std::set<std::string> names;
+  for (const auto& row : raw.rows("SELECT type || ' ' || name FROM sqlite_master")) {
+    names.insert(row[0]);
+  }
+  return names;
+}
+
+TEST_CASE("hostile file names, labels and joint names go through motiondb import as data",
+          "[reliability][injection]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_injection");
+  Motion motion = motiondb::test::random_motion(motiondb::test::test_skeleton(), 40, 77);
+  // Hips, Spine, Head and the last finger joint get hostile names.
+  const std::vector<int> renamed = {0, 1, 2, motion.skeleton.find("LeftHandPinky3")};
+  REQUIRE(renamed[3] > 0);
+  for (std::size_t k = 0; k < renamed.size(); ++k) {
+    motion.skeleton.joints[static_cast<std::size_t>(renamed[k])].name = kNastyJointNames[k];
+  }
+  const fs::path file = dir / (kNastyStem + ".bvh");
+  REQUIRE(motiondb::save_bvh(motion, file).ok());
+  // The CSV names the file in a quoted field with doubled quotes.
+  std::string quoted_file;
+  for (char c : kNastyStem + ".bvh") quoted_file += c == '"' ? std::string("\"\"") : std::string(1, c);
+  {
+    std::ofstream csv(dir / "labels;'x'.csv", std::ios::binary);
+    csv << "file,gesture\n\"" << quoted_file << "\",\"" << kNastyLabel << "\"\n";
+  }
+  const fs::path db = dir / "store'; DROP TABLE take; --.db";
+  const CliRun run = run_cli({"import", "--db", db.string(), "--labels",
+                              (dir / "labels;'x'.csv").string(), "--verbose", file.string()},
+                             dir / "import.out");
+  INFO(run.output);
+  REQUIRE(run.exit_code == 0);
+  CHECK_THAT(run.output, Contains("imported 1 takes"));
+
+  // Every table is still there, the take holds the names byte for byte.
+  const fs::path fresh = dir / "fresh.db";
+  { REQUIRE(Store::open(fresh).ok()); }
+  CHECK(schema_objects(db) == schema_objects(fresh));
+  {
+    RawDb raw(db);
+    CHECK(raw.text("SELECT count(*) FROM take") == "1");
+    CHECK(raw.text("SELECT name FROM take") == kNastyStem);
+    CHECK(raw.text("SELECT gesture FROM take") == kNastyLabel);
+    CHECK(raw.text("SELECT count(*) FROM segment WHERE gesture = (SELECT gesture FROM take)") ==
+          raw.text("SELECT count(*) FROM segment"));
+    CHECK_THAT(raw.text("SELECT command_line FROM import_session"), Contains("DROP TABLE take"));
+  }
+  auto store = Store::open(db);
+  REQUIRE(store.ok());
+  auto takes = store.value().list_takes();
+  REQUIRE(takes.ok());
+  REQUIRE(takes.value().size() == 1);
+  auto loaded = store.value().load_take(takes.value()[0].id);
+  REQUIRE(loaded.ok());
+  const motiondb::Skeleton& skeleton = loaded.value().motion.skeleton;
+  for (int j : renamed) CHECK(skeleton.joints[static_cast<std::size_t>(j)].name == motion.skeleton.joints[static_cast<std::size_t>(j)].name);
+  CHECK(loaded.value().record.gesture == std::optional<std::string>(kNastyLabel));
+
+  const CliRun info = run_cli({"info", "--db", db.string()}, dir / "info.out");
+  INFO(info.output);
+  CHECK(info.exit_code == 0);
+  CHECK_THAT(info.output, Contains(kNastyLabel));
+}
+
+TEST_CASE("hostile ASF bone names and AMC file names import as data", "[reliability][injection]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_injection_amc");
+  const std::string bone = "l'hand\";DROP/**/TABLE/**/joint;--\xff";
+  const std::string asf =
+      ":units\n length 1\n angle deg\n:root\n order TX TY TZ RX RY RZ\n axis XYZ\n"
+      " position 0 0 0\n orientation 0 0 0\n:bonedata\n begin\n name " + bone +
+      "\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\n dof rx ry rz\n end\n"
+      ":hierarchy\n begin\n root " + bone + "\n end\n";
+  const fs::path asf_path = dir / "sk'el;eton.asf";
+  const fs::path amc_path = dir / "take'); DELETE FROM take; --.amc";
+  std::ofstream(asf_path, std::ios::binary) << asf;
+  std::ofstream(amc_path, std::ios::binary)
+      << "1\nroot 0 0 0 0 0 0\n" << bone << " 1 2 3\n2\n" << bone << " 4 5 6\n";
+  const fs::path db = dir / "store.db";
+  const CliRun run = run_cli(
+      {"import", "--db", db.string(), "--skeleton", asf_path.string(), amc_path.string()},
+      dir / "import.out");
+  INFO(run.output);
+  REQUIRE(run.exit_code == 0);
+  RawDb raw(db);
+  CHECK(raw.text("SELECT name FROM take") == amc_path.stem().string());
+  CHECK(raw.text("SELECT name FROM joint WHERE idx = 1") == bone);
+  CHECK(raw.text("SELECT skeleton_source FROM take") == fs::weakly_canonical(asf_path).string());
+  CHECK(raw.text("SELECT count(*) FROM joint") == "3");  // root, the bone, its tip
+}
+
+// ---------------------------------------------------------------------------------------------
+// Damaged stores
+
+std::string file_bytes(const fs::path& path) { return motiondb::test::read_file(path); }
+
+TEST_CASE("stores with a wrong user_version or damaged tables are refused with a message",
+          "[reliability][store]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_versions");
+  const fs::path db = dir / "v.db";
+  { REQUIRE(Store::open(db).ok()); }
+  const std::string version = std::to_string(Store::library_schema_version());
+  auto set_version = [&](const std::string& value) {
+    RawDb raw(db);
+    raw.rows("PRAGMA user_version = " + value);
+  };
+
+  SECTION("a negative user_version") {
+    set_version("-1");
+    auto store = Store::open(db);
+    REQUIRE_FALSE(store.ok());
+    CHECK(store.error().code() == ErrorCode::kUnsupported);
+    CHECK_THAT(store.error().to_string(), Contains(db.string()) && Contains("schema version -1"));
+  }
+  SECTION("an older user_version over newer tables: the migration fails and changes nothing") {
+    set_version("1");
+    {
+      RawDb raw(db);
+      raw.rows("PRAGMA wal_checkpoint(TRUNCATE)");
+    }
+    const std::string before = file_bytes(db);
+    auto store = Store::open(db);
+    REQUIRE_FALSE(store.ok());
+    CHECK_THAT(store.error().to_string(), Contains(db.string()) && Contains("0002"));
+    {
+      RawDb raw(db);
+      raw.rows("PRAGMA wal_checkpoint(TRUNCATE)");
+      CHECK(raw.text("PRAGMA user_version") == "1");
+    }
+    CHECK(file_bytes(db) == before);
+  }
+  SECTION("a missing table, opened read-only") {
+    {
+      RawDb raw(db);
+      raw.rows("DROP TABLE segment_features");
+    }
+    StoreOptions read_only;
+    read_only.read_only = true;
+    auto store = Store::open(db, read_only);
+    REQUIRE_FALSE(store.ok());
+    CHECK(store.error().code() == ErrorCode::kCorrupt);
+    CHECK_THAT(store.error().to_string(),
+               Contains("table segment_features is missing (schema version " + version));
+  }
+}
+
+// Opens a damaged store and reads everything; returns what happened. Errors are fine, crashes
+// (and sanitizer reports, in the ASan build) are not.
+std::string read_everything(const fs::path& db) {
+  auto store = Store::open(db);
+  if (!store.ok()) return "refused at open";
+  auto takes = store.value().list_takes();
+  if (!takes.ok()) return "list_takes failed";
+  for (const motiondb::TakeRecord& take : takes.value()) {
+    if (!store.value().load_take(take.id).ok()) return "a take failed to load";
+  }
+  if (!store.value().summary().ok()) return "summary failed";
+  if (!store.value().dump().ok()) return "dump failed";
+  return "read back";
+}
+
+TEST_CASE("damaged store files give errors, never crashes", "[reliability][store]") {
+  const fs::path dir = motiondb::test::temp_dir("reliability_corruption");
+  const std::vector<fs::path> files = write_takes(dir, 3, 200, 1100);
+  const fs::path good = dir / "good.db";
+  {
+    const CliRun run = run_cli(import_args(good, files), dir / "good.out");
+    REQUIRE(run.exit_code == 0);
+    RawDb raw(good);
+    raw.rows("PRAGMA wal_checkpoint(TRUNCATE)");
+  }
+  const std::string bytes = file_bytes(good);
+  REQUIRE(bytes.size() > 8192);
+  std::mt19937 rng(31337u);
+  std::map<std::string, int> outcomes;
+  const fs::path db = dir / "damaged.db";
+  auto write_damaged = [&](const std::string& content) {
+    remove_store(db);
+    std::ofstream(db, std::ios::binary) << content;
+  };
+  int cases = 0;
+  // Truncated at every page boundary and in the middle of pages.
+  for (std::size_t size = 0; size < bytes.size(); size += 2048) {
+    write_damaged(bytes.substr(0, size));
+    ++outcomes["truncated: " + read_everything(db)];
+    ++cases;
+  }
+  // 40 copies with 16 random bytes overwritten each, and 40 with one page zeroed.
+  for (int i = 0; i < 40; ++i) {
+    std::string damaged = bytes;
+    for (int k = 0; k < 16; ++k) damaged[rng() % damaged.size()] = static_cast<char>(rng());
+    write_damaged(damaged);
+    ++outcomes["bytes overwritten: " + read_everything(db)];
+    ++cases;
+  }
+  for (int i = 0; i < 40; ++i) {
+    std::string damaged = bytes;
+    const std::size_t page = rng() % (bytes.size() / 4096);
+    std::fill(damaged.begin() + static_cast<long>(page * 4096),
+              damaged.begin() + static_cast<long>(page * 4096 + 4096), '\0');
+    write_damaged(damaged);
+    ++outcomes["page zeroed: " + read_everything(db)];
+    ++cases;
+  }
+  std::string summary;
+  for (const auto& [what, count] : outcomes) summary += "\n  " + what + ": " + std::to_string(count);
+  WARN("damaged store cases: " << cases << summary);
+  CHECK(outcomes.size() > 1);  // the damage was noticed at least sometimes
+}
+
+}  // namespace
