@@ -1,12 +1,12 @@
 #!/bin/sh
 # Installs every Debian 12 package motiondb needs to build, test and run (idempotent).
-# Usage: tools/install-deps.sh [--bench]   (--bench adds Google Benchmark and assimp)
+# Usage: tools/install-deps.sh [--bench]   (--bench adds Google Benchmark; assimp is a test consumer of written BVH)
 set -eu
 sudo=""
 if [ "$(id -u)" -ne 0 ]; then sudo=sudo; fi
 packages="cmake ninja-build g++ pkg-config libsqlite3-dev sqlite3 libflann-dev liblz4-dev \
-libeigen3-dev libboost-program-options-dev catch2"
-if [ "${1:-}" = "--bench" ]; then packages="$packages libbenchmark-dev libassimp-dev"; fi
+libeigen3-dev libboost-program-options-dev catch2 libassimp-dev"
+if [ "${1:-}" = "--bench" ]; then packages="$packages libbenchmark-dev"; fi
 missing=""
 for p in $packages; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing="$missing $p"
