@@ -34,7 +34,7 @@ target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::
                       SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
 
 # Unit tests: one CTest entry per TEST_CASE, real-data ones excluded.
-catch_discover_tests(motiondb_tests TEST_SPEC "~[realdata]" TEST_PREFIX "unit: ")
+catch_discover_tests(motiondb_tests TEST_SPEC "~[realdata]~[.]" TEST_PREFIX "unit: ")
 
 # Real-data tests: one entry that reports "skipped" (exit 77) where ../shared/data is absent.
 add_test(NAME realdata

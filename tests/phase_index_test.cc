@@ -417,6 +417,7 @@ TEST_CASE("save + load returns identical results", "[index]") {
   options.kmeans_branching = 16;
   const PhaseIndex built = build_ok(points, ids, options);
   const fs::path dir = motiondb::test::temp_dir("index_roundtrip");
+  REQUIRE(built.info().payload_name.empty());
   REQUIRE(built.save(dir, "phase_2").ok());
 
   const auto loaded = PhaseIndex::load(dir / "phase_2.mdbidx", test_identity(), "gestures.db");
@@ -428,6 +429,8 @@ TEST_CASE("save + load returns identical results", "[index]") {
   CHECK(index.info().build_id == built.info().build_id);
   CHECK(index.info().search_checks == built.info().search_checks);
   CHECK(index.info().measured_recall == built.info().measured_recall);
+  CHECK(index.info().payload_name == built.info().payload_name);  // save() recorded it
+  CHECK(index.info().header_crc32c == built.info().header_crc32c);
   if (algorithm != IndexAlgorithm::kLinear) {
     CHECK(index.info().payload_name == "phase_2-" + [&] {
       std::ostringstream h;

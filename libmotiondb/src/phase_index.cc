@@ -1428,6 +1428,9 @@ Status PhaseIndex::save(const fs::path& dir, std::string_view stem) const {
       return written;
     }
     sync_directory(dir);
+    // info() describes the files last written (the header says so too).
+    impl_->info.payload_name = info.payload_name;
+    impl_->info.header_crc32c = read_index_header(header, dir_where).value().header_crc32c;
     // The new header is the commit record: only now may older payloads of this stem go.
     for (const auto& entry : fs::directory_iterator(dir, ec)) {
       const std::string name = entry.path().filename().string();

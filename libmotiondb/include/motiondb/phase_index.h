@@ -128,7 +128,7 @@ struct IndexHeaderInfo {
   std::uint64_t build_id = 0;  // names the payload; derived from the payload and data digests
   Sha256Digest segment_ids_sha256{};
   Sha256Digest points_sha256{};
-  std::string payload_name;  // "<stem>-<build_id as 16 hex>.flann"; empty for kLinear
+  std::string payload_name;  // "<stem>-<build_id as 16 hex>.flann"; empty for kLinear/unsaved
   std::uint64_t payload_size = 0;
   Sha256Digest payload_sha256{};
   std::uint32_t header_crc32c = 0;
@@ -181,7 +181,9 @@ class PhaseIndex {
   // then the directory is synced. Payloads "<stem>-<16 hex>.flann" other than the new one are
   // removed after the header is in place. `dir` is created if missing. The stem is 1..40 of
   // [A-Za-z0-9_.-], not starting with '.'. On failure the previous files are untouched and the
-  // temporary ones removed (kIoError or kInvalidInput).
+  // temporary ones removed (kIoError or kInvalidInput). After a successful save,
+  // info().payload_name and info().header_crc32c describe the files written (a freshly built
+  // index has them empty / 0); do not call save concurrently with other calls on the same index.
   Status save(const std::filesystem::path& dir, std::string_view stem) const;
 
   // Both searches are const and may run from several threads at once. For many queries prefer
