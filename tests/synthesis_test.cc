@@ -682,6 +682,37 @@ TEST_CASE("synthesize_fingers attaches finger chains to a finger-less skeleton",
   CHECK(reparsed_rig.arm(Side::kRight).finger_joints().size() == 15);
 }
 
+TEST_CASE("synthesize_fingers gives attached joints unique names", "[synthesis]") {
+  // The query already has a (non-finger) joint called RightHandThumb1, under its head.
+  Skeleton bandai = bandai_like_skeleton();
+  Joint extra;
+  extra.name = "RightHandThumb1";
+  extra.parent = bandai.find("Head");
+  extra.offset = Eigen::Vector3d(0, 5, 0);
+  extra.channels = {ChannelType::kZrotation, ChannelType::kXrotation, ChannelType::kYrotation};
+  extra.first_channel = bandai.num_channels();
+  bandai.joints.push_back(extra);
+  REQUIRE(bandai.validate("bandai_like + extra").ok());
+  const HandRig query_rig = rig_of(bandai);
+  REQUIRE_FALSE(query_rig.arm(Side::kRight).has_fingers());
+  const Motion query = test::random_motion(bandai, 20, 8);
+  Takes takes;
+  takes.add(1, test::random_motion(test::test_skeleton(), 30, 9));
+  Matches matches;
+  matches[kRight] = {segment(Side::kRight, 0, 19, {candidate(1, Side::kRight, 0, 29, 0)})};
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, query_rig, matches, takes.callback());
+  REQUIRE(out.ok());
+  const Skeleton& skeleton = out.value().motion.skeleton;
+  REQUIRE(skeleton.validate("attached").ok());
+  const int renamed = skeleton.find("RightHandThumb1_2");
+  REQUIRE(renamed >= 0);
+  CHECK(skeleton.joints[renamed].parent == skeleton.find("Hand_R"));
+  CHECK(out.value().rig.arm(Side::kRight).fingers[0].front() == renamed);
+  CHECK(skeleton.joints[skeleton.find("RightHandThumb1")].parent == skeleton.find("Head"));
+  check_body_unchanged(query, out.value().motion, {});
+}
+
 TEST_CASE("synthesize_fingers takes the hand's twist from the takes when the rest pose lacks it",
           "[synthesis]") {
   // Bandai's rest pose has every bone on +-X, so it cannot say which way the palm faces. Here the
@@ -1073,6 +1104,39 @@ TEST_CASE("synthesize_fingers speed on ZEGGS", "[.synthesis_speed]") {
                        << z.matches[1].size() << " segments, 3 candidates each) took "
                        << seconds * 1000 << " ms: " << real_time << "x real time");
   CHECK(real_time >= 100);
+
+  // With attachment: a Bandai take given ZEGGS fingers (includes the hanging-hand statistics,
+  // one forward kinematics pass over each take).
+  Result<Motion> bandai =
+      read_bvh(test::data_dir() / "bandai2_gestures" / "dataset-2_wave-right-hand_normal_001.bvh");
+  REQUIRE(bandai.ok());
+  const HandRig bandai_rig = rig_of(bandai.value().skeleton);
+  Takes zeggs;
+  zeggs.add(2, z.source, z.rig);
+  Matches matches;
+  for (Side side : {Side::kLeft, Side::kRight}) {
+    for (const Segment& s : segments_of(bandai.value(), bandai_rig, side)) {
+      QuerySegmentMatches m;
+      m.segment = s;
+      for (int k = 0; k < 3; ++k) {
+        m.candidates.push_back(candidate(2, side, 100 * k, 100 * k + s.num_frames(), 1.0 + k));
+      }
+      matches[static_cast<int>(side)].push_back(m);
+    }
+  }
+  const auto start_attach = std::chrono::steady_clock::now();
+  for (int r = 0; r < repeats; ++r) {
+    const Result<SynthesisResult> out =
+        synthesize_fingers(bandai.value(), bandai_rig, matches, zeggs.callback());
+    REQUIRE(out.ok());
+  }
+  const double attach_seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start_attach).count() /
+      repeats;
+  WARN("attaching ZEGGS fingers to "
+       << bandai.value().duration() << " s of Bandai motion took " << attach_seconds * 1000
+       << " ms: " << bandai.value().duration() / attach_seconds << "x real time");
+  CHECK(bandai.value().duration() / attach_seconds >= 100);
 }
 
 }  // namespace

@@ -160,24 +160,63 @@ Status check_segments(const std::vector<QuerySegmentMatches>& matches, Side side
 // ---------------------------------------------------------------------------------------------
 // Takes: the query and the sources (fetched once each).
 
-// The frames of a take in which the joint is lowest (root-relative height), kRestFraction of
-// them: where the arm hangs at the side, the most alike posture of any two takes.
+// Root-relative orientation and height of one joint in every frame: kinematics.h's
+// root_relative(forward_kinematics()), restricted to the joint's chain from the root (a tenth of
+// the joints of a full skeleton, so the statistics below stay cheap).
+struct JointTrack {
+  std::vector<Eigen::Quaterniond> orientation;
+  std::vector<double> height;
+};
+
+JointTrack root_relative_track(const Motion& motion, int joint) {
+  std::vector<int> chain;
+  for (int j = joint; j >= 0; j = motion.skeleton.joints[j].parent) chain.push_back(j);
+  std::reverse(chain.begin(), chain.end());
+  JointTrack track;
+  for (int f = 0; f < motion.num_frames(); ++f) {
+    const double* row = motion.channels.row(f).data();
+    Eigen::Vector3d position = Eigen::Vector3d::Zero();
+    Eigen::Quaterniond orientation = Eigen::Quaterniond::Identity();
+    Eigen::Quaterniond root = Eigen::Quaterniond::Identity();
+    for (size_t k = 0; k < chain.size(); ++k) {
+      const Joint& j = motion.skeleton.joints[chain[k]];
+      position =
+          k == 0 ? joint_translation(j, row) : position + orientation * joint_translation(j, row);
+      orientation = (orientation * joint_rotation(j, row)).normalized();
+      if (k == 0) root = orientation;
+    }
+    const Eigen::Quaterniond unturn(
+        Eigen::AngleAxisd(-root_heading(root), Eigen::Vector3d::UnitY()));
+    track.orientation.push_back((unturn * orientation).normalized());
+    track.height.push_back(position.y());  // a turn about +Y keeps the height
+  }
+  return track;
+}
+
+// Mean orientation over the kRestFraction of frames in which the joint is lowest: where the arm
+// hangs at the side, the most alike posture of any two takes.
 constexpr double kRestFraction = 0.2;
 
-std::vector<int> lowest_frames(const PoseTrack& poses, int joint) {
-  std::vector<int> frames;
-  if (joint < 0 || poses.num_frames == 0) return frames;
-  for (int f = 0; f < poses.num_frames; ++f) frames.push_back(f);
-  const size_t keep = std::max<size_t>(1, static_cast<size_t>(kRestFraction * poses.num_frames));
-  std::stable_sort(frames.begin(), frames.end(), [&](int a, int b) {
-    return poses.position(a, joint).y() < poses.position(b, joint).y();
-  });
-  frames.resize(keep);
-  return frames;
+Eigen::Quaterniond mean_lowest_orientation(const Motion& motion, int joint) {
+  if (joint < 0 || motion.num_frames() == 0) return Eigen::Quaterniond::Identity();
+  const JointTrack track = root_relative_track(motion, joint);
+  std::vector<int> frames(track.height.size());
+  for (size_t f = 0; f < frames.size(); ++f) frames[f] = static_cast<int>(f);
+  const size_t keep = std::max<size_t>(1, static_cast<size_t>(kRestFraction * frames.size()));
+  std::stable_sort(frames.begin(), frames.end(),
+                   [&](int a, int b) { return track.height[a] < track.height[b]; });
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  for (size_t i = 0; i < keep; ++i) {
+    const Eigen::Vector4d q = track.orientation[frames[i]].coeffs();
+    sum += q.dot(sum) < 0 ? Eigen::Vector4d(-q) : q;
+  }
+  Eigen::Quaterniond mean = Eigen::Quaterniond::Identity();
+  if (sum.norm() > 0) mean.coeffs() = sum.normalized();
+  return mean;
 }
 
 // A take as the hand alignment needs it: motion, rig, rest pose and, computed on first use, the
-// mean root-relative orientation of each wrist over the frames where it hangs lowest.
+// mean root-relative orientation of each wrist where it hangs lowest.
 struct TakeContext {
   const Motion* motion = nullptr;
   const HandRig* rig = nullptr;
@@ -187,26 +226,13 @@ struct TakeContext {
       : motion(m), rig(r), rest(rest_pose(m->skeleton)) {}
 
   const Eigen::Quaterniond& mean_wrist(Side side) {
-    if (!mean_wrist_) {
-      mean_wrist_.emplace();
-      const PoseTrack poses = root_relative(forward_kinematics(*motion));
-      for (int s = 0; s < 2; ++s) {
-        const int wrist = rig->arms[s].wrist;
-        Eigen::Vector4d sum = Eigen::Vector4d::Zero();
-        for (int f : lowest_frames(poses, wrist)) {
-          const Eigen::Vector4d q = poses.orientation(f, wrist).coeffs();
-          sum += q.dot(sum) < 0 ? Eigen::Vector4d(-q) : q;
-        }
-        Eigen::Quaterniond mean = Eigen::Quaterniond::Identity();
-        if (sum.norm() > 0) mean.coeffs() = sum.normalized();
-        (*mean_wrist_)[s] = mean;
-      }
-    }
-    return (*mean_wrist_)[static_cast<int>(side)];
+    std::optional<Eigen::Quaterniond>& mean = mean_wrist_[static_cast<int>(side)];
+    if (!mean) mean = mean_lowest_orientation(*motion, rig->arm(side).wrist);
+    return *mean;
   }
 
  private:
-  std::optional<std::array<Eigen::Quaterniond, 2>> mean_wrist_;
+  std::array<std::optional<Eigen::Quaterniond>, 2> mean_wrist_;
 };
 
 class SourceCache {
@@ -417,8 +443,9 @@ std::vector<ChannelType> rotation_channels_like(const Joint& joint) {
 }
 
 std::string unique_name(const std::string& wanted, std::set<std::string>* names) {
-  std::string name = wanted.empty() ? std::string("finger") : wanted;
-  for (int n = 2; names->count(name) > 0; ++n) name = wanted + "_" + std::to_string(n);
+  const std::string base = wanted.empty() ? std::string("finger") : wanted;
+  std::string name = base;
+  for (int n = 2; names->count(name) > 0; ++n) name = base + "_" + std::to_string(n);
   names->insert(name);
   return name;
 }

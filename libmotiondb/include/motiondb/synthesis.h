@@ -4,7 +4,8 @@
 // difference at the seam), time-warp each chosen finger segment to its query segment's length
 // (quaternion slerp), blend across the seams over a short window, and write the query's body
 // motion plus finger channels. If the query skeleton has no fingers, the matched store skeleton's
-// finger chains are attached under the query's wrists, offsets scaled to the query's hand.
+// finger chains are attached under the query's wrists, offsets scaled by the ratio of the two
+// skeletons' forearm lengths. Algorithm, costs and numbers: doc/synthesis.md.
 #ifndef MOTIONDB_SYNTHESIS_H_
 #define MOTIONDB_SYNTHESIS_H_
 
