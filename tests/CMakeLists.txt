@@ -47,4 +47,5 @@ add_test(NAME install_consumer
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
 set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints 3 frames 1 head_y 105")
 include(cli/import_cli.cmake)
+include(cli/evaluate_cli.cmake)
 add_subdirectory(consumers)

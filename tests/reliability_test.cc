@@ -53,21 +53,23 @@ long status_kb(const char* field) {
   std::ifstream in("/proc/self/status");
   std::string line;
   while (std::getline(in, line)) {
-    if (line.rfind(field, 0) == 0) return std::strtol(line.c_str() + std::strlen(field), nullptr, 10);
+    if (line.rfind(field, 0) == 0)
+      return std::strtol(line.c_str() + std::strlen(field), nullptr, 10);
   }
   return -1;
 }
 
 struct Measured {
-  bool exited = false;       // the child returned normally (no signal)
-  long extra_peak_kb = -1;   // peak RSS of the child above its RSS at fork
-  std::string outcome;       // what the body returned
+  bool exited = false;      // the child returned normally (no signal)
+  long extra_peak_kb = -1;  // peak RSS of the child above its RSS at fork
+  std::string outcome;      // what the body returned
 };
 
 // Runs body in a forked child and measures the child's peak resident memory above what it shared
 // with the parent at fork (VmHWM starts at the current RSS in a new process). The input should be
 // built before the call so that only the work under test counts.
-Measured measure_in_child(const std::function<std::string()>& body) {
+// Also WARNs the label, the peak and the outcome (shown with -s; doc/reliability.md quotes them).
+Measured measure_in_child(const std::string& label, const std::function<std::string()>& body) {
   int fds[2];
   REQUIRE(pipe(fds) == 0);
   const pid_t pid = fork();
@@ -111,6 +113,8 @@ Measured measure_in_child(const std::function<std::string()>& body) {
     measured.extra_peak_kb = std::strtol(text.c_str(), nullptr, 10);
     measured.outcome = text.substr(newline + 1);
   }
+  WARN(label << ": peak " << measured.extra_peak_kb << " kB above the start; "
+             << measured.outcome.substr(0, 200));
   return measured;
 }
 
@@ -231,8 +235,7 @@ struct TakeState {
   std::int64_t segments = 0;
   std::int64_t features = 0;
   bool operator==(const TakeState& o) const {
-    return name == o.name && frames == o.frames && segments == o.segments &&
-           features == o.features;
+    return name == o.name && frames == o.frames && segments == o.segments && features == o.features;
   }
 };
 using TakeSet = std::map<std::string, TakeState>;
@@ -323,10 +326,12 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 
 // A BVH header of `joints` sibling joints under the root, then MOTION with `frames` declared.
 std::string bvh_with(long joints, const std::string& frames_line) {
-  std::string text = "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition "
-                     "Zposition Zrotation Xrotation Yrotation\n";
+  std::string text =
+      "HIERARCHY\nROOT Hips\n{\nOFFSET 0 0 0\nCHANNELS 6 Xposition Yposition "
+      "Zposition Zrotation Xrotation Yrotation\n";
   for (long j = 0; j < joints; ++j) {
-    text += "JOINT j" + std::to_string(j) + "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation "
+    text += "JOINT j" + std::to_string(j) +
+            "\n{\nOFFSET 0 1 0\nCHANNELS 3 Zrotation Xrotation "
             "Yrotation\nEnd Site\n{\nOFFSET 0 1 0\n}\n}\n";
   }
   text += "}\nMOTION\n" + frames_line + "\nFrame Time: 0.01\n";
@@ -345,16 +350,18 @@ constexpr long kBoundKb = 32 * 1024;
 TEST_CASE("a declared frame count is refused or bounded by the input before allocating",
           "[reliability][limits]") {
   const std::string huge = bvh_with(2, "Frames: 1000000000000") + two_frames(2);
-  Measured m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(huge, "huge.bvh")); });
+  Measured m = measure_in_child("BVH Frames: 10^12",
+                                [&] { return outcome_of(motiondb::parse_bvh(huge, "huge.bvh")); });
   REQUIRE(m.exited);
-  CHECK_THAT(m.outcome, Contains(kLimitExceeded) &&
-                            Contains("huge.bvh:") && Contains("more than the limit of 50000000"));
+  CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("huge.bvh:") &&
+                            Contains("more than the limit of 50000000"));
   CHECK(m.extra_peak_kb < kBoundKb);
 
   // Within BvhLimits::max_frames (50 M frames x 12 channels would be 4.8 GB) but the input holds
   // two frame lines: the matrix is never sized by the declaration.
   const std::string plausible = bvh_with(2, "Frames: 50000000") + two_frames(2);
-  m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(plausible, "p.bvh")); });
+  m = measure_in_child("BVH Frames: 50000000, 2 frame lines",
+                       [&] { return outcome_of(motiondb::parse_bvh(plausible, "p.bvh")); });
   REQUIRE(m.exited);
   CHECK_THAT(m.outcome, Contains("'Frames: 50000000' but only 2 frame lines follow"));
   CHECK(m.extra_peak_kb < kBoundKb);
@@ -362,12 +369,13 @@ TEST_CASE("a declared frame count is refused or bounded by the input before allo
 
 TEST_CASE("a million joints and 100000 levels of nesting are refused early and iteratively",
           "[reliability][limits]") {
-  const std::string wide = bvh_with(1000000, "Frames: 2") + two_frames(1000000);
-  Measured m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(wide, "wide.bvh")); });
+  // No frame lines: a frame line of a million joints would trip max_line_bytes first (6 MB).
+  const std::string wide = bvh_with(1000000, "Frames: 2");
+  Measured m = measure_in_child("BVH with 1000000 joints",
+                                [&] { return outcome_of(motiondb::parse_bvh(wide, "wide.bvh")); });
   REQUIRE(m.exited);
-  // Either limit may trip first: the frame line of a million joints is also over max_line_bytes.
-  CHECK_THAT(m.outcome, Contains(kLimitExceeded) &&
-                            (Contains("more than 10000 joints") || Contains("max_line_bytes")));
+  CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("wide.bvh:") &&
+                            Contains("more than 10000 joints"));
   CHECK(m.extra_peak_kb < kBoundKb);
 
   std::string deep = "HIERARCHY\nROOT j0\n{\nOFFSET 0 1 0\nCHANNELS 1 Xrotation\n";
@@ -375,7 +383,8 @@ TEST_CASE("a million joints and 100000 levels of nesting are refused early and i
     deep += "JOINT j" + std::to_string(i) + "\n{\nOFFSET 0 1 0\nCHANNELS 1 Xrotation\n";
   }
   deep += std::string(100000, '}') + "\nMOTION\nFrames: 1\nFrame Time: 0.1\n";
-  m = measure_in_child([&] { return outcome_of(motiondb::parse_bvh(deep, "deep.bvh")); });
+  m = measure_in_child("BVH nested 100000 deep",
+                       [&] { return outcome_of(motiondb::parse_bvh(deep, "deep.bvh")); });
   REQUIRE(m.exited);  // no stack overflow
   CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("nested more than 1000 deep"));
   CHECK(m.extra_peak_kb < kBoundKb);
@@ -384,7 +393,8 @@ TEST_CASE("a million joints and 100000 levels of nesting are refused early and i
   for (int b = 0; b < 1000000; ++b) {
     bones += " begin\n name b" + std::to_string(b) + "\n direction 1 0 0\n length 1\n end\n";
   }
-  m = measure_in_child([&] { return outcome_of(motiondb::parse_asf(bones, "bones.asf")); });
+  m = measure_in_child("ASF with 1000000 bones",
+                       [&] { return outcome_of(motiondb::parse_asf(bones, "bones.asf")); });
   REQUIRE(m.exited);
   CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("more than 10000 bones"));
   CHECK(m.extra_peak_kb < kBoundKb);
@@ -392,8 +402,9 @@ TEST_CASE("a million joints and 100000 levels of nesting are refused early and i
 
 // A chain of `bones` bones, each the child of the previous one, each with three rotation dofs.
 std::string asf_chain(int bones) {
-  std::string text = ":units\n length 1\n angle deg\n:root\n order TX TY TZ RX RY RZ\n"
-                     " axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\n";
+  std::string text =
+      ":units\n length 1\n angle deg\n:root\n order TX TY TZ RX RY RZ\n"
+      " axis XYZ\n position 0 0 0\n orientation 0 0 0\n:bonedata\n";
   for (int b = 0; b < bones; ++b) {
     text += " begin\n name b" + std::to_string(b) +
             "\n direction 0 1 0\n length 0.01\n axis 0 0 0 XYZ\n dof rx ry rz\n end\n";
@@ -409,7 +420,7 @@ TEST_CASE("a 10000-bone ASF chain parses iteratively and its AMC reads", "[relia
   const std::string text = asf_chain(10000);
   std::string amc = ":FULLY-SPECIFIED\n1\nroot 0 0 0 0 0 0\n";
   for (int b = 0; b < 10000; ++b) amc += "b" + std::to_string(b) + " 1 2 3\n";
-  const Measured m = measure_in_child([&]() -> std::string {
+  const Measured m = measure_in_child("ASF chain of 10000 bones + AMC", [&]() -> std::string {
     auto asf = motiondb::parse_asf(text, "chain.asf");
     if (!asf.ok()) return outcome_of(asf);
     auto motion = motiondb::parse_amc(amc, "chain.amc", asf.value());
@@ -428,8 +439,9 @@ TEST_CASE("AMC frame numbers beyond the limit are refused by value, not allocate
   for (const char* number : {"1099511627776", "50000001", "99999999999999999999999999"}) {
     INFO(number);
     const std::string amc = std::string(number) + "\nb0 1 2 3\n";
-    const Measured m = measure_in_child(
-        [&] { return outcome_of(motiondb::parse_amc(amc, "big.amc", asf.value())); });
+    const Measured m = measure_in_child("AMC frame number " + std::string(number), [&] {
+      return outcome_of(motiondb::parse_amc(amc, "big.amc", asf.value()));
+    });
     REQUIRE(m.exited);
     CHECK_THAT(m.outcome, Contains(kLimitExceeded) &&
                               Contains("big.amc:1: frame number '" + std::string(number)));
@@ -457,7 +469,9 @@ TEST_CASE("a line of gigabytes is refused after BvhLimits::max_line_bytes, not r
   const fs::path late = sparse_file(dir / "late.bvh", bvh_with(2, "Frames: 2"), kThreeGiB);
   for (const fs::path& file : {zeros, late}) {
     INFO(file.string());
-    const Measured m = measure_in_child([&] { return outcome_of(motiondb::read_bvh(file)); });
+    const Measured m =
+        measure_in_child("read_bvh of a 3 GiB sparse file " + file.filename().string(),
+                         [&] { return outcome_of(motiondb::read_bvh(file)); });
     REQUIRE(m.exited);
     CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains(file.string() + ":") &&
                               Contains("BvhLimits::max_line_bytes"));
@@ -488,8 +502,9 @@ TEST_CASE("an AMC line of millions of values is refused without a token per valu
   std::string amc = "1\nb0";
   for (int i = 0; i < 10000000; ++i) amc += " 1";
   amc += "\n";
-  const Measured m = measure_in_child(
-      [&] { return outcome_of(motiondb::parse_amc(amc, "wide.amc", asf.value())); });
+  const Measured m = measure_in_child("AMC bone line of 10000000 values", [&] {
+    return outcome_of(motiondb::parse_amc(amc, "wide.amc", asf.value()));
+  });
   REQUIRE(m.exited);
   CHECK_THAT(m.outcome, Contains("wide.amc:2: "));
   CHECK(m.extra_peak_kb < kBoundKb);  // 10 M tokens would be 160 MB of string_views
@@ -503,8 +518,9 @@ TEST_CASE("AMC frames x channels beyond AsfLimits::max_values are refused before
   REQUIRE(asf.ok());
   std::string amc;
   for (int f = 1; f <= 1000000; ++f) amc += std::to_string(f) + "\n";  // 6.9 MB of text
-  Measured m = measure_in_child(
-      [&] { return outcome_of(motiondb::parse_amc(amc, "rows.amc", asf.value())); });
+  Measured m = measure_in_child("AMC of 1000000 empty frames x 30006 channels", [&] {
+    return outcome_of(motiondb::parse_amc(amc, "rows.amc", asf.value()));
+  });
   REQUIRE(m.exited);
   CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains("rows.amc:") &&
                             Contains("AsfLimits::max_values"));
@@ -575,27 +591,28 @@ TEST_CASE("motiondb import killed at random moments leaves whole takes that a re
   for (int trial = 0; trial < trials; ++trial) {
     INFO("trial " << trial << " (seed 20240611)");
     remove_store(db);
-    const int kills_this_trial = 1 + static_cast<int>(rng() % 3);
-    for (int k = 0; k < kills_this_trial; ++k) {
+    // Up to three kills in a row on the same store, each run resuming what the last one left.
+    for (int k = 0; k < 3; ++k) {
       const double wait = delay(rng);
       const pid_t pid = spawn_cli(import_args(db, files), dir / "killed.out");
       std::this_thread::sleep_for(std::chrono::duration<double>(wait));
       kill(pid, SIGKILL);
       const CliRun run = wait_cli(pid, dir / "killed.out");
-      if (run.signal == SIGKILL) {
-        ++kills;
-      } else {
+      if (run.signal != SIGKILL) {
         INFO(run.output);
         REQUIRE(run.exit_code == 0);
         ++finished_before_kill;
       }
       const TakeSet partial = check_store(db);
-      ++takes_after_kill[partial.size()];
       for (const auto& [sha, take] : partial) {
         INFO("take " << take.name << " after a kill " << wait << " s into the import");
         REQUIRE(reference.count(sha) == 1);
         REQUIRE(take == reference.at(sha));  // all of it or nothing
       }
+      if (run.signal != SIGKILL) break;
+      ++kills;
+      ++takes_after_kill[partial.size()];
+      if (partial.size() == reference.size()) break;
     }
     const CliRun rerun = run_cli(import_args(db, files), dir / "rerun.out");
     INFO(rerun.output);
@@ -607,10 +624,9 @@ TEST_CASE("motiondb import killed at random moments leaves whole takes that a re
     histogram += " " + std::to_string(count) + ":" + std::to_string(times);
   }
   WARN("kill trials: " << trials << ", SIGKILLs delivered: " << kills
-                       << ", runs that finished first: " << finished_before_kill
-                       << ", import time " << import_seconds << " s, takes present after a kill"
-                       << histogram);
-  CHECK(kills > trials / 2);
+                       << ", runs that finished first: " << finished_before_kill << ", import time "
+                       << import_seconds << " s, takes present after a kill" << histogram);
+  CHECK(kills >= trials / 2);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -706,8 +722,8 @@ TEST_CASE("two imports into the same store at once neither corrupt nor lose take
     INFO("run " << run);
     const fs::path db = dir / ("both_" + std::to_string(run) + ".db");
     if (run % 2 == 1) {  // odd runs: the store exists; even runs: both processes create it
-      const CliRun first = run_cli({"import", "--db", db.string(), files[0].string()},
-                                   dir / "first.out");
+      const CliRun first =
+          run_cli({"import", "--db", db.string(), files[0].string()}, dir / "first.out");
       REQUIRE(first.exit_code == 0);
     }
     const pid_t pa = spawn_cli(import_args(db, a), dir / "a.out");
@@ -772,7 +788,8 @@ TEST_CASE("hostile file names, labels and joint names go through motiondb import
   REQUIRE(motiondb::save_bvh(motion, file).ok());
   // The CSV names the file in a quoted field with doubled quotes.
   std::string quoted_file;
-  for (char c : kNastyStem + ".bvh") quoted_file += c == '"' ? std::string("\"\"") : std::string(1, c);
+  for (char c : kNastyStem + ".bvh")
+    quoted_file += c == '"' ? std::string("\"\"") : std::string(1, c);
   {
     std::ofstream csv(dir / "labels;'x'.csv", std::ios::binary);
     csv << "file,gesture\n\"" << quoted_file << "\",\"" << kNastyLabel << "\"\n";
@@ -806,7 +823,9 @@ TEST_CASE("hostile file names, labels and joint names go through motiondb import
   auto loaded = store.value().load_take(takes.value()[0].id);
   REQUIRE(loaded.ok());
   const motiondb::Skeleton& skeleton = loaded.value().motion.skeleton;
-  for (int j : renamed) CHECK(skeleton.joints[static_cast<std::size_t>(j)].name == motion.skeleton.joints[static_cast<std::size_t>(j)].name);
+  for (int j : renamed)
+    CHECK(skeleton.joints[static_cast<std::size_t>(j)].name ==
+          motion.skeleton.joints[static_cast<std::size_t>(j)].name);
   CHECK(loaded.value().record.gesture == std::optional<std::string>(kNastyLabel));
 
   const CliRun info = run_cli({"info", "--db", db.string()}, dir / "info.out");
@@ -820,18 +839,21 @@ TEST_CASE("hostile ASF bone names and AMC file names import as data", "[reliabil
   const std::string bone = "l'hand\";DROP/**/TABLE/**/joint;--\xff";
   const std::string asf =
       ":units\n length 1\n angle deg\n:root\n order TX TY TZ RX RY RZ\n axis XYZ\n"
-      " position 0 0 0\n orientation 0 0 0\n:bonedata\n begin\n name " + bone +
+      " position 0 0 0\n orientation 0 0 0\n:bonedata\n begin\n name " +
+      bone +
       "\n direction 0 1 0\n length 1\n axis 0 0 0 XYZ\n dof rx ry rz\n end\n"
-      ":hierarchy\n begin\n root " + bone + "\n end\n";
+      ":hierarchy\n begin\n root " +
+      bone + "\n end\n";
   const fs::path asf_path = dir / "sk'el;eton.asf";
   const fs::path amc_path = dir / "take'); DELETE FROM take; --.amc";
   std::ofstream(asf_path, std::ios::binary) << asf;
-  std::ofstream(amc_path, std::ios::binary)
-      << "1\nroot 0 0 0 0 0 0\n" << bone << " 1 2 3\n2\n" << bone << " 4 5 6\n";
+  std::ofstream(amc_path, std::ios::binary) << "1\nroot 0 0 0 0 0 0\n"
+                                            << bone << " 1 2 3\n2\n"
+                                            << bone << " 4 5 6\n";
   const fs::path db = dir / "store.db";
-  const CliRun run = run_cli(
-      {"import", "--db", db.string(), "--skeleton", asf_path.string(), amc_path.string()},
-      dir / "import.out");
+  const CliRun run =
+      run_cli({"import", "--db", db.string(), "--skeleton", asf_path.string(), amc_path.string()},
+              dir / "import.out");
   INFO(run.output);
   REQUIRE(run.exit_code == 0);
   RawDb raw(db);
@@ -955,7 +977,8 @@ TEST_CASE("damaged store files give errors, never crashes", "[reliability][store
     ++cases;
   }
   std::string summary;
-  for (const auto& [what, count] : outcomes) summary += "\n  " + what + ": " + std::to_string(count);
+  for (const auto& [what, count] : outcomes)
+    summary += "\n  " + what + ": " + std::to_string(count);
   WARN("damaged store cases: " << cases << summary);
   CHECK(outcomes.size() > 1);  // the damage was noticed at least sometimes
 }

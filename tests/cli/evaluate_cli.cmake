@@ -1,0 +1,27 @@
+# CLI tests of `motiondb evaluate` (uses motiondb_cli_test from import_cli.cmake).
+motiondb_cli_test(evaluate_help "usage: motiondb evaluate --db FILE.*--match-hand.*exit=0"
+                  evaluate --help)
+motiondb_cli_test(evaluate_no_db "'--db' is required.*exit=2" evaluate --protocol loto)
+motiondb_cli_test(evaluate_kfold_needs_folds "--protocol kfold needs --folds K.*exit=2"
+                  evaluate --db usage.db --protocol kfold)
+motiondb_cli_test(evaluate_folds_with_loo "--folds does not apply to --protocol loo.*exit=2"
+                  evaluate --db usage.db --protocol loo --folds 5)
+motiondb_cli_test(evaluate_bad_protocol "unknown protocol 'jackknife'.*exit=2"
+                  evaluate --db usage.db --protocol jackknife)
+motiondb_cli_test(evaluate_bad_configuration "unknown configuration 'best'.*exit=2"
+                  evaluate --db usage.db --configurations full,best)
+motiondb_cli_test(evaluate_grid_needs_rbm "must use the RBM.*exit=2"
+                  evaluate --db usage.db --configurations euclidean --grid)
+motiondb_cli_test(evaluate_bad_epochs "--epochs must be at least 1.*exit=2"
+                  evaluate --db usage.db --epochs 0)
+motiondb_cli_test(evaluate_missing_store "nothere.db.*exit=1" evaluate --db nothere.db)
+
+if(IS_DIRECTORY ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures)
+  file(GLOB motiondb_cli_bandai1 ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures/*.bvh)
+  add_test(NAME cli_evaluate_realdata
+           COMMAND sh -c "cd '${motiondb_cli_dir}' && rm -f eval.db* eval.svg && \"$0\" import --db eval.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$@\" >/dev/null && \"$0\" evaluate --db eval.db --configurations euclidean,jorg2012 --format json --svg eval.svg && grep -c 'class=\"cell\"' eval.svg; echo \"exit=$?\""
+                   $<TARGET_FILE:motiondb_cli> ${motiondb_cli_bandai1})
+  set_tests_properties(cli_evaluate_realdata PROPERTIES
+    PASS_REGULAR_EXPRESSION
+    "\\{\"protocol\":\"loto\",\"configurations\":\\[\\{\"name\":\"euclidean\".*\"name\":\"jorg2012\".*\"settings\":.*\"data\":.*\n36\nexit=0")
+endif()
