@@ -13,3 +13,10 @@ target_compile_definitions(motiondb_bench_import PRIVATE
   MOTIONDB_BENCH_DATA_DIR="${MOTIONDB_TEST_DATA_DIR}")
 target_link_libraries(motiondb_bench_import PRIVATE motiondb motiondb_warnings
                       benchmark::benchmark ${MOTIONDB_BENCH_ASSIMP})
+
+# motiondb_bench_segment: import's analysis stage by stage (kinematics, hand tracks, both
+# segmentations, the 69 features, describe_take) over every BVH in MOTIONDB_TEST_DATA_DIR.
+add_executable(motiondb_bench_segment segment_bench.cc)
+target_compile_definitions(motiondb_bench_segment PRIVATE
+  MOTIONDB_BENCH_DATA_DIR="${MOTIONDB_TEST_DATA_DIR}")
+target_link_libraries(motiondb_bench_segment PRIVATE motiondb motiondb_warnings benchmark::benchmark)

@@ -154,5 +154,23 @@ TEST_CASE("angular_velocity of a constant spin", "[kinematics]") {
         Approx(0.0).margin(1e-7));
 }
 
+TEST_CASE("rotation_angle keeps its resolution near zero and reaches pi", "[kinematics]") {
+  const Eigen::Vector3d axis = Eigen::Vector3d(0.3, -1, 2).normalized();
+  const Eigen::Quaterniond base(Eigen::AngleAxisd(0.7, Eigen::Vector3d(1, 0, 0)));
+  for (double angle : {1e-12, 1e-9, 1e-6, 0.25, 3.0}) {
+    INFO(angle);
+    const Eigen::Quaterniond turned = base * Eigen::Quaterniond(Eigen::AngleAxisd(angle, axis));
+    CHECK(rotation_angle(base, turned) == Approx(angle).epsilon(1e-6).margin(1e-15));
+    CHECK(rotation_angle(turned, base) == Approx(angle).epsilon(1e-6).margin(1e-15));
+  }
+  CHECK(rotation_angle(base, base) == 0.0);
+  const Eigen::Quaterniond half_turn(Eigen::AngleAxisd(M_PI, axis));
+  CHECK(rotation_angle(Eigen::Quaterniond::Identity(), half_turn) == Approx(M_PI));
+  // Unnormalized inputs are normalized first.
+  Eigen::Quaterniond scaled = base;
+  scaled.coeffs() *= 3.0;
+  CHECK(rotation_angle(scaled, base) == Approx(0.0).margin(1e-15));
+}
+
 }  // namespace
 }  // namespace motiondb

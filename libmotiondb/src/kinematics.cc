@@ -125,8 +125,10 @@ std::vector<Eigen::Vector3d> angular_velocity(const std::vector<Eigen::Quaternio
 }
 
 double rotation_angle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) {
-  const double dot = std::min(1.0, std::abs(a.normalized().dot(b.normalized())));
-  return 2.0 * std::acos(dot);
+  // atan2 of the relative rotation's vector and scalar parts: unlike acos of the dot product it
+  // keeps full resolution near zero (acos cannot resolve angles below ~1e-8 rad).
+  const Eigen::Quaterniond relative = a.normalized().conjugate() * b.normalized();
+  return 2.0 * std::atan2(relative.vec().norm(), std::abs(relative.w()));
 }
 
 }  // namespace motiondb

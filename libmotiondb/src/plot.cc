@@ -61,6 +61,7 @@ std::string escape(const std::string& text) {
 std::string segmentation_svg(const WristSignals& signals, const std::vector<Segment>& segments,
                              double frame_time, const std::string& title) {
   constexpr double kWidth = 1000, kHeight = 360, kLeft = 60, kRight = 60, kTop = 40, kBottom = 40;
+  constexpr double kMinLabelledBandWidth = 18;  // px: "P1" at font-size 11 plus a margin
   const int n = static_cast<int>(signals.distance.size());
   const double plot_w = kWidth - kLeft - kRight;
   const double plot_h = kHeight - kTop - kBottom;
@@ -85,9 +86,13 @@ std::string segmentation_svg(const WristSignals& signals, const std::vector<Segm
     svg << "<rect class=\"band\" data-phase=\"" << phase_name(s.phase) << "\" data-first=\""
         << s.first_frame << "\" data-last=\"" << s.last_frame << "\" x=\"" << x0 << "\" y=\""
         << kTop << "\" width=\"" << std::max(0.5, x1 - x0) << "\" height=\"" << plot_h
-        << "\" fill=\"" << phase_colour(s.phase) << "\"/>\n";
-    svg << "<text x=\"" << (x0 + x1) / 2 << "\" y=\"" << kTop - 6
-        << "\" text-anchor=\"middle\" fill=\"#555\">" << phase_name(s.phase) << "</text>\n";
+        << "\" fill=\"" << phase_colour(s.phase) << "\"><title>" << phase_name(s.phase)
+        << " frames " << s.first_frame << "-" << s.last_frame << "</title></rect>\n";
+    // A label only where it fits: on long takes most bands are narrower than "P1".
+    if (x1 - x0 >= kMinLabelledBandWidth) {
+      svg << "<text class=\"phase\" x=\"" << (x0 + x1) / 2 << "\" y=\"" << kTop - 6
+          << "\" text-anchor=\"middle\" fill=\"#555\">" << phase_name(s.phase) << "</text>\n";
+    }
   }
   auto polyline = [&](const std::vector<double>& values, double max, const char* cls,
                       const char* colour) {

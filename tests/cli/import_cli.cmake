@@ -38,3 +38,11 @@ if(IS_DIRECTORY ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures)
     PASS_REGULAR_EXPRESSION
     "imported [1-9][0-9]* takes, replaced 0 .*failed 0.*already imported as take 1 .*imported 0 takes.*skipped [1-9][0-9]*, failed 0.*gestures: [1-9][0-9]* labels.*bow: [1-9][0-9]* takes.*unlabelled takes: 0.*exit=0")
 endif()
+
+# `motiondb plot segments`: the bands of every take and hand of a generated store against the
+# stored segments (read back with the sqlite3 shell), and the error cases.
+add_test(NAME cli_plot_segments
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_check.sh $<TARGET_FILE:motiondb_cli>
+                 ${CMAKE_CURRENT_BINARY_DIR}/cli_plot)
+set_tests_properties(cli_plot_segments PROPERTIES PASS_REGULAR_EXPRESSION
+  "bands checked: [1-9][0-9]*\n.*no such take.*--hand must be left or right.*plot check ok")

@@ -50,7 +50,7 @@ std::vector<double> differentiate(const std::vector<double>& signal, double dt);
 std::vector<Eigen::Vector3d> angular_velocity(const std::vector<Eigen::Quaterniond>& track,
                                               double dt);
 
-// Geodesic angle between two orientations in [0, pi].
+// Geodesic angle between two orientations in [0, pi], accurate near 0 (relative error ~1e-15).
 double rotation_angle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
 }  // namespace motiondb

@@ -11,8 +11,10 @@
 
 namespace motiondb {
 
-// One <rect class="band" data-phase="P1" data-first="..." data-last="..."> per segment, one
-// <polyline class="speed"> and one <polyline class="distance">. Opens in any browser.
+// One <rect class="band" data-phase="P1" data-first="..." data-last="..."> per segment (its
+// <title>, a browser's tooltip, gives phase and frames), a <text class="phase"> label above each
+// band wide enough to hold it, one <polyline class="speed"> and one <polyline class="distance">.
+// Opens in any browser.
 std::string segmentation_svg(const WristSignals& signals, const std::vector<Segment>& segments,
                              double frame_time, const std::string& title);
 
