@@ -20,3 +20,14 @@ add_executable(motiondb_bench_segment segment_bench.cc)
 target_compile_definitions(motiondb_bench_segment PRIVATE
   MOTIONDB_BENCH_DATA_DIR="${MOTIONDB_TEST_DATA_DIR}")
 target_link_libraries(motiondb_bench_segment PRIVATE motiondb motiondb_warnings benchmark::benchmark)
+
+# The benches of issue 5 (doc/performance.md; tools/bench.sh builds and runs them all).
+foreach(name store query learn synth scale)
+  add_executable(motiondb_bench_${name} ${name}_bench.cc)
+  target_link_libraries(motiondb_bench_${name} PRIVATE motiondb motiondb_warnings
+                        SQLite::SQLite3 Eigen3::Eigen)
+endforeach()
+target_link_libraries(motiondb_bench_query PRIVATE flann::flann_cpp PkgConfig::LZ4
+                      OpenMP::OpenMP_CXX)
+add_executable(motiondb_bench_query_latency query_latency_bench.cc)  # doc/finger_evaluation.md
+target_link_libraries(motiondb_bench_query_latency PRIVATE motiondb motiondb_warnings)

@@ -11,6 +11,7 @@
 #include "importers/segment_command.h"
 #include "indexer/evaluate_command.h"
 #include "indexer/index_command.h"
+#include "indexer/verify_command.h"
 #include "query/query_command.h"
 
 namespace {
@@ -32,6 +33,7 @@ const std::vector<Command>& commands() {
        motiondb::cli::run_evaluate},
       {"query", "top-k finger segments for new body motion; --synthesize writes a BVH",
        motiondb::cli::run_query},
+      {"verify", "check the store's consistency and every index", motiondb::cli::run_verify},
   };
   return table;
 }

@@ -3,8 +3,10 @@
 add_library(motiondb_indexer STATIC
   evaluate_command.cc
   evaluate_command.h
+  finger_evaluate_command.cc finger_evaluate_command.h
   index_command.cc
   index_command.h
+  verify_command.cc verify_command.h
 )
 target_include_directories(motiondb_indexer PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(motiondb_indexer

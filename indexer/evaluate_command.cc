@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "cli/command.h"
+#include "indexer/finger_evaluate_command.h"
 #include "motiondb/evaluation.h"
 #include "motiondb/store.h"
 
@@ -22,6 +23,7 @@ namespace po = boost::program_options;
 
 constexpr const char* kUsage =
     "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold] [--folds K]\n"
+    "       motiondb evaluate --protocol fingers --db FILE --take TAKE.bvh ... (--help)\n"
     "                         [--configurations full,no-rbm,jorg2012,euclidean] [--threads N]\n"
     "                         [--epochs N] [--hidden N] [--max-triplets N] [--c C] ...\n"
     "                         [--format text|json] [--svg PATH] [--estimates PATH]\n"
@@ -97,7 +99,7 @@ Status write_file(const std::filesystem::path& path, const std::string& contents
 struct TrainingFlags {
   int epochs, hidden, batch_size, max_iterations, min_phase_segments;
   long long max_triplets;
-  double c, lr1, lr2, momentum, cost, tolerance;
+  double c, lr1, lr2, momentum, cost, tolerance, feature_clip;
 };
 
 Result<ModelSpec> training_spec(const TrainingFlags& flags) {
@@ -116,6 +118,10 @@ Result<ModelSpec> training_spec(const TrainingFlags& flags) {
   if (!(flags.tolerance > 0)) return bad("--tolerance must be positive");
   if (flags.max_iterations < 1) return bad("--max-iterations must be at least 1");
   if (flags.min_phase_segments < 1) return bad("--min-phase-segments must be at least 1");
+  if (!(flags.feature_clip >= 0) || !std::isfinite(flags.feature_clip)) {
+    return bad("--feature-clip must be >= 0");
+  }
+  spec.feature_clip = flags.feature_clip;
   spec.rbm.epochs = flags.epochs;
   spec.rbm.hidden = flags.hidden;
   spec.rbm.batch_size = flags.batch_size;
@@ -169,6 +175,7 @@ Result<int> fold_count(const EvaluationData& data, const EvaluationOptions& opti
 }  // namespace
 
 int run_evaluate(const std::vector<std::string>& args) {
+  if (wants_finger_protocol(args)) return run_finger_evaluate(args);
   std::string db, protocol_text, configurations_text, format, svg_path, grid_svg_path,
       estimates_path, grid_axis_text, grid_values_text;
   int folds = 0, threads = 1;
@@ -225,7 +232,10 @@ int run_evaluate(const std::vector<std::string>& args) {
       "SVM C (Eq. 14)")(
       "tolerance",
       po::value<double>(&flags.tolerance)->default_value(defaults.metric.tolerance)->value_name("X"),
-      "SVM relative duality gap")(
+      "SVM stopping rule: certified relative weight error sqrt(2 gap) / |a|")(
+      "feature-clip",
+      po::value<double>(&flags.feature_clip)->default_value(defaults.feature_clip)->value_name("K"),
+      "clip standardized features to [-K, K] for full and no-rbm (0: no clipping)")(
       "max-iterations",
       po::value<int>(&flags.max_iterations)
           ->default_value(defaults.metric.max_iterations)

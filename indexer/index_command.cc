@@ -128,11 +128,13 @@ int run_index(const std::vector<std::string>& args) {
     for (const auto& [phase, metric] : model.value().metrics()) {
       const MetricReport& r = metric.report;
       std::printf(
-          "  %-6s triplets %8lld  violated %7lld  nonzero weights %4lld/%-4lld  gap %.2e  %s\n",
+          "  %-6s triplets %8lld  violated %7lld  nonzero weights %4lld/%-4lld  gap %.2e  "
+          "weight error <= %.1f%%  %s after %d passes\n",
           phase_name(phase), static_cast<long long>(r.triplets), static_cast<long long>(r.violated),
           static_cast<long long>((metric.weights.array() > 0).count()),
           static_cast<long long>(metric.weights.size()), r.duality_gap,
-          r.converged ? "converged" : "iteration limit");
+          100.0 * r.weight_error_bound, r.converged ? "converged" : "iteration limit",
+          r.iterations);
     }
   }
   if (train_only) return kExitOk;

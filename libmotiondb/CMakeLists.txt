@@ -29,6 +29,8 @@ add_library(motiondb
   src/evaluation_report.cc
   src/synthesis.cc
   src/finger_motion.cc
+  src/finger_evaluation.cc
+  src/verify.cc
   src/indexing.cc
   src/query.cc
   src/learning_codec.h

@@ -20,8 +20,11 @@ add_executable(motiondb_tests
   import_test.cc
   rbm_test.cc
   metric_test.cc
+  model_test.cc
   evaluation_test.cc
   synthesis_test.cc
+  finger_evaluation_test.cc
+  verify_test.cc
   reliability_test.cc
   test_util.cc
 )
@@ -48,4 +51,6 @@ add_test(NAME install_consumer
 set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints 3 frames 1 head_y 105")
 include(cli/import_cli.cmake)
 include(cli/evaluate_cli.cmake)
+include(cli/verify_cli.cmake)
+include(cli/finger_evaluate_cli.cmake)
 add_subdirectory(consumers)

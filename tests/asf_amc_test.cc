@@ -709,7 +709,9 @@ TEST_CASE("CMU subject 02: our FK equals the textbook Acclaim FK", "[asf][realda
     for (int frame : {0, 100, 172}) {
       INFO(file << " frame " << frame);
       const auto end = textbook_fk(bones, amc, frame);
-      for (const auto& [name, bone] : bones) {
+      for (const auto& entry : bones) {
+        const auto& name = entry.first;  // not a structured binding: the lambda below uses it
+        const auto& bone = entry.second;
         INFO(name);
         // Our joint of a bone sits at its start, the parent bone's end; a tip at its own end.
         CHECK(near(fk.position(frame, s.find(name)), end.at(bone.parent), 1e-9));

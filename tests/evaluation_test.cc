@@ -589,12 +589,25 @@ TEST_CASE("standard configurations are the paper's four", "[evaluation]") {
   CHECK_FALSE(configurations[3].spec.use_rbm);
   CHECK_FALSE(configurations[3].spec.learn_weights);
   CHECK(motiondb::standard_configuration("no-rbm", base).value().name == "no-rbm");
+  // The learned configurations keep the base's feature scaling; the equal-weight baselines
+  // standardize without clipping.
+  base.feature_clip = 2.5;
+  const auto clipped = motiondb::standard_configurations(base);
+  CHECK(clipped[0].spec.feature_clip == 2.5);
+  CHECK(clipped[1].spec.feature_clip == 2.5);
+  CHECK(clipped[2].spec.feature_clip == 0.0);
+  CHECK(clipped[3].spec.feature_clip == 0.0);
   const auto diagnostics = motiondb::diagnostic_configurations(base);
-  REQUIRE(diagnostics.size() == 2);
+  REQUIRE(diagnostics.size() == 3);
   CHECK(diagnostics[0].spec.feature_set == FeatureSet::kJorgWrist);
   CHECK(diagnostics[0].spec.scheme == Scheme::kFivePhase);
   CHECK(diagnostics[1].spec.feature_set == FeatureSet::kPaper69);
   CHECK(diagnostics[1].spec.scheme == Scheme::kTwoPhase);
+  CHECK(diagnostics[2].name == "euclidean-clipped");
+  CHECK(diagnostics[2].spec.feature_clip == 2.5);
+  CHECK_FALSE(diagnostics[2].spec.use_rbm);
+  CHECK_FALSE(diagnostics[2].spec.learn_weights);
+  CHECK(diagnostics[0].spec.feature_clip == 0.0);
   CHECK(motiondb::standard_configuration("jorg-five-phase", base).ok());
   CHECK_FALSE(motiondb::standard_configuration("best", base).ok());
 }

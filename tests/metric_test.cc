@@ -333,9 +333,57 @@ TEST_CASE("learn_metric weights are non-negative and the duality gap is honest",
   CHECK(report.violated == violated);
   CHECK(report.misordered == misordered);
   CHECK(report.triplets == static_cast<std::int64_t>(triplets.size()));
-  if (report.converged) {
-    CHECK(report.duality_gap <= options.tolerance * report.objective);
+  const double norm = a.norm();
+  if (report.duality_gap > 0.0 && norm > 0.0) {
+    CHECK(report.weight_error_bound == Approx(std::sqrt(2.0 * report.duality_gap) / norm));
   }
+  if (report.converged) {
+    CHECK((report.weight_error_bound <= options.tolerance ||
+           report.duality_gap <= 1e-12 * std::max(1.0, report.objective)));
+  }
+}
+
+TEST_CASE("learn_metric's stopping rule certifies the weights too", "[metric]") {
+  // Overlapping classes: most triplets stay violated, so the hinge losses dominate P and a gap
+  // small against P can still leave the weights far from the optimum. The rule bounds
+  // ||a - a*|| <= tolerance ||a||; check it against a tightly solved reference.
+  const std::uint32_t seed = GENERATE(range(1u, 6u));
+  INFO("seed " << seed);
+  MatrixXd x = random_matrix(30, 6, 500 + seed);
+  std::vector<int> labels;
+  for (int r = 0; r < 30; ++r) labels.push_back(r % 3);
+  for (int r = 0; r < 30; ++r) x(r, 0) += 2.0 * labels[static_cast<std::size_t>(r)];
+  TripletOptions sampling;
+  sampling.max_triplets = 600;
+  sampling.seed = seed;
+  const std::vector<Triplet> triplets = motiondb::labelled_triplets(labels, sampling).value();
+  MetricOptions loose;
+  loose.c = 0.1;
+  loose.tolerance = 0.05;
+  loose.seed = seed;
+  // The reference need not converge: its own certified bound enters the check below.
+  MetricOptions tight = loose;
+  tight.tolerance = 1e-4;
+  tight.max_iterations = 2000;
+  auto rough = motiondb::learn_metric(x, triplets, loose);
+  auto exact = motiondb::learn_metric(x, triplets, tight);
+  REQUIRE(rough.ok());
+  REQUIRE(exact.ok());
+  INFO("rough: " << rough.value().report.iterations << " passes, gap "
+                 << rough.value().report.duality_gap << ", P " << rough.value().report.objective
+                 << ", bound " << rough.value().report.weight_error_bound);
+  REQUIRE(rough.value().report.converged);
+  REQUIRE(std::isfinite(exact.value().report.weight_error_bound));
+  const VectorXd& a = rough.value().weights;
+  const VectorXd& reference = exact.value().weights;
+  const double error = (a - reference).norm();
+  INFO("error " << error << ", |a| " << a.norm() << ", bound "
+                << rough.value().report.weight_error_bound << ", violated "
+                << rough.value().report.violated << " of " << triplets.size());
+  CHECK(rough.value().report.violated > static_cast<std::int64_t>(triplets.size()) / 4);
+  CHECK(error <= rough.value().report.weight_error_bound * a.norm() +
+                     exact.value().report.weight_error_bound * reference.norm() + 1e-9);
+  CHECK(rough.value().report.weight_error_bound <= 0.05);
 }
 
 TEST_CASE("learn_metric reaches the exact minimum of tiny problems", "[metric]") {
@@ -475,6 +523,7 @@ TEST_CASE("metric weights serialize and deserialize exactly", "[metric]") {
   CHECK(m.report.converged == metric.value().report.converged);
   CHECK(m.report.triplets == metric.value().report.triplets);
   CHECK(m.report.violated == metric.value().report.violated);
+  CHECK(m.report.weight_error_bound == metric.value().report.weight_error_bound);
   CHECK(motiondb::serialize_metric(m) == blob);
 
   for (std::size_t size = 0; size < blob.size(); ++size) {

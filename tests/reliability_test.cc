@@ -34,6 +34,8 @@
 #include "motiondb/bvh.h"
 #include "motiondb/import.h"
 #include "motiondb/labels.h"
+#include "motiondb/phase_index.h"
+#include "motiondb/segmentation.h"
 #include "motiondb/store.h"
 #include "test_util.h"
 
@@ -41,6 +43,7 @@ namespace {
 
 namespace fs = std::filesystem;
 using Catch::Contains;
+using Catch::StartsWith;
 using motiondb::ErrorCode;
 using motiondb::Motion;
 using motiondb::Store;
@@ -576,12 +579,12 @@ std::pair<TakeSet, double> clean_import(const fs::path& dir, const std::vector<f
   return {takes, seconds};
 }
 
-TEST_CASE("motiondb import killed at random moments leaves whole takes that a rerun completes",
-          "[reliability][kill]") {
-  const fs::path dir = motiondb::test::temp_dir("reliability_kill");
+// `trials` runs of: up to three SIGKILLs of `motiondb import` in a row at random moments, each
+// followed by check_store, then a rerun that must complete the store.
+void import_kill_trials(const std::string& name, int trials) {
+  const fs::path dir = motiondb::test::temp_dir(name);
   const std::vector<fs::path> files = write_takes(dir, 6, 150, 500);
   const auto [reference, import_seconds] = clean_import(dir, files);
-  const int trials = env_int("MOTIONDB_KILL_TRIALS", 50);
   std::mt19937 rng(20240611u);
   std::uniform_real_distribution<double> delay(0.0, import_seconds);
   int kills = 0;
@@ -627,6 +630,333 @@ TEST_CASE("motiondb import killed at random moments leaves whole takes that a re
                        << ", runs that finished first: " << finished_before_kill << ", import time "
                        << import_seconds << " s, takes present after a kill" << histogram);
   CHECK(kills >= trials / 2);
+}
+
+TEST_CASE("motiondb import killed at random moments leaves whole takes that a rerun completes",
+          "[reliability][kill]") {
+  import_kill_trials("reliability_kill", env_int("MOTIONDB_KILL_TRIALS", 4));
+}
+
+// The long run doc/reliability.md quotes: motiondb_tests "[.kill-long]" -s
+TEST_CASE("motiondb import killed in 50 trials", "[.kill-long]") {
+  import_kill_trials("reliability_kill_long", env_int("MOTIONDB_KILL_TRIALS", 50));
+}
+
+// ---------------------------------------------------------------------------------------------
+// Kills and corruption: `motiondb index` and the files `motiondb query` loads
+
+// A small labelled store with indices, built through the CLI: `motiondb generate --variations 2`
+// (16 takes), `motiondb import --labels`, then a fast `motiondb index` (exact search, no RBM, 100
+// triplets per phase: well under a second, so a random kill often lands in the writing).
+struct IndexedStore {
+  fs::path dir;
+  fs::path db;
+  fs::path index_dir;
+  fs::path motion;               // a take of the store, used as the query
+  std::set<std::string> phases;  // the phases the first index run recorded
+  double index_seconds = 0;
+};
+
+std::vector<std::string> fast_index_args(const fs::path& db, int seed) {
+  return {"index",          "--db", db.string(), "--exact",           "--no-rbm",
+          "--max-triplets", "100",  "--seed",    std::to_string(seed)};
+}
+
+std::vector<std::string> query_args(const IndexedStore& s) {
+  return {"query", "--db", s.db.string(), "-k", "2", s.motion.string()};
+}
+
+// The latest model of the store and the phases recorded for it ({0, {}} without a model).
+std::pair<std::int64_t, std::set<std::string>> recorded_indices(const fs::path& db) {
+  StoreOptions read_only;
+  read_only.read_only = true;
+  auto store = Store::open(db, read_only);
+  INFO(outcome_of(store));
+  REQUIRE(store.ok());
+  auto latest = store.value().latest_model();
+  REQUIRE(latest.ok());
+  if (!latest.value().has_value()) return {0, {}};
+  auto records = store.value().list_phase_indices(*latest.value());
+  REQUIRE(records.ok());
+  std::set<std::string> phases;
+  for (const motiondb::PhaseIndexRecord& r : records.value()) phases.insert(phase_name(r.phase));
+  return {*latest.value(), phases};
+}
+
+IndexedStore make_indexed_store(const std::string& name) {
+  IndexedStore s;
+  s.dir = motiondb::test::temp_dir(name);
+  s.db = s.dir / "store.db";
+  s.index_dir = fs::path(s.db.string() + ".indices");
+  const fs::path takes = s.dir / "takes";
+  const CliRun generated =
+      run_cli({"generate", "--out", takes.string(), "--variations", "2"}, s.dir / "generate.out");
+  INFO(generated.output);
+  REQUIRE(generated.exit_code == 0);
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(takes)) {
+    if (entry.path().extension() == ".bvh") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  REQUIRE(files.size() == 16);
+  s.motion = files.front();
+  std::vector<std::string> args = import_args(s.db, files);
+  args.insert(args.end(), {"--labels", (takes / "labels.csv").string()});
+  const CliRun imported = run_cli(args, s.dir / "import.out");
+  INFO(imported.output);
+  REQUIRE(imported.exit_code == 0);
+  const auto start = std::chrono::steady_clock::now();
+  const CliRun indexed = run_cli(fast_index_args(s.db, 1), s.dir / "index.out");
+  s.index_seconds = seconds_since(start);
+  INFO(indexed.output);
+  REQUIRE(indexed.exit_code == 0);
+  s.phases = recorded_indices(s.db).second;
+  REQUIRE(s.phases.size() >= 2);
+  return s;
+}
+
+// `motiondb query` against the store: "answered" (every phase had its index), "partial" (it
+// answered, but some query segment had no index for its phase), or "refused" (exit 1 and a
+// message that says what to run). A crash, a signal or any other exit fails the test.
+std::string query_outcome(const IndexedStore& s, std::string* output = nullptr) {
+  const CliRun run = run_cli(query_args(s), s.dir / "query.out");
+  if (output != nullptr) *output = run.output;
+  INFO(run.output);
+  REQUIRE(run.signal == 0);
+  if (run.exit_code == 0) {
+    REQUIRE_THAT(run.output, Contains("gesture vote:"));
+    return run.output.find("no index for phase") == std::string::npos ? "answered" : "partial";
+  }
+  REQUIRE(run.exit_code == 1);
+  REQUIRE_THAT(run.output, StartsWith("motiondb: "));
+  REQUIRE_THAT(run.output, Contains("run `motiondb index --db " + s.db.string() + "`"));
+  return "refused";
+}
+
+// Every index file under its final name is whole: verify_index_files reads the header, checks
+// the CRCs and the data sections; only `.tmp` files (never loaded) may be half-written.
+int check_index_files(const fs::path& index_dir) {
+  int temporary = 0;
+  if (!fs::exists(index_dir)) return 0;
+  for (const auto& entry : fs::directory_iterator(index_dir)) {
+    const fs::path& path = entry.path();
+    if (path.extension() == ".tmp") {
+      ++temporary;
+    } else if (path.extension() == motiondb::kIndexHeaderExtension) {
+      const auto verified = motiondb::verify_index_files(path, std::nullopt);
+      INFO(outcome_of(verified));
+      REQUIRE(verified.ok());
+    }
+  }
+  return temporary;
+}
+
+// True while the child `pid` has not exited (it stays waitable).
+bool running(pid_t pid) {
+  siginfo_t info{};
+  return waitid(P_PID, static_cast<id_t>(pid), &info, WEXITED | WNOHANG | WNOWAIT) == 0 &&
+         info.si_pid == 0;
+}
+
+// Names, sizes and modification times of the files in `dir`: changes when a run writes there.
+std::string listing(const fs::path& dir) {
+  std::string text;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir, ec)) {
+    std::error_code ignored;
+    text += entry.path().filename().string() + " " + std::to_string(entry.file_size(ignored)) +
+            " " + std::to_string(entry.last_write_time(ignored).time_since_epoch().count()) + "\n";
+  }
+  return text;
+}
+
+// `trials` SIGKILLs of `motiondb index` at a random moment in [0, 1.2 x its duration] or, every
+// other trial, within 50 ms of its first write to the index folder. After each:
+// the index files under their final names are whole, the store passes check_store, and `motiondb
+// query` answers or says to run `motiondb index`; then an uninterrupted run restores every index.
+void index_kill_trials(const std::string& name, int trials) {
+  const IndexedStore s = make_indexed_store(name);
+  REQUIRE(query_outcome(s) == "answered");
+  const TakeSet takes = check_store(s.db);
+  std::mt19937 rng(20261212u);
+  std::uniform_real_distribution<double> delay(0.0, 1.2 * s.index_seconds);
+  std::map<std::string, int> outcomes;
+  int kills = 0;
+  int temporaries = 0;
+  std::uniform_real_distribution<double> write_delay(0.0, 0.05);
+  for (int trial = 0; trial < trials; ++trial) {
+    INFO("trial " << trial << " (seed 20261212)");
+    // Even trials: a random moment of the whole run (mostly training). Odd trials: aim at the
+    // writing, a random moment within 50 ms after the index folder first changes.
+    const bool aim_at_writing = trial % 2 == 1;
+    const std::string before = listing(s.index_dir);
+    double wait = aim_at_writing ? write_delay(rng) : delay(rng);  // then: seconds until the kill
+    const pid_t pid = spawn_cli(fast_index_args(s.db, 2 + trial), s.dir / "killed.out");
+    const auto spawned = std::chrono::steady_clock::now();
+    if (aim_at_writing) {
+      while (listing(s.index_dir) == before && running(pid) && seconds_since(spawned) < 30) {
+        std::this_thread::sleep_for(std::chrono::microseconds(200));
+      }
+    }
+    std::this_thread::sleep_for(std::chrono::duration<double>(wait));
+    wait = seconds_since(spawned);
+    kill(pid, SIGKILL);
+    const CliRun run = wait_cli(pid, s.dir / "killed.out");
+    INFO("killed " << wait << " s into the run: " << run.output);
+    if (run.signal == SIGKILL) {
+      ++kills;
+    } else {
+      REQUIRE(run.exit_code == 0);
+    }
+    temporaries += check_index_files(s.index_dir);
+    REQUIRE(check_store(s.db) == takes);  // the takes are never touched
+    const std::string outcome = query_outcome(s);
+    ++outcomes[std::string(aim_at_writing ? "at the writing " : "anywhere ") +
+               (run.signal == SIGKILL ? "killed, " : "finished, ") + outcome];
+    REQUIRE(outcome != "partial");  // issue: a killed run left a model with some indices
+    if (run.signal != SIGKILL) REQUIRE(outcome == "answered");
+    const CliRun rerun = run_cli(fast_index_args(s.db, 1000 + trial), s.dir / "rerun.out");
+    INFO(rerun.output);
+    REQUIRE(rerun.exit_code == 0);
+    REQUIRE(recorded_indices(s.db).second == s.phases);
+    REQUIRE(query_outcome(s) == "answered");
+  }
+  std::string histogram;
+  for (const auto& [outcome, times] : outcomes) {
+    histogram += "; " + outcome + ": " + std::to_string(times);
+  }
+  WARN("index kill trials: " << trials << ", SIGKILLs delivered: " << kills << ", index time "
+                             << s.index_seconds
+                             << " s, .tmp files seen after a kill: " << temporaries << histogram);
+  CHECK(kills >= trials / 2);
+}
+
+TEST_CASE("motiondb index killed at random moments leaves indices that load or are refused",
+          "[reliability][kill][index]") {
+  index_kill_trials("reliability_index_kill", env_int("MOTIONDB_KILL_TRIALS", 3));
+}
+
+// The long run doc/reliability.md quotes: motiondb_tests "[.kill-long]" -s
+TEST_CASE("motiondb index killed in 60 trials", "[.kill-long]") {
+  index_kill_trials("reliability_index_kill_long", env_int("MOTIONDB_KILL_TRIALS", 60));
+}
+
+// The smallest recorded header file of the store, and its bytes.
+std::pair<fs::path, std::string> smallest_index(const IndexedStore& s) {
+  fs::path best;
+  std::uintmax_t best_size = 0;
+  for (const auto& entry : fs::directory_iterator(s.index_dir)) {
+    if (entry.path().extension() != motiondb::kIndexHeaderExtension) continue;
+    const std::uintmax_t size = fs::file_size(entry.path());
+    if (best.empty() || size < best_size) {
+      best = entry.path();
+      best_size = size;
+    }
+  }
+  REQUIRE_FALSE(best.empty());
+  return {best, motiondb::test::read_file(best)};
+}
+
+void write_bytes(const fs::path& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  REQUIRE(out.good());
+}
+
+// The message `motiondb query` must give for a header byte changed at `offset` (the header layout
+// of doc/index_format.md: magic, format version, header size, then CRC-covered fields), or for the
+// data sections behind the header.
+std::vector<std::string> expected_for_byte(std::size_t offset, std::size_t header_size) {
+  if (offset < 8) return {"bad magic"};
+  if (offset < 12) return {"format version"};
+  if (offset < 16) return {"header size", "CRC-32C", "shorter than"};
+  if (offset < header_size) return {"header CRC-32C mismatch"};
+  return {"segment ids do not match", "points do not match"};
+}
+
+bool contains_any(const std::string& text, const std::vector<std::string>& needles) {
+  return std::any_of(needles.begin(), needles.end(),
+                     [&](const std::string& n) { return text.find(n) != std::string::npos; });
+}
+
+// Runs `motiondb query` on the store with `bytes` in place of the index file `path`: the query
+// must refuse with exit 1, naming the file and one of `expected`, and never abort (FLANN or
+// otherwise).
+void expect_query_refuses(const IndexedStore& s, const fs::path& path, const std::string& bytes,
+                          const std::vector<std::string>& expected, const std::string& what) {
+  write_bytes(path, bytes);
+  const CliRun run = run_cli(query_args(s), s.dir / "corrupt.out");
+  INFO(what << ": " << run.output);
+  REQUIRE(run.signal == 0);
+  REQUIRE(run.exit_code == 1);
+  CHECK_THAT(run.output, StartsWith("motiondb: " + path.string() + ": "));
+  CHECK(contains_any(run.output, expected));
+}
+
+// Every changed header byte (both masks), every 8th-byte truncation and a sample of data bytes
+// when `every` is set; otherwise one byte of each header region, three truncations and one data
+// byte. Returns the number of damaged files the query refused.
+int corrupt_through_cli(const std::string& name, bool every) {
+  const IndexedStore s = make_indexed_store(name);
+  const auto [path, original] = smallest_index(s);
+  const auto info = motiondb::read_index_header(original, path.string());
+  INFO(outcome_of(info));
+  REQUIRE(info.ok());
+  const std::size_t header_size = info.value().header_size;
+  REQUIRE(header_size < original.size());
+  int refused = 0;
+  std::vector<std::size_t> offsets;
+  if (every) {
+    for (std::size_t i = 0; i < header_size; ++i) offsets.push_back(i);
+    for (std::size_t i = header_size; i < original.size(); i += 97) offsets.push_back(i);
+  } else {
+    offsets = {3, 9, 13, 40, header_size - 1, header_size + 3, original.size() - 2};
+  }
+  for (const std::size_t i : offsets) {
+    for (const unsigned char mask : {0x01u, 0xFFu}) {
+      if (!every && mask == 0xFF) continue;
+      std::string bytes = original;
+      bytes[i] = static_cast<char>(bytes[i] ^ mask);
+      expect_query_refuses(s, path, bytes, expected_for_byte(i, header_size),
+                           "byte " + std::to_string(i) + " xor " + std::to_string(mask));
+      ++refused;
+    }
+  }
+  std::vector<std::size_t> sizes;
+  if (every) {
+    for (std::size_t size = 0; size < original.size(); size += 8) sizes.push_back(size);
+  } else {
+    sizes = {0, 24, original.size() - 8};
+  }
+  for (const std::size_t size : sizes) {
+    expect_query_refuses(s, path, original.substr(0, size),
+                         {"too short", "shorter than its", "truncated or overwritten"},
+                         "truncated to " + std::to_string(size));
+    ++refused;
+  }
+  expect_query_refuses(s, path, original + "x", {"truncated or overwritten"}, "one byte appended");
+  ++refused;
+  write_bytes(path, original);
+  CHECK(query_outcome(s) == "answered");
+  // Issue: a model with some of its indices recorded (a kill between two phases) answered the
+  // query with phases missing; it must be refused, naming the phase.
+  RawDb(s.db).rows("DELETE FROM phase_index WHERE phase = (SELECT max(phase) FROM phase_index)");
+  std::string output;
+  CHECK(query_outcome(s, &output) == "refused");
+  CHECK_THAT(output, Contains("has no index for phase") && Contains("interrupted"));
+  return refused;
+}
+
+TEST_CASE("motiondb query refuses a damaged index file with a specific message",
+          "[reliability][corrupt][index]") {
+  CHECK(corrupt_through_cli("reliability_index_corrupt", false) == 11);
+}
+
+// The long run doc/reliability.md quotes: motiondb_tests "[.corrupt-long]" -s
+TEST_CASE("motiondb query refuses every changed header byte and every 8th-byte truncation",
+          "[.corrupt-long]") {
+  const int refused = corrupt_through_cli("reliability_index_corrupt_long", true);
+  WARN("damaged index files refused by motiondb query: " << refused);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -567,6 +567,8 @@ Configuration make_configuration(const char* name, const ModelSpec& base, Featur
   configuration.spec.scheme = scheme;
   configuration.spec.use_rbm = rbm;
   configuration.spec.learn_weights = weights;
+  // The equal-weight baselines are defined on plainly standardized features: no clipping.
+  if (!rbm && !weights) configuration.spec.feature_clip = 0.0;
   return configuration;
 }
 
@@ -578,6 +580,12 @@ std::vector<Configuration> diagnostic_configurations(const ModelSpec& base) {
                          false, false),
       make_configuration("euclidean-two-phase", base, FeatureSet::kPaper69, Scheme::kTwoPhase,
                          false, false),
+      [&] {
+        Configuration clipped = make_configuration("euclidean-clipped", base, FeatureSet::kPaper69,
+                                                   Scheme::kFivePhase, false, false);
+        clipped.spec.feature_clip = base.feature_clip;
+        return clipped;
+      }(),
   };
 }
 
@@ -601,7 +609,8 @@ Result<Configuration> standard_configuration(std::string_view name, const ModelS
   }
   return Error(ErrorCode::kInvalidInput, "evaluation",
                "unknown configuration '" + std::string(name) +
-                   "' (full, no-rbm, jorg2012, euclidean, jorg-five-phase, euclidean-two-phase)");
+                   "' (full, no-rbm, jorg2012, euclidean, jorg-five-phase, euclidean-two-phase, "
+                   "euclidean-clipped)");
 }
 
 const char* grid_axis_name(GridAxis axis) {

@@ -249,6 +249,18 @@ Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::
                  PhaseIndex::load(r.header_path, identity, store.path().string()));
     indices.emplace(r.phase, std::move(index));
   }
+  // A `motiondb index` killed between two phases leaves the model with only some indices: refuse
+  // it rather than answer with phases missing (build_store_indices skips only empty phases).
+  for (const auto& [phase, metric] : model.metrics()) {
+    if (phase == Phase::kMotion || phase == Phase::kHold || indices.count(phase) > 0) continue;
+    MOTIONDB_TRY(const std::vector<SegmentRecord> segments,
+                 store.list_segments(Scheme::kFivePhase, phase));
+    if (segments.empty()) continue;
+    return Error(ErrorCode::kStale, store.path().string(),
+                 "model " + std::to_string(*model_id) + " has no index for phase " +
+                     phase_name(phase) + " (an interrupted `motiondb index`?); " +
+                     run_index_hint(store));
+  }
   return LoadedIndices{*model_id, std::move(model), std::move(indices)};
 }
 

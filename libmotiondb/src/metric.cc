@@ -39,6 +39,8 @@ constexpr Index kChunk = 2048;
 // A triplet counts as violated when a^T delta < 1 - kMarginSlack: support vectors sit on the
 // margin a^T delta = 1 and must not be counted because of rounding.
 constexpr double kMarginSlack = 1e-6;
+// A duality gap below kGapFloor * max(1, P) is rounding: the solver counts it as converged.
+constexpr double kGapFloor = 1e-12;
 
 std::string str(double value) {
   std::ostringstream out;
@@ -130,6 +132,20 @@ Evaluation evaluate_primal(const DeltaSource& source, const VectorXd& a, double 
   }
   out.primal = 0.5 * a.squaredNorm() + c * hinge;
   return out;
+}
+
+// sqrt(2 gap) / ||a||: bounds ||a - a*|| / ||a|| (P is 1-strongly convex and D <= P* <= P).
+double weight_error_bound(const VectorXd& a, double gap) {
+  if (!(gap > 0.0)) return 0.0;
+  const double norm = a.norm();
+  if (!(norm > 0.0)) return std::numeric_limits<double>::infinity();
+  return std::sqrt(2.0 * gap) / norm;
+}
+
+// The stopping rule of MetricOptions::tolerance.
+bool gap_converged(const VectorXd& a, double primal, double gap, double tolerance) {
+  if (gap <= kGapFloor * std::max(1.0, primal)) return true;
+  return weight_error_bound(a, gap) <= tolerance;
 }
 
 double dual_objective(const VectorXd& a, const std::vector<double>& alpha) {
@@ -395,7 +411,7 @@ Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<T
       best_a = a;
     }
     out.report.iterations = iteration;
-    if (best.primal - dual <= options.tolerance * best.primal) {
+    if (gap_converged(best_a, best.primal, best.primal - dual, options.tolerance)) {
       out.report.converged = true;
       break;
     }
@@ -405,6 +421,7 @@ Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<T
   out.report.objective = best.primal;
   out.report.dual_objective = dual;
   out.report.duality_gap = std::max(0.0, best.primal - dual);
+  out.report.weight_error_bound = weight_error_bound(best_a, out.report.duality_gap);
   out.report.violated = best.violated;
   out.report.misordered = best.misordered;
   return out;
@@ -517,6 +534,10 @@ Result<MetricWeights> deserialize_metric(std::string_view bytes, std::string_vie
   if (!metric.weights.allFinite() || (metric.weights.array() < 0.0).any()) {
     return corrupt("weights must be finite and >= 0");
   }
+  if (!(std::isfinite(report.duality_gap) && report.duality_gap >= 0.0)) {
+    return corrupt("duality gap must be finite and >= 0");
+  }
+  report.weight_error_bound = weight_error_bound(metric.weights, report.duality_gap);
   return metric;
 }
 

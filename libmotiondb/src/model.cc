@@ -77,6 +77,7 @@ const std::vector<SpecField>& spec_fields() {
        }},
       MOTIONDB_SPEC_NUMBER("use_rbm", use_rbm, bool),
       MOTIONDB_SPEC_NUMBER("learn_weights", learn_weights, bool),
+      MOTIONDB_SPEC_NUMBER("feature_clip", feature_clip, double),
       MOTIONDB_SPEC_NUMBER("hidden", rbm.hidden, int),
       MOTIONDB_SPEC_NUMBER("weight_learning_rate", rbm.weight_learning_rate, double),
       MOTIONDB_SPEC_NUMBER("bias_learning_rate", rbm.bias_learning_rate, double),
@@ -103,7 +104,7 @@ const std::vector<SpecField>& spec_fields() {
 
 RbmOptions pipeline_rbm_options() {
   RbmOptions options;
-  options.weight_learning_rate = 0.01;
+  options.weight_learning_rate = 0.005;
   options.bias_learning_rate = 0.01;
   return options;
 }
@@ -127,6 +128,7 @@ std::string ModelSpec::to_string() const {
 
 Result<ModelSpec> ModelSpec::parse(std::string_view text) {
   ModelSpec spec;
+  spec.feature_clip = 0.0;  // specs written before the setting existed did not clip
   while (!text.empty()) {
     const size_t end = std::min(text.find(';'), text.size());
     const std::string item(text.substr(0, end));
@@ -142,6 +144,9 @@ Result<ModelSpec> ModelSpec::parse(std::string_view text) {
       return Error(ErrorCode::kInvalidInput, "model spec", "unknown setting '" + item + "'");
     }
     MOTIONDB_TRY_STATUS(field->set(spec, item.substr(eq + 1)));
+  }
+  if (!(spec.feature_clip >= 0.0)) {
+    return Error(ErrorCode::kInvalidInput, "model spec", "feature_clip must be >= 0");
   }
   return spec;
 }
@@ -205,9 +210,14 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
       model.stddev_[i] = 1.0;
     }
   }
+  if (!(spec.feature_clip >= 0.0) || !std::isfinite(spec.feature_clip)) {
+    return Error(ErrorCode::kInvalidInput, "model spec", "feature_clip must be finite and >= 0");
+  }
   if (spec.use_rbm) {
     RbmOptions options = spec.rbm;
-    MOTIONDB_TRY(Rbm rbm, Rbm::train(data.features, options, [&](int epoch, double error) {
+    const Eigen::MatrixXd input =
+        spec.feature_clip > 0.0 ? model.standardize(data.features) : data.features;
+    MOTIONDB_TRY(Rbm rbm, Rbm::train(input, options, [&](int epoch, double error) {
                    if (on_progress) on_progress({"rbm", epoch, options.epochs, error});
                  }));
     model.rbm_ = std::move(rbm);
@@ -291,9 +301,19 @@ Result<Eigen::MatrixXd> Model::transform(const Eigen::MatrixXd& raw) const {
                  "features have " + std::to_string(raw.cols()) + " columns, the model expects " +
                      std::to_string(mean_.size()));
   }
-  if (rbm_.has_value()) return rbm_->transform(raw);
-  return Eigen::MatrixXd((raw.rowwise() - mean_.transpose()).array().rowwise() /
-                         stddev_.transpose().array());
+  if (rbm_.has_value()) {
+    return spec_.feature_clip > 0.0 ? rbm_->transform(standardize(raw)) : rbm_->transform(raw);
+  }
+  return standardize(raw);
+}
+
+Eigen::MatrixXd Model::standardize(const Eigen::MatrixXd& raw) const {
+  Eigen::MatrixXd z =
+      (raw.rowwise() - mean_.transpose()).array().rowwise() / stddev_.transpose().array();
+  if (spec_.feature_clip > 0.0) {
+    z = z.cwiseMax(-spec_.feature_clip).cwiseMin(spec_.feature_clip);
+  }
+  return z;
 }
 
 Result<Eigen::MatrixXd> Model::embed(const Eigen::MatrixXd& raw, Phase phase) const {

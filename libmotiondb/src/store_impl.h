@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -19,6 +20,7 @@ namespace motiondb {
 
 struct Store::Impl {
   ~Impl() {
+    cached_statements.clear();  // finalized before the connection closes
     if (db != nullptr) sqlite3_close_v2(db);
   }
 
@@ -37,8 +39,21 @@ struct Store::Impl {
     return sqlite::Statement::prepare(db, sql, std::move(where_text));
   }
 
+  // Statements prepared once per connection and reused (reset before each use), by SQL text: a
+  // 70-column INSERT costs far more to compile than to run (doc/performance.md, store bench).
+  Result<sqlite::Statement*> cached(const std::string& sql, std::string_view table) {
+    auto it = cached_statements.find(sql);
+    if (it == cached_statements.end()) {
+      MOTIONDB_TRY(sqlite::Statement statement, prepare(sql, where(table)));
+      it = cached_statements.emplace(sql, std::move(statement)).first;
+    }
+    MOTIONDB_TRY_STATUS(it->second.reset());
+    return &it->second;
+  }
+
   std::filesystem::path path;
   sqlite3* db = nullptr;
+  std::map<std::string, sqlite::Statement> cached_statements;
   int schema_version = 0;
   bool in_transaction = false;  // a Transaction is open
   int savepoint_depth = 0;      // nesting of internal savepoints

@@ -33,10 +33,14 @@ std::string feature_columns(std::string_view table) {
 }  // namespace
 
 Status Store::ensure_feature_defs() {
-  MOTIONDB_TRY(const std::int64_t count,
-               sqlite::query_int(impl_->db, "SELECT count(*) FROM feature_def",
-                                 impl_->where("feature_def")));
-  if (count == kNumFeatures) return Status();
+  {
+    MOTIONDB_TRY(sqlite::Statement* const count_defs,
+                 impl_->cached("SELECT count(*) FROM feature_def", "feature_def"));
+    MOTIONDB_TRY(const bool row, count_defs->step());
+    const std::int64_t count = row ? count_defs->column_int64(0) : 0;
+    MOTIONDB_TRY_STATUS(count_defs->reset());
+    if (count == kNumFeatures) return Status();
+  }
   MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
   MOTIONDB_TRY_STATUS(sqlite::execute(impl_->db, "DELETE FROM feature_def",
                                       impl_->where("feature_def"), "clearing feature_def"));
@@ -73,13 +77,18 @@ Status Store::insert_segments(TakeId take, std::int64_t params_id,
                               const std::optional<std::string>& gesture) {
   MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
   MOTIONDB_TRY_STATUS(ensure_feature_defs());
-  MOTIONDB_TRY(sqlite::Statement insert,
-               impl_->prepare("INSERT INTO segment (take_id, params_id, scheme, hand, ordinal, "
-                              "first_frame, last_frame, phase, gesture, d_first, d_last, u_first, "
-                              "u_last) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                              impl_->where("segment")));
-  MOTIONDB_TRY(sqlite::Statement insert_features,
-               impl_->prepare(feature_insert_sql(), impl_->where("segment_features")));
+  // Cached per connection: compiling these two statements cost more than inserting a take's
+  // rows with them (doc/performance.md, store bench).
+  static const std::string kSegmentSql =
+      "INSERT INTO segment (take_id, params_id, scheme, hand, ordinal, first_frame, last_frame, "
+      "phase, gesture, d_first, d_last, u_first, u_last) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
+  static const std::string kFeaturesSql = feature_insert_sql();
+  MOTIONDB_TRY(sqlite::Statement* const insert_ptr, impl_->cached(kSegmentSql, "segment"));
+  MOTIONDB_TRY(sqlite::Statement* const features_ptr,
+               impl_->cached(kFeaturesSql, "segment_features"));
+  sqlite::Statement& insert = *insert_ptr;
+  sqlite::Statement& insert_features = *features_ptr;
   int ordinal = 0;
   for (size_t i = 0; i < segments.size(); ++i) {
     const DescribedSegment& s = segments[i];

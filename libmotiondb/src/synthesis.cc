@@ -65,6 +65,9 @@ Status check_options(const SynthesisOptions& options) {
     return invalid(kWhere, "transition_weight must be finite and >= 0, got " +
                                std::to_string(options.transition_weight));
   }
+  if (!(options.time_warp >= 0 && options.time_warp <= 1)) {
+    return invalid(kWhere, "time_warp must be in [0, 1], got " + std::to_string(options.time_warp));
+  }
   if (!std::isfinite(options.blend_seconds) || options.blend_seconds < 0) {
     return invalid(kWhere, "blend_seconds must be finite and >= 0, got " +
                                std::to_string(options.blend_seconds));
@@ -667,15 +670,17 @@ struct Warp {
 };
 
 Warp make_warp(const Sampler& sampler, const Segment& segment, const FingerCandidate& candidate,
-               double query_frame_time) {
+               double query_frame_time, double time_warp) {
   Warp warp;
   warp.sampler = &sampler;
   warp.anchor = segment.first_frame;
   const int query_span = segment.last_frame - segment.first_frame;
   const int source_span = candidate.last_frame - candidate.first_frame;
+  const double real_time = query_frame_time / sampler.frame_time();
   if (query_span > 0) {
     warp.u0 = candidate.first_frame;
-    warp.slope = static_cast<double>(source_span) / query_span;
+    warp.slope =
+        time_warp * (static_cast<double>(source_span) / query_span) + (1 - time_warp) * real_time;
   } else {
     // One query frame: the candidate's temporal middle, real-time speed around it.
     warp.u0 = candidate.first_frame + 0.5 * source_span;
@@ -797,7 +802,7 @@ Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& match
       match_costs[i].push_back(candidate.distance);
       all_match.push_back(candidate.distance);
       const Sampler& sampler = *setup.samplers[i][c];
-      const Warp warp = make_warp(sampler, segment, candidate, query_frame_time);
+      const Warp warp = make_warp(sampler, segment, candidate, query_frame_time, options.time_warp);
       Pose first, last;
       sampler.sample(warp.source_frame(segment.first_frame), &first);
       sampler.sample(warp.source_frame(segment.last_frame), &last);
@@ -840,14 +845,15 @@ Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& match
 // the next) the two warps are cross-faded with a smoothstep weight over the blend window.
 std::vector<Pose> synthesize_hand(const std::vector<QuerySegmentMatches>& matches,
                                   const HandSetup& setup, const std::vector<int>& chosen,
-                                  int num_frames, double frame_time, double blend_seconds) {
+                                  int num_frames, double frame_time, double blend_seconds,
+                                  double time_warp) {
   const size_t m = matches.size();
   std::vector<Warp> warps(m);
   std::vector<int> own_first(m), own_last(m);
   for (size_t i = 0; i < m; ++i) {
     const int c = chosen[i];
-    warps[i] =
-        make_warp(*setup.samplers[i][c], matches[i].segment, matches[i].candidates[c], frame_time);
+    warps[i] = make_warp(*setup.samplers[i][c], matches[i].segment, matches[i].candidates[c],
+                         frame_time, time_warp);
     own_first[i] = i == 0 ? 0 : matches[i].segment.first_frame;
     own_last[i] = i + 1 < m ? matches[i + 1].segment.first_frame - 1 : num_frames - 1;
   }
@@ -1091,7 +1097,7 @@ Result<SynthesisResult> synthesize_fingers(
 
     const std::vector<Pose> track =
         synthesize_hand(matches[s], setup, chosen.chosen, query.num_frames(), query.frame_time,
-                        options.blend_seconds);
+                        options.blend_seconds, options.time_warp);
     std::vector<RotationWriter> writers;
     for (const Slot& slot : setup.slots) {
       writers.emplace_back(result.motion.skeleton.joints[slot.joint]);

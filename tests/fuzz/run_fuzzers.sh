@@ -19,9 +19,13 @@ data=${MOTIONDB_TEST_DATA_DIR:-$root/../shared/data}
 cxx=${CXX:-clang++-14}
 work=$build/fuzz-work
 
-cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
-  -DCMAKE_CXX_COMPILER="$cxx" -DMOTIONDB_BUILD_FUZZERS=ON -DMOTIONDB_BUILD_TESTS=OFF \
-  -DMOTIONDB_SANITIZE=address,undefined -DMOTIONDB_WERROR=ON > /dev/null
+# A folder configured already (tools/test.sh's build/ci-asan builds the unit tests there too) keeps
+# its configuration; it must have MOTIONDB_BUILD_FUZZERS=ON.
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    -DCMAKE_CXX_COMPILER="$cxx" -DMOTIONDB_BUILD_FUZZERS=ON -DMOTIONDB_BUILD_TESTS=OFF \
+    -DMOTIONDB_SANITIZE=address,undefined -DMOTIONDB_WERROR=ON > /dev/null
+fi
 cmake --build "$build" --target fuzzers -j 2
 
 targets=${MOTIONDB_FUZZ_TARGETS:-}

@@ -174,6 +174,9 @@ std::vector<Configuration> standard_configurations(const ModelSpec& base);
 // Diagnostics that swap one ingredient of the comparison, equal weights, no RBM:
 //   jorg-five-phase       Jörg's wrist features on the five-phase segments
 //   euclidean-two-phase   the 69 features on Jörg's two-phase segments
+//   euclidean-clipped     euclidean with base.feature_clip (the full method's feature scaling)
+// The equal-weight configurations (jorg2012, euclidean and the first two diagnostics) use
+// feature_clip = 0: plainly standardized features.
 std::vector<Configuration> diagnostic_configurations(const ModelSpec& base);
 // The standard or diagnostic configuration of that name; kInvalidInput for another name.
 Result<Configuration> standard_configuration(std::string_view name, const ModelSpec& base);

@@ -54,10 +54,14 @@ Result<std::vector<Triplet>> labelled_triplets(const std::vector<int>& labels,
 
 struct MetricOptions {
   double c = 1.0;  // C of Eq. 14: weight of the summed hinge losses against 1/2 ||a||^2
-  // Stop when the duality gap P(a) - D(alpha) <= tolerance * P(a): a relative gap (P is the
-  // primal objective, D the dual; since D <= optimum <= P, P is then within a factor
-  // 1 / (1 - tolerance) of the optimum).
-  double tolerance = 1e-3;
+  // Stop when the weights are certified within `tolerance` of the optimum, relative to their
+  // size: sqrt(2 (P(a) - D(alpha))) <= tolerance * ||a||. P is 1-strongly convex, so
+  // 1/2 ||a - a*||^2 <= P(a) - P* <= P(a) - D(alpha) (the duality gap): the rule bounds
+  // ||a - a*|| / ||a|| by `tolerance`. (A gap relative to P, the rule before, says little about
+  // the weights when P is dominated by the hinge losses of triplets no weights can satisfy: P3
+  // of the default set stopped after 2 passes with a gap of 8e-4 P but a weight error bound of
+  // 38% of ||a||.) A gap below 1e-12 max(1, P), the rounding floor, also counts as converged.
+  double tolerance = 0.05;
   int max_iterations = 1000;  // passes over the triplets; the gap is checked after every pass
   std::uint64_t seed = 1;     // seeds the order in which each pass visits the triplets
 };
@@ -70,7 +74,11 @@ struct MetricReport {
   std::int64_t triplets = 0;
   std::int64_t violated = 0;    // triplets with a^T delta < 1 - 1e-6 (margin not met, slack > 0)
   std::int64_t misordered = 0;  // triplets with a^T delta <= 0 (g at least as near as f)
-  // true: stopped because the gap met the tolerance; false: max_iterations ran out first.
+  // Certified relative weight error sqrt(2 gap) / ||a|| >= ||a - a*|| / ||a|| (0 if the gap is 0,
+  // infinity if a = 0 and the gap is not). Not serialized: recomputed from the weights and gap.
+  double weight_error_bound = 0.0;
+  // true: stopped because weight_error_bound met the tolerance (or the gap reached the rounding
+  // floor); false: max_iterations ran out first.
   bool converged = false;
 };
 

@@ -39,9 +39,18 @@ struct ModelSpec {
   Scheme scheme = Scheme::kFivePhase;
   bool use_rbm = true;        // false: standardized features go to the metric directly
   bool learn_weights = true;  // false: every weight is 1 (plain Euclidean on the transform)
-  // The pipeline's RBM defaults differ from RbmOptions' (the paper's Table 2) in the learning
-  // rates: 0.05 / 0.1 diverge on standardized features with Gaussian visible units (measured on the
-  // default set: reconstruction error 2e72 after one epoch); 0.01 / 0.01 train stably.
+  // Standardized features z = (x - mean) / stddev are clipped to [-feature_clip, feature_clip]
+  // before the RBM or the metric sees them; 0 = no clipping. The 69 features are heavy-tailed
+  // (|z| up to 51 on the Bandai captures): unclipped, one outlier row drives the Gaussian RBM's
+  // reconstruction error past its divergence threshold and gives the SVM triplets with huge
+  // delta, which the dual solver crawls over. doc/evaluation.md has the measurements. A stored
+  // spec without this key (written before it existed) parses as 0, its old behaviour.
+  double feature_clip = 3.0;
+  // The pipeline's RBM defaults differ from RbmOptions' (the paper's Table 2 but for lr1 0.01) in
+  // the learning rates: the paper's 0.05 / 0.1 diverge on standardized features with Gaussian
+  // visible units (measured on the default set: reconstruction error 2e72 after one epoch), and
+  // lr1 = 0.01 still diverged on a fold of the default set (epoch 3); pipeline_rbm_options() has
+  // lr1 0.005 and lr2 0.01, which train stably on clipped features (doc/evaluation.md).
   RbmOptions rbm = pipeline_rbm_options();
   MetricOptions metric;
   // 20000 triplets per phase: training time stays in seconds at 750 dimensions.
@@ -86,7 +95,8 @@ class Model {
                                   std::optional<Rbm> rbm, std::map<Phase, MetricWeights> metrics,
                                   std::string where);
 
-  // Standardized (and RBM-transformed, if the model has one) rows: the space the metric weighs.
+  // Standardized, clipped (spec.feature_clip) and RBM-transformed (if the model has one) rows:
+  // the space the metric weighs.
   Result<Eigen::MatrixXd> transform(const Eigen::MatrixXd& raw) const;
   // transform() scaled by sqrt(a) of the phase: Euclidean distance there = learned distance.
   // kNotFound if the model has no metric for the phase.
@@ -105,7 +115,10 @@ class Model {
   Model() = default;
 
   ModelSpec spec_;
-  Eigen::VectorXd mean_, stddev_;  // of the raw features (used when there is no RBM)
+  // Standardized and clipped raw features (spec_.feature_clip), the RBM's input.
+  Eigen::MatrixXd standardize(const Eigen::MatrixXd& raw) const;
+
+  Eigen::VectorXd mean_, stddev_;  // of the raw features
   std::optional<Rbm> rbm_;
   std::map<Phase, MetricWeights> metrics_;
 };

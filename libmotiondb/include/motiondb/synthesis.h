@@ -47,11 +47,18 @@ struct FingerSource {
 struct SynthesisOptions {
   double transition_weight = 1.0;  // weight of the seam cost against the match cost
   // Total width of the cross-fade window centred on each seam (clamped to half of each adjacent
-  // segment); below one frame the seam is a hard cut.
-  double blend_seconds = 0.1;
+  // segment); below one frame the seam is a hard cut. 0.2 s: on the ZEGGS 70/30 split the
+  // largest seam step fell from 33.0 to 23.8 degrees (captured: 26.1) with 0.1 s -> 0.2 s, at a
+  // liveliness of 0.83 instead of 0.87 (doc/finger_evaluation.md).
+  double blend_seconds = 0.2;
   // Match costs are divided by their median over all candidates and seam costs by theirs, so
   // the two terms are comparable whatever the metric's scale.
   bool normalize_costs = true;
+  // How strongly a candidate is time-warped onto its query segment, in [0, 1]: 1 stretches it so
+  // that its first and last frames meet the segment's (normalized time, the paper's time warp);
+  // 0 plays it at its own speed from its first frame on (running past its end, or stopping short,
+  // in the source take); in between, the playback speed is interpolated linearly.
+  double time_warp = 1.0;
 };
 
 struct SynthesisReport {

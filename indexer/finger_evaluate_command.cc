@@ -1,0 +1,179 @@
+#include "indexer/finger_evaluate_command.h"
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <iterator>
+#include <optional>
+#include <sstream>
+
+#include "cli/command.h"
+#include "motiondb/bvh.h"
+#include "motiondb/finger_evaluation.h"
+#include "motiondb/sha256.h"
+#include "motiondb/store.h"
+
+namespace motiondb::cli {
+
+namespace po = boost::program_options;
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: motiondb evaluate --protocol fingers --db FILE --take TAKE.bvh\n"
+    "                         [--store-fraction 0.7] [-k 5] [--model-from LABELLED.db]\n"
+    "                         [--methods finger-motion,transfer,euclidean,mean-pose,\n"
+    "                          random-segment,jorg2012,frame-knn] [--format table|json]\n"
+    "                         [--transition-weight W] [--blend-seconds S] [--time-warp X] "
+    "[--same-hand]\n"
+    "                         [--knn K]\n"
+    "                         [--epochs N] [--hidden N] [--max-triplets N] [--seed S] "
+    "[--no-record]\n\n"
+    "Finger accuracy on real data: the first --store-fraction of a real finger take goes into the\n"
+    "store (--db, created if missing), the rest is held out and queried with its body motion "
+    "only;\n"
+    "the synthesized fingers are compared with the captured ones: geodesic joint-angle error of "
+    "the\n"
+    "moving finger joints (mean, p50, p90, p99) and fingertip error, liveliness (output / "
+    "captured\n"
+    "mean finger angular speed) and the largest step at the seams against the captured largest.\n"
+    "Methods: finger-motion (default model of an unlabelled store), transfer (--model-from), and\n"
+    "euclidean; baselines: mean-pose, random-segment, jorg2012, frame-knn. "
+    "doc/finger_evaluation.md.";
+
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
+int usage_error(const std::string& message, const po::options_description& options) {
+  std::cerr << "motiondb: " << message << "\n\n" << kUsage << "\n\n" << options << "\n";
+  return kExitUsage;
+}
+
+}  // namespace
+
+bool wants_finger_protocol(const std::vector<std::string>& args) {
+  for (size_t i = 0; i < args.size(); ++i) {
+    if (args[i] == "--protocol=fingers") return true;
+    if (args[i] == "--protocol" && i + 1 < args.size() && args[i + 1] == "fingers") return true;
+  }
+  return false;
+}
+
+int run_finger_evaluate(const std::vector<std::string>& args) {
+  std::string db, take_path, protocol, model_from, methods_text, format;
+  FingerEvaluationOptions evaluation;
+  unsigned long long seed = 1;
+  bool no_record = false;
+  po::options_description options("evaluate --protocol fingers options");
+  // clang-format off
+  options.add_options()
+      ("help,h", "print this help")
+      ("db", po::value(&db)->required()->value_name("FILE"),
+       "the store: the take's first part is imported into it (created if missing); results are "
+       "recorded in its evaluation table")
+      ("protocol", po::value(&protocol)->required()->value_name("P"), "fingers")
+      ("take", po::value(&take_path)->required()->value_name("BVH"),
+       "a real finger take, e.g. ../shared/data/zeggs/067_Speech_2_x_1_0.bvh")
+      ("store-fraction", po::value(&evaluation.store_fraction)->default_value(0.7)->value_name("F"),
+       "the first F of the take is the store, the rest is held out")
+      ("k,k", po::value(&evaluation.k)->default_value(5)->value_name("N"),
+       "candidates per query segment")
+      ("model-from", po::value(&model_from)->value_name("FILE"),
+       "a labelled store whose newest model the transfer variant uses")
+      ("methods", po::value(&methods_text)->value_name("LIST"),
+       "comma-separated subset of the methods (default: all that apply)")
+      ("transition-weight", po::value(&evaluation.synthesis.transition_weight)
+           ->default_value(evaluation.synthesis.transition_weight)->value_name("W"),
+       "weight of the seam cost against the match cost")
+      ("blend-seconds", po::value(&evaluation.synthesis.blend_seconds)
+           ->default_value(evaluation.synthesis.blend_seconds)->value_name("S"),
+       "cross-fade window at the seams")
+      ("time-warp", po::value(&evaluation.synthesis.time_warp)
+           ->default_value(evaluation.synthesis.time_warp)->value_name("X"),
+       "1: stretch each candidate onto its segment; 0: play it at its own speed")
+      ("same-hand", po::bool_switch(&evaluation.same_hand),
+       "method variants: only candidates of the query segment's own hand")
+      ("knn", po::value(&evaluation.knn_k)->default_value(evaluation.knn_k)->value_name("K"),
+       "neighbours of the per-frame k-NN baseline")
+      ("epochs", po::value(&evaluation.spec.rbm.epochs)
+           ->default_value(evaluation.spec.rbm.epochs)->value_name("N"), "RBM epochs")
+      ("hidden", po::value(&evaluation.spec.rbm.hidden)
+           ->default_value(evaluation.spec.rbm.hidden)->value_name("N"), "RBM hidden units")
+      ("max-triplets", po::value(&evaluation.spec.triplets.max_triplets)
+           ->default_value(evaluation.spec.triplets.max_triplets)->value_name("N"),
+       "triplets per phase for the SVM")
+      ("seed", po::value(&seed)->default_value(1)->value_name("S"),
+       "seed of training and of the random-segment baseline")
+      ("format", po::value(&format)->default_value("table")->value_name("F"), "table or json")
+      ("no-record", po::bool_switch(&no_record), "do not write evaluation rows to the store");
+  // clang-format on
+  po::variables_map vm;
+  int exit_code = kExitOk;
+  if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code)) return exit_code;
+  if (protocol != "fingers") return usage_error("this command runs --protocol fingers", options);
+  if (format != "table" && format != "json") {
+    return usage_error("--format is table or json", options);
+  }
+  if (!(evaluation.store_fraction > 0 && evaluation.store_fraction < 1)) {
+    return usage_error("--store-fraction must be inside (0, 1)", options);
+  }
+  if (evaluation.k < 1) return usage_error("-k must be at least 1", options);
+  if (evaluation.knn_k < 1) return usage_error("--knn must be at least 1", options);
+  if (evaluation.spec.rbm.epochs < 1 || evaluation.spec.rbm.hidden < 1 ||
+      evaluation.spec.triplets.max_triplets < 1) {
+    return usage_error("--epochs, --hidden and --max-triplets must be at least 1", options);
+  }
+  evaluation.methods = split_list(methods_text);
+  for (const std::string& name : evaluation.methods) {
+    const auto& known = finger_evaluation_methods();
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      return usage_error("unknown method '" + name + "'", options);
+    }
+  }
+  evaluation.seed = seed;
+
+  std::ifstream in(take_path, std::ios::binary);
+  if (!in) return report(Error(ErrorCode::kNotFound, take_path, "cannot open the take"));
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const Result<Motion> take = parse_bvh(bytes, take_path);
+  if (!take.ok()) return report(take.error());
+
+  std::optional<Store> labelled;
+  if (!model_from.empty()) {
+    Result<Store> opened = Store::open(model_from, StoreOptions{false, true, 5000});
+    if (!opened.ok()) return report(opened.error());
+    labelled = std::move(opened).value();
+  }
+  Result<Store> store = Store::open(db, StoreOptions{true, false, 5000});
+  if (!store.ok()) return report(store.error());
+
+  const std::string name = std::filesystem::path(take_path).stem().string();
+  const Result<FingerEvaluationReport> result = evaluate_fingers(
+      store.value(), take.value(), name, std::filesystem::absolute(take_path).string(),
+      to_hex(sha256(bytes)), evaluation, labelled ? &*labelled : nullptr);
+  if (!result.ok()) return report(result.error());
+  std::cout << (format == "json" ? finger_report_json(result.value())
+                                 : finger_report_text(result.value()))
+            << std::flush;
+  if (!no_record) {
+    auto transaction = store.value().begin();
+    if (!transaction.ok()) return report(transaction.error());
+    for (const EvaluationRecord& record : finger_evaluation_records(result.value())) {
+      auto id = store.value().insert_evaluation(record);
+      if (!id.ok()) return report(id.error());
+    }
+    const Status committed = transaction.value().commit();
+    if (!committed.ok()) return report(committed.error());
+  }
+  return kExitOk;
+}
+
+}  // namespace motiondb::cli

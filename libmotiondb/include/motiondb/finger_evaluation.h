@@ -1,0 +1,187 @@
+// Finger accuracy on real data (issue 7, "Finger accuracy on real data"; doc/finger_evaluation.md):
+// hold out the end of a real finger take, keep its beginning as the store, query with the held-out
+// body motion only, synthesize fingers, and compare them with the captured ones on three counts:
+//   accuracy    geodesic angle between synthesized and captured local rotations of the finger
+//               joints that move (mean, p50, p90, p99, degrees) and the fingertips' distance (cm)
+//   liveliness  the output's mean finger angular speed over the captured one's (frozen = 0)
+//   smoothness  the largest frame-to-frame finger rotation at the seams of the output, against
+//               the largest within the captured motion
+// for the method's variants (finger-motion triplets, a model transferred from a labelled store,
+// plain Euclidean) and the baselines (the store's mean finger pose, a random segment of the same
+// phase, Jörg et al. 2012's wrist-only metric, per-frame k-nearest-neighbour regression).
+//
+// Data flow: take (Motion) -> split_take -> store part imported into the Store (segments, features)
+// -> model per variant -> in-memory exact indices -> query_motion(held-out body) ->
+// synthesize_fingers -> finger_rotations -> compare_finger_rotations -> FingerEvaluationReport ->
+// finger_report_text / finger_report_json / finger_evaluation_records (evaluation table).
+#ifndef MOTIONDB_FINGER_EVALUATION_H_
+#define MOTIONDB_FINGER_EVALUATION_H_
+
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "motiondb/error.h"
+#include "motiondb/finger_motion.h"
+#include "motiondb/hand_rig.h"
+#include "motiondb/model.h"
+#include "motiondb/motion.h"
+#include "motiondb/segmentation.h"
+#include "motiondb/store.h"
+#include "motiondb/synthesis.h"
+
+namespace motiondb {
+
+// A take cut in two: frames [0, split_frame) and [split_frame, frames), same skeleton and frame
+// time. split_frame = round(store_fraction * frames). kInvalidInput unless 0 < store_fraction < 1
+// and both parts get at least two frames.
+struct TakeSplit {
+  Motion store_part;
+  Motion held_out;
+  int split_frame = 0;
+};
+Result<TakeSplit> split_take(const Motion& motion, double store_fraction);
+
+// Local rotations of one hand's finger joints, [frame][k] for joint k of
+// rig.arm(side).finger_joints() (finger by finger, from the hand outwards).
+using HandRotations = std::vector<std::vector<Eigen::Quaterniond>>;
+
+// Both hands' finger rotations of every frame (index = Side); a hand without finger joints gets
+// one empty row per frame.
+std::array<HandRotations, 2> finger_rotations(const Motion& motion, const HandRig& rig);
+
+// Geodesic angle between two rotations in [0, pi], accurate for nearly equal ones (atan2 form).
+double geodesic_angle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
+
+struct FingerMetricOptions {
+  // A finger joint counts ("moves") when one of its rotation channels spans more than this in the
+  // captured motion (radians; the 1-degree rule of ../shared/data/README.md).
+  double moving_threshold = 0.017453292519943295;
+  // The steps ending at frames seam - radius .. seam + radius count as the seam's steps (the
+  // default blend window is 0.1 s, three frames at 30 fps).
+  int seam_radius_frames = 2;
+};
+
+// The three counts of one output against the captured motion.
+struct FingerMetrics {
+  int frames = 0;
+  int moving_joints = 0;  // over both hands
+  // Accuracy: over every (frame, moving joint): geodesic angle, degrees.
+  double error_mean_deg = 0, error_p50_deg = 0, error_p90_deg = 0, error_p99_deg = 0;
+  // Fingertips (the End Site below each chain's last joint, else that joint) of fingers with a
+  // moving joint: distance between synthesized and captured world positions, centimetres.
+  double tip_error_mean_cm = 0, tip_error_p90_cm = 0;
+  // Liveliness: mean over (step, moving joint) of the rotation between consecutive frames per
+  // second; output / captured (0 for a frozen pose, 1 for the captured motion itself).
+  double output_speed_rad_s = 0, captured_speed_rad_s = 0, liveliness = 0;
+  // Smoothness: the largest one-frame rotation of a moving joint within the seam windows of the
+  // output (0 if it has no seams), the largest anywhere in the output, and the largest in the
+  // captured motion; degrees. seam_ratio = seam / captured (<= 1: no rougher than captured).
+  int seams = 0;
+  double seam_max_step_deg = 0, output_max_step_deg = 0, captured_max_step_deg = 0, seam_ratio = 0;
+  // Mean error over the moving joints of each hand, per frame ([side][frame]), degrees; NaN
+  // where the hand has no moving joint. For per-phase breakdowns.
+  std::array<std::vector<double>, 2> frame_error_deg;
+};
+
+// Compares `output` (the synthesized finger rotations of each hand, same layout as
+// finger_rotations(captured, rig)) with the captured motion. seams[side]: frames at which a new
+// piece of output begins (the step from frame - 1 to frame crosses it). Fingertip positions chain
+// the rotations from the captured wrist pose with the captured translations (the body is the
+// captured one in every output). kInvalidInput if the layouts disagree, there are fewer than two
+// frames, no finger joint moves, or a value is not finite.
+Result<FingerMetrics> compare_finger_rotations(const Motion& captured, const HandRig& rig,
+                                               const std::array<HandRotations, 2>& output,
+                                               const std::array<std::vector<int>, 2>& seams,
+                                               const FingerMetricOptions& options = {});
+
+// Per-phase accuracy: the mean of frame_error_deg over the frames of the query segments of each
+// phase (both hands).
+struct PhaseError {
+  int segments = 0;
+  int frames = 0;
+  double error_mean_deg = 0;
+};
+
+struct FingerEvaluationOptions {
+  double store_fraction = 0.7;
+  int k = 5;  // candidates per query segment (method, jorg2012)
+  SynthesisOptions synthesis;
+  // Training settings of the finger-motion and Euclidean variants (seeds set from `seed`).
+  ModelSpec spec;
+  FingerTripletOptions finger;
+  // Method variants: keep only candidates of the query segment's own hand (the index holds both
+  // hands; the other hand's segments are mirrored by synthesis). The search asks for enough
+  // neighbours to keep k.
+  bool same_hand = false;
+  int knn_k = 10;  // frame-knn: neighbours averaged per frame
+  std::uint64_t seed = 1;
+  // Which to run, by name (finger_evaluation_methods()); empty: all that apply ("transfer" needs
+  // a labelled store).
+  std::vector<std::string> methods;
+  FingerMetricOptions metrics;
+};
+
+// "finger-motion", "transfer", "euclidean" (the method), "mean-pose", "random-segment",
+// "jorg2012", "frame-knn" (baselines).
+const std::vector<std::string>& finger_evaluation_methods();
+
+struct FingerMethodResult {
+  std::string name;
+  std::string kind;         // "method" or "baseline"
+  std::string description;  // one line
+  std::string spec;         // ModelSpec::to_string() where a model is used, else ""
+  FingerMetrics metrics;
+  std::map<Phase, PhaseError> per_phase;  // by the query segment's phase
+  int query_segments = 0;
+  double seconds = 0;  // training + search + synthesis
+};
+
+struct FingerEvaluationReport {
+  std::string take;  // name of the take
+  std::string source;
+  int frames = 0;
+  int split_frame = 0;
+  double store_fraction = 0;
+  double frame_time = 0;
+  std::int64_t store_take_id = 0;
+  std::int64_t store_segments = 0;  // five-phase segments in the store
+  int query_segments = 0;           // five-phase segments of the held-out part, both hands
+  std::string dataset_sha256;       // the take's bytes' hash + the split + segmentation settings
+  std::optional<std::string> labelled_store;  // where the transfer's model came from
+  FingerEvaluationOptions options;
+  std::vector<FingerMethodResult> results;
+  std::vector<std::string> notes;  // methods skipped and why
+};
+
+// Runs the protocol. The store part of `take` is imported into `store` (segmented with the
+// store's settings, or the defaults) unless the store already holds this split of this take
+// (same source_sha256 and split); the store's other takes, if any, are part of the store as well.
+// `labelled` (optional) provides the model of the "transfer" variant (its newest). take_name,
+// source and source_sha256 (64 hex digits of the file's bytes) name the take. Models trained here
+// are kept in memory only. kInvalidInput for bad options, a take without moving fingers or an
+// unknown method name; errors of the store, training and synthesis are passed on.
+Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take,
+                                                const std::string& take_name,
+                                                const std::string& source,
+                                                const std::string& source_sha256,
+                                                const FingerEvaluationOptions& options,
+                                                const Store* labelled = nullptr);
+
+// Text tables (one row per method; per-phase errors) and JSON (doc/finger_evaluation.md).
+std::string finger_report_text(const FingerEvaluationReport& report);
+std::string finger_report_json(const FingerEvaluationReport& report);
+// The JSON of one method (an element of "results" and the evaluation row's result_json).
+std::string finger_method_json(const FingerMethodResult& result);
+// One evaluation row per method: protocol "fingers", configuration = method name, segments =
+// query segments, accuracy and take_vote_accuracy NULL, result_json = finger_method_json.
+std::vector<EvaluationRecord> finger_evaluation_records(const FingerEvaluationReport& report);
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_FINGER_EVALUATION_H_

@@ -1,0 +1,22 @@
+# CLI tests of `motiondb verify` (uses motiondb_cli_test from import_cli.cmake): usage errors, and a
+# small generated store with indices checked as built, with a corrupted index, a stale one (a take
+# imported after indexing), a missing one, and indices moved to a folder given with --index.
+motiondb_cli_test(verify_help "usage: motiondb verify --db FILE.*--index.*exit=0" verify --help)
+motiondb_cli_test(verify_no_db "'--db' is required.*exit=2" verify)
+motiondb_cli_test(verify_missing_store "nothere.db: no such store.*exit=1" verify --db nothere.db)
+
+function(motiondb_verify_test scenario expected)
+  add_test(NAME cli_verify_${scenario}
+           COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/verify_cli.sh $<TARGET_FILE:motiondb_cli>
+                   ${CMAKE_CURRENT_BINARY_DIR}/cli_verify/${scenario} ${scenario})
+  set_tests_properties(cli_verify_${scenario} PROPERTIES PASS_REGULAR_EXPRESSION "${expected}")
+endfunction()
+motiondb_verify_test(good
+  "ok   store: integrity_check: ok\n.*ok   segments: tile each take per hand.*ok   index P5 \\(model 1\\): header, payload, identity.*verified: 13 checks, 0 failed\nexit=0")
+motiondb_verify_test(corrupt-index
+  "FAIL index P2 \\(model 1\\): header, payload, identity: [^\n]*phase_P2.mdbidx: header CRC-32C mismatch.*NOT verified: 13 checks, 1 failed\nexit=1")
+motiondb_verify_test(stale-index
+  "FAIL phase_index: rows fit models and segments: 5 problems: table phase_index, model 1 phase P1: [0-9]+ points, the store has [0-9]+ segments.*FAIL index P1 \\(model 1\\): header, payload, identity: [^\n]*built with segments_sha256 [0-9a-f]+, the store has [0-9a-f]+; run `motiondb index --db v.db`.*exit=1")
+motiondb_verify_test(missing-index
+  "FAIL index P4 \\(model 1\\): files: [^\n]*phase_P4.mdbidx: missing; run `motiondb index --db v.db`.*exit=1")
+motiondb_verify_test(moved-index "verified: 13 checks, 0 failed\nexit=0")

@@ -1,0 +1,221 @@
+#include "motiondb/finger_evaluation.h"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "motiondb/generator.h"
+#include "motiondb/hand_rig.h"
+#include "motiondb/sha256.h"
+#include "test_util.h"
+
+namespace {
+
+using motiondb::FingerMetrics;
+using motiondb::HandRig;
+using motiondb::HandRotations;
+using motiondb::Motion;
+using motiondb::Side;
+
+constexpr double kDeg = 180.0 / M_PI;
+
+struct Case {
+  Motion motion;
+  HandRig rig;
+};
+
+Case random_case(int frames, std::uint32_t seed) {
+  Case c;
+  c.motion = motiondb::test::random_motion(motiondb::test::test_skeleton(), frames, seed);
+  c.rig = motiondb::find_hand_rig(c.motion.skeleton).value();
+  REQUIRE(c.rig.has_fingers());
+  return c;
+}
+
+FingerMetrics compare(const Case& c, const std::array<HandRotations, 2>& output,
+                      const std::array<std::vector<int>, 2>& seams = {}) {
+  auto metrics = motiondb::compare_finger_rotations(c.motion, c.rig, output, seams);
+  REQUIRE(metrics.ok());
+  return metrics.value();
+}
+
+}  // namespace
+
+TEST_CASE("split_take keeps the first fraction and holds out the rest", "[finger_evaluation]") {
+  const Case c = random_case(100, 3);
+  auto split = motiondb::split_take(c.motion, 0.7);
+  REQUIRE(split.ok());
+  CHECK(split.value().split_frame == 70);
+  CHECK(split.value().store_part.num_frames() == 70);
+  CHECK(split.value().held_out.num_frames() == 30);
+  CHECK(split.value().held_out.channels.row(0) == c.motion.channels.row(70));
+  CHECK(split.value().store_part.channels.row(69) == c.motion.channels.row(69));
+  CHECK_FALSE(motiondb::split_take(c.motion, 0.0).ok());
+  CHECK_FALSE(motiondb::split_take(c.motion, 1.0).ok());
+  CHECK_FALSE(motiondb::split_take(c.motion, 0.995).ok());  // held-out part of one frame
+}
+
+TEST_CASE("geodesic_angle gives the angle of a known rotation", "[finger_evaluation]") {
+  const double angle = GENERATE(1e-7, 0.01, 0.5, 2.0, 3.1);
+  const Eigen::Quaterniond a(Eigen::AngleAxisd(0.3, Eigen::Vector3d(1, 2, 3).normalized()));
+  const Eigen::Quaterniond b =
+      a * Eigen::Quaterniond(Eigen::AngleAxisd(angle, Eigen::Vector3d::UnitY()));
+  CHECK(motiondb::geodesic_angle(a, b) == Approx(angle).epsilon(1e-9));
+  CHECK(motiondb::geodesic_angle(a, Eigen::Quaterniond(-a.coeffs())) == Approx(0).margin(1e-12));
+}
+
+TEST_CASE("identical finger motion has error 0 and liveliness 1", "[finger_evaluation]") {
+  const Case c = random_case(60, 5);
+  const auto truth = motiondb::finger_rotations(c.motion, c.rig);
+  const FingerMetrics m = compare(c, truth, {{{}, {20, 40}}});
+  CHECK(m.frames == 60);
+  CHECK(m.moving_joints > 0);
+  CHECK(m.error_mean_deg == Approx(0).margin(1e-9));
+  CHECK(m.error_p99_deg == Approx(0).margin(1e-9));
+  CHECK(m.tip_error_mean_cm == Approx(0).margin(1e-9));
+  CHECK(m.liveliness == Approx(1.0).epsilon(1e-12));
+  CHECK(m.captured_speed_rad_s > 0);
+  CHECK(m.seams == 2);
+  CHECK(m.seam_max_step_deg <= m.captured_max_step_deg);
+  CHECK(m.output_max_step_deg == Approx(m.captured_max_step_deg));
+}
+
+TEST_CASE("a frozen finger pose has liveliness 0", "[finger_evaluation]") {
+  const Case c = random_case(60, 7);
+  auto frozen = motiondb::finger_rotations(c.motion, c.rig);
+  for (auto& hand : frozen) {
+    for (auto& frame : hand) frame = hand.front();
+  }
+  const FingerMetrics m = compare(c, frozen);
+  CHECK(m.liveliness == 0);
+  CHECK(m.output_speed_rad_s == 0);
+  CHECK(m.output_max_step_deg == 0);
+  CHECK(m.error_mean_deg > 1);  // the captured fingers move away from frame 0
+}
+
+TEST_CASE("a known rotation offset gives its angle as the error", "[finger_evaluation]") {
+  const Case c = random_case(40, 11);
+  const double offset = 0.2;  // radians
+  auto shifted = motiondb::finger_rotations(c.motion, c.rig);
+  const Eigen::Quaterniond r(Eigen::AngleAxisd(offset, Eigen::Vector3d(0, 0.6, 0.8)));
+  for (auto& hand : shifted) {
+    for (auto& frame : hand) {
+      for (auto& q : frame) q = q * r;
+    }
+  }
+  const FingerMetrics m = compare(c, shifted);
+  CHECK(m.error_mean_deg == Approx(offset * kDeg).epsilon(1e-9));
+  CHECK(m.error_p50_deg == Approx(offset * kDeg).epsilon(1e-9));
+  CHECK(m.error_p99_deg == Approx(offset * kDeg).epsilon(1e-9));
+  CHECK(m.tip_error_mean_cm > 0.1);
+  // A constant right-multiplied offset keeps every frame-to-frame rotation angle.
+  CHECK(m.liveliness == Approx(1.0).epsilon(1e-9));
+}
+
+TEST_CASE("seam steps are the output's steps around the seams", "[finger_evaluation]") {
+  const Case c = random_case(60, 13);
+  auto jumped = motiondb::finger_rotations(c.motion, c.rig);
+  const Eigen::Quaterniond r(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitX()));
+  for (int f = 30; f < 60; ++f) {
+    for (auto& q : jumped[static_cast<int>(Side::kRight)][f]) q = q * r;
+  }
+  const FingerMetrics with_seam = compare(c, jumped, {{{}, {30}}});
+  CHECK(with_seam.seam_max_step_deg > 20);
+  CHECK(with_seam.seam_ratio > 1);
+  const FingerMetrics elsewhere = compare(c, jumped, {{{}, {10}}});
+  CHECK(elsewhere.seam_max_step_deg < with_seam.seam_max_step_deg);
+}
+
+TEST_CASE("compare_finger_rotations refuses mismatched layouts and seams", "[finger_evaluation]") {
+  const Case c = random_case(30, 17);
+  auto truth = motiondb::finger_rotations(c.motion, c.rig);
+  auto short_output = truth;
+  short_output[1].pop_back();
+  CHECK_FALSE(motiondb::compare_finger_rotations(c.motion, c.rig, short_output, {}).ok());
+  auto fewer_joints = truth;
+  fewer_joints[1][3].pop_back();
+  CHECK_FALSE(motiondb::compare_finger_rotations(c.motion, c.rig, fewer_joints, {}).ok());
+  CHECK_FALSE(motiondb::compare_finger_rotations(c.motion, c.rig, truth, {{{}, {0}}}).ok());
+  CHECK_FALSE(motiondb::compare_finger_rotations(c.motion, c.rig, truth, {{{}, {30}}}).ok());
+  Motion still = c.motion;
+  still.channels.setZero();
+  const auto still_truth = motiondb::finger_rotations(still, c.rig);
+  auto none = motiondb::compare_finger_rotations(still, c.rig, still_truth, {});
+  REQUIRE_FALSE(none.ok());
+  CHECK(none.error().what().find("no finger joint moves") != std::string::npos);
+}
+
+TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
+          "[finger_evaluation]") {
+  // Four generated takes at 30 fps, one after the other, make one take with finger motion.
+  motiondb::GeneratorOptions generator;
+  generator.fps = 30;
+  Motion take;
+  for (int g = 0; g < 4; ++g) {
+    auto one = motiondb::generate_take(generator, g, 1);
+    REQUIRE(one.ok());
+    if (g == 0) {
+      take = one.value().motion;
+    } else {
+      motiondb::ChannelMatrix joined(take.num_frames() + one.value().motion.num_frames(),
+                                     take.channels.cols());
+      joined << take.channels, one.value().motion.channels;
+      take.channels = joined;
+    }
+  }
+  const auto dir = motiondb::test::temp_dir("finger_evaluation");
+  auto store = motiondb::Store::open(dir / "fingers.db");
+  REQUIRE(store.ok());
+  motiondb::FingerEvaluationOptions options;
+  options.k = 3;
+  options.spec.rbm.hidden = 16;
+  options.spec.rbm.epochs = 2;
+  options.spec.triplets.max_triplets = 200;
+  options.finger.triplets_per_reference = 5;
+  const std::string sha = motiondb::to_hex(motiondb::sha256("generated"));
+  auto report =
+      motiondb::evaluate_fingers(store.value(), take, "generated", "generated.bvh", sha, options);
+  REQUIRE(report.ok());
+  const auto& r = report.value();
+  CHECK(r.split_frame == static_cast<int>(std::lround(0.7 * take.num_frames())));
+  CHECK(r.query_segments > 0);
+  CHECK(r.store_segments > 0);
+  REQUIRE(r.results.size() == 6);  // every method but the transfer (no labelled store)
+  REQUIRE(r.notes.size() == 1);
+  CHECK(r.notes[0].find("transfer: skipped") != std::string::npos);
+  for (const auto& method : r.results) {
+    INFO(method.name);
+    CHECK(std::isfinite(method.metrics.error_mean_deg));
+    CHECK(method.metrics.error_mean_deg >= 0);
+    CHECK(method.metrics.error_p50_deg <= method.metrics.error_p90_deg);
+    CHECK(method.metrics.error_p90_deg <= method.metrics.error_p99_deg);
+    CHECK(method.metrics.frames == take.num_frames() - r.split_frame);
+    CHECK_FALSE(method.per_phase.empty());
+  }
+  CHECK(r.results[2].name == "mean-pose");
+  CHECK(r.results[2].metrics.liveliness == 0);
+  CHECK(r.results[0].metrics.liveliness > 0);
+  CHECK(r.results[0].metrics.seams > 0);
+
+  const auto records = motiondb::finger_evaluation_records(r);
+  REQUIRE(records.size() == r.results.size());
+  CHECK(records[0].protocol == "fingers");
+  CHECK(records[0].configuration == "finger-motion");
+  CHECK(motiondb::finger_report_json(r).find("\"method\": \"frame-knn\"") != std::string::npos);
+  CHECK(motiondb::finger_report_text(r).find("random-segment") != std::string::npos);
+
+  // A second run finds the split already in the store and adds no take.
+  options.methods = {"mean-pose"};
+  auto again =
+      motiondb::evaluate_fingers(store.value(), take, "generated", "generated.bvh", sha, options);
+  REQUIRE(again.ok());
+  CHECK(again.value().store_take_id == r.store_take_id);
+  CHECK(store.value().list_takes().value().size() == 1);
+  CHECK(again.value().results.size() == 1);
+  CHECK(again.value().results[0].metrics.error_mean_deg ==
+        Approx(r.results[2].metrics.error_mean_deg));
+
+  options.methods = {"no-such-method"};
+  CHECK_FALSE(
+      motiondb::evaluate_fingers(store.value(), take, "generated", "generated.bvh", sha, options)
+          .ok());
+}
