@@ -349,6 +349,21 @@ std::string two_frames(long joints) {
 
 // 32 MiB above the child's starting point: far below any allocation of a declared size.
 constexpr long kBoundKb = 32 * 1024;
+// Under AddressSanitizer freed blocks wait in a quarantine (256 MiB by default) before they are
+// reused, so a reader that grows and frees buffers peaks higher; the bounds then get this slack,
+// still far below what reading a 3 GiB line whole would take.
+#if defined(__SANITIZE_ADDRESS__)
+#define MOTIONDB_TEST_ASAN 1
+#elif defined(__has_feature)
+#if __has_feature(address_sanitizer)
+#define MOTIONDB_TEST_ASAN 1
+#endif
+#endif
+#ifdef MOTIONDB_TEST_ASAN
+constexpr long kSanitizerSlackKb = 512 * 1024;
+#else
+constexpr long kSanitizerSlackKb = 0;
+#endif
 
 TEST_CASE("a declared frame count is refused or bounded by the input before allocating",
           "[reliability][limits]") {
@@ -478,13 +493,13 @@ TEST_CASE("a line of gigabytes is refused after BvhLimits::max_line_bytes, not r
     REQUIRE(m.exited);
     CHECK_THAT(m.outcome, Contains(kLimitExceeded) && Contains(file.string() + ":") &&
                               Contains("BvhLimits::max_line_bytes"));
-    CHECK(m.extra_peak_kb < 4 * kBoundKb);
+    CHECK(m.extra_peak_kb < 4 * kBoundKb + kSanitizerSlackKb);
 
     const CliRun run = run_cli(import_args(dir / "store.db", {file}), dir / "import.out");
     INFO(run.output);
     CHECK(run.exit_code == 1);
     CHECK_THAT(run.output, Contains(file.string() + ":") && Contains("failed 1"));
-    CHECK(run.peak_kb < 8 * kBoundKb);  // the whole process, not 3 GiB
+    CHECK(run.peak_kb < 8 * kBoundKb + kSanitizerSlackKb);  // the whole process, not 3 GiB
   }
   const fs::path amc = sparse_file(dir / "zeros.amc", "", kThreeGiB);
   const fs::path asf = dir / "chain.asf";
@@ -495,7 +510,7 @@ TEST_CASE("a line of gigabytes is refused after BvhLimits::max_line_bytes, not r
   INFO(run.output);
   CHECK(run.exit_code == 1);
   CHECK_THAT(run.output, Contains(amc.string() + ":1: "));
-  CHECK(run.peak_kb < 8 * kBoundKb);
+  CHECK(run.peak_kb < 8 * kBoundKb + kSanitizerSlackKb);
 }
 
 TEST_CASE("an AMC line of millions of values is refused without a token per value",

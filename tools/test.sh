@@ -29,7 +29,7 @@ cmake --build "$asan" -j 2 --target motiondb_tests motiondb_cli fuzzers
 (cd "$asan" &&
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=1 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest -j 2 --output-on-failure -R '^(unit: |cli_)' -E 'realdata')
+  ctest -j 2 --output-on-failure -R '^(unit:|cli_)' -E 'realdata')
 echo "test.sh: + ASan/UBSan build and tests: $(($(date +%s) - start)) s"
 
 MOTIONDB_FUZZ_BUILD="$asan" "$root/tests/fuzz/run_fuzzers.sh" "${MOTIONDB_CI_FUZZ_SECONDS:-30}"

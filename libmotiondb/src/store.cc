@@ -195,16 +195,28 @@ Status verify_schema(Store::Impl& impl, int version) {
 // Identity checks on a freshly opened connection, then migration and verification.
 Status prepare_schema(Store::Impl& impl, const StoreOptions& options) {
   const std::string where = impl.where();
-  // The first read of the file header: a file that is not SQLite fails here (SQLITE_NOTADB).
+  // The three identity reads share one read transaction, hence one snapshot: read one by one,
+  // another process creating the same store could commit its migration between two of them (seen
+  // as "no schema version but 33 schema objects"). The first read of the file header: a file that
+  // is not SQLite fails here (SQLITE_NOTADB).
+  MOTIONDB_TRY_STATUS(sqlite::execute(impl.db, "BEGIN", where, "reading the store's identity"));
   Result<std::int64_t> application_id = sqlite::query_int(impl.db, "PRAGMA application_id", where);
+  Result<std::int64_t> user_version_read =
+      application_id.ok() ? sqlite::query_int(impl.db, "PRAGMA user_version", where)
+                          : Result<std::int64_t>(application_id.error());
+  Result<std::int64_t> objects_read =
+      user_version_read.ok()
+          ? sqlite::query_int(impl.db, "SELECT count(*) FROM sqlite_master", where)
+          : Result<std::int64_t>(user_version_read.error());
+  const Status ended = sqlite::execute(impl.db, objects_read.ok() ? "COMMIT" : "ROLLBACK", where,
+                                       "reading the store's identity");
   if (!application_id.ok()) {
     return Error(application_id.error().code(), where,
                  "not a motiondb store: " + application_id.error().what());
   }
-  MOTIONDB_TRY(const std::int64_t user_version,
-               sqlite::query_int(impl.db, "PRAGMA user_version", where));
-  MOTIONDB_TRY(const std::int64_t objects,
-               sqlite::query_int(impl.db, "SELECT count(*) FROM sqlite_master", where));
+  MOTIONDB_TRY(const std::int64_t user_version, std::move(user_version_read));
+  MOTIONDB_TRY(const std::int64_t objects, std::move(objects_read));
+  MOTIONDB_TRY_STATUS(ended);
   const int library = internal::kNumSchemaMigrations;
   if (user_version == 0) {
     if (objects > 0 || application_id.value() != 0) {
