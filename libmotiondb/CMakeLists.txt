@@ -7,6 +7,7 @@ add_library(motiondb
   src/segmentation.cc
   src/features.cc
   src/analysis.cc
+  src/json.cc
   src/plot.cc
   src/hand_rig.cc
   src/generator.cc

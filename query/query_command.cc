@@ -8,6 +8,7 @@
 #include "cli/command.h"
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
+#include "motiondb/json.h"
 #include "motiondb/query.h"
 #include "motiondb/synthesis.h"
 
@@ -17,37 +18,7 @@ namespace po = boost::program_options;
 
 namespace {
 
-std::string json_string(const std::string& text) {
-  std::string out = "\"";
-  for (unsigned char c : text) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        if (c < 0x20 || c >= 0x80) {
-          char buffer[8];
-          std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);  // bytes, not code points
-          out += buffer;
-        } else {
-          out += static_cast<char>(c);
-        }
-    }
-  }
-  return out + "\"";
-}
+std::string json_string(std::string_view text) { return json_quote(text); }
 
 std::string optional_json(const std::optional<std::string>& text) {
   return text.has_value() ? json_string(*text) : "null";

@@ -10,6 +10,7 @@ add_executable(motiondb_tests
   segmentation_test.cc
   features_test.cc
   analysis_test.cc
+  json_test.cc
   plot_test.cc
   pipeline_test.cc
   hand_rig_test.cc

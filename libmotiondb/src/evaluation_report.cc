@@ -8,43 +8,14 @@
 #include <sstream>
 
 #include "motiondb/evaluation.h"
+#include "motiondb/json.h"
 
 namespace motiondb {
 namespace {
 
 // ---- JSON ----------------------------------------------------------------------------------
 
-std::string json_string(std::string_view text) {
-  std::string out = "\"";
-  for (const char c : text) {
-    switch (c) {
-      case '"':
-        out += "\\\"";
-        break;
-      case '\\':
-        out += "\\\\";
-        break;
-      case '\n':
-        out += "\\n";
-        break;
-      case '\t':
-        out += "\\t";
-        break;
-      case '\r':
-        out += "\\r";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char escaped[8];
-          std::snprintf(escaped, sizeof(escaped), "\\u%04x", static_cast<unsigned>(c));
-          out += escaped;
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out + "\"";
-}
+std::string json_string(std::string_view text) { return json_quote(text); }
 
 // Shortest text of at most 12 significant digits; null for NaN and infinity (JSON has neither).
 std::string json_number(double value) {
@@ -142,7 +113,8 @@ double confusion_rate(const ConfigurationResult& result, size_t truth, size_t co
 }
 
 bool same_labels(const ConfigurationResult& a, const ConfigurationResult* b) {
-  return b != nullptr && a.label_names == b->label_names && a.confusion.size() == b->confusion.size();
+  return b != nullptr && a.label_names == b->label_names &&
+         a.confusion.size() == b->confusion.size();
 }
 
 std::string svg_escape(std::string_view text) {
@@ -192,7 +164,8 @@ std::string configuration_json(const ConfigurationResult& result) {
                                                .str());
   }
   JsonObject per_phase;
-  for (const auto& [phase, tally] : result.per_phase) per_phase.raw(phase_name(phase), tally_json(tally));
+  for (const auto& [phase, tally] : result.per_phase)
+    per_phase.raw(phase_name(phase), tally_json(tally));
   std::vector<std::string> columns = result.label_names;
   columns.push_back("(none)");
   const std::string confusion =
@@ -299,7 +272,8 @@ std::string confusion_text(const ConfigurationResult& primary,
   bool any_unestimated = primary.unestimated > 0 || (both && secondary->unestimated > 0);
   const size_t columns = labels + (any_unestimated ? 1 : 0);
   size_t name_width = 8;
-  for (const std::string& name : primary.label_names) name_width = std::max(name_width, name.size() + 4);
+  for (const std::string& name : primary.label_names)
+    name_width = std::max(name_width, name.size() + 4);
   const size_t cell = both ? 13 : 7;
   std::ostringstream out;
   out << pad("true \\ est.", name_width);
@@ -330,8 +304,8 @@ std::string report_text(const EvaluationReport& report) {
   out << ", seed " << report.seed << ", " << report.threads << " threads"
       << (report.match_hand ? ", matching the same hand only" : "") << "\n";
   for (const DataSummary& set : report.data) {
-    out << "data " << set.name << ": " << set.segments << " segments of " << set.takes
-        << " takes, " << set.label_names.size() << " gestures (";
+    out << "data " << set.name << ": " << set.segments << " segments of " << set.takes << " takes, "
+        << set.label_names.size() << " gestures (";
     bool first = true;
     for (const auto& [phase, count] : set.per_phase) {
       out << (first ? "" : ", ") << phase_name(phase) << " " << count;
@@ -358,8 +332,8 @@ std::string report_text(const EvaluationReport& report) {
       out << pad(r.name, 21) << pad(data, 22) << pad_left(std::to_string(r.folds), 7)
           << pad_left(std::to_string(r.segments.count), 10)
           << pad_left(percent(r.segments.accuracy()), 10)
-          << pad_left(std::to_string(r.takes.count), 7)
-          << pad_left(percent(r.takes.accuracy()), 11) << pad_left(fixed(r.wall_seconds, 1), 9)
+          << pad_left(std::to_string(r.takes.count), 7) << pad_left(percent(r.takes.accuracy()), 11)
+          << pad_left(fixed(r.wall_seconds, 1), 9)
           << pad_left(fixed(r.folds ? r.train_cpu_seconds_sum / r.folds : 0.0, 3), 18) << "\n";
     }
 
@@ -405,10 +379,9 @@ std::string report_text(const EvaluationReport& report) {
       out << pad(phase_name(phase), width);
       for (const ConfigurationResult& r : configs) {
         const auto it = r.per_phase.find(phase);
-        out << pad_left(it == r.per_phase.end()
-                            ? "-"
-                            : percent(it->second.accuracy()) + " of " +
-                                  std::to_string(it->second.count),
+        out << pad_left(it == r.per_phase.end() ? "-"
+                                                : percent(it->second.accuracy()) + " of " +
+                                                      std::to_string(it->second.count),
                         16);
       }
       out << "\n";
@@ -468,18 +441,19 @@ std::string confusion_svg(const ConfigurationResult& primary, const Configuratio
       }
       svg << "<rect class=\"cell\" data-true=\"" << svg_escape(primary.label_names[t])
           << "\" data-estimated=\"" << svg_escape(primary.label_names[c]) << "\" data-rate=\""
-          << (rate < 0 ? 0.0 : rate) << "\" x=\"" << x << "\" y=\"" << y << "\" width=\""
-          << cell_w << "\" height=\"" << cell_h << "\" fill=\"rgb(" << red << "," << green << ","
-          << blue << ")\" stroke=\"#999\"/>\n"
+          << (rate < 0 ? 0.0 : rate) << "\" x=\"" << x << "\" y=\"" << y << "\" width=\"" << cell_w
+          << "\" height=\"" << cell_h << "\" fill=\"rgb(" << red << "," << green << "," << blue
+          << ")\" stroke=\"#999\"/>\n"
           << "<text x=\"" << x + cell_w / 2 << "\" y=\"" << y + cell_h / 2 + 4
           << "\" text-anchor=\"middle\" fill=\"" << (shade > 0.55 ? "white" : "black") << "\">"
           << text << "</text>\n";
     }
   }
-  svg << "<text x=\"" << left << "\" y=\"" << height - 18 << "\" font-size=\"11\">rows: true gesture; "
+  svg << "<text x=\"" << left << "\" y=\"" << height - 18
+      << "\" font-size=\"11\">rows: true gesture; "
       << "columns: estimated; " << svg_escape(primary.name)
-      << (both ? " (" + svg_escape(secondary->name) + " in parentheses)" : std::string())
-      << "; " << protocol_name(primary.protocol) << ", " << primary.segments.count
+      << (both ? " (" + svg_escape(secondary->name) + " in parentheses)" : std::string()) << "; "
+      << protocol_name(primary.protocol) << ", " << primary.segments.count
       << " segments</text>\n</svg>\n";
   return svg.str();
 }
@@ -505,7 +479,8 @@ std::string grid_svg(const GridResult& grid,
   const double plot_w = width - left - right, plot_h = height - top - bottom;
   const size_t n = grid.results.size();
   auto x_of = [&](size_t i) {
-    return left + (n <= 1 ? plot_w / 2 : plot_w * static_cast<double>(i) / static_cast<double>(n - 1));
+    return left +
+           (n <= 1 ? plot_w / 2 : plot_w * static_cast<double>(i) / static_cast<double>(n - 1));
   };
   auto y_of = [&](double rate) { return top + plot_h * (1.0 - std::clamp(rate, 0.0, 1.0)); };
   std::ostringstream svg;
@@ -520,8 +495,8 @@ std::string grid_svg(const GridResult& grid,
     const double y = y_of(tick / 10.0);
     svg << "<line x1=\"" << left << "\" x2=\"" << left + plot_w << "\" y1=\"" << y << "\" y2=\""
         << y << "\" stroke=\"#e0e0e0\"/>\n"
-        << "<text x=\"" << left - 8 << "\" y=\"" << y + 4 << "\" text-anchor=\"end\">"
-        << tick * 10 << "%</text>\n";
+        << "<text x=\"" << left - 8 << "\" y=\"" << y + 4 << "\" text-anchor=\"end\">" << tick * 10
+        << "%</text>\n";
   }
   for (size_t i = 0; i < n; ++i) {
     svg << "<text x=\"" << x_of(i) << "\" y=\"" << top + plot_h + 20 << "\" text-anchor=\"middle\">"
@@ -530,8 +505,9 @@ std::string grid_svg(const GridResult& grid,
   svg << "<text x=\"" << left + plot_w / 2 << "\" y=\"" << height - 16
       << "\" text-anchor=\"middle\">" << grid_axis_name(grid.axis)
       << (grid.axis == GridAxis::kHidden ? " (RBM hidden units)" : "") << "</text>\n"
-      << "<text x=\"18\" y=\"" << top + plot_h / 2 << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 "
-      << top + plot_h / 2 << ")\">correct estimation rate</text>\n";
+      << "<text x=\"18\" y=\"" << top + plot_h / 2
+      << "\" text-anchor=\"middle\" transform=\"rotate(-90 18 " << top + plot_h / 2
+      << ")\">correct estimation rate</text>\n";
   auto series = [&](const char* cls, const char* colour, const char* dash, bool takes) {
     svg << "<polyline class=\"" << cls << "\" fill=\"none\" stroke=\"" << colour
         << "\" stroke-width=\"2\"" << dash << " points=\"";
@@ -558,9 +534,9 @@ std::string grid_svg(const GridResult& grid,
   double legend_y = top + 10;
   auto legend = [&](const char* colour, const char* dash, const std::string& label) {
     svg << "<line x1=\"" << left + plot_w + 12 << "\" x2=\"" << left + plot_w + 36 << "\" y1=\""
-        << legend_y << "\" y2=\"" << legend_y << "\" stroke=\"" << colour
-        << "\" stroke-width=\"2\"" << dash << "/>\n<text x=\"" << left + plot_w + 40 << "\" y=\""
-        << legend_y + 4 << "\">" << svg_escape(label) << "</text>\n";
+        << legend_y << "\" y2=\"" << legend_y << "\" stroke=\"" << colour << "\" stroke-width=\"2\""
+        << dash << "/>\n<text x=\"" << left + plot_w + 40 << "\" y=\"" << legend_y + 4 << "\">"
+        << svg_escape(label) << "</text>\n";
     legend_y += 20;
   };
   legend("#1f5fa8", "", "segments");
