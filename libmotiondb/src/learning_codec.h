@@ -5,6 +5,7 @@
 #ifndef MOTIONDB_SRC_LEARNING_CODEC_H_
 #define MOTIONDB_SRC_LEARNING_CODEC_H_
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
@@ -100,6 +101,21 @@ inline bool digest_matches(std::string_view blob) {
   const std::string_view body = blob.substr(0, blob.size() - kDigestBytes);
   const Sha256Digest digest = sha256(body);
   return std::memcmp(digest.data(), blob.data() + body.size(), kDigestBytes) == 0;
+}
+
+// What is wrong with the start of a blob (`a_kind`: "a metric", "an RBM") that must begin with
+// magic and hold at least header_bytes plus the digest; empty if nothing is.
+inline std::string blob_prefix_problem(std::string_view blob, std::string_view magic,
+                                       std::size_t header_bytes, const std::string& a_kind) {
+  const std::size_t prefix = std::min(blob.size(), magic.size());
+  if (blob.substr(0, prefix) != magic.substr(0, prefix)) {
+    return "bad magic (not " + a_kind + " blob)";
+  }
+  if (blob.size() < header_bytes + kDigestBytes) {
+    return "truncated: " + std::to_string(blob.size()) + " bytes, the header alone needs " +
+           std::to_string(header_bytes + kDigestBytes);
+  }
+  return {};
 }
 
 }  // namespace motiondb::learning_codec

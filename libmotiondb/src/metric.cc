@@ -477,15 +477,9 @@ Result<MetricWeights> deserialize_metric(std::string_view bytes, std::string_vie
   auto corrupt = [&where](const std::string& what) {
     return Error(ErrorCode::kCorrupt, where, "metric blob: " + what);
   };
-  const std::size_t prefix = std::min(bytes.size(), sizeof kMagic);
-  if (bytes.substr(0, prefix) != std::string_view(kMagic, prefix)) {
-    return corrupt("bad magic (not a metric blob)");
-  }
-  if (bytes.size() < kHeaderBytes + learning_codec::kDigestBytes) {
-    return corrupt("truncated: " + std::to_string(bytes.size()) +
-                   " bytes, the header alone needs " +
-                   std::to_string(kHeaderBytes + learning_codec::kDigestBytes));
-  }
+  const std::string prefix_problem = learning_codec::blob_prefix_problem(
+      bytes, std::string_view(kMagic, sizeof kMagic), kHeaderBytes, "a metric");
+  if (!prefix_problem.empty()) return corrupt(prefix_problem);
   ByteReader in(bytes);
   std::string_view magic;
   std::uint32_t version = 0, dim = 0, max_iterations = 0, iterations = 0, flags = 0, reserved = 0;

@@ -301,15 +301,9 @@ Result<Rbm> Rbm::deserialize(std::string_view bytes, std::string_view where_view
   auto corrupt = [&where](const std::string& what) {
     return Error(ErrorCode::kCorrupt, where, "RBM blob: " + what);
   };
-  const std::size_t prefix = std::min(bytes.size(), sizeof kMagic);
-  if (bytes.substr(0, prefix) != std::string_view(kMagic, prefix)) {
-    return corrupt("bad magic (not an RBM blob)");
-  }
-  if (bytes.size() < kHeaderBytes + learning_codec::kDigestBytes) {
-    return corrupt("truncated: " + std::to_string(bytes.size()) +
-                   " bytes, the header alone needs " +
-                   std::to_string(kHeaderBytes + learning_codec::kDigestBytes));
-  }
+  const std::string prefix_problem = learning_codec::blob_prefix_problem(
+      bytes, std::string_view(kMagic, sizeof kMagic), kHeaderBytes, "an RBM");
+  if (!prefix_problem.empty()) return corrupt(prefix_problem);
   ByteReader in(bytes);
   std::string_view magic;
   std::uint32_t version = 0, visible = 0, hidden = 0, epochs = 0, batch_size = 0, cd_k = 0;
