@@ -53,6 +53,9 @@ int run_index(const std::vector<std::string>& args) {
       ("bias-lr", po::value(&train.spec.rbm.bias_learning_rate)
            ->default_value(train.spec.rbm.bias_learning_rate),
        "RBM learning rate of the biases (the paper's lr2)")
+      ("rbm-max-rows", po::value(&train.spec.rbm_max_rows)
+           ->default_value(train.spec.rbm_max_rows),
+       "the RBM trains on a seeded sample of at most this many segments (0: all)")
       ("no-rbm", po::bool_switch(&no_rbm),
        "skip the RBM: the metric weighs the standardized features")
       ("c", po::value(&train.spec.metric.c)->default_value(train.spec.metric.c),
@@ -122,8 +125,13 @@ int run_index(const std::vector<std::string>& args) {
     if (!model.ok()) return report(model.error());
     if (model.value().rbm().has_value() && !model.value().rbm()->reconstruction_errors().empty()) {
       const auto& errors = model.value().rbm()->reconstruction_errors();
-      std::printf("  RBM %d hidden units, reconstruction error %.4f -> %.4f over %zu epochs\n",
-                  model.value().rbm()->hidden(), errors.front(), errors.back(), errors.size());
+      const auto segments = static_cast<Eigen::Index>(record.value().provenance.training_segments);
+      std::printf(
+          "  RBM %d hidden units on %lld of %lld segments, reconstruction error %.4f -> %.4f over "
+          "%zu epochs\n",
+          model.value().rbm()->hidden(),
+          static_cast<long long>(Model::rbm_training_rows(segments, model.value().spec()).size()),
+          static_cast<long long>(segments), errors.front(), errors.back(), errors.size());
     }
     for (const auto& [phase, metric] : model.value().metrics()) {
       const MetricReport& r = metric.report;

@@ -3,6 +3,7 @@
 #include "motiondb/model.h"
 
 #include <catch2/catch.hpp>
+#include <algorithm>
 #include <cmath>
 
 namespace motiondb {
@@ -92,6 +93,109 @@ TEST_CASE("feature_clip round-trips and old specs without it do not clip", "[mod
   CHECK(old.value().feature_clip == 0.0);
   CHECK_FALSE(ModelSpec::parse("feature_clip=-1").ok());
   ModelSpec bad = tiny_spec(false, -1.0);
+  CHECK_FALSE(Model::train(outlier_set(), bad).ok());
+}
+
+TEST_CASE("rbm_training_rows: every row up to rbm_max_rows, beyond it a seeded sample", "[model]") {
+  ModelSpec spec;
+  spec.rbm_max_rows = 100;
+  const auto all = Model::rbm_training_rows(80, spec);
+  REQUIRE(all.size() == 80);
+  for (size_t i = 0; i < all.size(); ++i) CHECK(all[i] == static_cast<Eigen::Index>(i));
+  spec.rbm_max_rows = 0;  // no limit
+  CHECK(Model::rbm_training_rows(5000, spec).size() == 5000);
+
+  spec.rbm_max_rows = 200;
+  const auto sample = Model::rbm_training_rows(2000, spec);
+  REQUIRE(sample.size() == 200);
+  CHECK(std::is_sorted(sample.begin(), sample.end()));
+  CHECK(std::adjacent_find(sample.begin(), sample.end()) == sample.end());
+  CHECK(sample.front() >= 0);
+  CHECK(sample.back() < 2000);
+  CHECK(Model::rbm_training_rows(2000, spec) == sample);  // deterministic
+  // Uniform: each quarter of the rows holds about a quarter of the sample (binomial sd 6.1).
+  for (int quarter = 0; quarter < 4; ++quarter) {
+    const auto in_quarter = std::count_if(sample.begin(), sample.end(), [&](Eigen::Index r) {
+      return r / 500 == quarter;
+    });
+    CHECK(in_quarter > 25);
+    CHECK(in_quarter < 75);
+  }
+  ModelSpec other = spec;
+  other.rbm.seed = 2;
+  CHECK(Model::rbm_training_rows(2000, other) != sample);
+}
+
+TEST_CASE("Model::train trains the RBM on rbm_training_rows only", "[model]") {
+  const TrainingSet data = outlier_set();  // 40 rows
+  ModelSpec spec = tiny_spec(true, 0.0);   // no clipping: the RBM sees the raw rows
+  spec.rbm_max_rows = 0;
+  const Result<Model> every = Model::train(data, spec);
+  spec.rbm_max_rows = 40;
+  const Result<Model> at_limit = Model::train(data, spec);
+  REQUIRE(every.ok());
+  REQUIRE(at_limit.ok());
+  CHECK(every.value().rbm()->parameters().weights == at_limit.value().rbm()->parameters().weights);
+
+  spec.rbm_max_rows = 12;
+  const Result<Model> sampled = Model::train(data, spec);
+  REQUIRE(sampled.ok());
+  const auto rows = Model::rbm_training_rows(40, spec);
+  REQUIRE(rows.size() == 12);
+  const Eigen::MatrixXd sample = data.features(rows, Eigen::all);
+  const Result<Rbm> direct = Rbm::train(sample, spec.rbm);
+  REQUIRE(direct.ok());
+  CHECK(sampled.value().rbm()->parameters().weights == direct.value().parameters().weights);
+  CHECK_FALSE(sampled.value().rbm()->parameters().weights ==
+              every.value().rbm()->parameters().weights);
+  // The standardization still sees every row.
+  CHECK(sampled.value().mean().isApprox(every.value().mean()));
+}
+
+TEST_CASE("Model::train's metric equals learn_metric on the whole transformed phase", "[model]") {
+  // The model transforms only the rows its triplets use; the weights must be those of the
+  // straightforward computation over every row of the phase.
+  TrainingSet data = outlier_set();
+  for (const int r : {1, 4, 21, 24}) data.labels[r] = -1;  // unlabelled: in no triplet
+  ModelSpec spec = tiny_spec(true, 2.0);
+  spec.triplets.max_triplets = 30;  // a subsample
+  const Result<Model> model = Model::train(data, spec);
+  REQUIRE(model.ok());
+  for (const Phase phase : {Phase::kP1, Phase::kP2}) {
+    std::vector<Eigen::Index> rows;
+    std::vector<int> labels;
+    for (Eigen::Index r = 0; r < data.features.rows(); ++r) {
+      if (data.phases[static_cast<size_t>(r)] != phase) continue;
+      rows.push_back(r);
+      labels.push_back(data.labels[static_cast<size_t>(r)]);
+    }
+    const Eigen::MatrixXd transformed =
+        model.value().transform(data.features(rows, Eigen::all)).value();
+    const std::vector<Triplet> triplets = labelled_triplets(labels, spec.triplets).value();
+    std::vector<bool> used(rows.size(), false);
+    for (const Triplet& t : triplets) used[t.r] = used[t.f] = used[t.g] = true;
+    CHECK(std::count(used.begin(), used.end(), false) > 0);
+    const Result<MetricWeights> expected = learn_metric(transformed, triplets, spec.metric);
+    REQUIRE(expected.ok());
+    REQUIRE(model.value().has_metric(phase));
+    CHECK(model.value().metrics().at(phase).weights.isApprox(expected.value().weights, 1e-12));
+    CHECK(model.value().metrics().at(phase).report.iterations == expected.value().report.iterations);
+  }
+}
+
+TEST_CASE("rbm_max_rows round-trips and old specs without it train on every row", "[model]") {
+  ModelSpec spec;
+  CHECK(spec.rbm_max_rows == 50000);
+  spec.rbm_max_rows = 1234;
+  const Result<ModelSpec> parsed = ModelSpec::parse(spec.to_string());
+  REQUIRE(parsed.ok());
+  CHECK(parsed.value().rbm_max_rows == 1234);
+  const Result<ModelSpec> old = ModelSpec::parse("feature_set=paper69;use_rbm=1;hidden=750");
+  REQUIRE(old.ok());
+  CHECK(old.value().rbm_max_rows == 0);
+  CHECK_FALSE(ModelSpec::parse("rbm_max_rows=-5").ok());
+  ModelSpec bad = tiny_spec(true, 3.0);
+  bad.rbm_max_rows = -1;
   CHECK_FALSE(Model::train(outlier_set(), bad).ok());
 }
 

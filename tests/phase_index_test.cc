@@ -403,6 +403,37 @@ TEST_CASE("kAuto is exact below exact_below and measures above it", "[index]") {
   CHECK(build_ok(points, ids, exact).algorithm() == IndexAlgorithm::kLinear);
 }
 
+TEST_CASE("kAuto at compare_structures_above measures both structures and keeps the faster",
+          "[index]") {
+  const Manifold manifold(/*dim=*/20, /*latent=*/3, /*clusters=*/8, /*seed=*/5);
+  const IndexMatrix points = manifold.sample(6000, 3);
+  const auto ids = shuffled_ids(6000, 3);
+  IndexBuildOptions options;
+  options.exact_below = 1000;
+  options.compare_structures_above = 5000;  // 6000 points: compare both
+  const PhaseIndex measured = build_ok(points, ids, options);
+  bool tried_kdtree = false, tried_kmeans = false;
+  double best_qualified_speedup = 0;
+  for (const auto& t : measured.tuning_trials()) {
+    tried_kdtree |= t.algorithm == IndexAlgorithm::kKdTree;
+    tried_kmeans |= t.algorithm == IndexAlgorithm::kKMeans;
+    if (t.recall >= options.target_recall) {
+      best_qualified_speedup = std::max(best_qualified_speedup,
+                                        t.exact_seconds_per_query / t.seconds_per_query);
+    }
+  }
+  CHECK(tried_kdtree);
+  CHECK(tried_kmeans);
+  const IndexHeaderInfo& info = measured.info();
+  if (best_qualified_speedup >= options.min_speedup) {
+    REQUIRE(info.algorithm != IndexAlgorithm::kLinear);
+    CHECK(info.exact_seconds_per_query / info.approx_seconds_per_query ==
+          Approx(best_qualified_speedup));
+  } else {
+    CHECK(info.algorithm == IndexAlgorithm::kLinear);
+  }
+}
+
 // ---------------------------------------------------------------------------------------------
 // Save and load
 

@@ -1,5 +1,6 @@
 #include "motiondb/indexing.h"
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <set>
@@ -187,17 +188,27 @@ Result<std::vector<BuiltIndex>> build_store_indices(
     MOTIONDB_TRY(const std::vector<SegmentRecord> segments,
                  store.list_segments(Scheme::kFivePhase, phase));
     if (segments.empty()) continue;
-    Eigen::MatrixXd raw(static_cast<Eigen::Index>(segments.size()), kNumFeatures);
+    // Embedded in blocks of rows straight into the index's float matrix: a phase of a
+    // million-segment store never holds its 750-dimensional embedding in double.
+    IndexMatrix embedded(static_cast<Eigen::Index>(segments.size()), model.output_dimension());
     std::vector<std::int64_t> ids;
-    for (size_t i = 0; i < segments.size(); ++i) {
-      raw.row(static_cast<Eigen::Index>(i)) = segments[i].features.transpose();
-      ids.push_back(segments[i].id);
+    ids.reserve(segments.size());
+    constexpr size_t kBlockRows = 4096;
+    for (size_t first = 0; first < segments.size(); first += kBlockRows) {
+      const size_t count = std::min(kBlockRows, segments.size() - first);
+      Eigen::MatrixXd raw(static_cast<Eigen::Index>(count), kNumFeatures);
+      for (size_t i = 0; i < count; ++i) {
+        raw.row(static_cast<Eigen::Index>(i)) = segments[first + i].features.transpose();
+        ids.push_back(segments[first + i].id);
+      }
+      MOTIONDB_TRY(const Eigen::MatrixXd block, model.embed(raw, phase));
+      embedded.middleRows(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(count)) =
+          block.cast<float>();
     }
-    MOTIONDB_TRY(const Eigen::MatrixXd embedded, model.embed(raw, phase));
     MOTIONDB_TRY(const IndexIdentity identity, expected_identity(store, record, phase));
     const auto start = std::chrono::steady_clock::now();
     MOTIONDB_TRY(const PhaseIndex index,
-                 PhaseIndex::build(embedded.cast<float>(), std::move(ids), identity, options));
+                 PhaseIndex::build(embedded, std::move(ids), identity, options));
     const std::string stem = std::string("phase_") + phase_name(phase);
     MOTIONDB_TRY_STATUS(index.save(dir, stem));
     const double seconds =

@@ -320,13 +320,16 @@ Result<std::vector<Triplet>> labelled_triplets(const std::vector<int>& labels,
       }
       others_label = label;
     }
-    std::vector<int> same;  // F_r
-    for (const int row : groups[label]) {
-      if (row != r) same.push_back(row);
-    }
+    // F_r is r's group without r: its k-th member is group[k], or group[k + 1] from r's place on
+    // (not materialized: with a quota of a triplet or two per reference, a store of a million
+    // segments would otherwise copy every group once per member).
+    const std::vector<int>& group = groups[label];
+    const auto r_place = static_cast<std::int64_t>(
+        std::lower_bound(group.begin(), group.end(), r) - group.begin());
     const auto g_count = static_cast<std::int64_t>(others.size());
     for (const std::int64_t k : sample_distinct(capacity[i], quota[i], rng)) {
-      triplets.push_back({r, same[static_cast<std::size_t>(k / g_count)],
+      const std::int64_t f_place = k / g_count;
+      triplets.push_back({r, group[static_cast<std::size_t>(f_place < r_place ? f_place : f_place + 1)],
                           others[static_cast<std::size_t>(k % g_count)]});
     }
   }

@@ -1,10 +1,13 @@
 #include "motiondb/model.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <random>
 #include <sstream>
 
+#include "learning_random.h"
 #include "motiondb/sha256.h"
 
 namespace motiondb {
@@ -94,6 +97,7 @@ const std::vector<SpecField>& spec_fields() {
       MOTIONDB_SPEC_NUMBER("max_triplets", triplets.max_triplets, std::int64_t),
       MOTIONDB_SPEC_NUMBER("triplet_seed", triplets.seed, std::uint64_t),
       MOTIONDB_SPEC_NUMBER("min_phase_segments", min_phase_segments, int),
+      MOTIONDB_SPEC_NUMBER("rbm_max_rows", rbm_max_rows, std::int64_t),
   };
   return fields;
 }
@@ -129,6 +133,7 @@ std::string ModelSpec::to_string() const {
 Result<ModelSpec> ModelSpec::parse(std::string_view text) {
   ModelSpec spec;
   spec.feature_clip = 0.0;  // specs written before the setting existed did not clip
+  spec.rbm_max_rows = 0;    // ... and trained the RBM on every row
   while (!text.empty()) {
     const size_t end = std::min(text.find(';'), text.size());
     const std::string item(text.substr(0, end));
@@ -147,6 +152,9 @@ Result<ModelSpec> ModelSpec::parse(std::string_view text) {
   }
   if (!(spec.feature_clip >= 0.0)) {
     return Error(ErrorCode::kInvalidInput, "model spec", "feature_clip must be >= 0");
+  }
+  if (spec.rbm_max_rows < 0) {
+    return Error(ErrorCode::kInvalidInput, "model spec", "rbm_max_rows must be >= 0");
   }
   return spec;
 }
@@ -213,16 +221,22 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
   if (!(spec.feature_clip >= 0.0) || !std::isfinite(spec.feature_clip)) {
     return Error(ErrorCode::kInvalidInput, "model spec", "feature_clip must be finite and >= 0");
   }
+  if (spec.rbm_max_rows < 0) {
+    return Error(ErrorCode::kInvalidInput, "model spec", "rbm_max_rows must be >= 0");
+  }
   if (spec.use_rbm) {
     RbmOptions options = spec.rbm;
-    const Eigen::MatrixXd input =
-        spec.feature_clip > 0.0 ? model.standardize(data.features) : data.features;
+    const std::vector<Eigen::Index> rows = rbm_training_rows(data.features.rows(), spec);
+    const Eigen::MatrixXd sample =
+        static_cast<Eigen::Index>(rows.size()) == data.features.rows()
+            ? data.features
+            : Eigen::MatrixXd(data.features(rows, Eigen::all));
+    const Eigen::MatrixXd input = spec.feature_clip > 0.0 ? model.standardize(sample) : sample;
     MOTIONDB_TRY(Rbm rbm, Rbm::train(input, options, [&](int epoch, double error) {
                    if (on_progress) on_progress({"rbm", epoch, options.epochs, error});
                  }));
     model.rbm_ = std::move(rbm);
   }
-  MOTIONDB_TRY(const Eigen::MatrixXd transformed, model.transform(data.features));
 
   std::map<Phase, std::vector<int>> rows_of_phase;
   for (int r = 0; r < static_cast<int>(data.phases.size()); ++r) {
@@ -234,23 +248,41 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
     if (static_cast<int>(rows.size()) < spec.min_phase_segments) continue;
     MetricWeights metric;
     if (!spec.learn_weights) {
-      metric.weights = Eigen::VectorXd::Ones(transformed.cols());
+      metric.weights = Eigen::VectorXd::Ones(model.output_dimension());
       metric.report.converged = true;
       metric.options = spec.metric;
     } else {
-      Eigen::MatrixXd phase_rows(static_cast<Eigen::Index>(rows.size()), transformed.cols());
-      std::vector<int> phase_labels;
-      for (size_t i = 0; i < rows.size(); ++i) {
-        phase_rows.row(static_cast<Eigen::Index>(i)) = transformed.row(rows[i]);
-        phase_labels.push_back(data.labels[rows[i]]);
-      }
       std::vector<Triplet> triplets;
       const auto given = data.triplets.find(phase);
       if (given != data.triplets.end()) {
         triplets = given->second;
       } else {
+        std::vector<int> phase_labels;
+        phase_labels.reserve(rows.size());
+        for (const int row : rows) phase_labels.push_back(data.labels[row]);
         MOTIONDB_TRY(triplets, labelled_triplets(phase_labels, spec.triplets));
       }
+      // Transform only the rows the triplets use, renumbered densely in phase order.
+      std::vector<int> used;
+      used.reserve(triplets.size() * 3);
+      for (const Triplet& t : triplets) used.insert(used.end(), {t.r, t.f, t.g});
+      std::sort(used.begin(), used.end());
+      used.erase(std::unique(used.begin(), used.end()), used.end());
+      if (!used.empty() && (used.front() < 0 || used.back() >= static_cast<int>(rows.size()))) {
+        return Error(ErrorCode::kInvalidInput, "training set",
+                     std::string("a triplet of phase ") + phase_name(phase) +
+                         " refers to a row outside the phase's " + std::to_string(rows.size()) +
+                         " rows");
+      }
+      std::vector<Eigen::Index> source_rows;
+      source_rows.reserve(used.size());
+      for (const int local : used) source_rows.push_back(rows[static_cast<size_t>(local)]);
+      const auto dense = [&used](int local) {
+        return static_cast<int>(std::lower_bound(used.begin(), used.end(), local) - used.begin());
+      };
+      for (Triplet& t : triplets) t = {dense(t.r), dense(t.f), dense(t.g)};
+      MOTIONDB_TRY(const Eigen::MatrixXd phase_rows,
+                   model.transform(data.features(source_rows, Eigen::all)));
       MOTIONDB_TRY(metric, learn_metric(phase_rows, triplets, spec.metric));
     }
     if (on_progress) {
@@ -260,6 +292,26 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
     model.metrics_[phase] = std::move(metric);
   }
   return model;
+}
+
+std::vector<Eigen::Index> Model::rbm_training_rows(Eigen::Index rows, const ModelSpec& spec) {
+  std::vector<Eigen::Index> chosen;
+  const Eigen::Index wanted =
+      spec.rbm_max_rows > 0 ? std::min<Eigen::Index>(rows, spec.rbm_max_rows) : rows;
+  chosen.reserve(static_cast<size_t>(std::max<Eigen::Index>(wanted, 0)));
+  if (wanted == rows) {
+    for (Eigen::Index r = 0; r < rows; ++r) chosen.push_back(r);
+    return chosen;
+  }
+  // Selection sampling (Knuth, TAOCP vol. 2, Algorithm S): row r is taken with probability
+  // (still wanted) / (rows left), which gives every wanted-subset the same chance, in row order.
+  std::mt19937_64 rng(spec.rbm.seed ^ 0x9e3779b97f4a7c15ULL);
+  for (Eigen::Index r = 0; r < rows && static_cast<Eigen::Index>(chosen.size()) < wanted; ++r) {
+    const auto left = static_cast<std::uint64_t>(rows - r);
+    const auto still = static_cast<std::uint64_t>(wanted - static_cast<Eigen::Index>(chosen.size()));
+    if (learning_random::uniform_below(rng, left) < still) chosen.push_back(r);
+  }
+  return chosen;
 }
 
 Result<Model> Model::from_parts(ModelSpec spec, Eigen::VectorXd mean, Eigen::VectorXd stddev,

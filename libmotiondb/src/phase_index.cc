@@ -759,7 +759,10 @@ Result<Choice> choose_structure(const IndexMatrix& points, const std::vector<std
   for (const FlannParams& candidate : candidates) {
     // Candidates come cheapest-to-build first; the first that qualifies is kept (k-means trees
     // take 5-10x longer to build than k-d forests on the measured shapes, for similar speed-ups).
-    if (allow_linear && have_best && best_speedup >= o.min_speedup) break;
+    if (allow_linear && have_best && best_speedup >= o.min_speedup &&
+        static_cast<std::int64_t>(n) < o.compare_structures_above) {
+      break;
+    }
     const auto build_start = std::chrono::steady_clock::now();
     MOTIONDB_TRY(auto index, build_flann(h.base, candidate, where));
     const double build_seconds = seconds_since(build_start);

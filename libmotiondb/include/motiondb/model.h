@@ -56,6 +56,13 @@ struct ModelSpec {
   // 20000 triplets per phase: training time stays in seconds at 750 dimensions.
   TripletOptions triplets = pipeline_triplet_options();
   int min_phase_segments = 3;  // phases with fewer training segments get no metric
+  // The RBM trains on at most this many rows: a uniform sample without replacement, seeded by
+  // rbm.seed, kept in row order (0 = every row). Its cost is linear in the rows (50 epochs x 53 us
+  // per row at 750 hidden units), and 50,000 rows of 69 features already fix its 52,500 weights
+  // many times over; a one-million-segment store then trains in minutes, not hours
+  // (doc/performance.md, section 6). Standardization statistics and metric triplets still use
+  // every row. A stored spec without this key (written before it existed) parses as 0.
+  std::int64_t rbm_max_rows = 50000;
 
   // One line of text: "feature_set=paper69;scheme=five_phase;use_rbm=1;hidden=750;...".
   std::string to_string() const;
@@ -86,10 +93,15 @@ struct TrainingProgress {
 
 class Model {
  public:
-  // Standardizes, trains the RBM (if spec.use_rbm) on all rows, then learns one metric per phase
-  // with at least spec.min_phase_segments rows. kInvalidInput if the set is empty or malformed.
+  // Standardizes, trains the RBM (if spec.use_rbm) on rbm_training_rows(), then learns one metric
+  // per phase with at least spec.min_phase_segments rows. Only the rows a phase's triplets refer
+  // to are transformed for the metric, so memory stays bounded by the triplet budget whatever the
+  // store's size. kInvalidInput if the set is empty or malformed.
   static Result<Model> train(const TrainingSet& data, const ModelSpec& spec,
                              const std::function<void(const TrainingProgress&)>& on_progress = {});
+  // The rows (ascending) the RBM of `spec` trains on out of `rows`: all of them when rows <=
+  // spec.rbm_max_rows or rbm_max_rows is 0, else a seeded uniform sample of rbm_max_rows rows.
+  static std::vector<Eigen::Index> rbm_training_rows(Eigen::Index rows, const ModelSpec& spec);
   // A model from stored parts (store_models.cc); checks the dimensions agree.
   static Result<Model> from_parts(ModelSpec spec, Eigen::VectorXd mean, Eigen::VectorXd stddev,
                                   std::optional<Rbm> rbm, std::map<Phase, MetricWeights> metrics,

@@ -86,6 +86,11 @@ struct IndexBuildOptions {
   // kAuto with fewer points than this: exact, without measuring (an exact scan of a few thousand
   // rows costs well under a millisecond per query and is deterministic).
   std::int64_t exact_below = 10000;
+  // kAuto with at least this many points measures the k-means tree even when the k-d forest
+  // already qualifies, and keeps the faster at target_recall. Below it the k-d forest, 5-10x
+  // cheaper to build, is kept once it qualifies; at a million points the k-means tree measured
+  // 14x faster than the exact scan against the forest's 5.7x (doc/performance.md, section 3).
+  std::int64_t compare_structures_above = 200000;
   double target_recall = 0.95;  // recall@10 on the held-out sample an approximate index must reach
   double min_speedup = 1.5;     // ... and how much faster than the exact scan it must be (kAuto)
   int tuning_queries = 200;     // held-out rows used as queries (at most a fifth of the points)
