@@ -22,6 +22,7 @@
 #include <string_view>
 #include <vector>
 
+#include "cpu_time_recorder.h"
 #include "motiondb/bvh.h"
 
 namespace {
@@ -145,23 +146,6 @@ void bm_from_chars_floor(benchmark::State& state, const DataSet* data) {
   set_counters(state, *data);
 }
 
-// Keeps each run's CPU time per iteration for the summary table, and prints the usual console
-// lines.
-class Recorder : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& run : runs) {
-      if (run.error_occurred || run.run_type != Run::RT_Iteration) continue;
-      seconds_[run.run_name.function_name] =
-          run.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  const std::map<std::string, double>& seconds() const { return seconds_; }
-
- private:
-  std::map<std::string, double> seconds_;
-};
 
 }  // namespace
 
@@ -184,7 +168,7 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond)
         ->MinTime(2.0);
   }
-  Recorder recorder;
+  motiondb::bench::CpuTimeRecorder recorder;
   benchmark::RunSpecifiedBenchmarks(&recorder);
   benchmark::Shutdown();
 

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "cpu_time_recorder.h"
 #include "motiondb/bvh.h"
 #include "motiondb/features.h"
 #include "motiondb/hand_rig.h"
@@ -161,21 +162,6 @@ void bm_describe_take(benchmark::State& state, const DataSet* data) {
   }
 }
 
-class Recorder : public benchmark::ConsoleReporter {
- public:
-  void ReportRuns(const std::vector<Run>& runs) override {
-    for (const Run& run : runs) {
-      if (run.error_occurred || run.run_type != Run::RT_Iteration) continue;
-      seconds_[run.run_name.function_name] =
-          run.GetAdjustedCPUTime() / benchmark::GetTimeUnitMultiplier(run.time_unit);
-    }
-    ConsoleReporter::ReportRuns(runs);
-  }
-  const std::map<std::string, double>& seconds() const { return seconds_; }
-
- private:
-  std::map<std::string, double> seconds_;
-};
 
 }  // namespace
 
@@ -207,7 +193,7 @@ int main(int argc, char** argv) {
         ->Unit(benchmark::kMillisecond)
         ->MinTime(1.0);
   }
-  Recorder recorder;
+  motiondb::bench::CpuTimeRecorder recorder;
   benchmark::RunSpecifiedBenchmarks(&recorder);
   benchmark::Shutdown();
 
