@@ -139,6 +139,7 @@ int run_query(const std::vector<std::string>& args) {
   if (!store.ok()) return report(store.error());
   const Result<LoadedIndices> indices = load_store_indices(store.value());
   if (!indices.ok()) return report(indices.error());
+  if (!indices.value().note.empty()) std::cerr << "motiondb: note: " << indices.value().note << "\n";
   const Result<Motion> motion = read_query_motion(body, skeleton);
   if (!motion.ok()) return report(motion.error());
   const Result<HandRig> rig = find_hand_rig(motion.value().skeleton);

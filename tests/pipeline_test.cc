@@ -3,6 +3,7 @@
 // (indexing.h) and queries (query.h).
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <fstream>
 
 #include "motiondb/analysis.h"
 #include "motiondb/finger_motion.h"
@@ -208,6 +209,78 @@ TEST_CASE("index, load and query a store; exact equals brute force; stale after 
   REQUIRE_FALSE(stale.ok());
   CHECK(stale.error().code() == ErrorCode::kStale);
   CHECK_THAT(stale.error().to_string(), Catch::Contains("motiondb index --db"));
+}
+
+TEST_CASE("a new model's indices replace the old set only once complete", "[indexing]") {
+  GeneratedStore g = generated_store(1, true);
+  TrainOptions train;
+  train.spec = small_spec();
+  train.spec.use_rbm = false;
+  IndexBuildOptions build;
+  build.exact = true;
+  const std::filesystem::path dir = default_index_dir(g.path);
+  const std::int64_t first = train_store_model(g.store, train).value();
+  REQUIRE(build_store_indices(g.store, first, dir, build).ok());
+  const auto files_of = [&](std::int64_t model) {
+    int count = 0;
+    const std::string prefix = "model_" + std::to_string(model) + "_phase_";
+    for (const auto& entry : std::filesystem::directory_iterator(dir)) {
+      count += entry.path().filename().string().rfind(prefix, 0) == 0 ? 1 : 0;
+    }
+    return count;
+  };
+  CHECK(index_file_stem(first, Phase::kP2) == "model_" + std::to_string(first) + "_phase_P2");
+  CHECK(files_of(first) >= 2);
+
+  // A newer model without indices (a killed or --train-only run): the old set answers, noted.
+  train.spec.rbm.seed = 2;
+  train.spec.triplets.seed = 2;
+  const std::int64_t second = train_store_model(g.store, train).value();
+  Result<LoadedIndices> loaded = load_store_indices(g.store);
+  REQUIRE(loaded.ok());
+  CHECK(loaded.value().model_id == first);
+  CHECK_THAT(loaded.value().note, Catch::Contains("model " + std::to_string(second) +
+                                                  ", the newest, has no indices"));
+  // Asking for the new model by id still refuses.
+  CHECK_FALSE(load_store_indices(g.store, second).ok());
+
+  // Once the second set is built it replaces the first: rows and files.
+  REQUIRE(build_store_indices(g.store, second, dir, build).ok());
+  loaded = load_store_indices(g.store);
+  REQUIRE(loaded.ok());
+  CHECK(loaded.value().model_id == second);
+  CHECK(loaded.value().note.empty());
+  CHECK(g.store.indexed_models().value() == std::vector<std::int64_t>{second});
+  CHECK(files_of(first) == 0);
+  CHECK(files_of(second) >= 2);
+  // A leftover of an interrupted build of another model is removed too; foreign files stay.
+  std::ofstream(dir / "model_99_phase_P1.mdbidx.tmp") << "half";
+  std::ofstream(dir / "notes.txt") << "mine";
+  REQUIRE(build_store_indices(g.store, second, dir, build).ok());
+  CHECK_FALSE(std::filesystem::exists(dir / "model_99_phase_P1.mdbidx.tmp"));
+  CHECK(std::filesystem::exists(dir / "notes.txt"));
+  CHECK(load_store_indices(g.store).ok());
+
+  // Store::replace_phase_indices directly: returns the rows it drops; refuses mixed sets.
+  const std::vector<PhaseIndexRecord> current = g.store.list_phase_indices(second).value();
+  REQUIRE(current.size() >= 2);
+  std::vector<PhaseIndexRecord> wrong_model = current;
+  wrong_model[0].model_id = first;
+  CHECK(g.store.replace_phase_indices(second, wrong_model).error().code() ==
+        ErrorCode::kInvalidInput);
+  std::vector<PhaseIndexRecord> twice = current;
+  twice[1].phase = twice[0].phase;
+  CHECK(g.store.replace_phase_indices(second, twice).error().code() == ErrorCode::kInvalidInput);
+  CHECK(g.store.list_phase_indices(second).value().size() == current.size());  // unchanged
+  std::vector<PhaseIndexRecord> for_first = current;
+  for (PhaseIndexRecord& r : for_first) r.model_id = first;
+  const auto dropped = g.store.replace_phase_indices(first, for_first);
+  REQUIRE(dropped.ok());
+  CHECK(dropped.value().size() == current.size());
+  for (const PhaseIndexRecord& r : dropped.value()) CHECK(r.model_id == second);
+  CHECK(g.store.indexed_models().value() == std::vector<std::int64_t>{first});
+  CHECK(g.store.replace_phase_indices(second, {}).value().size() == current.size());
+  CHECK(g.store.indexed_models().value().empty());
 }
 
 TEST_CASE("unlabelled stores learn from finger motion; models transfer between stores",

@@ -788,7 +788,7 @@ std::string listing(const fs::path& dir) {
 // `trials` SIGKILLs of `motiondb index` at a random moment in [0, 1.2 x its duration] or, every
 // other trial, within 50 ms of its first write to the index folder. After each:
 // the index files under their final names are whole, the store passes check_store, and `motiondb
-// query` answers or says to run `motiondb index`; then an uninterrupted run restores every index.
+// query` answers with the previous indices; then an uninterrupted run records a full new set.
 void index_kill_trials(const std::string& name, int trials) {
   const IndexedStore s = make_indexed_store(name);
   REQUIRE(query_outcome(s) == "answered");
@@ -828,8 +828,9 @@ void index_kill_trials(const std::string& name, int trials) {
     const std::string outcome = query_outcome(s);
     ++outcomes[std::string(aim_at_writing ? "at the writing " : "anywhere ") +
                (run.signal == SIGKILL ? "killed, " : "finished, ") + outcome];
-    REQUIRE(outcome != "partial");  // issue: a killed run left a model with some indices
-    if (run.signal != SIGKILL) REQUIRE(outcome == "answered");
+    // A killed run leaves the previous set answering (its files have other names, and the new
+    // set replaces it in one write only when complete).
+    REQUIRE(outcome == "answered");
     const CliRun rerun = run_cli(fast_index_args(s.db, 1000 + trial), s.dir / "rerun.out");
     INFO(rerun.output);
     REQUIRE(rerun.exit_code == 0);
@@ -846,7 +847,7 @@ void index_kill_trials(const std::string& name, int trials) {
   CHECK(kills >= trials / 2);
 }
 
-TEST_CASE("motiondb index killed at random moments leaves indices that load or are refused",
+TEST_CASE("motiondb index killed at random moments leaves the previous indices answering",
           "[reliability][kill][index]") {
   index_kill_trials("reliability_index_kill", env_int("MOTIONDB_KILL_TRIALS", 3));
 }

@@ -351,7 +351,7 @@ Result<Output> synthesize(Context& ctx, const std::array<std::vector<QuerySegmen
 }
 
 Result<LoadedIndices> in_memory_indices(const Store& store, Model model) {
-  LoadedIndices loaded{0, std::move(model), {}};
+  LoadedIndices loaded{0, std::move(model), {}, {}};
   for (const auto& [phase, metric] : loaded.model.metrics()) {
     if (phase == Phase::kMotion || phase == Phase::kHold) continue;
     MOTIONDB_TRY(const std::vector<SegmentRecord> segments,

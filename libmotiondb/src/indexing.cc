@@ -61,7 +61,38 @@ Result<std::vector<Eigen::VectorXd>> segment_finger_descriptors(
   return out;
 }
 
+// Deletes, in `dir` only, the files of the dropped index rows (header <stem>.mdbidx, payload
+// <stem>-<build>.flann, leftovers <stem>.mdbidx.tmp) and those of other models' interrupted builds
+// (model_<other>_phase_*).
+// Best effort: a file that cannot be removed is only disk space, never loaded again.
+void remove_superseded_index_files(const std::filesystem::path& dir, std::int64_t model_id,
+                                   const std::vector<PhaseIndexRecord>& dropped) {
+  std::error_code ec;
+  const std::filesystem::path here = std::filesystem::weakly_canonical(dir, ec);
+  std::vector<std::string> prefixes;
+  for (const PhaseIndexRecord& r : dropped) {
+    const std::filesystem::path header(r.header_path);
+    if (std::filesystem::weakly_canonical(header.parent_path(), ec) != here) continue;
+    prefixes.push_back(header.stem().string() + ".");
+    prefixes.push_back(header.stem().string() + "-");
+  }
+  const std::string own = "model_" + std::to_string(model_id) + "_phase_";
+  std::vector<std::filesystem::path> doomed;
+  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
+    const std::string name = entry.path().filename().string();
+    bool remove = name.rfind("model_", 0) == 0 && name.find("_phase_") != std::string::npos &&
+                  name.rfind(own, 0) != 0;
+    for (const std::string& prefix : prefixes) remove = remove || name.rfind(prefix, 0) == 0;
+    if (remove) doomed.push_back(entry.path());
+  }
+  for (const std::filesystem::path& path : doomed) std::filesystem::remove(path, ec);
+}
+
 }  // namespace
+
+std::string index_file_stem(std::int64_t model_id, Phase phase) {
+  return "model_" + std::to_string(model_id) + "_phase_" + phase_name(phase);
+}
 
 Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptions& options) {
   MOTIONDB_TRY(const std::vector<SegmentRecord> segments, store.list_segments(options.spec.scheme));
@@ -209,7 +240,7 @@ Result<std::vector<BuiltIndex>> build_store_indices(
     const auto start = std::chrono::steady_clock::now();
     MOTIONDB_TRY(const PhaseIndex index,
                  PhaseIndex::build(embedded, std::move(ids), identity, options));
-    const std::string stem = std::string("phase_") + phase_name(phase);
+    const std::string stem = index_file_stem(model_id, phase);
     MOTIONDB_TRY_STATUS(index.save(dir, stem));
     const double seconds =
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -230,19 +261,34 @@ Result<std::vector<BuiltIndex>> build_store_indices(
     if (!index.info().payload_name.empty()) {
       out.bytes_on_disk += std::filesystem::file_size(dir / index.info().payload_name, ec);
     }
-    MOTIONDB_TRY_STATUS(store.upsert_phase_index(out.record));
     built.push_back(std::move(out));
     if (on_phase) on_phase(phase, done, model.metrics().size());
   }
+  // Only now does the new set replace the old one, in one write: until here queries answered with
+  // the previous model's indices, whose files have other names.
+  std::vector<PhaseIndexRecord> records;
+  for (const BuiltIndex& b : built) records.push_back(b.record);
+  MOTIONDB_TRY(const std::vector<PhaseIndexRecord> dropped,
+               store.replace_phase_indices(model_id, records));
+  remove_superseded_index_files(dir, model_id, dropped);
   return built;
 }
 
 Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::int64_t> model_id) {
+  std::string note;
   if (!model_id.has_value()) {
-    MOTIONDB_TRY(model_id, store.latest_model());
-    if (!model_id.has_value()) {
+    MOTIONDB_TRY(const std::optional<std::int64_t> latest, store.latest_model());
+    if (!latest.has_value()) {
       return Error(ErrorCode::kNotFound, store.path().string(),
                    "the store has no model yet; " + run_index_hint(store));
+    }
+    MOTIONDB_TRY(const std::vector<std::int64_t> indexed, store.indexed_models());
+    model_id = indexed.empty() ? *latest : indexed.front();
+    if (*model_id != *latest) {
+      note = "model " + std::to_string(*latest) +
+             ", the newest, has no indices (an interrupted or --train-only `motiondb index`); "
+             "answering with model " +
+             std::to_string(*model_id) + ", the newest indexed one";
     }
   }
   MOTIONDB_TRY(Model model, store.load_model(*model_id));
@@ -272,7 +318,7 @@ Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::
                      phase_name(phase) + " (an interrupted `motiondb index`?); " +
                      run_index_hint(store));
   }
-  return LoadedIndices{*model_id, std::move(model), std::move(indices)};
+  return LoadedIndices{*model_id, std::move(model), std::move(indices), std::move(note)};
 }
 
 }  // namespace motiondb

@@ -1,5 +1,7 @@
 // Store methods for schema 3: models, metrics, phase indices and evaluations.
 #include <cstring>
+#include <iterator>
+#include <set>
 #include <string>
 
 #include "motiondb/sha256.h"
@@ -193,16 +195,61 @@ Result<std::optional<std::int64_t>> Store::latest_model() const {
   return std::optional<std::int64_t>(select.column_int64(0));
 }
 
-Status Store::upsert_phase_index(const PhaseIndexRecord& record) {
-  MOTIONDB_TRY(sqlite::Statement upsert,
-               impl_->prepare("INSERT OR REPLACE INTO phase_index (model_id, phase, header_path, "
-                              "points, dimension, algorithm, header_sha256, built_at) VALUES "
-                              "(?, ?, ?, ?, ?, ?, ?, strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))",
+Result<std::vector<PhaseIndexRecord>> Store::replace_phase_indices(
+    std::int64_t model, const std::vector<PhaseIndexRecord>& records) {
+  std::set<Phase> phases;
+  for (const PhaseIndexRecord& r : records) {
+    if (r.model_id != model) {
+      return Error(ErrorCode::kInvalidInput, impl_->where("phase_index"),
+                   "a record of model " + std::to_string(r.model_id) +
+                       " among the indices of model " + std::to_string(model));
+    }
+    if (!phases.insert(r.phase).second) {
+      return Error(ErrorCode::kInvalidInput, impl_->where("phase_index"),
+                   std::string("two indices of phase ") + phase_name(r.phase) + " for model " +
+                       std::to_string(model));
+    }
+  }
+  MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
+  MOTIONDB_TRY(const std::vector<std::int64_t> indexed, indexed_models());
+  std::vector<PhaseIndexRecord> dropped;
+  for (const std::int64_t other : indexed) {
+    if (other == model) continue;
+    MOTIONDB_TRY(std::vector<PhaseIndexRecord> rows, list_phase_indices(other));
+    dropped.insert(dropped.end(), std::make_move_iterator(rows.begin()),
+                   std::make_move_iterator(rows.end()));
+  }
+  {
+    MOTIONDB_TRY(sqlite::Statement clear,
+                 impl_->prepare("DELETE FROM phase_index", impl_->where("phase_index")));
+    MOTIONDB_TRY_STATUS(clear.run());
+  }
+  for (const PhaseIndexRecord& record : records) {
+    MOTIONDB_TRY(sqlite::Statement insert,
+                 impl_->prepare("INSERT INTO phase_index (model_id, phase, header_path, points, "
+                                "dimension, algorithm, header_sha256, built_at) VALUES "
+                                "(?, ?, ?, ?, ?, ?, ?, strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))",
+                                impl_->where("phase_index")));
+    MOTIONDB_TRY_STATUS(insert.bind_all(record.model_id, phase_name(record.phase),
+                                        record.header_path, record.points, record.dimension,
+                                        record.algorithm, record.header_sha256));
+    MOTIONDB_TRY_STATUS(insert.run());
+  }
+  MOTIONDB_TRY_STATUS(savepoint.release());
+  return dropped;
+}
+
+Result<std::vector<std::int64_t>> Store::indexed_models() const {
+  MOTIONDB_TRY(sqlite::Statement select,
+               impl_->prepare("SELECT DISTINCT model_id FROM phase_index ORDER BY model_id DESC",
                               impl_->where("phase_index")));
-  MOTIONDB_TRY_STATUS(upsert.bind_all(record.model_id, phase_name(record.phase), record.header_path,
-                                      record.points, record.dimension, record.algorithm,
-                                      record.header_sha256));
-  return upsert.run();
+  std::vector<std::int64_t> out;
+  while (true) {
+    MOTIONDB_TRY(const bool row, select.step());
+    if (!row) break;
+    out.push_back(select.column_int64(0));
+  }
+  return out;
 }
 
 Result<std::vector<PhaseIndexRecord>> Store::list_phase_indices(std::int64_t model) const {

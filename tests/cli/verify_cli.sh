@@ -1,7 +1,8 @@
 #!/bin/sh
 # verify_cli.sh MOTIONDB DIR SCENARIO: builds a small store with indices in DIR (8 generated
 # takes, tiny model), damages it as SCENARIO says (good | corrupt-index | stale-index |
-# missing-index | bad-channels) and runs `motiondb verify`, printing its output and "exit=<code>".
+# missing-index | moved-index | reindexed) and runs `motiondb verify`, printing its output and
+# "exit=<code>".
 set -u
 motiondb=$1
 dir=$2
@@ -16,15 +17,20 @@ case "$scenario" in
   good) ;;
   corrupt-index)
     # One byte inside the header's fixed fields: the CRC no longer matches.
-    printf '\377' | dd of=v.db.indices/phase_P2.mdbidx bs=1 seek=40 conv=notrunc 2> /dev/null ;;
+    printf '\377' | dd of=v.db.indices/model_1_phase_P2.mdbidx bs=1 seek=40 conv=notrunc 2> /dev/null ;;
   stale-index)
     # A new take changes every phase's segments after the indices were built.
     "$motiondb" generate --out h --variations 1 --seed 5 > /dev/null || exit 99
     "$motiondb" import --db v.db h/ok_v1.bvh > /dev/null || exit 99 ;;
   missing-index)
-    rm v.db.indices/phase_P4.mdbidx ;;
+    rm v.db.indices/model_1_phase_P4.mdbidx ;;
   moved-index)
     mv v.db.indices moved ;;
+  reindexed)
+    # A second index run: its model's set replaces the first one's, rows and files.
+    "$motiondb" index --db v.db --epochs 2 --hidden 16 --max-triplets 200 --exact --seed 2 \
+      > /dev/null || exit 99
+    ls v.db.indices ;;
   *) echo "unknown scenario $scenario"; exit 99 ;;
 esac
 if [ "$scenario" = moved-index ]; then

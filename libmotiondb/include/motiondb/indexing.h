@@ -64,8 +64,13 @@ struct BuiltIndex {
   std::uint64_t bytes_on_disk = 0;
 };
 
-// Builds, saves (atomically, see phase_index.h) and records one index per phase the model has a
-// metric for. The previous indices of other models stay on disk but are no longer recorded.
+// The file stem of a model's index of one phase in the index folder: "model_<id>_phase_<P>".
+std::string index_file_stem(std::int64_t model_id, Phase phase);
+
+// Builds and saves (atomically, see phase_index.h) one index per phase the model has a metric
+// for, under index_file_stem names, then records the whole set in one write that drops every other
+// model's phase_index rows, and deletes those models' files in `dir`. Until that write, queries
+// keep answering with the previous model's indices: a killed run leaves them in place.
 Result<std::vector<BuiltIndex>> build_store_indices(
     Store& store, std::int64_t model_id, const std::filesystem::path& dir,
     const IndexBuildOptions& options,
@@ -76,9 +81,12 @@ struct LoadedIndices {
   std::int64_t model_id = 0;
   Model model;
   std::map<Phase, PhaseIndex> indices;
+  // Non-empty when the newest model has no indices and an older model's answer: says which.
+  std::string note;
 };
-// Loads the newest model (or `model_id`) and every recorded index, validating each against the
-// store (identity, segments). kNotFound/kStale name `motiondb index --db <store>`.
+// Loads `model_id`, or else the newest model that has indices (noting it when a newer model has
+// none), and every recorded index, validating each against the store (identity, segments).
+// kNotFound/kStale name `motiondb index --db <store>`.
 Result<LoadedIndices> load_store_indices(const Store& store,
                                          std::optional<std::int64_t> model_id = std::nullopt);
 

@@ -275,9 +275,15 @@ class Store {
   Result<ModelRecord> get_model(std::int64_t model) const;
   // The newest model, or none.
   Result<std::optional<std::int64_t>> latest_model() const;
-  // Replaces the phase_index row of (model, phase).
-  Status upsert_phase_index(const PhaseIndexRecord& record);
+  // Records `records` (every one of model `model`) as the model's whole set of indices and drops
+  // the phase_index rows of every other model, in one atomic write: a reader sees the old set or
+  // the new one, never a mix. Returns the dropped rows (their files are the caller's to delete).
+  // kInvalidInput if a record names another model or two name one phase.
+  Result<std::vector<PhaseIndexRecord>> replace_phase_indices(
+      std::int64_t model, const std::vector<PhaseIndexRecord>& records);
   Result<std::vector<PhaseIndexRecord>> list_phase_indices(std::int64_t model) const;
+  // The models that have phase_index rows, newest first.
+  Result<std::vector<std::int64_t>> indexed_models() const;
   Result<std::int64_t> insert_evaluation(const EvaluationRecord& record);
 
   struct Impl;  // defined in src/store_impl.h, for the store*.cc files of later modules
