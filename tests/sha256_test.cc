@@ -97,3 +97,23 @@ TEST_CASE("sha256_from_hex parses what to_hex prints and rejects the rest", "[sh
   REQUIRE_FALSE(not_hex.ok());
   CHECK_THAT(not_hex.error().what(), Catch::Contains("position 10"));
 }
+
+TEST_CASE("Sha256 with and without the CPU's SHA extensions gives the same digests", "[sha256]") {
+  // The FIPS and hashlib vectors above run through the default (extensions where available);
+  // this pins the portable code to the same answers, at lengths around every block boundary
+  // and in bulk.
+  INFO("SHA extensions available: " << motiondb::Sha256::cpu_extensions_available());
+  for (int length = 0; length <= 1100; length += (length < 200 ? 1 : 37)) {
+    const std::string message = pattern_bytes(length);
+    motiondb::Sha256 fast;
+    motiondb::Sha256 portable(/*use_cpu_extensions=*/false);
+    fast.update(message);
+    portable.update(message);
+    INFO("length " << length);
+    REQUIRE(to_hex(fast.finish()) == to_hex(portable.finish()));
+  }
+  motiondb::Sha256 portable(false);
+  portable.update(std::string(1000000, 'a'));
+  CHECK(to_hex(portable.finish()) ==
+        "cdc76e5c9914fb9281a1c7e284d73e67f1809a48a497200e046d39ccc7112cd0");
+}

@@ -3,6 +3,11 @@
 #include <algorithm>
 #include <cstring>
 
+#if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <immintrin.h>
+#define MOTIONDB_SHA256_X86 1
+#endif
+
 namespace motiondb {
 namespace {
 
@@ -33,9 +38,71 @@ int hex_value(char c) {
   return -1;
 }
 
+void compress_portable(std::array<std::uint32_t, 8>& state, const std::uint8_t* block);
+
+#ifdef MOTIONDB_SHA256_X86
+// The 64 rounds with the SHA extensions: sha256rnds2 does two rounds on the state held as ABEF
+// and CDGH halves; sha256msg1/msg2 extend the message schedule four words at a time (Intel's
+// "SHA Extensions" white paper, 2013, describes the instructions).
+__attribute__((target("sha,sse4.1"))) void compress_extensions(
+    std::array<std::uint32_t, 8>& state, const std::uint8_t* blocks, std::size_t count) {
+  const __m128i byte_swap = _mm_set_epi64x(0x0c0d0e0f08090a0bLL, 0x0405060700010203LL);
+  __m128i abcd = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&state[0]));
+  __m128i efgh = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&state[4]));
+  // Lanes written from the highest to the lowest, as Intel's manuals do.
+  abcd = _mm_shuffle_epi32(abcd, 0xB1);              // C D A B
+  efgh = _mm_shuffle_epi32(efgh, 0x1B);              // E F G H
+  __m128i abef = _mm_alignr_epi8(abcd, efgh, 8);     // A B E F
+  __m128i cdgh = _mm_blend_epi16(efgh, abcd, 0xF0);  // C D G H
+  for (; count > 0; --count, blocks += 64) {
+    const __m128i abef_before = abef;
+    const __m128i cdgh_before = cdgh;
+    __m128i w[4];  // the schedule, four words per group, group g in w[g % 4]
+    for (int g = 0; g < 16; ++g) {
+      if (g < 4) {
+        w[g] = _mm_shuffle_epi8(
+            _mm_loadu_si128(reinterpret_cast<const __m128i*>(blocks + 16 * g)), byte_swap);
+      }
+      __m128i words = _mm_add_epi32(
+          w[g % 4], _mm_loadu_si128(reinterpret_cast<const __m128i*>(&kRoundConstants[4 * g])));
+      cdgh = _mm_sha256rnds2_epu32(cdgh, abef, words);
+      if (g >= 3 && g <= 14) {  // group g + 1 = msg2(msg1 part + words 7 back, group g)
+        __m128i& next = w[(g + 1) % 4];
+        next = _mm_add_epi32(next, _mm_alignr_epi8(w[g % 4], w[(g + 3) % 4], 4));
+        next = _mm_sha256msg2_epu32(next, w[g % 4]);
+      }
+      words = _mm_shuffle_epi32(words, 0x0E);
+      abef = _mm_sha256rnds2_epu32(abef, cdgh, words);
+      if (g >= 1 && g <= 12) {  // first half of group g + 3's schedule
+        w[(g + 3) % 4] = _mm_sha256msg1_epu32(w[(g + 3) % 4], w[g % 4]);
+      }
+    }
+    abef = _mm_add_epi32(abef, abef_before);
+    cdgh = _mm_add_epi32(cdgh, cdgh_before);
+  }
+  const __m128i feba = _mm_shuffle_epi32(abef, 0x1B);  // F E B A
+  const __m128i dchg = _mm_shuffle_epi32(cdgh, 0xB1);  // D C H G
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(&state[0]), _mm_blend_epi16(feba, dchg, 0xF0));
+  _mm_storeu_si128(reinterpret_cast<__m128i*>(&state[4]), _mm_alignr_epi8(dchg, feba, 8));
+}
+#endif
+
 }  // namespace
 
-Sha256::Sha256() { reset(); }
+bool Sha256::cpu_extensions_available() {
+#ifdef MOTIONDB_SHA256_X86
+  static const bool available =
+      __builtin_cpu_supports("sha") && __builtin_cpu_supports("sse4.1");
+  return available;
+#else
+  return false;
+#endif
+}
+
+Sha256::Sha256(bool use_cpu_extensions)
+    : use_extensions_(use_cpu_extensions && cpu_extensions_available()) {
+  reset();
+}
 
 void Sha256::reset() {
   state_ = kInitialState;
@@ -44,7 +111,19 @@ void Sha256::reset() {
   total_bytes_ = 0;
 }
 
-void Sha256::compress(const std::uint8_t* block) {
+void Sha256::compress(const std::uint8_t* blocks, std::size_t count) {
+#ifdef MOTIONDB_SHA256_X86
+  if (use_extensions_) {
+    compress_extensions(state_, blocks, count);
+    return;
+  }
+#endif
+  for (; count > 0; --count, blocks += 64) compress_portable(state_, blocks);
+}
+
+namespace {
+
+void compress_portable(std::array<std::uint32_t, 8>& state, const std::uint8_t* block) {
   std::array<std::uint32_t, 64> w;
   for (int t = 0; t < 16; ++t) {
     w[t] = (std::uint32_t{block[4 * t]} << 24) | (std::uint32_t{block[4 * t + 1]} << 16) |
@@ -55,8 +134,8 @@ void Sha256::compress(const std::uint8_t* block) {
     const std::uint32_t s1 = rotr(w[t - 2], 17) ^ rotr(w[t - 2], 19) ^ (w[t - 2] >> 10);
     w[t] = w[t - 16] + s0 + w[t - 7] + s1;
   }
-  std::uint32_t a = state_[0], b = state_[1], c = state_[2], d = state_[3];
-  std::uint32_t e = state_[4], f = state_[5], g = state_[6], h = state_[7];
+  std::uint32_t a = state[0], b = state[1], c = state[2], d = state[3];
+  std::uint32_t e = state[4], f = state[5], g = state[6], h = state[7];
   for (int t = 0; t < 64; ++t) {
     const std::uint32_t big_s1 = rotr(e, 6) ^ rotr(e, 11) ^ rotr(e, 25);
     const std::uint32_t choose = (e & f) ^ (~e & g);
@@ -73,15 +152,17 @@ void Sha256::compress(const std::uint8_t* block) {
     b = a;
     a = t1 + t2;
   }
-  state_[0] += a;
-  state_[1] += b;
-  state_[2] += c;
-  state_[3] += d;
-  state_[4] += e;
-  state_[5] += f;
-  state_[6] += g;
-  state_[7] += h;
+  state[0] += a;
+  state[1] += b;
+  state[2] += c;
+  state[3] += d;
+  state[4] += e;
+  state[5] += f;
+  state[6] += g;
+  state[7] += h;
 }
+
+}  // namespace
 
 void Sha256::update(const void* data, std::size_t size) {
   const auto* bytes = static_cast<const std::uint8_t*>(data);
@@ -93,10 +174,13 @@ void Sha256::update(const void* data, std::size_t size) {
     bytes += take;
     size -= take;
     if (buffered_ < buffer_.size()) return;
-    compress(buffer_.data());
+    compress(buffer_.data(), 1);
     buffered_ = 0;
   }
-  for (; size >= 64; size -= 64, bytes += 64) compress(bytes);
+  const std::size_t whole = size / 64;
+  if (whole > 0) compress(bytes, whole);
+  bytes += 64 * whole;
+  size -= 64 * whole;
   if (size > 0) {
     std::memcpy(buffer_.data(), bytes, size);
     buffered_ = size;
@@ -109,14 +193,14 @@ Sha256Digest Sha256::finish() {
   buffer_[buffered_++] = 0x80;
   if (buffered_ > 56) {
     std::memset(buffer_.data() + buffered_, 0, buffer_.size() - buffered_);
-    compress(buffer_.data());
+    compress(buffer_.data(), 1);
     buffered_ = 0;
   }
   std::memset(buffer_.data() + buffered_, 0, 56 - buffered_);
   for (int i = 0; i < 8; ++i) {
     buffer_[56 + i] = static_cast<std::uint8_t>(bit_length >> (56 - 8 * i));
   }
-  compress(buffer_.data());
+  compress(buffer_.data(), 1);
   Sha256Digest digest;
   for (int i = 0; i < 8; ++i) {
     digest[4 * i] = static_cast<std::uint8_t>(state_[i] >> 24);

@@ -21,7 +21,12 @@ using Sha256Digest = std::array<std::uint8_t, 32>;
 // a new message.
 class Sha256 {
  public:
-  Sha256();
+  // use_cpu_extensions: compress with the x86 SHA extensions (SHA-NI) where the CPU has them,
+  // about 10x fewer instructions per byte than the portable code; false forces the portable code
+  // (tests compare the two). The digest is the same either way.
+  explicit Sha256(bool use_cpu_extensions = true);
+  // Whether this CPU has the SHA extensions (and SSE4.1) this build can use.
+  static bool cpu_extensions_available();
 
   void update(const void* data, std::size_t size);
   void update(std::string_view bytes) { update(bytes.data(), bytes.size()); }
@@ -29,7 +34,9 @@ class Sha256 {
 
  private:
   void reset();
-  void compress(const std::uint8_t* block);
+  void compress(const std::uint8_t* blocks, std::size_t count);  // count blocks of 64 bytes
+
+  bool use_extensions_ = false;
 
   std::array<std::uint32_t, 8> state_;
   std::array<std::uint8_t, 64> buffer_;
