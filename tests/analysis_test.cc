@@ -109,10 +109,21 @@ TEST_CASE("segment_stored_take stores what describe_take computes", "[analysis]"
     CHECK(stored_five[i].take_name == "take1");
     CHECK((stored_five[i].features - expected_five[i].features).norm() == 0.0);
   }
-  // Phase filter.
-  for (const SegmentRecord& r : fx.store.list_segments(Scheme::kFivePhase, Phase::kP1).value()) {
-    CHECK(r.segment.phase == Phase::kP1);
+  // Phase filter; list_segment_ids gives the same ids in the same order.
+  std::size_t listed = 0;
+  for (const Phase phase : {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5,
+                            Phase::kMotion, Phase::kHold}) {
+    const bool two_phase = phase == Phase::kMotion || phase == Phase::kHold;
+    const Scheme scheme = two_phase ? Scheme::kTwoPhase : Scheme::kFivePhase;
+    std::vector<std::int64_t> ids;
+    for (const SegmentRecord& r : fx.store.list_segments(scheme, phase).value()) {
+      CHECK(r.segment.phase == phase);
+      ids.push_back(r.id);
+    }
+    CHECK(fx.store.list_segment_ids(scheme, phase).value() == ids);
+    listed += ids.size();
   }
+  CHECK(listed == five.size() + two.size());
   // feature_def was filled.
   CHECK(query_rows(fx.path, "SELECT count(*) FROM feature_def") == std::vector<std::string>{"69"});
 }

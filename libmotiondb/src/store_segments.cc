@@ -211,4 +211,21 @@ Result<std::vector<SegmentRecord>> Store::list_segments(Scheme scheme,
   return out;
 }
 
+Result<std::vector<std::int64_t>> Store::list_segment_ids(Scheme scheme, Phase phase) const {
+  MOTIONDB_TRY(sqlite::Statement select,
+               impl_->prepare("SELECT segment.id FROM segment JOIN segment_features ON "
+                              "segment_features.segment_id = segment.id WHERE segment.scheme = ?1 "
+                              "AND segment.phase = ?2 ORDER BY segment.id",
+                              impl_->where("segment")));
+  MOTIONDB_TRY_STATUS(select.bind(1, scheme_name(scheme)));
+  MOTIONDB_TRY_STATUS(select.bind(2, phase_name(phase)));
+  std::vector<std::int64_t> out;
+  while (true) {
+    MOTIONDB_TRY(const bool row, select.step());
+    if (!row) break;
+    out.push_back(select.column_int64(0));
+  }
+  return out;
+}
+
 }  // namespace motiondb

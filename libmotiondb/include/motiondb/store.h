@@ -257,6 +257,9 @@ class Store {
   // Segments of one scheme (optionally one phase), by id, with their features and take name.
   Result<std::vector<SegmentRecord>> list_segments(Scheme scheme,
                                                    std::optional<Phase> phase = std::nullopt) const;
+  // The ids list_segments(scheme, phase) would return, in the same order, without reading the
+  // features: what ties an index to the store (phase_segments_sha256) at every query.
+  Result<std::vector<std::int64_t>> list_segment_ids(Scheme scheme, Phase phase) const;
   // One segment with its features; kNotFound if there is none with that id.
   Result<SegmentRecord> get_segment(std::int64_t segment) const;
   // The settings (SegmentationOptions::to_string()) of the store's segments: the most used one,
