@@ -4,6 +4,7 @@
 #include <cstring>
 
 #if defined(__x86_64__) && (defined(__GNUC__) || defined(__clang__))
+#include <cpuid.h>
 #include <immintrin.h>
 #define MOTIONDB_SHA256_X86 1
 #endif
@@ -91,8 +92,13 @@ __attribute__((target("sha,sse4.1"))) void compress_extensions(
 
 bool Sha256::cpu_extensions_available() {
 #ifdef MOTIONDB_SHA256_X86
-  static const bool available =
-      __builtin_cpu_supports("sha") && __builtin_cpu_supports("sse4.1");
+  // CPUID leaf 1, ECX bit 19: SSE4.1; leaf 7 subleaf 0, EBX bit 29: SHA extensions.
+  static const bool available = [] {
+    unsigned a = 0, b = 0, c = 0, d = 0;
+    if (__get_cpuid(1, &a, &b, &c, &d) == 0 || (c & (1u << 19)) == 0) return false;
+    if (__get_cpuid_count(7, 0, &a, &b, &c, &d) == 0) return false;
+    return (b & (1u << 29)) != 0;
+  }();
   return available;
 #else
   return false;
