@@ -201,7 +201,8 @@ int run_evaluate(const std::vector<std::string>& args) {
       "threads", po::value<int>(&threads)->default_value(default_threads)->value_name("N"),
       "folds trained at once (results do not depend on it)")(
       "match-hand", po::bool_switch(&match_hand),
-      "match a segment only with training segments of the same hand (default: any hand)")(
+      "match a segment only with training segments of the same hand, and learn the metric "
+      "from same-hand triplets (default: any hand)")(
       "seed", po::value<unsigned long long>(&seed)->default_value(1)->value_name("S"),
       "fold f trains with seeds derived from (S, f)")(
       "epochs", po::value<int>(&flags.epochs)->default_value(defaults.rbm.epochs)->value_name("N"),

@@ -509,6 +509,41 @@ TEST_CASE("match_hand searches only segments of the same hand", "[evaluation]") 
   CHECK(any.value().segments.accuracy() < 0.8);
 }
 
+TEST_CASE("match_hand learns the metric from same-hand triplets", "[evaluation]") {
+  // Feature 0 tells the gestures apart within a hand but is mirrored between the hands (left
+  // gesture 0 = +2, right gesture 0 = -2), feature 1 is the hand (+-10), feature 2 noise. Triplets
+  // that mix hands average feature 0's evidence to zero (and punish feature 1), so their SVM
+  // weights are ~0 and the search is blind; same-hand triplets weight feature 0.
+  std::mt19937 rng(29);
+  std::normal_distribution<double> noise(0.0, 1.0);
+  EvaluationData data;
+  data.label_names = {"g0", "g1"};
+  std::vector<Eigen::Vector3d> rows;
+  for (int take = 1; take <= 16; ++take) {
+    const int label = take % 2;
+    for (const motiondb::Side hand : {motiondb::Side::kLeft, motiondb::Side::kRight}) {
+      const bool left = hand == motiondb::Side::kLeft;
+      const double f0 = (left == (label == 0) ? 2.0 : -2.0) + 0.2 * noise(rng);
+      rows.emplace_back(f0, (left ? 10.0 : -10.0) + 0.2 * noise(rng), noise(rng));
+      data.segment_ids.push_back(static_cast<std::int64_t>(data.segment_ids.size()) + 1);
+      data.take_ids.push_back(take);
+      data.phases.push_back(Phase::kP2);
+      data.hands.push_back(hand);
+      data.labels.push_back(label);
+    }
+  }
+  data.features.resize(static_cast<Eigen::Index>(rows.size()), 3);
+  for (size_t r = 0; r < rows.size(); ++r) {
+    data.features.row(static_cast<Eigen::Index>(r)) = rows[r].transpose();
+  }
+  EvaluationOptions options;
+  options.match_hand = true;
+  const auto learned =
+      motiondb::evaluate_configuration(data, "no-rbm", small_spec(false, true), options);
+  REQUIRE(learned.ok());
+  CHECK(learned.value().segments.accuracy() == 1.0);
+}
+
 TEST_CASE("take vote: majority of a take's estimates, ties alphabetical", "[evaluation]") {
   EvaluationData data;
   data.label_names = {"alpha", "beta", "gamma"};

@@ -326,6 +326,35 @@ void nearest(const Eigen::MatrixXd& train, const Eigen::MatrixXd& test, std::vec
   }
 }
 
+// Label triplets (r, f, g) whose three segments are of one hand, per phase: the comparison the
+// estimation makes when it matches hands. Each hand's triplets come from labelled_triplets with
+// the other hand's rows unlabelled, half the budget each (seeds differ per hand); indices count
+// the phase's rows among `rows`, as TrainingSet::triplets wants.
+Result<std::map<Phase, std::vector<Triplet>>> same_hand_triplets(const EvaluationData& data,
+                                                                 const std::vector<int>& rows,
+                                                                 const TripletOptions& options) {
+  std::map<Phase, std::vector<int>> rows_of_phase;
+  for (int r : rows) rows_of_phase[data.phases[static_cast<size_t>(r)]].push_back(r);
+  std::map<Phase, std::vector<Triplet>> out;
+  for (const auto& [phase, phase_rows] : rows_of_phase) {
+    std::vector<Triplet>& triplets = out[phase];
+    for (const Side side : {Side::kLeft, Side::kRight}) {
+      std::vector<int> labels;
+      labels.reserve(phase_rows.size());
+      for (int r : phase_rows) {
+        const auto i = static_cast<size_t>(r);
+        labels.push_back(data.hands[i] == side ? data.labels[i] : -1);
+      }
+      TripletOptions half = options;
+      half.max_triplets = std::max<std::int64_t>(1, options.max_triplets / 2);
+      half.seed = options.seed * 2 + (side == Side::kLeft ? 0 : 1);
+      MOTIONDB_TRY(const std::vector<Triplet> found, labelled_triplets(labels, half));
+      triplets.insert(triplets.end(), found.begin(), found.end());
+    }
+  }
+  return out;
+}
+
 Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>& test_rows,
                              const ModelSpec& spec, int fold, std::uint64_t seed, bool match_hand) {
   const std::string where = "fold " + std::to_string(fold + 1);
@@ -350,6 +379,9 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
   fold_spec.rbm.seed = fold_seed(seed, fold, 1);
   fold_spec.triplets.seed = fold_seed(seed, fold, 2);
   fold_spec.metric.seed = fold_seed(seed, fold, 3);
+  if (match_hand && spec.learn_weights) {
+    MOTIONDB_TRY(training.triplets, same_hand_triplets(data, train_rows, fold_spec.triplets));
+  }
 
   const auto start = std::chrono::steady_clock::now();
   const double cpu_start = thread_cpu_seconds();

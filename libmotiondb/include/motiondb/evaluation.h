@@ -96,7 +96,9 @@ struct EvaluationOptions {
   int folds = 0;    // kTakeFolds only: number of folds
   int threads = 1;  // folds trained at once (std::thread); results do not depend on it
   // false (the paper): the nearest training segment of the same phase. true: of the same phase
-  // and the same hand (a left-hand segment is only matched with left-hand segments).
+  // and the same hand (a left-hand segment is only matched with left-hand segments), and the
+  // metric learns from triplets whose three segments are of one hand (half the triplet budget
+  // per hand), the comparison the search then makes.
   bool match_hand = false;
   // Fold f trains with RBM, triplet and metric seeds derived from (seed, f) by SplitMix64; the
   // seeds in the spec are replaced.
