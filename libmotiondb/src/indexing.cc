@@ -78,12 +78,13 @@ void remove_superseded_index_files(const std::filesystem::path& dir, std::int64_
   }
   const std::string own = "model_" + std::to_string(model_id) + "_phase_";
   std::vector<std::filesystem::path> doomed;
-  for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
-    const std::string name = entry.path().filename().string();
+  // increment(ec), not a range-for: its operator++ throws on an I/O error.
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
     bool remove = name.rfind("model_", 0) == 0 && name.find("_phase_") != std::string::npos &&
                   name.rfind(own, 0) != 0;
     for (const std::string& prefix : prefixes) remove = remove || name.rfind(prefix, 0) == 0;
-    if (remove) doomed.push_back(entry.path());
+    if (remove) doomed.push_back(it->path());
   }
   for (const std::filesystem::path& path : doomed) std::filesystem::remove(path, ec);
 }
