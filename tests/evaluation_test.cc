@@ -7,6 +7,7 @@
 #include <cmath>
 #include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <map>
 #include <memory>
 #include <random>
@@ -471,20 +472,17 @@ TEST_CASE("a phase without training segments leaves its rows unestimated", "[eva
   CHECK(result.per_phase.at(Phase::kP5).correct == 0);
 }
 
-TEST_CASE("match_hand searches only segments of the same hand", "[evaluation]") {
-  // Gesture 0 moves the left hand like X and the right like Y; gesture 1 the other way round.
-  // Across hands the two gestures look alike; per hand they differ.
-  std::mt19937 rng(13);
-  std::normal_distribution<double> noise(0.0, 0.3);
+// `takes` takes of two gestures (label = take % 2), one P2 segment per hand each, features from
+// row(label, hand).
+EvaluationData two_hand_takes(int takes, std::vector<std::string> gestures,
+                              const std::function<Eigen::Vector3d(int, motiondb::Side)>& row) {
   EvaluationData data;
-  data.label_names = {"left-x", "left-y"};
-  const Eigen::Vector3d x(5, 0, 0), y(0, 5, 0);
+  data.label_names = std::move(gestures);
   std::vector<Eigen::Vector3d> rows;
-  for (int take = 1; take <= 12; ++take) {
+  for (int take = 1; take <= takes; ++take) {
     const int label = take % 2;
     for (const motiondb::Side hand : {motiondb::Side::kLeft, motiondb::Side::kRight}) {
-      const bool is_x = (hand == motiondb::Side::kLeft) == (label == 0);
-      rows.push_back((is_x ? x : y) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      rows.push_back(row(label, hand));
       data.segment_ids.push_back(static_cast<std::int64_t>(data.segment_ids.size()) + 1);
       data.take_ids.push_back(take);
       data.phases.push_back(Phase::kP2);
@@ -496,6 +494,20 @@ TEST_CASE("match_hand searches only segments of the same hand", "[evaluation]") 
   for (size_t r = 0; r < rows.size(); ++r) {
     data.features.row(static_cast<Eigen::Index>(r)) = rows[r].transpose();
   }
+  return data;
+}
+
+TEST_CASE("match_hand searches only segments of the same hand", "[evaluation]") {
+  // Gesture 0 moves the left hand like X and the right like Y; gesture 1 the other way round.
+  // Across hands the two gestures look alike; per hand they differ.
+  std::mt19937 rng(13);
+  std::normal_distribution<double> noise(0.0, 0.3);
+  const Eigen::Vector3d x(5, 0, 0), y(0, 5, 0);
+  const EvaluationData data =
+      two_hand_takes(12, {"left-x", "left-y"}, [&](int label, motiondb::Side hand) {
+        const bool is_x = (hand == motiondb::Side::kLeft) == (label == 0);
+        return Eigen::Vector3d((is_x ? x : y) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+      });
   EvaluationOptions options;
   options.match_hand = true;
   const auto matched =
@@ -516,26 +528,12 @@ TEST_CASE("match_hand learns the metric from same-hand triplets", "[evaluation]"
   // weights are ~0 and the search is blind; same-hand triplets weight feature 0.
   std::mt19937 rng(29);
   std::normal_distribution<double> noise(0.0, 1.0);
-  EvaluationData data;
-  data.label_names = {"g0", "g1"};
-  std::vector<Eigen::Vector3d> rows;
-  for (int take = 1; take <= 16; ++take) {
-    const int label = take % 2;
-    for (const motiondb::Side hand : {motiondb::Side::kLeft, motiondb::Side::kRight}) {
-      const bool left = hand == motiondb::Side::kLeft;
-      const double f0 = (left == (label == 0) ? 2.0 : -2.0) + 0.2 * noise(rng);
-      rows.emplace_back(f0, (left ? 10.0 : -10.0) + 0.2 * noise(rng), noise(rng));
-      data.segment_ids.push_back(static_cast<std::int64_t>(data.segment_ids.size()) + 1);
-      data.take_ids.push_back(take);
-      data.phases.push_back(Phase::kP2);
-      data.hands.push_back(hand);
-      data.labels.push_back(label);
-    }
-  }
-  data.features.resize(static_cast<Eigen::Index>(rows.size()), 3);
-  for (size_t r = 0; r < rows.size(); ++r) {
-    data.features.row(static_cast<Eigen::Index>(r)) = rows[r].transpose();
-  }
+  const EvaluationData data = two_hand_takes(16, {"g0", "g1"}, [&](int label, motiondb::Side hand) {
+    const bool left = hand == motiondb::Side::kLeft;
+    const double f0 = (left == (label == 0) ? 2.0 : -2.0) + 0.2 * noise(rng);
+    const double f1 = (left ? 10.0 : -10.0) + 0.2 * noise(rng);
+    return Eigen::Vector3d(f0, f1, noise(rng));
+  });
   EvaluationOptions options;
   options.match_hand = true;
   const auto learned =

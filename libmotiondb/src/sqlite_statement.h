@@ -15,6 +15,7 @@
 #include <string>
 #include <string_view>
 #include <utility>
+#include <vector>
 
 #include "motiondb/error.h"
 
@@ -135,6 +136,15 @@ class Statement {
     if (rc == SQLITE_ROW) return true;
     if (rc == SQLITE_DONE) return false;
     return make_error(db_, rc, where_, "running SQL");
+  }
+  // Steps to the end, collecting the first column of every row as an integer (a list of ids).
+  Result<std::vector<std::int64_t>> first_column_int64() {
+    std::vector<std::int64_t> out;
+    while (true) {
+      MOTIONDB_TRY(const bool row, step());
+      if (!row) return out;
+      out.push_back(column_int64(0));
+    }
   }
   // Steps a statement that returns no rows (INSERT, UPDATE, DELETE).
   Status run() {

@@ -243,13 +243,7 @@ Result<std::vector<std::int64_t>> Store::indexed_models() const {
   MOTIONDB_TRY(sqlite::Statement select,
                impl_->prepare("SELECT DISTINCT model_id FROM phase_index ORDER BY model_id DESC",
                               impl_->where("phase_index")));
-  std::vector<std::int64_t> out;
-  while (true) {
-    MOTIONDB_TRY(const bool row, select.step());
-    if (!row) break;
-    out.push_back(select.column_int64(0));
-  }
-  return out;
+  return select.first_column_int64();
 }
 
 Result<std::vector<PhaseIndexRecord>> Store::list_phase_indices(std::int64_t model) const {

@@ -219,13 +219,7 @@ Result<std::vector<std::int64_t>> Store::list_segment_ids(Scheme scheme, Phase p
                               impl_->where("segment")));
   MOTIONDB_TRY_STATUS(select.bind(1, scheme_name(scheme)));
   MOTIONDB_TRY_STATUS(select.bind(2, phase_name(phase)));
-  std::vector<std::int64_t> out;
-  while (true) {
-    MOTIONDB_TRY(const bool row, select.step());
-    if (!row) break;
-    out.push_back(select.column_int64(0));
-  }
-  return out;
+  return select.first_column_int64();
 }
 
 }  // namespace motiondb
