@@ -62,18 +62,15 @@ int main(int argc, char** argv) {
           mb::take_or_die(query_motion(store, indices, motion, rig, options), "query");
       query_best = std::min(query_best, mb::thread_cpu_seconds() - t0);
 
-      std::array<std::vector<QuerySegmentMatches>, 2> matches;
-      for (const QuerySegment& s : result.segments) {
-        if (s.matches.empty()) continue;
-        QuerySegmentMatches m;
-        m.segment = s.segment;
-        for (const QueryMatch& q : s.matches) {
-          m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance});
-          if (takes.count(q.take_id) == 0) {
-            takes.emplace(q.take_id, mb::take_or_die(store.load_take(q.take_id), "load take"));
+      const std::array<std::vector<QuerySegmentMatches>, 2> matches = finger_candidates(result);
+      for (const auto& hand : matches) {
+        for (const QuerySegmentMatches& m : hand) {
+          for (const FingerCandidate& c : m.candidates) {
+            if (takes.count(c.take_id) == 0) {
+              takes.emplace(c.take_id, mb::take_or_die(store.load_take(c.take_id), "load take"));
+            }
           }
         }
-        matches[static_cast<int>(s.segment.hand)].push_back(std::move(m));
       }
       auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
         const auto it = takes.find(take_id);

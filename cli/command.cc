@@ -61,4 +61,14 @@ void Progress::finish() {
   std::cerr << "\r\x1b[K" << std::flush;
 }
 
+std::vector<std::string> split_list(const std::string& text) {
+  std::vector<std::string> out;
+  std::stringstream in(text);
+  std::string item;
+  while (std::getline(in, item, ',')) {
+    if (!item.empty()) out.push_back(item);
+  }
+  return out;
+}
+
 }  // namespace motiondb::cli

@@ -37,6 +37,9 @@ bool parse_command_line(const std::vector<std::string>& args, const std::string&
 // Prints "motiondb: <where: what>" to stderr and returns kExitFailure.
 int report(const Error& error);
 
+// The non-empty items of a comma-separated list ("a,,b" -> {"a", "b"}).
+std::vector<std::string> split_list(const std::string& text);
+
 // A one-line progress bar on stderr, drawn only when stderr is a terminal.
 class Progress {
  public:

@@ -43,16 +43,6 @@ int usage_error(const std::string& message, const po::options_description& optio
   return kExitUsage;
 }
 
-std::vector<std::string> split_list(const std::string& text) {
-  std::vector<std::string> out;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 Result<std::vector<double>> parse_values(const std::string& text) {
   std::vector<double> out;
   for (const std::string& item : split_list(text)) {

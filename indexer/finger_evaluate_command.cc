@@ -42,16 +42,6 @@ constexpr const char* kUsage =
     "euclidean; baselines: mean-pose, random-segment, jorg2012, frame-knn. "
     "doc/finger_evaluation.md.";
 
-std::vector<std::string> split_list(const std::string& text) {
-  std::vector<std::string> out;
-  std::stringstream in(text);
-  std::string item;
-  while (std::getline(in, item, ',')) {
-    if (!item.empty()) out.push_back(item);
-  }
-  return out;
-}
-
 int usage_error(const std::string& message, const po::options_description& options) {
   std::cerr << "motiondb: " << message << "\n\n" << kUsage << "\n\n" << options << "\n";
   return kExitUsage;

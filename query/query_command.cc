@@ -162,16 +162,8 @@ int run_query(const std::vector<std::string>& args) {
   }
 
   if (!synthesize.empty()) {
-    std::array<std::vector<QuerySegmentMatches>, 2> matches;
-    for (const QuerySegment& s : result.value().segments) {
-      if (s.matches.empty()) continue;
-      QuerySegmentMatches m;
-      m.segment = s.segment;
-      for (const QueryMatch& q : s.matches) {
-        m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance});
-      }
-      matches[static_cast<int>(s.segment.hand)].push_back(std::move(m));
-    }
+    const std::array<std::vector<QuerySegmentMatches>, 2> matches =
+        finger_candidates(result.value());
     std::map<std::int64_t, StoredTake> takes;
     auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
       auto it = takes.find(take_id);

@@ -91,4 +91,18 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
   return result;
 }
 
+std::array<std::vector<QuerySegmentMatches>, 2> finger_candidates(const QueryResult& result) {
+  std::array<std::vector<QuerySegmentMatches>, 2> matches;
+  for (const QuerySegment& s : result.segments) {
+    if (s.matches.empty()) continue;
+    QuerySegmentMatches m;
+    m.segment = s.segment;
+    for (const QueryMatch& q : s.matches) {
+      m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance});
+    }
+    matches[static_cast<int>(s.segment.hand)].push_back(std::move(m));
+  }
+  return matches;
+}
+
 }  // namespace motiondb

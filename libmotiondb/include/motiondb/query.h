@@ -4,6 +4,7 @@
 #ifndef MOTIONDB_QUERY_H_
 #define MOTIONDB_QUERY_H_
 
+#include <array>
 #include <cstdint>
 #include <optional>
 #include <string>
@@ -15,6 +16,7 @@
 #include "motiondb/motion.h"
 #include "motiondb/segmentation.h"
 #include "motiondb/store.h"
+#include "motiondb/synthesis.h"
 
 namespace motiondb {
 
@@ -56,6 +58,10 @@ struct QueryResult {
 Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
                                  const Motion& query, const HandRig& rig,
                                  const QueryOptions& options);
+
+// The matches of a query as synthesize_fingers() takes them: per query hand (index = Side), every
+// segment that has matches, with its matches as candidates in rank order.
+std::array<std::vector<QuerySegmentMatches>, 2> finger_candidates(const QueryResult& result);
 
 // Brute-force top-k over an index's points, ranked by (distance, segment id): the reference an
 // exact search must equal.
