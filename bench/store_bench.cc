@@ -125,7 +125,8 @@ Timing run_bare(const std::filesystem::path& path, const Setup& setup,
                           nullptr, nullptr, nullptr),
              "pragmas");
   std::string columns = "segment_id", values = "?";
-  for (const motiondb::FeatureDef& def : motiondb::feature_defs()) {
+  for (int f = 0; f < motiondb::kNumFeatures; ++f) {  // segment_features: the paper's 69
+    const motiondb::FeatureDef& def = motiondb::feature_defs()[f];
     columns += ", " + def.name;
     values += ", ?";
   }

@@ -45,6 +45,7 @@ set(MOTIONDB_SCHEMA_FILES
   ${PROJECT_SOURCE_DIR}/schemas/0001_init.sql
   ${PROJECT_SOURCE_DIR}/schemas/0002_segments.sql
   ${PROJECT_SOURCE_DIR}/schemas/0003_models.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0004_extra_features.sql
 )
 set(MOTIONDB_SCHEMA_CC ${CMAKE_CURRENT_BINARY_DIR}/generated/schema_migrations.cc)
 string(REPLACE ";" "|" motiondb_schema_inputs "${MOTIONDB_SCHEMA_FILES}")

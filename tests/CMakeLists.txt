@@ -9,6 +9,7 @@ add_executable(motiondb_tests
   kinematics_test.cc
   segmentation_test.cc
   features_test.cc
+  feature_families_test.cc
   analysis_test.cc
   json_test.cc
   plot_test.cc
@@ -16,6 +17,7 @@ add_executable(motiondb_tests
   hand_rig_test.cc
   generator_test.cc
   store_test.cc
+  store_features_test.cc
   sha256_test.cc
   phase_index_test.cc
   import_test.cc

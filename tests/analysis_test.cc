@@ -108,6 +108,8 @@ TEST_CASE("segment_stored_take stores what describe_take computes", "[analysis]"
     CHECK(stored_five[i].gesture == std::optional<std::string>("wave"));
     CHECK(stored_five[i].take_name == "take1");
     CHECK((stored_five[i].features - expected_five[i].features).norm() == 0.0);
+    REQUIRE(stored_five[i].extra.has_value());
+    CHECK((*stored_five[i].extra - expected_five[i].extra).norm() == 0.0);
   }
   // Phase filter; list_segment_ids gives the same ids in the same order.
   std::size_t listed = 0;
@@ -124,8 +126,11 @@ TEST_CASE("segment_stored_take stores what describe_take computes", "[analysis]"
     listed += ids.size();
   }
   CHECK(listed == five.size() + two.size());
-  // feature_def was filled.
-  CHECK(query_rows(fx.path, "SELECT count(*) FROM feature_def") == std::vector<std::string>{"69"});
+  // feature_def was filled: the 133 features of the three families.
+  CHECK(query_rows(fx.path, "SELECT count(*) FROM feature_def") == std::vector<std::string>{"133"});
+  CHECK(query_rows(fx.path, "SELECT family, count(*), min(idx), max(idx) FROM feature_def GROUP BY "
+                            "family ORDER BY min(idx)") ==
+        std::vector<std::string>{"paper69|69|0|68", "context|37|69|105", "wrist_pose|27|106|132"});
 }
 
 TEST_CASE("the audit views answer on a segmented store", "[analysis]") {
@@ -143,10 +148,15 @@ TEST_CASE("the audit views answer on a segmented store", "[analysis]") {
       fx.path,
       "SELECT count(*) FROM suspicious_segment WHERE take = 'take3' AND reason = 'unlabelled'");
   CHECK(suspicious[0] != "0");
-  // Long per-feature view: 69 rows per segment.
+  // Long per-feature view: 69 + 64 rows per segment, named and numbered as feature_def.
   const auto long_rows = query_rows(
-      fx.path, "SELECT count(*) = 69 * (SELECT count(*) FROM segment) FROM segment_feature");
+      fx.path, "SELECT count(*) = 133 * (SELECT count(*) FROM segment) FROM segment_feature");
   CHECK(long_rows[0] == "1");
+  const auto misnamed = query_rows(
+      fx.path,
+      "SELECT count(*) FROM segment_feature v LEFT JOIN feature_def d ON d.idx = v.idx AND "
+      "d.name = v.name WHERE d.idx IS NULL");
+  CHECK(misnamed[0] == "0");
   // take_missing_phase lists (take, hand, phase) triples that are absent.
   const auto missing = query_rows(
       fx.path,

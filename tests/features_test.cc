@@ -29,14 +29,15 @@ HandTrack circle_track(double r, double v, double dt, int frames) {
 
 TEST_CASE("feature_defs: 69 named features, squares and exponentials", "[features]") {
   const std::vector<FeatureDef>& defs = feature_defs();
-  REQUIRE(defs.size() == static_cast<size_t>(kNumFeatures));
+  REQUIRE(defs.size() >= static_cast<size_t>(kNumFeatures));  // the extra families follow
   std::set<std::string> names;
   for (int i = 0; i < kNumFeatures; ++i) {
     CHECK(defs[i].index == i);
     CHECK_FALSE(defs[i].definition.empty());
+    CHECK(defs[i].family == "paper69");
     names.insert(defs[i].name);
   }
-  CHECK(names.size() == defs.size());
+  CHECK(names.size() == static_cast<size_t>(kNumFeatures));
   CHECK(defs[0].name == "wrist_path_length");
   CHECK(defs[23].name == "sq_wrist_path_length");
   CHECK(defs[46].name == "exp_wrist_path_length");

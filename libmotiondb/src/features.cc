@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <optional>
 
 #include <Eigen/Eigenvalues>
 
@@ -45,19 +46,80 @@ constexpr BaseDef kBase[kNumBaseFeatures] = {
     {"wrist_height_distance", "arm", "sum of |h(t+1)-h(t)|"},
 };
 
+struct ContextDef {
+  const char* name;
+  const char* definition;
+};
+
+// The 7 values of hand_context(), in order.
+constexpr ContextDef kHandContext[kNumHandContextValues] = {
+    {"wrist_path_length", "sum of |p(t+1)-p(t)| of the wrist"},
+    {"wrist_mean_height", "mean height of the wrist above the shoulder"},
+    {"wrist_mean_lateral", "mean lateral position of the wrist relative to the shoulder"},
+    {"wrist_mean_forward", "mean forward position of the wrist relative to the shoulder"},
+    {"wrist_displacement", "|p(last)-p(first)| of the wrist"},
+    {"wrist_height_range", "max - min of the wrist's height above the shoulder"},
+    {"wrist_lateral_range", "max - min of the wrist's lateral position relative to the shoulder"},
+};
+
+struct PoseDef {
+  const char* name;
+  const char* unit;
+  const char* definition;
+};
+
+// The 9 wrist pose values of one frame, in order.
+constexpr PoseDef kPose[9] = {
+    {"wrist_lateral", "arm", "lateral position of the wrist relative to the shoulder"},
+    {"wrist_height", "arm", "height of the wrist relative to the shoulder"},
+    {"wrist_forward", "arm", "forward position of the wrist relative to the shoulder"},
+    {"wrist_rot_x0", "1", "lateral component of the wrist's local x axis (rotation column 0)"},
+    {"wrist_rot_y0", "1", "vertical component of the wrist's local x axis (rotation column 0)"},
+    {"wrist_rot_z0", "1", "forward component of the wrist's local x axis (rotation column 0)"},
+    {"wrist_rot_x1", "1", "lateral component of the wrist's local y axis (rotation column 1)"},
+    {"wrist_rot_y1", "1", "vertical component of the wrist's local y axis (rotation column 1)"},
+    {"wrist_rot_z1", "1", "forward component of the wrist's local y axis (rotation column 1)"},
+};
+
 std::vector<FeatureDef> make_defs() {
   std::vector<FeatureDef> defs;
   for (int i = 0; i < kNumBaseFeatures; ++i) {
-    defs.push_back({i, kBase[i].name, kBase[i].unit, kBase[i].definition});
+    defs.push_back({i, kBase[i].name, kBase[i].unit, kBase[i].definition, "paper69"});
   }
   for (int i = 0; i < kNumBaseFeatures; ++i) {
     defs.push_back({kNumBaseFeatures + i, std::string("sq_") + kBase[i].name,
                     std::string("(") + kBase[i].unit + ")^2",
-                    std::string("square of ") + kBase[i].name});
+                    std::string("square of ") + kBase[i].name, "paper69"});
   }
   for (int i = 0; i < kNumBaseFeatures; ++i) {
     defs.push_back({2 * kNumBaseFeatures + i, std::string("exp_") + kBase[i].name, "1",
-                    std::string("exp(-") + kBase[i].name + "), argument clamped to [-30, 30]"});
+                    std::string("exp(-") + kBase[i].name + "), argument clamped to [-30, 30]",
+                    "paper69"});
+  }
+  auto add = [&defs](std::string name, std::string unit, std::string definition,
+                     const char* family) {
+    const int index = static_cast<int>(defs.size());
+    defs.push_back({index, std::move(name), std::move(unit), std::move(definition), family});
+  };
+  for (int i = 0; i < kNumBaseFeatures; ++i) {
+    add(std::string("ctx_other_") + kBase[i].name, kBase[i].unit,
+        std::string("the other hand's ") + kBase[i].name +
+            ", mean over its segments of the same scheme weighted by their overlapping frames",
+        "context");
+  }
+  for (const char* who : {"self", "other_window"}) {
+    for (const ContextDef& c : kHandContext) {
+      add(std::string("ctx_") + who + "_" + c.name, "arm",
+          std::string(who == std::string("self") ? "this hand: " : "the other hand: ") +
+              c.definition + ", over this segment's frames",
+          "context");
+    }
+  }
+  for (const char* frame : {"first", "middle", "last"}) {
+    for (const PoseDef& p : kPose) {
+      add(std::string("pose_") + frame + "_" + p.name, p.unit,
+          std::string(p.definition) + ", at the segment's " + frame + " frame", "wrist_pose");
+    }
   }
   return defs;
 }
@@ -121,6 +183,12 @@ double orientation_extent(const std::vector<Eigen::Quaterniond>& q, int first, i
 
 const std::vector<FeatureDef>& feature_defs() {
   static const std::vector<FeatureDef> defs = make_defs();
+  return defs;
+}
+
+const std::vector<FeatureDef>& extra_feature_defs() {
+  static const std::vector<FeatureDef> defs(feature_defs().begin() + kNumFeatures,
+                                            feature_defs().end());
   return defs;
 }
 
@@ -241,24 +309,160 @@ Result<Eigen::VectorXd> jorg_features(const HandTrack& track, const Segment& seg
   return out;
 }
 
+namespace {
+
+Error outside_track(const HandTrack& track, int a, int b) {
+  return Error(ErrorCode::kInvalidInput, side_name(track.side),
+               "segment frames " + std::to_string(a) + ".." + std::to_string(b) +
+                   " are outside the track's " + std::to_string(track.num_frames()) + " frames");
+}
+
+bool inside(const HandTrack& track, int a, int b) {
+  return a >= 0 && b >= a && b < track.num_frames();
+}
+
+double finite_or_zero(double x) { return std::isfinite(x) ? x : 0.0; }
+
+// Wrist minus shoulder at frame t in arm lengths, in the oriented frame: (lateral, height, forward).
+Eigen::Vector3d oriented_wrist(const HandTrack& track, int t, double lateral_sign) {
+  const Eigen::Vector3d p = (track.wrist[t] - track.shoulder[t]) / track.arm_length;
+  return {lateral_sign * p.x(), p.y(), lateral_sign * p.z()};
+}
+
+double mean_shoulder_x(const HandTrack& track) {
+  double sum = 0;
+  for (const Eigen::Vector3d& p : track.shoulder) sum += p.x();
+  return sum / static_cast<double>(track.shoulder.size());
+}
+
+}  // namespace
+
+double take_lateral_sign(const HandTrack* left, const HandTrack* right) {
+  if (right != nullptr && !right->shoulder.empty()) return mean_shoulder_x(*right) >= 0 ? 1.0 : -1.0;
+  if (left != nullptr && !left->shoulder.empty()) return mean_shoulder_x(*left) <= 0 ? 1.0 : -1.0;
+  return 1.0;
+}
+
+Result<HandContextVector> hand_context(const HandTrack& track, int a, int b,
+                                       double lateral_sign) {
+  if (!inside(track, a, b)) return outside_track(track, a, b);
+  HandContextVector c;
+  c[0] = path_length(track.wrist, a, b) / track.arm_length;
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  Eigen::Vector3d low = oriented_wrist(track, a, lateral_sign);
+  Eigen::Vector3d high = low;
+  for (int t = a; t <= b; ++t) {
+    const Eigen::Vector3d p = oriented_wrist(track, t, lateral_sign);
+    sum += p;
+    low = low.cwiseMin(p);
+    high = high.cwiseMax(p);
+  }
+  const Eigen::Vector3d mean_p = sum / (b - a + 1);
+  c[1] = mean_p.y();
+  c[2] = mean_p.x();
+  c[3] = mean_p.z();
+  c[4] = (track.wrist[b] - track.wrist[a]).norm() / track.arm_length;
+  c[5] = high.y() - low.y();
+  c[6] = high.x() - low.x();
+  return HandContextVector(c.unaryExpr(&finite_or_zero));
+}
+
+Result<WristPoseFeatureVector> wrist_pose_features(const HandTrack& track, const Segment& segment,
+                                                   double lateral_sign) {
+  const int a = segment.first_frame;
+  const int b = segment.last_frame;
+  if (!inside(track, a, b)) return outside_track(track, a, b);
+  const Eigen::Vector3d flip(lateral_sign, 1.0, lateral_sign);
+  WristPoseFeatureVector out;
+  int i = 0;
+  for (const int frame : {a, (a + b) / 2, b}) {
+    const Eigen::Matrix3d r = track.wrist_orientation[frame].normalized().toRotationMatrix();
+    out.segment<3>(i) = oriented_wrist(track, frame, lateral_sign);
+    out.segment<3>(i + 3) = flip.cwiseProduct(r.col(0));
+    out.segment<3>(i + 6) = flip.cwiseProduct(r.col(1));
+    i += 9;
+  }
+  return WristPoseFeatureVector(out.unaryExpr(&finite_or_zero));
+}
+
+BaseFeatureVector overlap_weighted_base_features(const std::vector<DescribedSegment>& segments,
+                                                 Scheme scheme, Side hand, int a, int b) {
+  BaseFeatureVector sum = BaseFeatureVector::Zero();
+  double weight = 0;
+  for (const DescribedSegment& s : segments) {
+    if (s.scheme != scheme || s.segment.hand != hand) continue;
+    const int overlap =
+        std::min(b, s.segment.last_frame) - std::max(a, s.segment.first_frame) + 1;
+    if (overlap <= 0) continue;
+    sum += static_cast<double>(overlap) * s.features.head<kNumBaseFeatures>();
+    weight += static_cast<double>(overlap);
+  }
+  if (weight == 0) return BaseFeatureVector::Zero();
+  return BaseFeatureVector((sum / weight).unaryExpr(&finite_or_zero));
+}
+
+Result<ContextFeatureVector> context_features(const HandTrack& track, const HandTrack* other,
+                                              const Segment& segment,
+                                              const BaseFeatureVector& other_base,
+                                              double lateral_sign) {
+  const int a = segment.first_frame;
+  const int b = segment.last_frame;
+  ContextFeatureVector out = ContextFeatureVector::Zero();
+  out.head<kNumBaseFeatures>() = other_base.unaryExpr(&finite_or_zero);
+  MOTIONDB_TRY(const HandContextVector self, hand_context(track, a, b, lateral_sign));
+  out.segment<kNumHandContextValues>(kNumBaseFeatures) = self;
+  if (other != nullptr) {
+    MOTIONDB_TRY(const HandContextVector theirs, hand_context(*other, a, b, lateral_sign));
+    out.segment<kNumHandContextValues>(kNumBaseFeatures + kNumHandContextValues) = theirs;
+  }
+  return out;
+}
+
 Result<std::vector<DescribedSegment>> describe_take(const Motion& motion, const HandRig& rig,
                                                     const SegmentationOptions& options) {
   std::vector<DescribedSegment> out;
   if (motion.num_frames() == 0) return out;
   const PoseTrack poses = root_relative(forward_kinematics(motion));
+  std::array<std::optional<HandTrack>, 2> tracks;
   for (Side side : {Side::kLeft, Side::kRight}) {
     if (!rig.arm(side).has_arm()) continue;
-    MOTIONDB_TRY(const HandTrack track, extract_hand_track(motion, poses, rig, side));
-    const TrackDerivatives derivatives = track_derivatives(track);
+    MOTIONDB_TRY(HandTrack track, extract_hand_track(motion, poses, rig, side));
+    tracks[static_cast<int>(side)] = std::move(track);
+  }
+  auto track_of = [&tracks](Side side) -> const HandTrack* {
+    const std::optional<HandTrack>& t = tracks[static_cast<int>(side)];
+    return t.has_value() ? &*t : nullptr;
+  };
+  // The paper's 69 of every segment first: the context reads the other hand's.
+  for (Side side : {Side::kLeft, Side::kRight}) {
+    const HandTrack* track = track_of(side);
+    if (track == nullptr) continue;
+    const TrackDerivatives derivatives = track_derivatives(*track);
     for (Scheme scheme : {Scheme::kFivePhase, Scheme::kTwoPhase}) {
       MOTIONDB_TRY(const std::vector<Segment> segments,
-                   scheme == Scheme::kFivePhase ? segment_hand(track, options)
-                                                : segment_two_phase(track, options));
+                   scheme == Scheme::kFivePhase ? segment_hand(*track, options)
+                                                : segment_two_phase(*track, options));
       for (const Segment& segment : segments) {
-        MOTIONDB_TRY(const FeatureVector features, compute_features(track, derivatives, segment));
-        out.push_back({scheme, segment, features});
+        MOTIONDB_TRY(const FeatureVector features, compute_features(*track, derivatives, segment));
+        out.push_back({scheme, segment, features, ExtraFeatureVector::Zero()});
       }
     }
+  }
+  const double sign = take_lateral_sign(track_of(Side::kLeft), track_of(Side::kRight));
+  for (DescribedSegment& s : out) {
+    const Side hand = s.segment.hand;
+    const Side other_side = hand == Side::kLeft ? Side::kRight : Side::kLeft;
+    const HandTrack* other = track_of(other_side);
+    const BaseFeatureVector other_base =
+        other == nullptr ? BaseFeatureVector::Zero()
+                         : overlap_weighted_base_features(out, s.scheme, other_side,
+                                                          s.segment.first_frame,
+                                                          s.segment.last_frame);
+    MOTIONDB_TRY(const ContextFeatureVector context,
+                 context_features(*track_of(hand), other, s.segment, other_base, sign));
+    MOTIONDB_TRY(const WristPoseFeatureVector pose,
+                 wrist_pose_features(*track_of(hand), s.segment, sign));
+    s.extra << context, pose;
   }
   return out;
 }

@@ -469,7 +469,15 @@ Result<Store> Store::open(const std::filesystem::path& path, const StoreOptions&
   MOTIONDB_TRY_STATUS(
       sqlite::execute(impl->db, "PRAGMA foreign_keys = ON", where, "enabling foreign keys"));
   MOTIONDB_TRY_STATUS(prepare_schema(*impl, options));
-  return Store(std::move(impl));
+  Store store(std::move(impl));
+  if (!options.read_only) {
+    // A store segmented before schema 4 lists only the paper's 69 in feature_def: complete it
+    // (a store never segmented keeps an empty feature_def, as a new one).
+    MOTIONDB_TRY(const std::int64_t defs,
+                 sqlite::query_int(store.impl_->db, "SELECT count(*) FROM feature_def", where));
+    if (defs > 0) MOTIONDB_TRY_STATUS(store.ensure_feature_defs());
+  }
+  return store;
 }
 
 Result<Transaction> Store::begin() {

@@ -1,5 +1,7 @@
-// Store methods for schema 2: segmentation settings, segments and their features.
+// Store methods for schemas 2 and 4: segmentation settings, segments and their features (the 69 in
+// segment_features, the context and wrist_pose families in segment_extra_features).
 #include <string>
+#include <vector>
 
 #include "motiondb/store.h"
 #include "store_impl.h"
@@ -8,20 +10,25 @@ namespace motiondb {
 
 namespace {
 
+// The columns of segment_features (the paper's 69) and of segment_extra_features (the 64 more).
+std::vector<FeatureDef> paper_defs() {
+  return {feature_defs().begin(), feature_defs().begin() + kNumFeatures};
+}
+
 // "INSERT INTO segment_features (segment_id, wrist_path_length, ...) VALUES (?, ?, ...)"
-std::string feature_insert_sql() {
+std::string feature_insert_sql(std::string_view table, const std::vector<FeatureDef>& defs) {
   std::string columns = "segment_id";
   std::string values = "?";
-  for (const FeatureDef& def : feature_defs()) {
+  for (const FeatureDef& def : defs) {
     columns += ", " + def.name;
     values += ", ?";
   }
-  return "INSERT INTO segment_features (" + columns + ") VALUES (" + values + ")";
+  return "INSERT INTO " + std::string(table) + " (" + columns + ") VALUES (" + values + ")";
 }
 
-std::string feature_columns(std::string_view table) {
+std::string feature_columns(std::string_view table, const std::vector<FeatureDef>& defs) {
   std::string columns;
-  for (const FeatureDef& def : feature_defs()) {
+  for (const FeatureDef& def : defs) {
     columns += ", ";
     columns += table;
     columns += '.';
@@ -39,17 +46,18 @@ Status Store::ensure_feature_defs() {
     MOTIONDB_TRY(const bool row, count_defs->step());
     const std::int64_t count = row ? count_defs->column_int64(0) : 0;
     MOTIONDB_TRY_STATUS(count_defs->reset());
-    if (count == kNumFeatures) return Status();
+    if (count == static_cast<std::int64_t>(feature_defs().size())) return Status();
   }
   MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
   MOTIONDB_TRY_STATUS(sqlite::execute(impl_->db, "DELETE FROM feature_def",
                                       impl_->where("feature_def"), "clearing feature_def"));
   MOTIONDB_TRY(sqlite::Statement insert,
-               impl_->prepare("INSERT INTO feature_def (idx, name, unit, definition) "
-                              "VALUES (?, ?, ?, ?)",
+               impl_->prepare("INSERT INTO feature_def (idx, name, unit, definition, family) "
+                              "VALUES (?, ?, ?, ?, ?)",
                               impl_->where("feature_def")));
   for (const FeatureDef& def : feature_defs()) {
-    MOTIONDB_TRY_STATUS(insert.bind_all(def.index, def.name, def.unit, def.definition));
+    MOTIONDB_TRY_STATUS(
+        insert.bind_all(def.index, def.name, def.unit, def.definition, def.family));
     MOTIONDB_TRY_STATUS(insert.run());
     MOTIONDB_TRY_STATUS(insert.reset());
   }
@@ -77,18 +85,23 @@ Status Store::insert_segments(TakeId take, std::int64_t params_id,
                               const std::optional<std::string>& gesture) {
   MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
   MOTIONDB_TRY_STATUS(ensure_feature_defs());
-  // Cached per connection: compiling these two statements cost more than inserting a take's
-  // rows with them (doc/performance.md, store bench).
+  // Cached per connection: compiling these statements cost more than inserting a take's rows
+  // with them (doc/performance.md, store bench).
   static const std::string kSegmentSql =
       "INSERT INTO segment (take_id, params_id, scheme, hand, ordinal, first_frame, last_frame, "
       "phase, gesture, d_first, d_last, u_first, u_last) "
       "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
-  static const std::string kFeaturesSql = feature_insert_sql();
+  static const std::string kFeaturesSql = feature_insert_sql("segment_features", paper_defs());
+  static const std::string kExtraSql =
+      feature_insert_sql("segment_extra_features", extra_feature_defs());
   MOTIONDB_TRY(sqlite::Statement* const insert_ptr, impl_->cached(kSegmentSql, "segment"));
   MOTIONDB_TRY(sqlite::Statement* const features_ptr,
                impl_->cached(kFeaturesSql, "segment_features"));
+  MOTIONDB_TRY(sqlite::Statement* const extra_ptr,
+               impl_->cached(kExtraSql, "segment_extra_features"));
   sqlite::Statement& insert = *insert_ptr;
   sqlite::Statement& insert_features = *features_ptr;
+  sqlite::Statement& insert_extra = *extra_ptr;
   int ordinal = 0;
   for (size_t i = 0; i < segments.size(); ++i) {
     const DescribedSegment& s = segments[i];
@@ -109,6 +122,12 @@ Status Store::insert_segments(TakeId take, std::int64_t params_id,
     }
     MOTIONDB_TRY_STATUS(insert_features.run());
     MOTIONDB_TRY_STATUS(insert_features.reset());
+    MOTIONDB_TRY_STATUS(insert_extra.bind(1, segment_id));
+    for (int f = 0; f < kNumExtraFeatures; ++f) {
+      MOTIONDB_TRY_STATUS(insert_extra.bind(f + 2, s.extra[f]));
+    }
+    MOTIONDB_TRY_STATUS(insert_extra.run());
+    MOTIONDB_TRY_STATUS(insert_extra.reset());
   }
   return savepoint.release();
 }
@@ -133,9 +152,13 @@ std::string segment_select_sql(std::string_view where_clause) {
   return "SELECT segment.id, segment.take_id, take.name, segment.params_id, segment.ordinal, "
          "segment.hand, segment.phase, segment.first_frame, segment.last_frame, segment.gesture, "
          "segment.d_first, segment.d_last, segment.u_first, segment.u_last, segment.scheme" +
-         feature_columns("segment_features") +
+         feature_columns("segment_features", paper_defs()) +
+         ", segment_extra_features.segment_id IS NOT NULL" +
+         feature_columns("segment_extra_features", extra_feature_defs()) +
          " FROM segment JOIN take ON take.id = segment.take_id"
-         " JOIN segment_features ON segment_features.segment_id = segment.id WHERE " +
+         " JOIN segment_features ON segment_features.segment_id = segment.id"
+         " LEFT JOIN segment_extra_features ON segment_extra_features.segment_id = segment.id"
+         " WHERE " +
          std::string(where_clause) + " ORDER BY segment.id";
 }
 
@@ -165,6 +188,14 @@ Result<SegmentRecord> read_segment_row(const sqlite::Statement& select, const St
   r.segment.u_last = select.column_double(13);
   r.scheme = select.column_text(14) == "two_phase" ? Scheme::kTwoPhase : Scheme::kFivePhase;
   for (int f = 0; f < kNumFeatures; ++f) r.features[f] = select.column_double(15 + f);
+  constexpr int kExtraFlag = 15 + kNumFeatures;
+  if (select.column_int64(kExtraFlag) != 0) {
+    ExtraFeatureVector extra;
+    for (int f = 0; f < kNumExtraFeatures; ++f) {
+      extra[f] = select.column_double(kExtraFlag + 1 + f);
+    }
+    r.extra = extra;
+  }
   return r;
 }
 

@@ -135,6 +135,9 @@ struct SegmentRecord {
   Segment segment;  // hand, phase, frames, d/u end values
   std::optional<std::string> gesture;
   FeatureVector features;
+  // The context and wrist_pose families (segment_extra_features); none for a segment stored before
+  // schema 4 and not re-segmented since.
+  std::optional<ExtraFeatureVector> extra;
 };
 
 // Where a model came from (the model table's provenance columns).
@@ -246,15 +249,17 @@ class Store {
   // The id of the segmentation_params row with these settings (SegmentationOptions::to_string()),
   // inserting it if new.
   Result<std::int64_t> insert_segmentation_params(std::string_view settings);
-  // Inserts the segments of one take (with their features), numbering them per take, scheme and
-  // hand in the given order. Every segment inherits `gesture`. Atomic on its own.
+  // Inserts the segments of one take (with their 69 features and the 64 of the extra families),
+  // numbering them per take, scheme and hand in the given order. Every segment inherits `gesture`.
+  // Atomic on its own.
   Status insert_segments(TakeId take, std::int64_t params_id,
                          const std::vector<DescribedSegment>& segments,
                          const std::optional<std::string>& gesture);
   // Deletes every segment (and its features) of every take; used before a re-segmentation inside
   // a Transaction.
   Status delete_all_segments();
-  // Segments of one scheme (optionally one phase), by id, with their features and take name.
+  // Segments of one scheme (optionally one phase), by id, with their features (extra: none where
+  // segment_extra_features has no row) and take name.
   Result<std::vector<SegmentRecord>> list_segments(Scheme scheme,
                                                    std::optional<Phase> phase = std::nullopt) const;
   // The ids list_segments(scheme, phase) would return, in the same order, without reading the
@@ -267,7 +272,9 @@ class Store {
   Result<std::optional<std::string>> segmentation_settings() const;
   // Number of segments of one scheme.
   Result<std::int64_t> count_segments(Scheme scheme) const;
-  // Fills feature_def from features.h's feature_defs() if it is empty (done by open()).
+  // Fills feature_def from features.h's feature_defs() (all 133, with their families) unless it
+  // holds exactly that many rows already; a store migrated from schema 3 holds only the 69 and is
+  // refilled. Done by insert_segments.
   Status ensure_feature_defs();
 
   // --- Models, phase indices, evaluations (schema 3; store_models.cc) ---------------------
