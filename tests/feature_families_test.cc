@@ -234,6 +234,13 @@ TEST_CASE("wrist_pose_features: shoulder-relative position and two rotation colu
             .norm() == Approx(0.0).margin(1e-12));
   CHECK(wrist_pose_features(track, frames(Side::kRight, 4, 31), 1.0).error().code() ==
         ErrorCode::kInvalidInput);
+  // Non-finite values become 0, the rest stays.
+  HandTrack broken = track;
+  broken.wrist[14].y() = std::numeric_limits<double>::quiet_NaN();
+  const WristPoseFeatureVector repaired = wrist_pose_features(broken, segment, 1.0).value();
+  CHECK(repaired[9 + 1] == 0.0);  // middle frame's height
+  CHECK(repaired[9] == wrist_pose_features(track, segment, 1.0).value()[9]);
+  CHECK(repaired.allFinite());
 }
 
 DescribedSegment described(Scheme scheme, Side hand, int first, int last, double value) {
