@@ -128,8 +128,9 @@ TEST_CASE("segment_stored_take stores what describe_take computes", "[analysis]"
   CHECK(listed == five.size() + two.size());
   // feature_def was filled: the 133 features of the three families.
   CHECK(query_rows(fx.path, "SELECT count(*) FROM feature_def") == std::vector<std::string>{"133"});
-  CHECK(query_rows(fx.path, "SELECT family, count(*), min(idx), max(idx) FROM feature_def GROUP BY "
-                            "family ORDER BY min(idx)") ==
+  CHECK(query_rows(fx.path,
+                   "SELECT family, count(*), min(idx), max(idx) FROM feature_def GROUP BY "
+                   "family ORDER BY min(idx)") ==
         std::vector<std::string>{"paper69|69|0|68", "context|37|69|105", "wrist_pose|27|106|132"});
 }
 

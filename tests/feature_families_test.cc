@@ -143,13 +143,13 @@ TEST_CASE("hand_context of a still hand: zero path, displacement and ranges",
   const HandTrack track = still_track(Side::kRight, {1.0, 3.0, -1.0}, {1.2, 2.6, -0.7}, 2.0, 20);
   const Result<HandContextVector> c = hand_context(track, 3, 15, 1.0);
   REQUIRE(c.ok());
-  CHECK(c.value()[0] == 0.0);                       // path length
-  CHECK(c.value()[1] == Approx(-0.2));              // mean height
-  CHECK(c.value()[2] == Approx(0.1));               // mean lateral
-  CHECK(c.value()[3] == Approx(0.15));              // mean forward
-  CHECK(c.value()[4] == 0.0);                       // displacement
-  CHECK(c.value()[5] == 0.0);                       // height range
-  CHECK(c.value()[6] == 0.0);                       // lateral range
+  CHECK(c.value()[0] == 0.0);           // path length
+  CHECK(c.value()[1] == Approx(-0.2));  // mean height
+  CHECK(c.value()[2] == Approx(0.1));   // mean lateral
+  CHECK(c.value()[3] == Approx(0.15));  // mean forward
+  CHECK(c.value()[4] == 0.0);           // displacement
+  CHECK(c.value()[5] == 0.0);           // height range
+  CHECK(c.value()[6] == 0.0);           // lateral range
   const Result<HandContextVector> flipped = hand_context(track, 3, 15, -1.0);
   REQUIRE(flipped.ok());
   CHECK(flipped.value()[1] == Approx(-0.2));  // height does not turn
@@ -225,7 +225,8 @@ TEST_CASE("wrist_pose_features: shoulder-relative position and two rotation colu
   // Identity orientation: columns (1, 0, 0) and (0, 1, 0); a quaternion and its negative agree
   // (continuous, unlike the quaternion itself).
   const HandTrack still = still_track(Side::kRight, {0, 1.5, 0}, {0, 1, 0}, 1.0, 3);
-  const WristPoseFeatureVector id = wrist_pose_features(still, frames(Side::kRight, 0, 2), 1.0).value();
+  const WristPoseFeatureVector id =
+      wrist_pose_features(still, frames(Side::kRight, 0, 2), 1.0).value();
   CHECK(id.segment<6>(3) == (Eigen::Matrix<double, 6, 1>() << 1, 0, 0, 0, 1, 0).finished());
   HandTrack negated = track;
   for (Eigen::Quaterniond& q : negated.wrist_orientation) q.coeffs() *= -1.0;
@@ -263,7 +264,8 @@ TEST_CASE("overlap_weighted_base_features weights the other hand's segments by o
       described(Scheme::kFivePhase, Side::kRight, 0, 29, 50.0),  // other hand
   };
   // [5, 14]: 5 frames of each of the first two.
-  BaseFeatureVector m = overlap_weighted_base_features(segments, Scheme::kFivePhase, Side::kLeft, 5, 14);
+  BaseFeatureVector m =
+      overlap_weighted_base_features(segments, Scheme::kFivePhase, Side::kLeft, 5, 14);
   CHECK(m[1] == Approx(2.0));
   CHECK(m[22] == Approx(2.0));
   CHECK(m[0] == Approx(20.0));
@@ -369,7 +371,7 @@ TEST_CASE("describe_take fills the extra features of every segment of both schem
   const HandTrack left = extract_hand_track(motion, poses, rig, Side::kLeft).value();
   const HandTrack right = extract_hand_track(motion, poses, rig, Side::kRight).value();
   const double sign = take_lateral_sign(&left, &right);
-  CHECK(sign == -1.0);  // the test skeleton's right arm is at -x
+  CHECK(sign == -1.0);                 // the test skeleton's right arm is at -x
   std::set<std::pair<int, int>> seen;  // (scheme, hand)
   for (const DescribedSegment& s : all) {
     seen.insert({static_cast<int>(s.scheme), static_cast<int>(s.segment.hand)});
@@ -394,7 +396,8 @@ TEST_CASE("describe_take fills the extra features of every segment of both schem
   for (const DescribedSegment& s : alone) {
     CHECK(s.segment.hand == Side::kRight);
     CHECK(s.extra.head<kNumBaseFeatures>().isZero());
-    CHECK(s.extra.segment<kNumHandContextValues>(kNumBaseFeatures + kNumHandContextValues).isZero());
+    CHECK(
+        s.extra.segment<kNumHandContextValues>(kNumBaseFeatures + kNumHandContextValues).isZero());
     CHECK_FALSE(s.extra.segment<kNumHandContextValues>(kNumBaseFeatures).isZero());
     CHECK_FALSE(s.extra.tail<kNumWristPoseFeatures>().isZero());
   }

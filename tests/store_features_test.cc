@@ -74,7 +74,8 @@ std::vector<TakeId> add_takes(Store& store, int count) {
   const SessionId session = store.insert_import_session("test").value();
   std::vector<TakeId> takes;
   for (int i = 1; i <= count; ++i) {
-    const Motion motion = test::random_motion(skeleton, 100 + 20 * i, static_cast<std::uint32_t>(i));
+    const Motion motion =
+        test::random_motion(skeleton, 100 + 20 * i, static_cast<std::uint32_t>(i));
     takes.push_back(store.insert_take(session, new_take(i), skeleton_id, motion).value());
   }
   return takes;
@@ -122,21 +123,23 @@ TEST_CASE("insert_segments stores the extra features; list and get read them bac
   CHECK(one(path, "SELECT count(*) FROM feature_def") == "133");
   CHECK(one(path, "SELECT family FROM feature_def WHERE name = 'ctx_self_wrist_height_range'") ==
         "context");
-  CHECK(one(path, "SELECT idx || '|' || family FROM feature_def WHERE name = "
-                  "'pose_last_wrist_rot_z1'") == "132|wrist_pose");
+  CHECK(one(path,
+            "SELECT idx || '|' || family FROM feature_def WHERE name = "
+            "'pose_last_wrist_rot_z1'") == "132|wrist_pose");
   CHECK(one(path, "SELECT pose_last_wrist_rot_z1 FROM segment_extra_features WHERE segment_id = " +
                       std::to_string(two[0].id)) ==
         one(path, "SELECT value FROM segment_feature WHERE idx = 132 AND segment_id = " +
                       std::to_string(two[0].id)));
   const std::vector<std::string> columns =
-      rows_of(path, "SELECT name FROM pragma_table_info('segment_extra_features') WHERE cid > 0 "
-                    "ORDER BY cid");
+      rows_of(path,
+              "SELECT name FROM pragma_table_info('segment_extra_features') WHERE cid > 0 "
+              "ORDER BY cid");
   REQUIRE(columns.size() == static_cast<size_t>(kNumExtraFeatures));
   for (int i = 0; i < kNumExtraFeatures; ++i) CHECK(columns[i] == extra_feature_defs()[i].name);
 
   // A segment without a row (as after a migration) reads as nullopt; the view shows its 69 only.
-  exec_sql(path, "DELETE FROM segment_extra_features WHERE segment_id = " +
-                     std::to_string(five[1].id));
+  exec_sql(path,
+           "DELETE FROM segment_extra_features WHERE segment_id = " + std::to_string(five[1].id));
   const SegmentRecord missing = store.get_segment(five[1].id).value();
   CHECK_FALSE(missing.extra.has_value());
   CHECK(missing.features == segments[1].features);
@@ -214,8 +217,8 @@ TEST_CASE("a schema-3 store migrates to nullopt extras and `motiondb segment` fi
   CHECK(one(path, "SELECT count(*) FROM segment_extra_features") == "0");
   CHECK(one(path, "SELECT count(*) FROM feature_def") == "133");  // completed by open
   CHECK(one(path, "SELECT count(*) FROM feature_def WHERE family = 'paper69'") == "69");
-  CHECK(one(path, "SELECT count(*) = 69 * " + std::to_string(segments) +
-                      " FROM segment_feature") == "1");
+  CHECK(one(path, "SELECT count(*) = 69 * " + std::to_string(segments) + " FROM segment_feature") ==
+        "1");
 
   const fs::path log = dir / "segment.log";
   const std::string command = std::string("'") + MOTIONDB_CLI_PATH + "' segment --db '" +

@@ -323,7 +323,8 @@ bool inside(const HandTrack& track, int a, int b) {
 
 double finite_or_zero(double x) { return std::isfinite(x) ? x : 0.0; }
 
-// Wrist minus shoulder at frame t in arm lengths, in the oriented frame: (lateral, height, forward).
+// Wrist minus shoulder at frame t in arm lengths, in the oriented frame: (lateral, height,
+// forward).
 Eigen::Vector3d oriented_wrist(const HandTrack& track, int t, double lateral_sign) {
   const Eigen::Vector3d p = (track.wrist[t] - track.shoulder[t]) / track.arm_length;
   return {lateral_sign * p.x(), p.y(), lateral_sign * p.z()};
@@ -338,13 +339,13 @@ double mean_shoulder_x(const HandTrack& track) {
 }  // namespace
 
 double take_lateral_sign(const HandTrack* left, const HandTrack* right) {
-  if (right != nullptr && !right->shoulder.empty()) return mean_shoulder_x(*right) >= 0 ? 1.0 : -1.0;
+  if (right != nullptr && !right->shoulder.empty())
+    return mean_shoulder_x(*right) >= 0 ? 1.0 : -1.0;
   if (left != nullptr && !left->shoulder.empty()) return mean_shoulder_x(*left) <= 0 ? 1.0 : -1.0;
   return 1.0;
 }
 
-Result<HandContextVector> hand_context(const HandTrack& track, int a, int b,
-                                       double lateral_sign) {
+Result<HandContextVector> hand_context(const HandTrack& track, int a, int b, double lateral_sign) {
   if (!inside(track, a, b)) return outside_track(track, a, b);
   HandContextVector c;
   c[0] = path_length(track.wrist, a, b) / track.arm_length;
@@ -391,8 +392,7 @@ BaseFeatureVector overlap_weighted_base_features(const std::vector<DescribedSegm
   double weight = 0;
   for (const DescribedSegment& s : segments) {
     if (s.scheme != scheme || s.segment.hand != hand) continue;
-    const int overlap =
-        std::min(b, s.segment.last_frame) - std::max(a, s.segment.first_frame) + 1;
+    const int overlap = std::min(b, s.segment.last_frame) - std::max(a, s.segment.first_frame) + 1;
     if (overlap <= 0) continue;
     sum += static_cast<double>(overlap) * s.features.head<kNumBaseFeatures>();
     weight += static_cast<double>(overlap);
@@ -439,9 +439,9 @@ Result<std::vector<DescribedSegment>> describe_take(const Motion& motion, const 
     if (track == nullptr) continue;
     const TrackDerivatives derivatives = track_derivatives(*track);
     for (Scheme scheme : {Scheme::kFivePhase, Scheme::kTwoPhase}) {
-      MOTIONDB_TRY(const std::vector<Segment> segments,
-                   scheme == Scheme::kFivePhase ? segment_hand(*track, options)
-                                                : segment_two_phase(*track, options));
+      MOTIONDB_TRY(const std::vector<Segment> segments, scheme == Scheme::kFivePhase
+                                                            ? segment_hand(*track, options)
+                                                            : segment_two_phase(*track, options));
       for (const Segment& segment : segments) {
         MOTIONDB_TRY(const FeatureVector features, compute_features(*track, derivatives, segment));
         out.push_back({scheme, segment, features, ExtraFeatureVector::Zero()});
@@ -454,10 +454,10 @@ Result<std::vector<DescribedSegment>> describe_take(const Motion& motion, const 
     const Side other_side = hand == Side::kLeft ? Side::kRight : Side::kLeft;
     const HandTrack* other = track_of(other_side);
     const BaseFeatureVector other_base =
-        other == nullptr ? BaseFeatureVector::Zero()
-                         : overlap_weighted_base_features(out, s.scheme, other_side,
-                                                          s.segment.first_frame,
-                                                          s.segment.last_frame);
+        other == nullptr
+            ? BaseFeatureVector::Zero()
+            : overlap_weighted_base_features(out, s.scheme, other_side, s.segment.first_frame,
+                                             s.segment.last_frame);
     MOTIONDB_TRY(const ContextFeatureVector context,
                  context_features(*track_of(hand), other, s.segment, other_base, sign));
     MOTIONDB_TRY(const WristPoseFeatureVector pose,

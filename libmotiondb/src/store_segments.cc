@@ -56,8 +56,7 @@ Status Store::ensure_feature_defs() {
                               "VALUES (?, ?, ?, ?, ?)",
                               impl_->where("feature_def")));
   for (const FeatureDef& def : feature_defs()) {
-    MOTIONDB_TRY_STATUS(
-        insert.bind_all(def.index, def.name, def.unit, def.definition, def.family));
+    MOTIONDB_TRY_STATUS(insert.bind_all(def.index, def.name, def.unit, def.definition, def.family));
     MOTIONDB_TRY_STATUS(insert.run());
     MOTIONDB_TRY_STATUS(insert.reset());
   }

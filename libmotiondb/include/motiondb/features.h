@@ -34,7 +34,7 @@ using FeatureVector = Eigen::Matrix<double, kNumFeatures, 1>;
 constexpr int kNumContextFeatures = 37;    // other hand's 23 base features + 14 context values
 constexpr int kNumWristPoseFeatures = 27;  // 3 frames x (3 position + 6 orientation)
 constexpr int kNumExtraFeatures = kNumContextFeatures + kNumWristPoseFeatures;  // 64
-constexpr int kNumAllFeatures = kNumFeatures + kNumExtraFeatures;              // 133
+constexpr int kNumAllFeatures = kNumFeatures + kNumExtraFeatures;               // 133
 // Per hand: the 7 context values of hand_context(); context = [other's 23, self 7, other 7].
 constexpr int kNumHandContextValues = 7;
 
