@@ -25,6 +25,7 @@ add_library(motiondb
   src/labels.cc
   src/rbm.cc
   src/metric.cc
+  src/model_selection.cc
   src/model.cc
   src/evaluation.cc
   src/evaluation_report.cc
@@ -46,6 +47,7 @@ set(MOTIONDB_SCHEMA_FILES
   ${PROJECT_SOURCE_DIR}/schemas/0002_segments.sql
   ${PROJECT_SOURCE_DIR}/schemas/0003_models.sql
   ${PROJECT_SOURCE_DIR}/schemas/0004_extra_features.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0005_metric_selection.sql
 )
 set(MOTIONDB_SCHEMA_CC ${CMAKE_CURRENT_BINARY_DIR}/generated/schema_migrations.cc)
 string(REPLACE ";" "|" motiondb_schema_inputs "${MOTIONDB_SCHEMA_FILES}")

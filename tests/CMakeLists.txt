@@ -23,6 +23,7 @@ add_executable(motiondb_tests
   import_test.cc
   rbm_test.cc
   metric_test.cc
+  model_selection_test.cc
   model_test.cc
   evaluation_test.cc
   synthesis_test.cc

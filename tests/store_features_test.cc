@@ -174,18 +174,26 @@ TEST_CASE("ensure_feature_defs completes a feature_def holding only the paper's 
   CHECK(one(path, "SELECT count(*) FROM feature_def") == "133");
 }
 
-// Turns a schema-4 store back into what schema 3 left: no segment_extra_features, no family
+// Turns a store of the current schema back into what schema 3 left: no metric.targets and
+// metric.selection (schema 5) and 0003's model_overview view, no segment_extra_features, no family
 // column, feature_def with the 69, 0002's segment_feature view, user_version 3.
 void downgrade_to_schema_3(const fs::path& path) {
   const std::string segments_sql =
       test::read_file(test::source_dir() / ".." / "schemas" / "0002_segments.sql");
   const std::size_t view = segments_sql.find("CREATE VIEW segment_feature AS");
   REQUIRE(view != std::string::npos);
+  const std::string models_sql =
+      test::read_file(test::source_dir() / ".." / "schemas" / "0003_models.sql");
+  const std::size_t overview = models_sql.find("CREATE VIEW model_overview AS");
+  REQUIRE(overview != std::string::npos);
+  exec_sql(path, "DROP VIEW model_overview; ALTER TABLE metric DROP COLUMN targets; "
+                 "ALTER TABLE metric DROP COLUMN selection; " +
+                     models_sql.substr(overview));
   exec_sql(path, "DROP VIEW segment_feature; DROP TABLE segment_extra_features; " +
                      segments_sql.substr(view) +
                      "\nDELETE FROM feature_def WHERE idx >= 69;"
                      "ALTER TABLE feature_def DROP COLUMN family;"
-                     "DELETE FROM schema_migration WHERE version = 4; PRAGMA user_version = 3;");
+                     "DELETE FROM schema_migration WHERE version >= 4; PRAGMA user_version = 3;");
 }
 
 TEST_CASE("a schema-3 store migrates to nullopt extras and `motiondb segment` fills them",
@@ -204,7 +212,7 @@ TEST_CASE("a schema-3 store migrates to nullopt extras and `motiondb segment` fi
 
   {
     Store store = Store::open(path).value();
-    CHECK(store.schema_version() == 4);
+    CHECK(store.schema_version() == 5);
     for (Scheme scheme : {Scheme::kFivePhase, Scheme::kTwoPhase}) {
       const std::vector<SegmentRecord> listed = store.list_segments(scheme).value();
       REQUIRE_FALSE(listed.empty());

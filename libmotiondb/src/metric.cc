@@ -11,6 +11,7 @@
 #include <random>
 #include <sstream>
 #include <string>
+#include <tuple>
 #include <unordered_set>
 #include <utility>
 #include <vector>
@@ -28,7 +29,7 @@ using learning_codec::ByteReader;
 using learning_codec::ByteWriter;
 
 constexpr char kMagic[8] = {'M', 'D', 'B', 'M', 'E', 'T', '\r', '\n'};
-// magic, 6 x u32 (version, dim, max_iterations, iterations, flags, reserved),
+// magic, 6 x u32 (version, dim, max_iterations, iterations, flags, prior_ones),
 // u64 seed, 3 x i64 (triplets, violated, misordered), 5 x f64 (c, tolerance, P, D, gap).
 constexpr std::size_t kHeaderBytes = 8 + 6 * 4 + 8 + 3 * 8 + 5 * 8;
 constexpr std::uint32_t kFlagConverged = 1u << 0;
@@ -117,8 +118,8 @@ struct Evaluation {
 };
 
 // The primal objective of a and its triplet counts; margin[t] = a^T delta_t.
-Evaluation evaluate_primal(const DeltaSource& source, const VectorXd& a, double c,
-                           std::vector<double>& margin) {
+Evaluation evaluate_primal(const DeltaSource& source, const VectorXd& a, const VectorXd& prior,
+                           double c, std::vector<double>& margin) {
   margin.resize(static_cast<std::size_t>(source.size()));
   for_each_delta(source, [&](Index t, const VectorXd& delta) {
     margin[static_cast<std::size_t>(t)] = a.dot(delta);
@@ -130,7 +131,7 @@ Evaluation evaluate_primal(const DeltaSource& source, const VectorXd& a, double 
     if (m < 1.0 - kMarginSlack) ++out.violated;
     if (m <= 0.0) ++out.misordered;
   }
-  out.primal = 0.5 * a.squaredNorm() + c * hinge;
+  out.primal = 0.5 * (a - prior).squaredNorm() + c * hinge;
   return out;
 }
 
@@ -148,10 +149,11 @@ bool gap_converged(const VectorXd& a, double primal, double gap, double toleranc
   return weight_error_bound(a, gap) <= tolerance;
 }
 
-double dual_objective(const VectorXd& a, const std::vector<double>& alpha) {
+// D(alpha) = sum_t alpha_t - 1/2 ||a||^2 + 1/2 ||a0||^2 with a = max(0, a0 + w).
+double dual_objective(const VectorXd& a, const VectorXd& prior, const std::vector<double>& alpha) {
   double alpha_sum = 0.0;
   for (const double x : alpha) alpha_sum += x;
-  return alpha_sum - 0.5 * a.squaredNorm();
+  return alpha_sum - 0.5 * a.squaredNorm() + 0.5 * prior.squaredNorm();
 }
 
 // The exact maximiser of the dual along coordinate t, returned as the step s for alpha_t:
@@ -204,6 +206,9 @@ std::string check_options(const MetricOptions& options) {
   }
   if (options.max_iterations < 1) {
     return "max_iterations must be >= 1, got " + std::to_string(options.max_iterations);
+  }
+  if (options.prior_ones < 0) {
+    return "prior_ones must be >= 0, got " + std::to_string(options.prior_ones);
   }
   return {};
 }
@@ -336,9 +341,115 @@ Result<std::vector<Triplet>> labelled_triplets(const std::vector<int>& labels,
   return triplets;
 }
 
-Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<Triplet>& triplets,
-                                   const MetricOptions& options) {
-  const std::string where = "learn_metric";
+namespace {
+
+// Squared Euclidean distances from the rows `from` of x to every row of x, one row of the result
+// per member of `from`.
+MatrixXd squared_distances(const MatrixXd& x, const VectorXd& norms, const std::vector<int>& from) {
+  MatrixXd block(static_cast<Index>(from.size()), x.cols());
+  for (std::size_t i = 0; i < from.size(); ++i) block.row(static_cast<Index>(i)) = x.row(from[i]);
+  MatrixXd d = -2.0 * block * x.transpose();
+  for (std::size_t i = 0; i < from.size(); ++i) {
+    d.row(static_cast<Index>(i)).array() += norms(from[i]);
+  }
+  d.rowwise() += norms.transpose();
+  return d;
+}
+
+// The `count` candidates with the smallest distance (ties: the smaller row), ascending by row.
+std::vector<int> nearest_of(const std::vector<std::pair<double, int>>& candidates, int count) {
+  std::vector<std::pair<double, int>> sorted = candidates;
+  const auto keep = std::min<std::size_t>(sorted.size(), static_cast<std::size_t>(count));
+  std::partial_sort(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(keep),
+                    sorted.end());
+  std::vector<int> out;
+  out.reserve(keep);
+  for (std::size_t i = 0; i < keep; ++i) out.push_back(sorted[i].second);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+Result<std::vector<Triplet>> neighbour_triplets(const MatrixXd& space, const std::vector<int>& labels,
+                                                const std::vector<int>& groups,
+                                                const std::vector<int>& partitions,
+                                                const NeighbourTripletOptions& options) {
+  const std::string where = "neighbour_triplets";
+  const auto n = static_cast<std::size_t>(space.rows());
+  if (labels.size() != n || (!groups.empty() && groups.size() != n) ||
+      (!partitions.empty() && partitions.size() != n)) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 "labels, groups and partitions must have one entry per row");
+  }
+  if (options.targets < 1 || options.impostors < 1) {
+    return Error(ErrorCode::kInvalidInput, where, "targets and impostors must be >= 1");
+  }
+  if (n > static_cast<std::size_t>(std::numeric_limits<int>::max())) {
+    return Error(ErrorCode::kInvalidInput, where, std::to_string(n) + " rows exceed INT32_MAX");
+  }
+  if (!space.allFinite()) {
+    return Error(ErrorCode::kInvalidInput, where, "the space contains NaN or infinity");
+  }
+  auto group = [&](int r) { return groups.empty() ? r : groups[static_cast<std::size_t>(r)]; };
+  auto partition = [&](int r) {
+    return partitions.empty() ? 0 : partitions[static_cast<std::size_t>(r)];
+  };
+  std::vector<int> references;
+  for (int r = 0; r < static_cast<int>(n); ++r) {
+    if (labels[static_cast<std::size_t>(r)] >= 0) references.push_back(r);
+  }
+  if (options.max_references > 0 &&
+      static_cast<std::int64_t>(references.size()) > options.max_references) {
+    std::mt19937_64 rng(options.seed);
+    std::vector<int> sampled;
+    for (const std::int64_t i : sample_distinct(static_cast<std::int64_t>(references.size()),
+                                                options.max_references, rng)) {
+      sampled.push_back(references[static_cast<std::size_t>(i)]);
+    }
+    references = std::move(sampled);
+  }
+  const VectorXd norms = space.rowwise().squaredNorm();
+  std::vector<Triplet> out;
+  constexpr std::size_t kBlock = 256;
+  std::vector<std::pair<double, int>> same, other;
+  for (std::size_t begin = 0; begin < references.size(); begin += kBlock) {
+    const std::vector<int> block(
+        references.begin() + static_cast<std::ptrdiff_t>(begin),
+        references.begin() + static_cast<std::ptrdiff_t>(std::min(references.size(), begin + kBlock)));
+    const MatrixXd d = squared_distances(space, norms, block);
+    for (std::size_t i = 0; i < block.size(); ++i) {
+      const int r = block[i];
+      const int label = labels[static_cast<std::size_t>(r)];
+      same.clear();
+      other.clear();
+      for (int j = 0; j < static_cast<int>(n); ++j) {
+        const int other_label = labels[static_cast<std::size_t>(j)];
+        if (j == r || other_label < 0 || partition(j) != partition(r)) continue;
+        const double distance = d(static_cast<Index>(i), j);
+        if (other_label == label) {
+          if (group(j) != group(r)) same.emplace_back(distance, j);
+        } else {
+          other.emplace_back(distance, j);
+        }
+      }
+      const std::vector<int> targets = nearest_of(same, options.targets);
+      const std::vector<int> impostors = nearest_of(other, options.impostors);
+      for (const int f : targets) {
+        for (const int g : impostors) out.push_back({r, f, g});
+      }
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const Triplet& x, const Triplet& y) {
+    return std::tie(x.r, x.f, x.g) < std::tie(y.r, y.f, y.g);
+  });
+  return out;
+}
+
+namespace {
+
+Status check_metric_inputs(const MatrixXd& features, const std::vector<Triplet>& triplets,
+                           const MetricOptions& options, const std::string& where) {
   if (const std::string problem = check_options(options); !problem.empty()) {
     return Error(ErrorCode::kInvalidInput, where, problem);
   }
@@ -350,6 +461,11 @@ Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<T
                  std::to_string(features.cols()) + " features exceed the limit of " +
                      std::to_string(kMaxDimension));
   }
+  if (options.prior_ones > features.cols()) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 "prior_ones " + std::to_string(options.prior_ones) + " exceeds the " +
+                     std::to_string(features.cols()) + " features");
+  }
   const Index rows = features.rows();
   for (std::size_t t = 0; t < triplets.size(); ++t) {
     const Triplet& x = triplets[t];
@@ -360,27 +476,33 @@ Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<T
                        ") refers to a row outside [0, " + std::to_string(rows) + ")");
     }
   }
+  return {};
+}
 
+// Dual coordinate ascent for one C, starting from alpha (feasible for this C: every entry in
+// [0, C]); alpha holds the final dual point on return.
+MetricWeights solve(const DeltaSource& source, const MetricOptions& options,
+                    std::vector<double>& alpha) {
   MetricWeights out;
   out.options = options;
-  const Index dim = features.cols();
-  const DeltaSource source(features, triplets);
+  const Index dim = source.dimension();
   const Index count = source.size();
   const double c = options.c;
   out.report.triplets = static_cast<std::int64_t>(count);
+  VectorXd prior = VectorXd::Zero(dim);
+  prior.head(options.prior_ones).setOnes();
 
-  std::vector<double> alpha(static_cast<std::size_t>(count), 0.0);
-  VectorXd w = VectorXd::Zero(dim);  // sum_t alpha_t delta_t
-  VectorXd a = VectorXd::Zero(dim);  // max(0, w): the primal weights for these alphas
+  VectorXd w = prior + weighted_delta_sum(source, alpha);  // a0 + sum_t alpha_t delta_t
+  VectorXd a = w.cwiseMax(0.0);  // the primal weights for these alphas
   std::mt19937_64 rng(options.seed);
   VectorXd delta(dim);
   std::vector<std::pair<double, Index>> breakpoints;
-  // The best primal point seen: the dual iterates' a = max(0, w) need not improve P monotonically,
-  // and any a >= 0 with the current dual value bounds the gap.
+  // The best primal point seen: the dual iterates' a = max(0, a0 + w) need not improve P
+  // monotonically, and any a >= 0 with the current dual value bounds the gap.
   std::vector<double> margin;
-  Evaluation best = evaluate_primal(source, a, c, margin);
+  Evaluation best = evaluate_primal(source, a, prior, c, margin);
   VectorXd best_a = a;
-  double dual = 0.0;
+  double dual = dual_objective(a, prior, alpha);
   for (int iteration = 1; iteration <= options.max_iterations && count > 0; ++iteration) {
     // Shrinking: a triplet with alpha_t = 0 whose margin already exceeded 1 at the last
     // evaluation has a negative dual gradient there and would stay at 0; skip it this pass. The
@@ -405,10 +527,10 @@ Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<T
       w += step * delta;
       a = w.cwiseMax(0.0);
     }
-    w = weighted_delta_sum(source, alpha);
+    w = prior + weighted_delta_sum(source, alpha);
     a = w.cwiseMax(0.0);
-    const Evaluation current = evaluate_primal(source, a, c, margin);
-    dual = dual_objective(a, alpha);
+    const Evaluation current = evaluate_primal(source, a, prior, c, margin);
+    dual = dual_objective(a, prior, alpha);
     if (current.primal < best.primal) {
       best = current;
       best_a = a;
@@ -427,6 +549,45 @@ Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<T
   out.report.weight_error_bound = weight_error_bound(best_a, out.report.duality_gap);
   out.report.violated = best.violated;
   out.report.misordered = best.misordered;
+  return out;
+}
+
+}  // namespace
+
+Result<MetricWeights> learn_metric(const MatrixXd& features, const std::vector<Triplet>& triplets,
+                                   const MetricOptions& options) {
+  MOTIONDB_TRY_STATUS(check_metric_inputs(features, triplets, options, "learn_metric"));
+  const DeltaSource source(features, triplets);
+  std::vector<double> alpha(triplets.size(), 0.0);
+  return solve(source, options, alpha);
+}
+
+Result<std::vector<MetricWeights>> learn_metric_path(const MatrixXd& features,
+                                                     const std::vector<Triplet>& triplets,
+                                                     const MetricOptions& options,
+                                                     const std::vector<double>& c_values) {
+  const std::string where = "learn_metric_path";
+  for (std::size_t i = 0; i < c_values.size(); ++i) {
+    if (i > 0 && !(c_values[i] > c_values[i - 1])) {
+      return Error(ErrorCode::kInvalidInput, where, "C values must be strictly increasing");
+    }
+  }
+  std::vector<MetricWeights> out;
+  if (c_values.empty()) return out;
+  MetricOptions first = options;
+  first.c = c_values.front();
+  MOTIONDB_TRY_STATUS(check_metric_inputs(features, triplets, first, where));
+  const DeltaSource source(features, triplets);
+  // The box [0, C]^T only grows along the path, so each solution is a feasible start for the next.
+  std::vector<double> alpha(triplets.size(), 0.0);
+  for (const double c : c_values) {
+    MetricOptions at = options;
+    at.c = c;
+    if (const std::string problem = check_options(at); !problem.empty()) {
+      return Error(ErrorCode::kInvalidInput, where, problem);
+    }
+    out.push_back(solve(source, at, alpha));
+  }
   return out;
 }
 
@@ -460,7 +621,7 @@ std::string serialize_metric(const MetricWeights& metric) {
   out.u32(static_cast<std::uint32_t>(metric.options.max_iterations));
   out.u32(static_cast<std::uint32_t>(report.iterations));
   out.u32(report.converged ? kFlagConverged : 0u);
-  out.u32(0);  // reserved
+  out.u32(static_cast<std::uint32_t>(metric.options.prior_ones));
   out.u64(metric.options.seed);
   out.i64(report.triplets);
   out.i64(report.violated);
@@ -485,11 +646,11 @@ Result<MetricWeights> deserialize_metric(std::string_view bytes, std::string_vie
   if (!prefix_problem.empty()) return corrupt(prefix_problem);
   ByteReader in(bytes);
   std::string_view magic;
-  std::uint32_t version = 0, dim = 0, max_iterations = 0, iterations = 0, flags = 0, reserved = 0;
+  std::uint32_t version = 0, dim = 0, max_iterations = 0, iterations = 0, flags = 0, prior_ones = 0;
   MetricWeights metric;
   MetricReport& report = metric.report;
   (void)(in.bytes(sizeof kMagic, &magic) && in.u32(&version) && in.u32(&dim) &&
-         in.u32(&max_iterations) && in.u32(&iterations) && in.u32(&flags) && in.u32(&reserved) &&
+         in.u32(&max_iterations) && in.u32(&iterations) && in.u32(&flags) && in.u32(&prior_ones) &&
          in.u64(&metric.options.seed) && in.i64(&report.triplets) && in.i64(&report.violated) &&
          in.i64(&report.misordered) && in.f64(&metric.options.c) &&
          in.f64(&metric.options.tolerance) && in.f64(&report.objective) &&
@@ -511,7 +672,9 @@ Result<MetricWeights> deserialize_metric(std::string_view bytes, std::string_vie
                    std::to_string(expected));
   }
   if (!learning_codec::digest_matches(bytes)) return corrupt("digest mismatch");
-  if ((flags & ~kFlagConverged) != 0 || reserved != 0) return corrupt("unknown flags");
+  if ((flags & ~kFlagConverged) != 0) return corrupt("unknown flags");
+  if (prior_ones > dim) return corrupt("prior_ones " + std::to_string(prior_ones) + " > dimension");
+  metric.options.prior_ones = static_cast<int>(prior_ones);
   if (max_iterations > static_cast<std::uint32_t>(std::numeric_limits<int>::max()) ||
       iterations > max_iterations) {
     return corrupt("iteration counts out of range");

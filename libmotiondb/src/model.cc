@@ -6,21 +6,93 @@
 #include <cstring>
 #include <random>
 #include <sstream>
+#include <type_traits>
 
 #include "learning_random.h"
+#include "motiondb/features.h"
+#include "motiondb/model_selection.h"
 #include "motiondb/sha256.h"
 
 namespace motiondb {
 
 const char* feature_set_name(FeatureSet set) {
-  return set == FeatureSet::kPaper69 ? "paper69" : "jorg_wrist";
+  switch (set) {
+    case FeatureSet::kPaper69:
+      return "paper69";
+    case FeatureSet::kJorgWrist:
+      return "jorg_wrist";
+    case FeatureSet::kPaper69Context:
+      return "paper69+context";
+    case FeatureSet::kExtended:
+      return "paper69+context+wrist_pose";
+  }
+  return "?";
 }
 
 Result<FeatureSet> parse_feature_set(std::string_view name) {
-  if (name == "paper69") return FeatureSet::kPaper69;
-  if (name == "jorg_wrist") return FeatureSet::kJorgWrist;
+  for (FeatureSet set : {FeatureSet::kPaper69, FeatureSet::kJorgWrist, FeatureSet::kPaper69Context,
+                         FeatureSet::kExtended}) {
+    if (name == feature_set_name(set)) return set;
+  }
   return Error(ErrorCode::kInvalidInput, "model spec",
-               "unknown feature set '" + std::string(name) + "' (paper69 or jorg_wrist)");
+               "unknown feature set '" + std::string(name) +
+                   "' (paper69, paper69+context, paper69+context+wrist_pose or jorg_wrist)");
+}
+
+int feature_set_dimension(FeatureSet set) {
+  switch (set) {
+    case FeatureSet::kPaper69:
+      return kNumFeatures;
+    case FeatureSet::kJorgWrist:
+      return kNumJorgFeatures;
+    case FeatureSet::kPaper69Context:
+      return kNumFeatures + kNumContextFeatures;
+    case FeatureSet::kExtended:
+      return kNumFeatures + kNumExtraFeatures;
+  }
+  return 0;
+}
+
+Result<Eigen::RowVectorXd> feature_row(FeatureSet set, const FeatureVector& features,
+                                       const std::optional<ExtraFeatureVector>& extra) {
+  if (set == FeatureSet::kJorgWrist) {
+    return Error(ErrorCode::kInvalidInput, "features",
+                 "jorg_wrist features are computed from the take, not stored");
+  }
+  const int extra_count = feature_set_dimension(set) - kNumFeatures;
+  Eigen::RowVectorXd row(kNumFeatures + extra_count);
+  row.head(kNumFeatures) = features.transpose();
+  if (extra_count > 0) {
+    if (!extra.has_value()) {
+      return Error(ErrorCode::kNotFound, "features",
+                   std::string("the segment has no ") + feature_set_name(set) +
+                       " features (computed since schema 4): run `motiondb segment`");
+    }
+    row.tail(extra_count) = extra->head(extra_count).transpose();
+  }
+  return row;
+}
+
+const char* triplet_rule_name(TripletRule rule) {
+  return rule == TripletRule::kUniform ? "uniform" : "neighbours";
+}
+
+Result<TripletRule> parse_triplet_rule(std::string_view name) {
+  if (name == "uniform") return TripletRule::kUniform;
+  if (name == "neighbours") return TripletRule::kNeighbours;
+  return Error(ErrorCode::kInvalidInput, "model spec",
+               "unknown triplet rule '" + std::string(name) + "' (uniform or neighbours)");
+}
+
+const char* weight_prior_name(WeightPrior prior) {
+  return prior == WeightPrior::kZero ? "zero" : "euclidean";
+}
+
+Result<WeightPrior> parse_weight_prior(std::string_view name) {
+  if (name == "zero") return WeightPrior::kZero;
+  if (name == "euclidean") return WeightPrior::kEuclidean;
+  return Error(ErrorCode::kInvalidInput, "model spec",
+               "unknown prior '" + std::string(name) + "' (zero or euclidean)");
 }
 
 namespace {
@@ -47,6 +119,34 @@ std::string number_text(double value) {
   out.precision(17);
   out << value;
   return out.str();
+}
+
+template <class T>
+std::string list_text(const std::vector<T>& values) {
+  std::string out;
+  for (const T& value : values) {
+    if (!out.empty()) out += ',';
+    out += number_text(static_cast<double>(value));
+  }
+  return out;
+}
+
+// "1,3,5" -> {1, 3, 5}; whole numbers for integer lists; empty text -> empty list.
+template <class T>
+Result<std::vector<T>> parse_list(const std::string& key, const std::string& text) {
+  std::vector<T> out;
+  size_t start = 0;
+  while (start < text.size()) {
+    const size_t end = std::min(text.find(',', start), text.size());
+    MOTIONDB_TRY(const double value, parse_number(key, text.substr(start, end - start)));
+    if (std::is_integral<T>::value && value != std::floor(value)) {
+      return Error(ErrorCode::kInvalidInput, "model spec",
+                   "setting '" + key + "' needs whole numbers, got '" + text + "'");
+    }
+    out.push_back(static_cast<T>(value));
+    start = end + 1;
+  }
+  return out;
 }
 
 #define MOTIONDB_SPEC_NUMBER(KEY, EXPR, TYPE)                                         \
@@ -98,6 +198,32 @@ const std::vector<SpecField>& spec_fields() {
       MOTIONDB_SPEC_NUMBER("triplet_seed", triplets.seed, std::uint64_t),
       MOTIONDB_SPEC_NUMBER("min_phase_segments", min_phase_segments, int),
       MOTIONDB_SPEC_NUMBER("rbm_max_rows", rbm_max_rows, std::int64_t),
+      {"triplet_rule", [](const ModelSpec& s) { return std::string(triplet_rule_name(s.triplet_rule)); },
+       [](ModelSpec& s, const std::string& text) -> Status {
+         MOTIONDB_TRY(s.triplet_rule, parse_triplet_rule(text));
+         return {};
+       }},
+      MOTIONDB_SPEC_NUMBER("targets", targets, int),
+      MOTIONDB_SPEC_NUMBER("impostors", impostors, int),
+      {"prior", [](const ModelSpec& s) { return std::string(weight_prior_name(s.prior)); },
+       [](ModelSpec& s, const std::string& text) -> Status {
+         MOTIONDB_TRY(s.prior, parse_weight_prior(text));
+         return {};
+       }},
+      MOTIONDB_SPEC_NUMBER("rbm_inputs", rbm_inputs, bool),
+      MOTIONDB_SPEC_NUMBER("same_hand", same_hand, bool),
+      MOTIONDB_SPEC_NUMBER("inner_folds", inner_folds, int),
+      {"c_grid", [](const ModelSpec& s) { return list_text(s.c_grid); },
+       [](ModelSpec& s, const std::string& text) -> Status {
+         MOTIONDB_TRY(s.c_grid, parse_list<double>("c_grid", text));
+         return {};
+       }},
+      {"k_grid", [](const ModelSpec& s) { return list_text(s.k_grid); },
+       [](ModelSpec& s, const std::string& text) -> Status {
+         MOTIONDB_TRY(s.k_grid, parse_list<int>("k_grid", text));
+         return {};
+       }},
+      MOTIONDB_SPEC_NUMBER("metric_max_rows", metric_max_rows, std::int64_t),
   };
   return fields;
 }
@@ -134,6 +260,7 @@ Result<ModelSpec> ModelSpec::parse(std::string_view text) {
   ModelSpec spec;
   spec.feature_clip = 0.0;  // specs written before the setting existed did not clip
   spec.rbm_max_rows = 0;    // ... and trained the RBM on every row
+  spec.metric_max_rows = 0;  // ... and the metric on every row of a phase
   while (!text.empty()) {
     const size_t end = std::min(text.find(';'), text.size());
     const std::string item(text.substr(0, end));
@@ -150,12 +277,58 @@ Result<ModelSpec> ModelSpec::parse(std::string_view text) {
     }
     MOTIONDB_TRY_STATUS(field->set(spec, item.substr(eq + 1)));
   }
-  if (!(spec.feature_clip >= 0.0)) {
-    return Error(ErrorCode::kInvalidInput, "model spec", "feature_clip must be >= 0");
+  MOTIONDB_TRY_STATUS(spec.validate());
+  return spec;
+}
+
+Status ModelSpec::validate() const {
+  auto bad = [](const std::string& what) {
+    return Error(ErrorCode::kInvalidInput, "model spec", what);
+  };
+  if (!(feature_clip >= 0.0) || !std::isfinite(feature_clip)) {
+    return bad("feature_clip must be finite and >= 0");
   }
-  if (spec.rbm_max_rows < 0) {
-    return Error(ErrorCode::kInvalidInput, "model spec", "rbm_max_rows must be >= 0");
+  if (rbm_max_rows < 0) return bad("rbm_max_rows must be >= 0");
+  if (metric_max_rows < 0) return bad("metric_max_rows must be >= 0");
+  if (targets < 1 || impostors < 1) return bad("targets and impostors must be >= 1");
+  if (inner_folds < 0 || inner_folds == 1) return bad("inner_folds must be 0 or >= 2");
+  for (size_t i = 0; i < c_grid.size(); ++i) {
+    if (!(c_grid[i] > 0.0) || (i > 0 && !(c_grid[i] > c_grid[i - 1]))) {
+      return bad("c_grid must be positive and strictly increasing");
+    }
   }
+  for (int k : k_grid) {
+    if (k < 1) return bad("k_grid values must be >= 1");
+  }
+  if (inner_folds > 0 && c_grid.empty()) return bad("inner_folds needs a c_grid");
+  if (inner_folds > 0 && triplet_rule == TripletRule::kNeighbours && k_grid.empty()) {
+    return bad("inner_folds with neighbour triplets needs a k_grid");
+  }
+  if (!(metric.c > 0.0) || !std::isfinite(metric.c)) return bad("c must be finite and > 0");
+  return {};
+}
+
+ModelSpec paper_model_spec() {
+  ModelSpec spec;
+  spec.feature_set = FeatureSet::kPaper69;
+  spec.use_rbm = true;
+  spec.triplet_rule = TripletRule::kUniform;
+  spec.prior = WeightPrior::kZero;
+  spec.rbm_inputs = false;
+  spec.inner_folds = 3;
+  spec.c_grid = {1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0};
+  return spec;
+}
+
+ModelSpec default_model_spec() {
+  ModelSpec spec;
+  spec.feature_set = FeatureSet::kExtended;
+  spec.use_rbm = true;
+  spec.rbm_inputs = true;
+  spec.triplet_rule = TripletRule::kNeighbours;
+  spec.prior = WeightPrior::kEuclidean;
+  spec.same_hand = true;
+  spec.inner_folds = 3;
   return spec;
 }
 
@@ -203,9 +376,108 @@ Status check_training_set(const TrainingSet& data) {
 
 }  // namespace
 
+namespace {
+
+// A seeded uniform sample (selection sampling, in order) of at most `limit` of `rows`.
+std::vector<int> sample_rows(const std::vector<int>& rows, std::int64_t limit, std::uint64_t seed) {
+  if (limit <= 0 || static_cast<std::int64_t>(rows.size()) <= limit) return rows;
+  std::vector<int> chosen;
+  chosen.reserve(static_cast<size_t>(limit));
+  std::mt19937_64 rng(seed ^ 0x6a09e667f3bcc909ULL);
+  for (size_t i = 0; i < rows.size() && static_cast<std::int64_t>(chosen.size()) < limit; ++i) {
+    const auto left = static_cast<std::uint64_t>(rows.size() - i);
+    const auto still = static_cast<std::uint64_t>(limit - static_cast<std::int64_t>(chosen.size()));
+    if (learning_random::uniform_below(rng, left) < still) chosen.push_back(rows[i]);
+  }
+  return chosen;
+}
+
+}  // namespace
+
+int Model::prior_ones() const {
+  if (spec_.prior == WeightPrior::kZero) return 0;
+  if (rbm_.has_value() && !spec_.rbm_inputs) return output_dimension();
+  return input_dimension();
+}
+
+Result<MetricWeights> Model::learn_phase(const TrainingSet& data, Phase phase,
+                                         const std::vector<int>& rows) const {
+  const ModelSpec& spec = spec_;
+  MetricOptions metric_options = spec.metric;
+  metric_options.prior_ones = prior_ones();
+  const auto given = data.triplets.find(phase);
+  const bool old_uniform = spec.triplet_rule == TripletRule::kUniform && spec.inner_folds == 0 &&
+                           !spec.same_hand;
+  if (given != data.triplets.end() || old_uniform) {
+    std::vector<Triplet> triplets;
+    if (given != data.triplets.end()) {
+      triplets = given->second;
+    } else {
+      std::vector<int> phase_labels;
+      phase_labels.reserve(rows.size());
+      for (const int row : rows) phase_labels.push_back(data.labels[row]);
+      MOTIONDB_TRY(triplets, labelled_triplets(phase_labels, spec.triplets));
+    }
+    // Transform only the rows the triplets use, renumbered densely in phase order.
+    std::vector<int> used;
+    used.reserve(triplets.size() * 3);
+    for (const Triplet& t : triplets) used.insert(used.end(), {t.r, t.f, t.g});
+    std::sort(used.begin(), used.end());
+    used.erase(std::unique(used.begin(), used.end()), used.end());
+    if (!used.empty() && (used.front() < 0 || used.back() >= static_cast<int>(rows.size()))) {
+      return Error(ErrorCode::kInvalidInput, "training set",
+                   std::string("a triplet of phase ") + phase_name(phase) +
+                       " refers to a row outside the phase's " + std::to_string(rows.size()) +
+                       " rows");
+    }
+    std::vector<Eigen::Index> source_rows;
+    source_rows.reserve(used.size());
+    for (const int local : used) source_rows.push_back(rows[static_cast<size_t>(local)]);
+    const auto dense = [&used](int local) {
+      return static_cast<int>(std::lower_bound(used.begin(), used.end(), local) - used.begin());
+    };
+    for (Triplet& t : triplets) t = {dense(t.r), dense(t.f), dense(t.g)};
+    MOTIONDB_TRY(const Eigen::MatrixXd phase_rows,
+                 transform(data.features(source_rows, Eigen::all)));
+    return learn_metric(phase_rows, triplets, metric_options);
+  }
+
+  // Label triplets of the spec's rule over a sample of the phase's rows, C and k by inner
+  // cross-validation when the spec asks for it (model_selection.h).
+  const std::vector<int> sample = sample_rows(rows, spec.metric_max_rows, spec.triplets.seed);
+  PhaseRows in;
+  MOTIONDB_TRY(in.rows, transform(data.features(sample, Eigen::all)));
+  for (const int row : sample) {
+    const auto r = static_cast<size_t>(row);
+    in.labels.push_back(data.labels[r]);
+    if (!data.groups.empty()) in.groups.push_back(data.groups[r]);
+    if (!data.partitions.empty()) in.partitions.push_back(data.partitions[r]);
+  }
+  PhaseMetricSettings settings;
+  settings.rule = spec.triplet_rule;
+  settings.targets = spec.targets;
+  settings.impostors = spec.impostors;
+  settings.uniform = spec.triplets;
+  settings.max_references = spec.metric_max_rows;
+  settings.within_partitions = spec.same_hand;
+  settings.metric = metric_options;
+  settings.inner_folds = spec.inner_folds;
+  settings.c_grid = spec.c_grid;
+  settings.k_grid = spec.k_grid;
+  MOTIONDB_TRY(PhaseMetric learned, learn_phase_metric(in, settings));
+  return std::move(learned.metric);
+}
+
 Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
                            const std::function<void(const TrainingProgress&)>& on_progress) {
   MOTIONDB_TRY_STATUS(check_training_set(data));
+  MOTIONDB_TRY_STATUS(spec.validate());
+  const auto n = static_cast<size_t>(data.features.rows());
+  if ((!data.groups.empty() && data.groups.size() != n) ||
+      (!data.partitions.empty() && data.partitions.size() != n)) {
+    return Error(ErrorCode::kInvalidInput, "training set",
+                 "groups and partitions must be empty or have one entry per row");
+  }
   Model model;
   model.spec_ = spec;
   model.mean_ = data.features.colwise().mean().transpose();
@@ -217,12 +489,6 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
     if (!(model.stddev_[i] > 1e-12 * std::max(1.0, std::abs(model.mean_[i])))) {
       model.stddev_[i] = 1.0;
     }
-  }
-  if (!(spec.feature_clip >= 0.0) || !std::isfinite(spec.feature_clip)) {
-    return Error(ErrorCode::kInvalidInput, "model spec", "feature_clip must be finite and >= 0");
-  }
-  if (spec.rbm_max_rows < 0) {
-    return Error(ErrorCode::kInvalidInput, "model spec", "rbm_max_rows must be >= 0");
   }
   if (spec.use_rbm) {
     RbmOptions options = spec.rbm;
@@ -252,38 +518,7 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
       metric.report.converged = true;
       metric.options = spec.metric;
     } else {
-      std::vector<Triplet> triplets;
-      const auto given = data.triplets.find(phase);
-      if (given != data.triplets.end()) {
-        triplets = given->second;
-      } else {
-        std::vector<int> phase_labels;
-        phase_labels.reserve(rows.size());
-        for (const int row : rows) phase_labels.push_back(data.labels[row]);
-        MOTIONDB_TRY(triplets, labelled_triplets(phase_labels, spec.triplets));
-      }
-      // Transform only the rows the triplets use, renumbered densely in phase order.
-      std::vector<int> used;
-      used.reserve(triplets.size() * 3);
-      for (const Triplet& t : triplets) used.insert(used.end(), {t.r, t.f, t.g});
-      std::sort(used.begin(), used.end());
-      used.erase(std::unique(used.begin(), used.end()), used.end());
-      if (!used.empty() && (used.front() < 0 || used.back() >= static_cast<int>(rows.size()))) {
-        return Error(ErrorCode::kInvalidInput, "training set",
-                     std::string("a triplet of phase ") + phase_name(phase) +
-                         " refers to a row outside the phase's " + std::to_string(rows.size()) +
-                         " rows");
-      }
-      std::vector<Eigen::Index> source_rows;
-      source_rows.reserve(used.size());
-      for (const int local : used) source_rows.push_back(rows[static_cast<size_t>(local)]);
-      const auto dense = [&used](int local) {
-        return static_cast<int>(std::lower_bound(used.begin(), used.end(), local) - used.begin());
-      };
-      for (Triplet& t : triplets) t = {dense(t.r), dense(t.f), dense(t.g)};
-      MOTIONDB_TRY(const Eigen::MatrixXd phase_rows,
-                   model.transform(data.features(source_rows, Eigen::all)));
-      MOTIONDB_TRY(metric, learn_metric(phase_rows, triplets, spec.metric));
+      MOTIONDB_TRY(metric, model.learn_phase(data, phase, rows));
     }
     if (on_progress) {
       on_progress({std::string("metric ") + phase_name(phase), done,
@@ -344,7 +579,8 @@ Result<Model> Model::from_parts(ModelSpec spec, Eigen::VectorXd mean, Eigen::Vec
 }
 
 int Model::output_dimension() const {
-  return rbm_.has_value() ? rbm_->hidden() : static_cast<int>(mean_.size());
+  if (!rbm_.has_value()) return static_cast<int>(mean_.size());
+  return rbm_->hidden() + (spec_.rbm_inputs ? static_cast<int>(mean_.size()) : 0);
 }
 
 Result<Eigen::MatrixXd> Model::transform(const Eigen::MatrixXd& raw) const {
@@ -353,10 +589,16 @@ Result<Eigen::MatrixXd> Model::transform(const Eigen::MatrixXd& raw) const {
                  "features have " + std::to_string(raw.cols()) + " columns, the model expects " +
                      std::to_string(mean_.size()));
   }
-  if (rbm_.has_value()) {
+  if (!rbm_.has_value()) return standardize(raw);
+  if (!spec_.rbm_inputs) {
     return spec_.feature_clip > 0.0 ? rbm_->transform(standardize(raw)) : rbm_->transform(raw);
   }
-  return standardize(raw);
+  const Eigen::MatrixXd z = standardize(raw);
+  MOTIONDB_TRY(const Eigen::MatrixXd hidden,
+               spec_.feature_clip > 0.0 ? rbm_->transform(z) : rbm_->transform(raw));
+  Eigen::MatrixXd both(raw.rows(), z.cols() + hidden.cols());
+  both << z, hidden;
+  return both;
 }
 
 Eigen::MatrixXd Model::standardize(const Eigen::MatrixXd& raw) const {

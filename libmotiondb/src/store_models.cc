@@ -75,8 +75,8 @@ Result<std::int64_t> Store::insert_model(const Model& model, const ModelProvenan
   MOTIONDB_TRY(sqlite::Statement insert_metric,
                impl_->prepare("INSERT INTO metric (model_id, phase, weights, weights_sha256, "
                               "dimension, nonzero_weights, c, triplets, violated, objective, "
-                              "duality_gap, iterations, converged) "
-                              "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                              "duality_gap, iterations, converged, targets, selection) "
+                              "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
                               impl_->where("metric")));
   for (const auto& [phase, metric] : model.metrics()) {
     const std::string blob = serialize_metric(metric);
@@ -95,6 +95,8 @@ Result<std::int64_t> Store::insert_model(const Model& model, const ModelProvenan
     MOTIONDB_TRY_STATUS(insert_metric.bind(11, r.duality_gap));
     MOTIONDB_TRY_STATUS(insert_metric.bind(12, static_cast<std::int64_t>(r.iterations)));
     MOTIONDB_TRY_STATUS(insert_metric.bind(13, r.converged));
+    MOTIONDB_TRY_STATUS(insert_metric.bind(14, static_cast<std::int64_t>(metric.targets)));
+    MOTIONDB_TRY_STATUS(insert_metric.bind(15, metric.selection));
     MOTIONDB_TRY_STATUS(insert_metric.run());
     MOTIONDB_TRY_STATUS(insert_metric.reset());
   }
@@ -163,7 +165,8 @@ Result<Model> Store::load_model(std::int64_t model) const {
   MOTIONDB_TRY(ModelSpec spec, ModelSpec::parse(record.spec));
   MOTIONDB_TRY(
       sqlite::Statement metrics,
-      impl_->prepare("SELECT phase, weights, weights_sha256 FROM metric WHERE model_id = ?",
+      impl_->prepare("SELECT phase, weights, weights_sha256, targets, selection FROM metric "
+                     "WHERE model_id = ?",
                      impl_->where("metric")));
   MOTIONDB_TRY_STATUS(metrics.bind(1, model));
   std::map<Phase, MetricWeights> weights;
@@ -181,6 +184,8 @@ Result<Model> Store::load_model(std::int64_t model) const {
                    "the weights blob does not match weights_sha256");
     }
     MOTIONDB_TRY(MetricWeights parsed, deserialize_metric(blob, metric_where));
+    parsed.targets = static_cast<int>(metrics.column_int64(3));
+    parsed.selection = metrics.column_text(4);
     weights[phase.value()] = std::move(parsed);
   }
   return Model::from_parts(std::move(spec), std::move(mean), std::move(stddev), std::move(rbm),

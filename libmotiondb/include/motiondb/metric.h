@@ -5,7 +5,8 @@
 // of the same gesture should be nearer than a segment g of another gesture (Eq. 11). With
 //   delta_i = (r_i - g_i)^2 - (r_i - f_i)^2                                       (Eq. 13)
 // the weights solve the SVM
-//   min_a 1/2 ||a||^2 + C sum_t max(0, 1 - a^T delta_t)   subject to a >= 0      (Eq. 14)
+//   min_a 1/2 ||a - a0||^2 + C sum_t max(0, 1 - a^T delta_t)   subject to a >= 0  (Eq. 14)
+// with a0 = 0 (the paper) or a0 = 1 on the leading prior_ones coordinates (the Euclidean prior)
 // by dual coordinate ascent with an exact duality gap as stopping rule. doc/learning.md
 // describes the solver, the triplet sampling rule and the serialized layout (normative).
 //
@@ -52,8 +53,35 @@ struct TripletOptions {
 Result<std::vector<Triplet>> labelled_triplets(const std::vector<int>& labels,
                                                const TripletOptions& options);
 
+// Target-neighbour triplets (after Weinberger & Saul's LMNN): for every labelled reference r,
+// f runs over the `targets` nearest rows with r's label from another group than r's (another take
+// or style: a neighbour from r's own take teaches nothing that generalizes), g over the
+// `impostors` nearest rows with another label; all targets x impostors pairs. Every row of a
+// triplet lies in r's partition (the hand, for same-hand matching). "Nearest" is the squared
+// Euclidean distance between rows of `space` (the space the prior weights describe). Rows with a
+// negative label take part in no triplet. Ordered by (r, f, g); deterministic.
+struct NeighbourTripletOptions {
+  int targets = 3;
+  int impostors = 10;
+  // At most this many references, a seeded uniform sample (0: every labelled row). The search is
+  // O(references x rows x dimension).
+  std::int64_t max_references = 20000;
+  std::uint64_t seed = 1;
+};
+// groups and partitions may be empty (every row its own group; one partition). kInvalidInput for
+// size mismatches, non-finite rows or targets/impostors < 1.
+Result<std::vector<Triplet>> neighbour_triplets(const Eigen::MatrixXd& space,
+                                                const std::vector<int>& labels,
+                                                const std::vector<int>& groups,
+                                                const std::vector<int>& partitions,
+                                                const NeighbourTripletOptions& options);
+
 struct MetricOptions {
-  double c = 1.0;  // C of Eq. 14: weight of the summed hinge losses against 1/2 ||a||^2
+  double c = 1.0;  // C of Eq. 14: weight of the summed hinge losses against 1/2 ||a - a0||^2
+  // The prior a0 of the regularizer 1/2 ||a - a0||^2: a0_i = 1 for i < prior_ones, 0 after.
+  // 0 is the paper's 1/2 ||a||^2 (C -> 0 gives a = 0); prior_ones = dimension is the Euclidean
+  // prior (C -> 0 gives plain Euclidean distance, and the weights stay dense).
+  int prior_ones = 0;
   // Stop when the weights are certified within `tolerance` of the optimum, relative to their
   // size: sqrt(2 (P(a) - D(alpha))) <= tolerance * ||a||. P is 1-strongly convex, so
   // 1/2 ||a - a*||^2 <= P(a) - P* <= P(a) - D(alpha) (the duality gap): the rule bounds
@@ -67,8 +95,9 @@ struct MetricOptions {
 };
 
 struct MetricReport {
-  double objective = 0.0;       // primal P(a) = 1/2 ||a||^2 + C sum_t max(0, 1 - a^T delta_t)
-  double dual_objective = 0.0;  // D(alpha) = sum_t alpha_t - 1/2 ||a||^2; D <= optimum <= P
+  double objective = 0.0;  // primal P(a) = 1/2 ||a - a0||^2 + C sum_t max(0, 1 - a^T delta_t)
+  // D(alpha) = sum_t alpha_t - 1/2 ||a||^2 + 1/2 ||a0||^2; D <= optimum <= P
+  double dual_objective = 0.0;
   double duality_gap = 0.0;     // P - D, >= 0
   int iterations = 0;           // passes run
   std::int64_t triplets = 0;
@@ -86,6 +115,11 @@ struct MetricWeights {
   Eigen::VectorXd weights;  // a, one per feature, every entry >= 0 and finite
   MetricReport report;
   MetricOptions options;  // what produced them
+  // Not in the blob (the store's metric table keeps them): k of the target-neighbour triplets
+  // (0: other triplets) and, when C and k were chosen by inner cross-validation, one line saying
+  // how ("" otherwise).
+  int targets = 0;
+  std::string selection;
 };
 
 // Solves Eq. 14 for the rows of features (rows = segments of one phase, cols = features) and the
@@ -96,6 +130,15 @@ struct MetricWeights {
 Result<MetricWeights> learn_metric(const Eigen::MatrixXd& features,
                                    const std::vector<Triplet>& triplets,
                                    const MetricOptions& options);
+
+// learn_metric for each of the strictly increasing c_values, each solve warm-started from the
+// previous one's dual point (the feasible box [0, C] only grows): what a C grid costs is little
+// more than its largest C. options.c is ignored. kInvalidInput as learn_metric, or for C values
+// that do not increase.
+Result<std::vector<MetricWeights>> learn_metric_path(const Eigen::MatrixXd& features,
+                                                     const std::vector<Triplet>& triplets,
+                                                     const MetricOptions& options,
+                                                     const std::vector<double>& c_values);
 
 // d_a(x, y) of Eq. 10. The three vectors must have the same size; otherwise returns NaN.
 double weighted_distance(const Eigen::VectorXd& weights, const Eigen::VectorXd& x,

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "motiondb/error.h"
+#include "motiondb/features.h"
 #include "motiondb/metric.h"
 #include "motiondb/rbm.h"
 #include "motiondb/segmentation.h"
@@ -27,9 +28,38 @@ namespace motiondb {
 enum class FeatureSet {
   kPaper69,    // the 69 features of features.h
   kJorgWrist,  // Jörg et al. 2012: wrist position and orientation (jorg_features in features.h)
+  kPaper69Context,  // the 69 and the context family (the other hand, where both wrists are)
+  kExtended,        // the 69, context and wrist_pose: 133 values (doc/features.md)
 };
-const char* feature_set_name(FeatureSet set);  // "paper69", "jorg_wrist"
+// "paper69", "jorg_wrist", "paper69+context", "paper69+context+wrist_pose"
+const char* feature_set_name(FeatureSet set);
 Result<FeatureSet> parse_feature_set(std::string_view name);
+// Number of values per segment.
+int feature_set_dimension(FeatureSet set);
+
+// The row a model of feature set `set` reads for one segment: the 69, then the set's families in
+// the order of features.h (context, wrist_pose). kNotFound if the set needs the extra families
+// and `extra` is empty (a store from before they existed: `motiondb segment` computes them);
+// kInvalidInput for kJorgWrist, which is computed from the take, not stored.
+Result<Eigen::RowVectorXd> feature_row(FeatureSet set, const FeatureVector& features,
+                                       const std::optional<ExtraFeatureVector>& extra);
+
+// How the metric's triplets are formed from gesture labels.
+enum class TripletRule {
+  kUniform,     // the paper's: (f, g) pairs drawn uniformly (labelled_triplets)
+  kNeighbours,  // target neighbours and impostors (neighbour_triplets)
+};
+const char* triplet_rule_name(TripletRule rule);  // "uniform", "neighbours"
+Result<TripletRule> parse_triplet_rule(std::string_view name);
+
+// The a0 of the metric's regularizer 1/2 ||a - a0||^2 (MetricOptions::prior_ones).
+enum class WeightPrior {
+  kZero,       // the paper's 1/2 ||a||^2
+  kEuclidean,  // a0 = 1 on the standardized inputs (on the hidden units when they are all the
+               // metric sees), 0 on RBM hidden units next to the inputs
+};
+const char* weight_prior_name(WeightPrior prior);  // "zero", "euclidean"
+Result<WeightPrior> parse_weight_prior(std::string_view name);
 
 RbmOptions pipeline_rbm_options();
 TripletOptions pipeline_triplet_options();
@@ -64,10 +94,43 @@ struct ModelSpec {
   // every row. A stored spec without this key (written before it existed) parses as 0.
   std::int64_t rbm_max_rows = 50000;
 
+  // --- Learning the metric beyond the paper (doc/learning.md). The struct's defaults are the
+  // paper's pipeline as it was first configured; default_model_spec() is what `motiondb index`
+  // trains. A stored spec without these keys parses with the defaults here. ---
+  TripletRule triplet_rule = TripletRule::kUniform;
+  int targets = 3;     // neighbours: k target neighbours per reference
+  int impostors = 10;  // neighbours: impostors per reference
+  WeightPrior prior = WeightPrior::kZero;
+  // With an RBM: the metric weighs the standardized inputs and the hidden units side by side
+  // ([z, h]), so that the learned weights choose between them; false: the hidden units only.
+  bool rbm_inputs = false;
+  // Triplets only among segments of one hand, and the search then compares same-hand segments.
+  bool same_hand = false;
+  // C (and k, for neighbour triplets) chosen per phase by cross-validation over the training
+  // rows, grouped (TrainingSet::groups): each candidate is scored by the 1-nearest-neighbour
+  // gesture accuracy on the held-out groups. 0 inner folds: metric.c and targets as given.
+  int inner_folds = 0;
+  std::vector<double> c_grid = {1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1};
+  std::vector<int> k_grid = {1, 3, 5};
+  // The metric of a phase learns from a seeded sample of at most this many of its rows (0: all):
+  // neighbour triplets and the inner folds cost rows x rows.
+  std::int64_t metric_max_rows = 20000;
+
   // One line of text: "feature_set=paper69;scheme=five_phase;use_rbm=1;hidden=750;...".
   std::string to_string() const;
   static Result<ModelSpec> parse(std::string_view text);
+  // kInvalidInput naming the first setting out of range.
+  Status validate() const;
 };
+
+// The paper's configuration: 69 features, RBM (hidden units only), uniform label triplets, the
+// paper's regularizer 1/2 ||a||^2, C chosen by inner cross-validation.
+ModelSpec paper_model_spec();
+// What `motiondb index` trains and `motiondb evaluate` calls "full": the 69, context and
+// wrist_pose features; the metric over the standardized inputs and the RBM's hidden units
+// together with the Euclidean prior; target-neighbour triplets from other takes of the same hand;
+// C and k by inner cross-validation (doc/learning.md has the measurements behind each choice).
+ModelSpec default_model_spec();
 
 // Rows of one model's training data: raw features with the phase and label of each row.
 struct TrainingSet {
@@ -75,6 +138,13 @@ struct TrainingSet {
   std::vector<Phase> phases;             // per row
   std::vector<int> labels;               // per row: index into label_names, -1 = unlabelled
   std::vector<std::string> label_names;  // gesture names
+  // Optional, one per row: the group of a row (its take, or its style under a group protocol).
+  // Target neighbours come from other groups, and the inner folds hold out whole groups. Empty:
+  // every row its own group.
+  std::vector<int> groups;
+  // Optional, one per row: the hand (static_cast<int>(Side)); with spec.same_hand, triplets stay
+  // within one hand. Empty: one partition.
+  std::vector<int> partitions;
   // Optional triplets per phase, used instead of label triplets (e.g. from
   // finger-motion similarity for stores without gesture labels). Indices count the rows of that
   // phase only, in their order in `features`.
@@ -122,9 +192,14 @@ class Model {
   const std::optional<Rbm>& rbm() const { return rbm_; }
   const Eigen::VectorXd& mean() const { return mean_; }
   const Eigen::VectorXd& stddev() const { return stddev_; }
+  // Number of leading output coordinates whose prior weight is 1 (MetricOptions::prior_ones).
+  int prior_ones() const;
 
  private:
   Model() = default;
+  // The metric of one phase (rows: the phase's rows of data).
+  Result<MetricWeights> learn_phase(const TrainingSet& data, Phase phase,
+                                    const std::vector<int>& rows) const;
 
   ModelSpec spec_;
   // Standardized and clipped raw features (spec_.feature_clip), the RBM's input.
