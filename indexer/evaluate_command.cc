@@ -22,20 +22,26 @@ namespace {
 namespace po = boost::program_options;
 
 constexpr const char* kUsage =
-    "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold] [--folds K]\n"
+    "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold|groups] [--folds K]\n"
+    "                         [--group-pattern RE] [--any-hand]\n"
     "       motiondb evaluate --protocol fingers --db FILE --take TAKE.bvh ... (--help)\n"
-    "                         [--configurations full,no-rbm,jorg2012,euclidean] [--threads N]\n"
-    "                         [--epochs N] [--hidden N] [--max-triplets N] [--c C] ...\n"
+    "                         [--configurations full,paper,no-rbm,...] [--threads N]\n"
+    "                         [--features SET] [--triplets neighbours|uniform]\n"
+    "                         [--prior euclidean|zero] [--inner-folds N] [--c-grid LIST]\n"
+    "                         [--k-grid LIST] [--epochs N] [--hidden N] [--c C] ...\n"
     "                         [--format text|json] [--svg PATH] [--estimates PATH]\n"
     "                         [--grid [--grid-axis hidden] [--grid-values 50,100,...]\n"
     "                          [--grid-svg PATH]] [--no-record]\n\n"
     "Gesture estimation (Mousas & Anagnostopoulos 2017, Sect. 6): every held-out segment gets the\n"
     "gesture of its nearest training segment of the same phase under the metric trained without\n"
     "it. Protocols: loto (leave one take out; default), loo (leave one segment out, as the paper;\n"
-    "one model per segment), kfold (--folds K folds of whole takes). Configurations: full (69\n"
-    "features, RBM, SVM weights), no-rbm, jorg2012 (wrist position/orientation, two-phase\n"
-    "segments, equal weights), euclidean (69 standardized features, equal weights). Training\n"
-    "settings default to the paper's (Table 2); fewer --epochs and --max-triplets make it fast.\n"
+    "one model per segment), kfold (--folds K folds of whole takes), groups (one group of takes\n"
+    "held out per fold: the first capture group of --group-pattern in the take name).\n"
+    "Configurations: full (the default model of motiondb index), paper (69 features, RBM,\n"
+    "uniform triplets, the paper's regularizer), no-rbm, jorg2012 (wrist position/orientation,\n"
+    "two-phase segments, equal weights), euclidean (69 standardized features, equal weights),\n"
+    "euclidean-extended (full's features, equal weights). Segments are matched with the same hand\n"
+    "only unless --any-hand. C and k are chosen by cross-validation inside each training part.\n"
     "Results go to stdout and, unless --no-record, one evaluation row per configuration.";
 
 int usage_error(const std::string& message, const po::options_description& options) {
@@ -43,7 +49,8 @@ int usage_error(const std::string& message, const po::options_description& optio
   return kExitUsage;
 }
 
-Result<std::vector<double>> parse_values(const std::string& text) {
+Result<std::vector<double>> parse_values(const std::string& text,
+                                         const std::string& flag = "--grid-values") {
   std::vector<double> out;
   for (const std::string& item : split_list(text)) {
     std::size_t used = 0;
@@ -54,11 +61,11 @@ Result<std::vector<double>> parse_values(const std::string& text) {
       used = 0;
     }
     if (used != item.size() || !std::isfinite(value)) {
-      return Error(ErrorCode::kInvalidInput, "--grid-values", "not a number: '" + item + "'");
+      return Error(ErrorCode::kInvalidInput, flag, "not a number: '" + item + "'");
     }
     out.push_back(value);
   }
-  if (out.empty()) return Error(ErrorCode::kInvalidInput, "--grid-values", "no values");
+  if (out.empty()) return Error(ErrorCode::kInvalidInput, flag, "no values");
   return out;
 }
 
@@ -87,13 +94,14 @@ Status write_file(const std::filesystem::path& path, const std::string& contents
 }
 
 struct TrainingFlags {
-  int epochs, hidden, batch_size, max_iterations, min_phase_segments;
+  int epochs, hidden, batch_size, max_iterations, min_phase_segments, inner_folds, targets;
   long long max_triplets;
   double c, lr1, lr2, momentum, cost, tolerance, feature_clip;
+  std::string features, triplets, prior, c_grid, k_grid;
 };
 
 Result<ModelSpec> training_spec(const TrainingFlags& flags) {
-  ModelSpec spec;
+  ModelSpec spec = default_model_spec();
   auto bad = [](const std::string& what) {
     return Error(ErrorCode::kInvalidInput, "evaluate", what);
   };
@@ -124,7 +132,30 @@ Result<ModelSpec> training_spec(const TrainingFlags& flags) {
   spec.metric.max_iterations = flags.max_iterations;
   spec.triplets.max_triplets = flags.max_triplets;
   spec.min_phase_segments = flags.min_phase_segments;
+  MOTIONDB_TRY(spec.feature_set, parse_feature_set(flags.features));
+  if (spec.feature_set == FeatureSet::kJorgWrist) {
+    return bad("--features: jorg_wrist is the jorg2012 configuration's, not a learned model's");
+  }
+  MOTIONDB_TRY(spec.triplet_rule, parse_triplet_rule(flags.triplets));
+  MOTIONDB_TRY(spec.prior, parse_weight_prior(flags.prior));
+  spec.inner_folds = flags.inner_folds;
+  spec.targets = flags.targets;
+  MOTIONDB_TRY(const std::vector<double> c_grid, parse_values(flags.c_grid, "--c-grid"));
+  MOTIONDB_TRY(const std::vector<double> k_grid, parse_values(flags.k_grid, "--k-grid"));
+  spec.c_grid = c_grid;
+  spec.k_grid.clear();
+  for (double k : k_grid) {
+    if (k != std::floor(k) || k < 1 || k > 1000) return bad("--k-grid values are whole numbers >= 1");
+    spec.k_grid.push_back(static_cast<int>(k));
+  }
+  MOTIONDB_TRY_STATUS(spec.validate());
   return spec;
+}
+
+std::string list_text(const std::vector<double>& values) {
+  std::ostringstream out;
+  for (size_t i = 0; i < values.size(); ++i) out << (i ? "," : "") << values[i];
+  return out.str();
 }
 
 // Loads each data set a configuration needs, once.
@@ -158,7 +189,11 @@ EvaluationOptions with_progress(EvaluationOptions options, Progress* progress) {
 }
 
 Result<int> fold_count(const EvaluationData& data, const EvaluationOptions& options) {
-  MOTIONDB_TRY(const auto folds, make_folds(data, options.protocol, options.folds));
+  std::vector<int> groups;
+  if (!options.group_pattern.empty()) {
+    MOTIONDB_TRY(groups, row_groups(data, options.group_pattern));
+  }
+  MOTIONDB_TRY(const auto folds, make_folds(data, options.protocol, options.folds, groups));
   return static_cast<int>(folds.size());
 }
 
@@ -167,12 +202,12 @@ Result<int> fold_count(const EvaluationData& data, const EvaluationOptions& opti
 int run_evaluate(const std::vector<std::string>& args) {
   if (wants_finger_protocol(args)) return run_finger_evaluate(args);
   std::string db, protocol_text, configurations_text, format, svg_path, grid_svg_path,
-      estimates_path, grid_axis_text, grid_values_text;
+      estimates_path, grid_axis_text, grid_values_text, group_pattern;
   int folds = 0, threads = 1;
   unsigned long long seed = 1;
-  bool grid = false, no_record = false, match_hand = false;
+  bool grid = false, no_record = false, match_hand_flag = false, any_hand = false;
   TrainingFlags flags{};
-  const ModelSpec defaults;
+  const ModelSpec defaults = default_model_spec();
   const int default_threads =
       std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
 
@@ -180,19 +215,58 @@ int run_evaluate(const std::vector<std::string>& args) {
   options.add_options()("help,h", "print this help")(
       "db", po::value<std::string>(&db)->required()->value_name("FILE"), "the store")(
       "protocol", po::value<std::string>(&protocol_text)->value_name("P"),
-      "loto (default), loo or kfold")(
+      "loto (default), loo, kfold or groups")(
+      "group-pattern", po::value<std::string>(&group_pattern)->value_name("RE"),
+      "the first capture group of RE in a take's name is its group (needed by --protocol "
+      "groups; with another protocol, target neighbours and inner folds use the groups)")(
       "folds", po::value<int>(&folds)->value_name("K"),
       "K folds of whole takes, stratified by gesture (implies --protocol kfold)")(
       "configurations",
       po::value<std::string>(&configurations_text)
-          ->default_value("full,no-rbm,jorg2012,euclidean")
+          ->default_value("full,paper,no-rbm,jorg2012,euclidean,euclidean-extended")
           ->value_name("LIST"),
       "comma-separated; the first is the confusion matrix's, the second goes in parentheses")(
       "threads", po::value<int>(&threads)->default_value(default_threads)->value_name("N"),
       "folds trained at once (results do not depend on it)")(
-      "match-hand", po::bool_switch(&match_hand),
+      "match-hand", po::bool_switch(&match_hand_flag),
       "match a segment only with training segments of the same hand, and learn the metric "
-      "from same-hand triplets (default: any hand)")(
+      "from same-hand triplets (the default)")(
+      "any-hand", po::bool_switch(&any_hand),
+      "match segments of either hand, with triplets of mixed hands (the paper's search)")(
+      "features",
+      po::value<std::string>(&flags.features)
+          ->default_value(feature_set_name(defaults.feature_set))
+          ->value_name("SET"),
+      "features of full and no-rbm: paper69, paper69+context, paper69+context+wrist_pose")(
+      "triplets",
+      po::value<std::string>(&flags.triplets)
+          ->default_value(triplet_rule_name(defaults.triplet_rule))
+          ->value_name("RULE"),
+      "triplets of full and no-rbm: neighbours (target neighbours) or uniform (the paper's)")(
+      "prior",
+      po::value<std::string>(&flags.prior)
+          ->default_value(weight_prior_name(defaults.prior))
+          ->value_name("P"),
+      "regularizer of full and no-rbm: euclidean (1/2 |a - 1|^2) or zero (the paper's 1/2 |a|^2)")(
+      "inner-folds",
+      po::value<int>(&flags.inner_folds)->default_value(defaults.inner_folds)->value_name("N"),
+      "choose C (and k) per phase by N-fold grouped cross-validation inside each training "
+      "part (0: --c and --targets as given)")(
+      "c-grid",
+      po::value<std::string>(&flags.c_grid)
+          ->default_value(list_text(defaults.c_grid))
+          ->value_name("LIST"),
+      "C values the inner cross-validation tries")(
+      "k-grid",
+      po::value<std::string>(&flags.k_grid)
+          ->default_value([&] {
+            std::vector<double> ks(defaults.k_grid.begin(), defaults.k_grid.end());
+            return list_text(ks);
+          }())
+          ->value_name("LIST"),
+      "target-neighbour counts the inner cross-validation tries")(
+      "targets", po::value<int>(&flags.targets)->default_value(defaults.targets)->value_name("K"),
+      "target neighbours per reference when --inner-folds 0")(
       "seed", po::value<unsigned long long>(&seed)->default_value(1)->value_name("S"),
       "fold f trains with seeds derived from (S, f)")(
       "epochs", po::value<int>(&flags.epochs)->default_value(defaults.rbm.epochs)->value_name("N"),
@@ -263,6 +337,13 @@ int run_evaluate(const std::vector<std::string>& args) {
   } else if (vm.count("folds")) {
     protocol = Protocol::kTakeFolds;
   }
+  if (protocol == Protocol::kGroups && group_pattern.empty()) {
+    return usage_error("--protocol groups needs --group-pattern RE", options);
+  }
+  if (match_hand_flag && any_hand) {
+    return usage_error("--match-hand and --any-hand exclude each other", options);
+  }
+  const bool match_hand = !any_hand;
   if (protocol == Protocol::kTakeFolds && !vm.count("folds")) {
     return usage_error("--protocol kfold needs --folds K", options);
   }
@@ -315,6 +396,7 @@ int run_evaluate(const std::vector<std::string>& args) {
   evaluation.threads = threads;
   evaluation.seed = seed;
   evaluation.match_hand = match_hand;
+  evaluation.group_pattern = group_pattern;
 
   EvaluationReport result;
   result.store = db;

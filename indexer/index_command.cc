@@ -1,8 +1,10 @@
 #include "indexer/index_command.h"
 
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <optional>
+#include <sstream>
 
 #include "cli/command.h"
 #include "motiondb/indexing.h"
@@ -13,12 +15,83 @@ namespace po = boost::program_options;
 
 namespace {
 
-Result<TripletSource> parse_triplets(const std::string& text) {
+// auto | neighbours | uniform | labels | finger-motion; neighbours and uniform also set the rule
+// of the label triplets (labels keeps the spec's).
+Result<TripletSource> parse_triplets(const std::string& text, ModelSpec* spec) {
   if (text == "auto") return TripletSource::kAuto;
   if (text == "labels") return TripletSource::kLabels;
   if (text == "finger-motion") return TripletSource::kFingerMotion;
+  if (text == "neighbours" || text == "uniform") {
+    MOTIONDB_TRY(spec->triplet_rule, parse_triplet_rule(text));
+    return TripletSource::kLabels;
+  }
   return Error(ErrorCode::kInvalidInput, "--triplets",
-               "'" + text + "' is not one of auto, labels, finger-motion");
+               "'" + text + "' is not one of auto, neighbours, uniform, labels, finger-motion");
+}
+
+Result<std::vector<double>> parse_numbers(const std::string& flag, const std::string& text) {
+  std::vector<double> out;
+  for (const std::string& item : split_list(text)) {
+    std::size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || !std::isfinite(value)) {
+      return Error(ErrorCode::kInvalidInput, flag, "not a number: '" + item + "'");
+    }
+    out.push_back(value);
+  }
+  return out;
+}
+
+std::string numbers_text(const std::vector<double>& values) {
+  std::ostringstream out;
+  for (size_t i = 0; i < values.size(); ++i) out << (i ? "," : "") << values[i];
+  return out.str();
+}
+
+// The model-spec flags beyond the RBM and SVM numbers, applied after parsing.
+struct SpecFlags {
+  bool paper = false;
+  bool any_hand = false;
+  std::string features, prior, c_grid, k_grid;
+};
+
+Status apply_spec_flags(const SpecFlags& flags, const po::variables_map& vm, ModelSpec* spec) {
+  if (flags.paper) {
+    // The paper's pipeline; explicit flags below still override it.
+    const ModelSpec paper = paper_model_spec();
+    spec->feature_set = paper.feature_set;
+    spec->triplet_rule = paper.triplet_rule;
+    spec->prior = paper.prior;
+    spec->rbm_inputs = paper.rbm_inputs;
+    spec->same_hand = paper.same_hand;
+    spec->c_grid = paper.c_grid;
+  }
+  if (vm.count("features") && !vm["features"].defaulted()) {
+    MOTIONDB_TRY(spec->feature_set, parse_feature_set(flags.features));
+  }
+  if (vm.count("prior") && !vm["prior"].defaulted()) {
+    MOTIONDB_TRY(spec->prior, parse_weight_prior(flags.prior));
+  }
+  if (flags.any_hand) spec->same_hand = false;
+  if (vm.count("c-grid") && !vm["c-grid"].defaulted()) {
+    MOTIONDB_TRY(spec->c_grid, parse_numbers("--c-grid", flags.c_grid));
+  }
+  if (vm.count("k-grid") && !vm["k-grid"].defaulted()) {
+    MOTIONDB_TRY(const std::vector<double> ks, parse_numbers("--k-grid", flags.k_grid));
+    spec->k_grid.clear();
+    for (double k : ks) {
+      if (k != std::floor(k) || k < 1 || k > 1000) {
+        return Error(ErrorCode::kInvalidInput, "--k-grid", "values are whole numbers >= 1");
+      }
+      spec->k_grid.push_back(static_cast<int>(k));
+    }
+  }
+  return spec->validate();
 }
 
 }  // namespace
@@ -29,6 +102,9 @@ int run_index(const std::vector<std::string>& args) {
   std::string model_from;
   std::string triplets = "auto";
   TrainOptions train;
+  train.spec = default_model_spec();
+  SpecFlags spec_flags;
+  std::vector<double> default_ks(train.spec.k_grid.begin(), train.spec.k_grid.end());
   IndexBuildOptions build;
   bool no_rbm = false;
   bool train_only = false;
@@ -42,7 +118,27 @@ int run_index(const std::vector<std::string>& args) {
       ("model-from", po::value(&model_from),
        "use the newest model of this (labelled) store instead of training one here")
       ("triplets", po::value(&triplets)->default_value("auto"),
-       "auto | labels | finger-motion: what the metric learns from")
+       "auto | neighbours | uniform | labels | finger-motion: what the metric learns from "
+       "(auto: target-neighbour label triplets where two gestures are labelled, else finger "
+       "motion; uniform: the paper's)")
+      ("paper", po::bool_switch(&spec_flags.paper),
+       "the paper's pipeline: 69 features, RBM hidden units only, uniform triplets, the "
+       "regularizer 1/2 |a|^2, matches of either hand (C still by inner cross-validation)")
+      ("features", po::value(&spec_flags.features)
+           ->default_value(feature_set_name(train.spec.feature_set)),
+       "paper69 | paper69+context | paper69+context+wrist_pose")
+      ("prior", po::value(&spec_flags.prior)->default_value(weight_prior_name(train.spec.prior)),
+       "euclidean (1/2 |a - 1|^2: C -> 0 is plain Euclidean) | zero (the paper's 1/2 |a|^2)")
+      ("any-hand", po::bool_switch(&spec_flags.any_hand),
+       "learn from triplets of mixed hands and let queries match either hand")
+      ("inner-folds", po::value(&train.spec.inner_folds)->default_value(train.spec.inner_folds),
+       "choose C and k per phase by this many take-grouped folds of the store (0: --c, --targets)")
+      ("c-grid", po::value(&spec_flags.c_grid)->default_value(numbers_text(train.spec.c_grid)),
+       "C values the inner cross-validation tries")
+      ("k-grid", po::value(&spec_flags.k_grid)->default_value(numbers_text(default_ks)),
+       "target-neighbour counts the inner cross-validation tries")
+      ("targets", po::value(&train.spec.targets)->default_value(train.spec.targets),
+       "target neighbours per reference with --inner-folds 0")
       ("hidden", po::value(&train.spec.rbm.hidden)->default_value(train.spec.rbm.hidden),
        "RBM hidden units")
       ("epochs", po::value(&train.spec.rbm.epochs)->default_value(train.spec.rbm.epochs),
@@ -74,9 +170,13 @@ int run_index(const std::vector<std::string>& args) {
                           &exit_code)) {
     return exit_code;
   }
-  const Result<TripletSource> source = parse_triplets(triplets);
+  const Result<TripletSource> source = parse_triplets(triplets, &train.spec);
   if (!source.ok()) {
     std::cerr << "motiondb: " << source.error().to_string() << "\n";
+    return kExitUsage;
+  }
+  if (const Status applied = apply_spec_flags(spec_flags, vm, &train.spec); !applied.ok()) {
+    std::cerr << "motiondb: " << applied.error().to_string() << "\n";
     return kExitUsage;
   }
   train.triplets = source.value();
@@ -143,6 +243,12 @@ int run_index(const std::vector<std::string>& args) {
           static_cast<long long>(metric.weights.size()), r.duality_gap,
           100.0 * r.weight_error_bound, r.converged ? "converged" : "iteration limit",
           r.iterations);
+      if (!metric.selection.empty()) {
+        std::printf("  %-6s %s\n", phase_name(phase), metric.selection.c_str());
+      } else {
+        std::printf("  %-6s C=%g%s\n", phase_name(phase), metric.options.c,
+                    metric.targets > 0 ? (" k=" + std::to_string(metric.targets)).c_str() : "");
+      }
     }
   }
   if (train_only) return kExitOk;

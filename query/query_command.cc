@@ -96,6 +96,7 @@ int run_query(const std::vector<std::string>& args) {
   std::string hand = "both";
   std::string format = "table";
   std::string synthesize;
+  std::string match = "model";
   QueryOptions query_options;
   po::options_description options("options");
   // clang-format off
@@ -108,6 +109,9 @@ int run_query(const std::vector<std::string>& args) {
       ("hand", po::value(&hand)->default_value("both"), "left | right | both")
       ("format", po::value(&format)->default_value("table"), "table | json | tsv")
       ("exact", po::bool_switch(&query_options.exact), "rank by brute force (exact scan)")
+      ("match", po::value(&match)->default_value("model"),
+       "model | same-hand | any-hand: which store segments may match a query segment (model: "
+       "same hand only when the model learned same-hand comparisons, the default)")
       ("synthesize", po::value(&synthesize), "write the body motion with synthesized fingers here");
   // clang-format on
   po::positional_options_description positional;
@@ -124,6 +128,16 @@ int run_query(const std::vector<std::string>& args) {
     query_options.hand = Side::kRight;
   } else if (hand != "both") {
     std::cerr << "motiondb: --hand must be left, right or both, not '" << hand << "'\n";
+    return kExitUsage;
+  }
+  if (match == "model") {
+    query_options.hand_match = QueryOptions::HandMatch::kModel;
+  } else if (match == "same-hand") {
+    query_options.hand_match = QueryOptions::HandMatch::kSame;
+  } else if (match == "any-hand") {
+    query_options.hand_match = QueryOptions::HandMatch::kAny;
+  } else {
+    std::cerr << "motiondb: --match must be model, same-hand or any-hand, not '" << match << "'\n";
     return kExitUsage;
   }
   if (format != "table" && format != "json" && format != "tsv") {

@@ -26,6 +26,7 @@ add_executable(motiondb_tests
   model_selection_test.cc
   model_test.cc
   evaluation_test.cc
+  evaluation_groups_test.cc
   synthesis_test.cc
   finger_evaluation_test.cc
   verify_test.cc

@@ -600,36 +600,47 @@ TEST_CASE("evaluate_configuration rejects bad options and mismatched data", "[ev
   CHECK_FALSE(motiondb::evaluate_configuration(data, "x", small_spec(false, false), options).ok());
 }
 
-TEST_CASE("standard configurations are the paper's four", "[evaluation]") {
-  ModelSpec base;
+TEST_CASE("standard configurations: the default, the paper's and the baselines",
+          "[evaluation]") {
+  ModelSpec base = motiondb::default_model_spec();
   base.rbm.hidden = 123;
   const auto configurations = motiondb::standard_configurations(base);
-  REQUIRE(configurations.size() == 4);
-  CHECK(configurations[0].name == "full");
-  CHECK(configurations[0].spec.use_rbm);
-  CHECK(configurations[0].spec.learn_weights);
-  CHECK(configurations[0].spec.rbm.hidden == 123);
-  CHECK(configurations[1].name == "no-rbm");
-  CHECK_FALSE(configurations[1].spec.use_rbm);
-  CHECK(configurations[1].spec.learn_weights);
-  CHECK(configurations[2].name == "jorg2012");
-  CHECK(configurations[2].spec.feature_set == FeatureSet::kJorgWrist);
-  CHECK(configurations[2].spec.scheme == Scheme::kTwoPhase);
+  REQUIRE(configurations.size() == 6);
+  std::vector<std::string> names;
+  for (const auto& configuration : configurations) names.push_back(configuration.name);
+  CHECK(names == std::vector<std::string>{"full", "paper", "no-rbm", "jorg2012", "euclidean",
+                                          "euclidean-extended"});
+  // full is the base itself: what `motiondb index` trains by default.
+  CHECK(configurations[0].spec.to_string() == base.to_string());
+  const ModelSpec& paper = configurations[1].spec;
+  CHECK(paper.feature_set == FeatureSet::kPaper69);
+  CHECK(paper.use_rbm);
+  CHECK_FALSE(paper.rbm_inputs);
+  CHECK(paper.learn_weights);
+  CHECK(paper.triplet_rule == motiondb::TripletRule::kUniform);
+  CHECK(paper.prior == motiondb::WeightPrior::kZero);
+  CHECK(paper.inner_folds == base.inner_folds);
+  CHECK(paper.rbm.hidden == 123);
+  CHECK(configurations[2].spec.feature_set == base.feature_set);
   CHECK_FALSE(configurations[2].spec.use_rbm);
-  CHECK_FALSE(configurations[2].spec.learn_weights);
-  CHECK(configurations[3].name == "euclidean");
-  CHECK(configurations[3].spec.feature_set == FeatureSet::kPaper69);
+  CHECK(configurations[2].spec.learn_weights);
+  CHECK(configurations[3].spec.feature_set == FeatureSet::kJorgWrist);
+  CHECK(configurations[3].spec.scheme == Scheme::kTwoPhase);
   CHECK_FALSE(configurations[3].spec.use_rbm);
   CHECK_FALSE(configurations[3].spec.learn_weights);
+  CHECK(configurations[4].spec.feature_set == FeatureSet::kPaper69);
+  CHECK_FALSE(configurations[4].spec.learn_weights);
+  CHECK(configurations[5].spec.feature_set == FeatureSet::kExtended);
+  CHECK_FALSE(configurations[5].spec.use_rbm);
+  CHECK_FALSE(configurations[5].spec.learn_weights);
   CHECK(motiondb::standard_configuration("no-rbm", base).value().name == "no-rbm");
+  CHECK(motiondb::standard_configuration("paper", base).value().name == "paper");
   // The learned configurations keep the base's feature scaling; the equal-weight baselines
   // standardize without clipping.
   base.feature_clip = 2.5;
   const auto clipped = motiondb::standard_configurations(base);
-  CHECK(clipped[0].spec.feature_clip == 2.5);
-  CHECK(clipped[1].spec.feature_clip == 2.5);
-  CHECK(clipped[2].spec.feature_clip == 0.0);
-  CHECK(clipped[3].spec.feature_clip == 0.0);
+  for (int i : {0, 1, 2}) CHECK(clipped[static_cast<size_t>(i)].spec.feature_clip == 2.5);
+  for (int i : {3, 4, 5}) CHECK(clipped[static_cast<size_t>(i)].spec.feature_clip == 0.0);
   const auto diagnostics = motiondb::diagnostic_configurations(base);
   REQUIRE(diagnostics.size() == 3);
   CHECK(diagnostics[0].spec.feature_set == FeatureSet::kJorgWrist);

@@ -422,6 +422,9 @@ TEST_CASE("a model with rbm_inputs weighs the standardized inputs next to the hi
   const motiondb::MetricWeights& metric = model.value().metrics().at(motiondb::Phase::kP1);
   CHECK(metric.options.prior_ones == 5);
   CHECK_THAT(metric.selection, Contains("inner-cv"));
+  // The candidates were scored on the 5 standardized inputs; the final fit weighs all 11.
+  CHECK_THAT(metric.selection, Contains("on the first 5 columns"));
+  CHECK(metric.weights.size() == 11);
 
   // Bad groups are refused.
   data.groups.pop_back();

@@ -328,5 +328,58 @@ TEST_CASE("unlabelled stores learn from finger motion; models transfer between s
   CHECK(load_store_indices(unlabelled.store).error().code() == ErrorCode::kNotFound);
 }
 
+TEST_CASE("same-hand models match only segments of the query's hand; --match overrides it",
+          "[indexing][query]") {
+  GeneratedStore g = generated_store(1, true);
+  TrainOptions train;
+  train.spec = default_model_spec();
+  train.spec.rbm.hidden = 8;
+  train.spec.rbm.epochs = 3;
+  train.spec.c_grid = {1e-3};
+  train.spec.k_grid = {1};
+  const Result<std::int64_t> model = train_store_model(g.store, train);
+  REQUIRE(model.ok());
+  const Model loaded = g.store.load_model(model.value()).value();
+  CHECK(loaded.spec().same_hand);
+  CHECK(loaded.spec().feature_set == FeatureSet::kExtended);
+  CHECK(loaded.output_dimension() == 133 + 8);
+  // k and the selection survive the store.
+  for (const auto& [phase, metric] : loaded.metrics()) {
+    CHECK(metric.targets == 1);
+    CHECK_THAT(metric.selection, Catch::Contains("inner-cv"));
+  }
+  IndexBuildOptions build;
+  build.exact = true;
+  REQUIRE(build_store_indices(g.store, model.value(), default_index_dir(g.path), build).ok());
+  const LoadedIndices indices = load_store_indices(g.store).value();
+  const GeneratedTake& take = g.takes[2];
+  const HandRig rig = find_hand_rig(take.motion.skeleton).value();
+  QueryOptions options;
+  options.k = 6;
+  const QueryResult same = query_motion(g.store, indices, take.motion, rig, options).value();
+  int matches = 0;
+  for (const QuerySegment& s : same.segments) {
+    for (const QueryMatch& m : s.matches) {
+      CHECK(m.hand == s.segment.hand);
+      ++matches;
+    }
+    if (!s.matches.empty()) CHECK(s.matches.size() == 6u);
+  }
+  CHECK(matches > 0);
+  options.hand_match = QueryOptions::HandMatch::kAny;
+  const QueryResult any = query_motion(g.store, indices, take.motion, rig, options).value();
+  REQUIRE(any.segments.size() == same.segments.size());
+  bool other_hand = false;
+  for (size_t i = 0; i < any.segments.size(); ++i) {
+    if (any.segments[i].matches.empty()) continue;
+    // The unrestricted nearest is at least as near as the same-hand nearest.
+    CHECK(any.segments[i].matches[0].distance <= same.segments[i].matches[0].distance + 1e-6);
+    for (const QueryMatch& m : any.segments[i].matches) {
+      other_hand = other_hand || m.hand != any.segments[i].segment.hand;
+    }
+  }
+  CHECK(other_hand);  // the generated gestures move both hands alike: some cross over
+}
+
 }  // namespace
 }  // namespace motiondb

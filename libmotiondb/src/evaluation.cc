@@ -12,6 +12,7 @@
 #include <map>
 #include <mutex>
 #include <optional>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <system_error>
@@ -34,6 +35,8 @@ const char* protocol_name(Protocol protocol) {
       return "loo";
     case Protocol::kTakeFolds:
       return "kfold";
+    case Protocol::kGroups:
+      return "groups";
   }
   return "?";
 }
@@ -42,8 +45,9 @@ Result<Protocol> parse_protocol(std::string_view name) {
   if (name == "loto") return Protocol::kLeaveOneTakeOut;
   if (name == "loo") return Protocol::kLeaveOneOut;
   if (name == "kfold") return Protocol::kTakeFolds;
+  if (name == "groups") return Protocol::kGroups;
   return Error(ErrorCode::kInvalidInput, "evaluation",
-               "unknown protocol '" + std::string(name) + "' (loto, loo or kfold)");
+               "unknown protocol '" + std::string(name) + "' (loto, loo, kfold or groups)");
 }
 
 int EvaluationData::takes() const {
@@ -157,15 +161,23 @@ Result<EvaluationData> load_evaluation_data(const Store& store, FeatureSet featu
   for (const SegmentRecord* record : records) {
     data.segment_ids.push_back(record->id);
     data.take_ids.push_back(record->take_id);
+    data.take_names.push_back(record->take_name);
     data.phases.push_back(record->segment.phase);
     data.hands.push_back(record->segment.hand);
     data.labels.push_back(index_of[*record->gesture]);
   }
 
-  if (feature_set == FeatureSet::kPaper69) {
-    data.features.resize(n, kNumFeatures);
+  if (feature_set != FeatureSet::kJorgWrist) {
+    data.features.resize(n, feature_set_dimension(feature_set));
     for (Eigen::Index r = 0; r < n; ++r) {
-      data.features.row(r) = records[static_cast<size_t>(r)]->features.transpose();
+      const SegmentRecord& record = *records[static_cast<size_t>(r)];
+      auto row = feature_row(feature_set, record.features, record.extra);
+      if (!row.ok()) {
+        return Error(row.error().code(),
+                     store.path().string() + ": segment " + std::to_string(record.id),
+                     row.error().what());
+      }
+      data.features.row(r) = row.value();
     }
   } else {
     std::map<TakeId, std::vector<size_t>> rows_of_take;
@@ -225,12 +237,65 @@ std::vector<TakeVote> take_votes(const EvaluationData& data, const std::vector<i
   return out;
 }
 
+Result<std::vector<int>> row_groups(const EvaluationData& data, const std::string& pattern,
+                                    std::vector<std::string>* names) {
+  std::regex expression;
+  try {
+    expression = std::regex(pattern, std::regex::ECMAScript);
+  } catch (const std::regex_error& e) {
+    return Error(ErrorCode::kInvalidInput, "--group-pattern",
+                 "'" + pattern + "' is not a regular expression: " + e.what());
+  }
+  if (expression.mark_count() < 1) {
+    return Error(ErrorCode::kInvalidInput, "--group-pattern",
+                 "'" + pattern + "' has no capture group: the first group names the take's group");
+  }
+  std::map<std::string, int> index_of;
+  std::vector<std::string> group_of_row;
+  group_of_row.reserve(data.take_names.size());
+  for (size_t r = 0; r < data.take_names.size(); ++r) {
+    const std::string& take = data.take_names[r];
+    std::smatch match;
+    if (!std::regex_search(take, match, expression) || !match[1].matched) {
+      return Error(ErrorCode::kInvalidInput, "--group-pattern",
+                   "take '" + take + "' does not match '" + pattern + "'");
+    }
+    group_of_row.push_back(match[1].str());
+    index_of.emplace(match[1].str(), 0);
+  }
+  int next = 0;
+  for (auto& [name, index] : index_of) index = next++;
+  if (names != nullptr) {
+    names->clear();
+    for (const auto& [name, index] : index_of) names->push_back(name);
+  }
+  std::vector<int> out;
+  out.reserve(group_of_row.size());
+  for (const std::string& name : group_of_row) out.push_back(index_of.at(name));
+  return out;
+}
+
 Result<std::vector<std::vector<int>>> make_folds(const EvaluationData& data, Protocol protocol,
-                                                 int folds) {
+                                                 int folds, const std::vector<int>& groups) {
   MOTIONDB_TRY_STATUS(data.validate());
   std::vector<std::vector<int>> out;
   const auto takes = rows_by_take(data);
   switch (protocol) {
+    case Protocol::kGroups: {
+      if (groups.size() != static_cast<size_t>(data.rows())) {
+        return Error(ErrorCode::kInvalidInput, "evaluation",
+                     "the groups protocol needs one group per row (--group-pattern)");
+      }
+      std::map<int, std::vector<int>> rows_of_group;
+      for (int r = 0; r < data.rows(); ++r) rows_of_group[groups[static_cast<size_t>(r)]].push_back(r);
+      if (rows_of_group.size() < 2) {
+        return Error(ErrorCode::kInvalidInput, "evaluation",
+                     "the groups protocol needs at least two groups, the pattern gives " +
+                         std::to_string(rows_of_group.size()));
+      }
+      for (auto& [group, rows] : rows_of_group) out.push_back(rows);
+      break;
+    }
     case Protocol::kLeaveOneOut:
       for (int r = 0; r < data.rows(); ++r) out.push_back({r});
       break;
@@ -295,6 +360,7 @@ struct FoldOutcome {
   std::vector<double> distance;
   double train_seconds = 0;
   double train_cpu_seconds = 0;
+  std::vector<ConfigurationResult::MetricChoice> choices;
 };
 
 Eigen::MatrixXd gather(const Eigen::MatrixXd& features, const std::vector<int>& rows) {
@@ -326,37 +392,11 @@ void nearest(const Eigen::MatrixXd& train, const Eigen::MatrixXd& test, std::vec
   }
 }
 
-// Label triplets (r, f, g) whose three segments are of one hand, per phase: the comparison the
-// estimation makes when it matches hands. Each hand's triplets come from labelled_triplets with
-// the other hand's rows unlabelled, half the budget each (seeds differ per hand); indices count
-// the phase's rows among `rows`, as TrainingSet::triplets wants.
-Result<std::map<Phase, std::vector<Triplet>>> same_hand_triplets(const EvaluationData& data,
-                                                                 const std::vector<int>& rows,
-                                                                 const TripletOptions& options) {
-  std::map<Phase, std::vector<int>> rows_of_phase;
-  for (int r : rows) rows_of_phase[data.phases[static_cast<size_t>(r)]].push_back(r);
-  std::map<Phase, std::vector<Triplet>> out;
-  for (const auto& [phase, phase_rows] : rows_of_phase) {
-    std::vector<Triplet>& triplets = out[phase];
-    for (const Side side : {Side::kLeft, Side::kRight}) {
-      std::vector<int> labels;
-      labels.reserve(phase_rows.size());
-      for (int r : phase_rows) {
-        const auto i = static_cast<size_t>(r);
-        labels.push_back(data.hands[i] == side ? data.labels[i] : -1);
-      }
-      TripletOptions half = options;
-      half.max_triplets = std::max<std::int64_t>(1, options.max_triplets / 2);
-      half.seed = options.seed * 2 + (side == Side::kLeft ? 0 : 1);
-      MOTIONDB_TRY(const std::vector<Triplet> found, labelled_triplets(labels, half));
-      triplets.insert(triplets.end(), found.begin(), found.end());
-    }
-  }
-  return out;
-}
-
 Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>& test_rows,
-                             const ModelSpec& spec, int fold, std::uint64_t seed, bool match_hand) {
+                             const ModelSpec& spec, int fold, const EvaluationOptions& options,
+                             const std::vector<int>& groups) {
+  const std::uint64_t seed = options.seed;
+  const bool match_hand = options.match_hand;
   const std::string where = "fold " + std::to_string(fold + 1);
   std::vector<char> held_out(static_cast<size_t>(data.rows()), 0);
   for (int r : test_rows) held_out[static_cast<size_t>(r)] = 1;
@@ -372,16 +412,20 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
   training.features = gather(data.features, train_rows);
   training.label_names = data.label_names;
   for (int r : train_rows) {
-    training.phases.push_back(data.phases[static_cast<size_t>(r)]);
-    training.labels.push_back(data.labels[static_cast<size_t>(r)]);
+    const auto i = static_cast<size_t>(r);
+    training.phases.push_back(data.phases[i]);
+    training.labels.push_back(data.labels[i]);
+    // Target neighbours come from other groups and the inner folds hold out whole groups: the
+    // protocol's groups where it has them, else takes.
+    training.groups.push_back(groups.empty() ? static_cast<int>(data.take_ids[i]) : groups[i]);
+    training.partitions.push_back(static_cast<int>(data.hands[i]));
   }
+  if (options.on_training_rows) options.on_training_rows(fold, train_rows);
   ModelSpec fold_spec = spec;
   fold_spec.rbm.seed = fold_seed(seed, fold, 1);
   fold_spec.triplets.seed = fold_seed(seed, fold, 2);
   fold_spec.metric.seed = fold_seed(seed, fold, 3);
-  if (match_hand && spec.learn_weights) {
-    MOTIONDB_TRY(training.triplets, same_hand_triplets(data, train_rows, fold_spec.triplets));
-  }
+  fold_spec.same_hand = match_hand;
 
   const auto start = std::chrono::steady_clock::now();
   const double cpu_start = thread_cpu_seconds();
@@ -391,6 +435,14 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
   outcome.train_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!model.ok()) return Error(model.error().code(), where, model.error().to_string());
+  if (spec.learn_weights) {
+    for (const auto& [phase, metric] : model.value().metrics()) {
+      // No triplet: the weights are the prior's (C = 0 in the report).
+      const bool prior_only = metric.report.triplets == 0 && metric.options.prior_ones > 0;
+      outcome.choices.push_back({fold + 1, phase, prior_only ? 0.0 : metric.options.c,
+                                 metric.targets});
+    }
+  }
 
   // Search groups: the phase, and the hand too when matching hands (-1: any hand).
   using Group = std::pair<Phase, int>;
@@ -438,10 +490,11 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
 
 // run_fold with every exception (std::bad_alloc from Eigen, ...) turned into an Error.
 Result<FoldOutcome> run_fold_guarded(const EvaluationData& data, const std::vector<int>& rows,
-                                     const ModelSpec& spec, int fold, std::uint64_t seed,
-                                     bool match_hand) {
+                                     const ModelSpec& spec, int fold,
+                                     const EvaluationOptions& options,
+                                     const std::vector<int>& groups) {
   try {
-    return run_fold(data, rows, spec, fold, seed, match_hand);
+    return run_fold(data, rows, spec, fold, options, groups);
   } catch (const std::exception& e) {
     return Error(ErrorCode::kInternal, "fold " + std::to_string(fold + 1), e.what());
   } catch (...) {
@@ -464,7 +517,7 @@ class EigenSingleThread {
 // Runs every fold on up to `threads` threads; outcomes in fold order.
 std::vector<std::optional<Result<FoldOutcome>>> run_folds(
     const EvaluationData& data, const std::vector<std::vector<int>>& folds, const ModelSpec& spec,
-    const EvaluationOptions& options) {
+    const EvaluationOptions& options, const std::vector<int>& groups) {
   const int total = static_cast<int>(folds.size());
   std::vector<std::optional<Result<FoldOutcome>>> outcomes(folds.size());
   std::atomic<int> next{0};
@@ -476,8 +529,7 @@ std::vector<std::optional<Result<FoldOutcome>>> run_folds(
       const int fold = next.fetch_add(1);
       if (fold >= total || failed.load()) return;
       Result<FoldOutcome> outcome =
-          run_fold_guarded(data, folds[static_cast<size_t>(fold)], spec, fold, options.seed,
-                           options.match_hand);
+          run_fold_guarded(data, folds[static_cast<size_t>(fold)], spec, fold, options, groups);
       if (!outcome.ok()) failed.store(true);
       outcomes[static_cast<size_t>(fold)] = std::move(outcome);
       std::lock_guard<std::mutex> lock(progress_mutex);
@@ -545,8 +597,12 @@ Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
                      feature_set_name(spec.feature_set) + " data, got " +
                      scheme_name(data.scheme) + "/" + feature_set_name(data.feature_set));
   }
+  std::vector<int> groups;
+  if (!options.group_pattern.empty()) {
+    MOTIONDB_TRY(groups, row_groups(data, options.group_pattern));
+  }
   MOTIONDB_TRY(const std::vector<std::vector<int>> folds,
-               make_folds(data, options.protocol, options.folds));
+               make_folds(data, options.protocol, options.folds, groups));
 
   ConfigurationResult result;
   result.name = name;
@@ -555,6 +611,7 @@ Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
   result.folds = static_cast<int>(folds.size());
   result.seed = options.seed;
   result.match_hand = options.match_hand;
+  result.group_pattern = options.group_pattern;
   result.dataset_sha256 = data.sha256();
   result.label_names = data.label_names;
   const auto rows = static_cast<size_t>(data.rows());
@@ -562,7 +619,7 @@ Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
   result.neighbour.assign(rows, -1);
   result.distance.assign(rows, std::numeric_limits<double>::infinity());
 
-  auto outcomes = run_folds(data, folds, spec, options);
+  auto outcomes = run_folds(data, folds, spec, options, groups);
   for (auto& outcome : outcomes) {
     if (outcome.has_value() && !outcome->ok()) {
       return Error(outcome->error().code(), "evaluation of '" + name + "'",
@@ -580,6 +637,8 @@ Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
       result.neighbour[r] = fold.neighbour[i];
       result.distance[r] = fold.distance[i];
     }
+    result.metric_choices.insert(result.metric_choices.end(), fold.choices.begin(),
+                                 fold.choices.end());
     result.train_seconds_sum += fold.train_seconds;
     result.train_cpu_seconds_sum += fold.train_cpu_seconds;
     result.train_seconds_max = std::max(result.train_seconds_max, fold.train_seconds);
@@ -625,11 +684,27 @@ std::vector<Configuration> standard_configurations(const ModelSpec& base) {
   auto make = [&](const char* name, FeatureSet set, Scheme scheme, bool rbm, bool weights) {
     return make_configuration(name, base, set, scheme, rbm, weights);
   };
+  // full: the base as given (default_model_spec() unless the caller changed it).
+  Configuration full{"full", base};
+  Configuration paper{"paper", base};
+  const ModelSpec paper_spec = paper_model_spec();
+  paper.spec.feature_set = paper_spec.feature_set;
+  paper.spec.use_rbm = true;
+  paper.spec.learn_weights = true;
+  paper.spec.rbm_inputs = paper_spec.rbm_inputs;
+  paper.spec.triplet_rule = paper_spec.triplet_rule;
+  paper.spec.prior = paper_spec.prior;
+  paper.spec.c_grid = paper_spec.c_grid;
+  Configuration no_rbm{"no-rbm", base};
+  no_rbm.spec.use_rbm = false;
+  no_rbm.spec.rbm_inputs = false;
   return {
-      make("full", FeatureSet::kPaper69, Scheme::kFivePhase, true, true),
-      make("no-rbm", FeatureSet::kPaper69, Scheme::kFivePhase, false, true),
+      full,
+      paper,
+      no_rbm,
       make("jorg2012", FeatureSet::kJorgWrist, Scheme::kTwoPhase, false, false),
       make("euclidean", FeatureSet::kPaper69, Scheme::kFivePhase, false, false),
+      make("euclidean-extended", base.feature_set, Scheme::kFivePhase, false, false),
   };
 }
 
@@ -641,8 +716,8 @@ Result<Configuration> standard_configuration(std::string_view name, const ModelS
   }
   return Error(ErrorCode::kInvalidInput, "evaluation",
                "unknown configuration '" + std::string(name) +
-                   "' (full, no-rbm, jorg2012, euclidean, jorg-five-phase, euclidean-two-phase, "
-                   "euclidean-clipped)");
+                   "' (full, paper, no-rbm, jorg2012, euclidean, euclidean-extended, jorg-five-phase, "
+                   "euclidean-two-phase, euclidean-clipped)");
 }
 
 const char* grid_axis_name(GridAxis axis) {

@@ -79,6 +79,11 @@ std::string spec_settings_json(const ModelSpec& spec) {
       .integer("max_iterations", spec.metric.max_iterations)
       .integer("max_triplets", spec.triplets.max_triplets)
       .integer("min_phase_segments", spec.min_phase_segments)
+      .text("feature_set", feature_set_name(spec.feature_set))
+      .text("triplet_rule", triplet_rule_name(spec.triplet_rule))
+      .text("prior", weight_prior_name(spec.prior))
+      .raw("rbm_inputs", spec.rbm_inputs ? "true" : "false")
+      .integer("inner_folds", spec.inner_folds)
       .str();
 }
 
@@ -190,6 +195,17 @@ std::string configuration_json(const ConfigurationResult& result) {
       .integer("folds", result.folds)
       .raw("seed", std::to_string(result.seed))
       .raw("match_hand", result.match_hand ? "true" : "false")
+      .text("group_pattern", result.group_pattern)
+      .raw("metric_choices",
+           json_array(result.metric_choices,
+                      [](const ConfigurationResult::MetricChoice& choice) {
+                        return JsonObject()
+                            .integer("fold", choice.fold)
+                            .text("phase", phase_name(choice.phase))
+                            .number("c", choice.c)
+                            .integer("k", choice.targets)
+                            .str();
+                      }))
       .text("dataset_sha256", result.dataset_sha256)
       .integer("segments", result.segments.count)
       .integer("correct", result.segments.correct)

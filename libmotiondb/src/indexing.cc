@@ -107,17 +107,24 @@ Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptio
     if (s.gesture.has_value()) gestures.insert(*s.gesture);
   }
   out.data.label_names.assign(gestures.begin(), gestures.end());
-  const int features =
-      options.spec.feature_set == FeatureSet::kPaper69 ? kNumFeatures : kNumJorgFeatures;
-  if (options.spec.feature_set != FeatureSet::kPaper69) {
+  if (options.spec.feature_set == FeatureSet::kJorgWrist) {
     return Error(ErrorCode::kUnsupported, store.path().string(),
-                 "indices are built on the paper's 69 features only");
+                 "indices are built on stored features (paper69, paper69+context, "
+                 "paper69+context+wrist_pose), not jorg_wrist");
   }
-  out.data.features.resize(static_cast<Eigen::Index>(segments.size()), features);
+  out.data.features.resize(static_cast<Eigen::Index>(segments.size()),
+                           feature_set_dimension(options.spec.feature_set));
   for (size_t i = 0; i < segments.size(); ++i) {
     const SegmentRecord& s = segments[i];
-    out.data.features.row(static_cast<Eigen::Index>(i)) = s.features.transpose();
+    auto row = feature_row(options.spec.feature_set, s.features, s.extra);
+    if (!row.ok()) {
+      return Error(row.error().code(), store.path().string() + ": segment " + std::to_string(s.id),
+                   row.error().what() + std::string(" --db ") + store.path().string());
+    }
+    out.data.features.row(static_cast<Eigen::Index>(i)) = row.value();
     out.data.phases.push_back(s.segment.phase);
+    out.data.groups.push_back(static_cast<int>(s.take_id));
+    out.data.partitions.push_back(static_cast<int>(s.segment.hand));
     int label = -1;
     if (s.gesture.has_value()) {
       label = static_cast<int>(
@@ -228,10 +235,17 @@ Result<std::vector<BuiltIndex>> build_store_indices(
     constexpr size_t kBlockRows = 4096;
     for (size_t first = 0; first < segments.size(); first += kBlockRows) {
       const size_t count = std::min(kBlockRows, segments.size() - first);
-      Eigen::MatrixXd raw(static_cast<Eigen::Index>(count), kNumFeatures);
+      Eigen::MatrixXd raw(static_cast<Eigen::Index>(count), model.input_dimension());
       for (size_t i = 0; i < count; ++i) {
-        raw.row(static_cast<Eigen::Index>(i)) = segments[first + i].features.transpose();
-        ids.push_back(segments[first + i].id);
+        const SegmentRecord& s = segments[first + i];
+        auto row = feature_row(model.spec().feature_set, s.features, s.extra);
+        if (!row.ok()) {
+          return Error(row.error().code(),
+                       store.path().string() + ": segment " + std::to_string(s.id),
+                       row.error().what());
+        }
+        raw.row(static_cast<Eigen::Index>(i)) = row.value();
+        ids.push_back(s.id);
       }
       MOTIONDB_TRY(const Eigen::MatrixXd block, model.embed(raw, phase));
       embedded.middleRows(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(count)) =

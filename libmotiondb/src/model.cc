@@ -462,6 +462,7 @@ Result<MetricWeights> Model::learn_phase(const TrainingSet& data, Phase phase,
   settings.within_partitions = spec.same_hand;
   settings.metric = metric_options;
   settings.inner_folds = spec.inner_folds;
+  if (rbm_.has_value() && spec.rbm_inputs) settings.selection_columns = input_dimension();
   settings.c_grid = spec.c_grid;
   settings.k_grid = spec.k_grid;
   MOTIONDB_TRY(PhaseMetric learned, learn_phase_metric(in, settings));

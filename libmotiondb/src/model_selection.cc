@@ -214,7 +214,16 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
       !folds.empty() && !settings.c_grid.empty() &&
       (settings.rule == TripletRule::kUniform || !settings.k_grid.empty());
   if (can_select) {
-    MOTIONDB_TRY(out.points, score_candidates(in, folds, settings));
+    const auto columns = static_cast<Eigen::Index>(settings.selection_columns);
+    if (columns > 0 && columns < in.rows.cols()) {
+      PhaseRows narrow{in.rows.leftCols(columns), in.labels, in.groups, in.partitions};
+      PhaseMetricSettings narrow_settings = settings;
+      narrow_settings.metric.prior_ones =
+          std::min(settings.metric.prior_ones, static_cast<int>(columns));
+      MOTIONDB_TRY(out.points, score_candidates(narrow, folds, narrow_settings));
+    } else {
+      MOTIONDB_TRY(out.points, score_candidates(in, folds, settings));
+    }
     // Best held-out count; ties go to the earlier candidate: the smaller k, then the smaller C
     // (the prior itself first), the choice closest to no learning.
     const SelectionPoint* best = &out.points.front();
@@ -249,8 +258,11 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
       if (point.c == 0.0 && at_prior == nullptr) at_prior = &point;
     }
     std::ostringstream line;
-    line << "inner-cv " << folds.size() << " folds over " << out.points.size()
-         << " candidates: C=" << (c > 0.0 ? number(c) : std::string("0 (prior)"));
+    line << "inner-cv " << folds.size() << " folds over " << out.points.size() << " candidates";
+    if (settings.selection_columns > 0 && settings.selection_columns < in.rows.cols()) {
+      line << " (on the first " << settings.selection_columns << " columns)";
+    }
+    line << ": C=" << (c > 0.0 ? number(c) : std::string("0 (prior)"));
     if (settings.rule == TripletRule::kNeighbours) line << " k=" << k;
     if (chosen != nullptr) line << " accuracy " << number(chosen->accuracy());
     if (at_prior != nullptr) line << " (prior " << number(at_prior->accuracy()) << ")";

@@ -40,6 +40,9 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
   MOTIONDB_TRY(const std::vector<DescribedSegment> described,
                describe_take(query, rig, segmentation));
   std::map<std::string, int> votes;
+  const bool same_hand =
+      options.hand_match == QueryOptions::HandMatch::kSame ||
+      (options.hand_match == QueryOptions::HandMatch::kModel && indices.model.spec().same_hand);
   for (const DescribedSegment& d : described) {
     if (d.scheme != Scheme::kFivePhase) continue;
     if (options.hand.has_value() && d.segment.hand != *options.hand) continue;
@@ -51,21 +54,39 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
       result.segments.push_back(std::move(out));
       continue;
     }
-    Eigen::MatrixXd raw(1, kNumFeatures);
-    raw.row(0) = d.features.transpose();
+    MOTIONDB_TRY(const Eigen::RowVectorXd raw,
+                 feature_row(indices.model.spec().feature_set, d.features, d.extra));
     MOTIONDB_TRY(const Eigen::MatrixXd embedded, indices.model.embed(raw, d.segment.phase));
     const Eigen::RowVectorXf point = embedded.row(0).cast<float>();
-    std::vector<Neighbour> neighbours;
-    if (options.exact) {
-      neighbours = brute_force_search(index->second, point, options.k);
-    } else {
-      MOTIONDB_TRY(neighbours, index->second.search(point, options.k));
+    // Same-hand matching asks the index for more neighbours than k and keeps those of the
+    // query's hand, asking again with four times as many until k are found or the index is
+    // exhausted.
+    const PhaseIndex& phase_index = index->second;
+    const int available = static_cast<int>(phase_index.size());
+    int fetch = same_hand ? std::min(available, 4 * options.k) : options.k;
+    std::vector<std::pair<Neighbour, SegmentRecord>> kept;
+    for (;;) {
+      std::vector<Neighbour> neighbours;
+      if (options.exact) {
+        neighbours = brute_force_search(phase_index, point, fetch);
+      } else {
+        MOTIONDB_TRY(neighbours, phase_index.search(point, fetch));
+      }
+      kept.clear();
+      for (const Neighbour& neighbour : neighbours) {
+        if (static_cast<int>(kept.size()) == options.k) break;
+        MOTIONDB_TRY(SegmentRecord record, store.get_segment(neighbour.segment_id));
+        if (same_hand && record.segment.hand != d.segment.hand) continue;
+        kept.emplace_back(neighbour, std::move(record));
+      }
+      if (!same_hand || static_cast<int>(kept.size()) == options.k || fetch >= available) break;
+      fetch = std::min(available, fetch * 4);
     }
-    for (size_t rank = 0; rank < neighbours.size(); ++rank) {
-      MOTIONDB_TRY(const SegmentRecord record, store.get_segment(neighbours[rank].segment_id));
+    for (size_t rank = 0; rank < kept.size(); ++rank) {
+      const SegmentRecord& record = kept[rank].second;
       QueryMatch match;
       match.rank = static_cast<int>(rank) + 1;
-      match.distance = neighbours[rank].distance;
+      match.distance = kept[rank].first.distance;
       match.segment_id = record.id;
       match.take_id = record.take_id;
       match.take = record.take_name;

@@ -2,10 +2,15 @@
 // the labelled data, train a model on the rest, and estimate each held-out segment's gesture as
 // the gesture of its nearest training segment of the same phase under the model's metric (the
 // paper's Sect. 5 search, exact). Configurations compared side by side:
-//   full       69 features, RBM, SVM-learned weights           (the paper's method)
-//   no-rbm     69 features, SVM-learned weights, no RBM         (the paper's "without RBM")
-//   jorg2012   wrist position + orientation, two-phase segments, equal weights (Jörg et al. 2012)
-//   euclidean  plain Euclidean distance on the 69 standardized features
+//   full                the default model (default_model_spec(): 69 + context + wrist_pose,
+//                       standardized inputs and RBM hidden units weighed together, target-
+//                       neighbour triplets, Euclidean prior, C and k by inner cross-validation)
+//   paper               the paper's: 69 features, RBM, uniform triplets, 1/2 ||a||^2, C by inner CV
+//   no-rbm              full without the RBM
+//   jorg2012            wrist position + orientation, two-phase segments, equal weights
+//                       (Jörg et al. 2012)
+//   euclidean           plain Euclidean distance on the 69 standardized features
+//   euclidean-extended  plain Euclidean distance on full's standardized features
 // Protocols: leave-one-take-out (every segment of a take held out together), leave-one-out (the
 // paper's: one segment at a time) and K take-grouped folds. Folds run on several threads with
 // results that do not depend on the thread count. doc/evaluation.md describes the protocol, the
@@ -37,8 +42,10 @@ enum class Protocol {
   kLeaveOneTakeOut,  // "loto": one fold per take; a take's segments never train its own estimate
   kLeaveOneOut,      // "loo": one fold per segment (Sect. 6.2); the take's other segments train
   kTakeFolds,        // "kfold": K folds of whole takes, stratified by gesture (see make_folds)
+  kGroups,  // "groups": one fold per group of takes (EvaluationOptions::group_pattern), e.g.
+            // leave-one-style-out
 };
-const char* protocol_name(Protocol protocol);  // "loto", "loo", "kfold"
+const char* protocol_name(Protocol protocol);  // "loto", "loo", "kfold", "groups"
 Result<Protocol> parse_protocol(std::string_view name);
 
 // The labelled segments of one scheme with one description, one row per segment, ordered by
@@ -49,6 +56,7 @@ struct EvaluationData {
   Eigen::MatrixXd features;              // rows = segments
   std::vector<std::int64_t> segment_ids;  // per row, increasing
   std::vector<std::int64_t> take_ids;     // per row
+  std::vector<std::string> take_names;    // per row (may be empty: no group patterns then)
   std::vector<Phase> phases;              // per row
   std::vector<Side> hands;                // per row
   std::vector<int> labels;                // per row: index into label_names
@@ -65,20 +73,33 @@ struct EvaluationData {
   std::string sha256() const;
 };
 
-// Reads every labelled segment of `scheme` from the store. kPaper69: the 69 stored features.
+// Reads every labelled segment of `scheme` from the store. kPaper69: the 69 stored features;
+// kPaper69Context, kExtended: the 69 and the stored families after them (kNotFound naming the
+// segment and the command to run when a store from before them lacks them).
 // kJorgWrist: jorg_features (features.h) computed from the stored takes, each take loaded once
 // and its hand tracks extracted once. Unlabelled segments are left out. kNotFound if the store
 // has no labelled segment of the scheme; errors of the store or of a take are passed on.
 Result<EvaluationData> load_evaluation_data(const Store& store, FeatureSet feature_set,
                                             Scheme scheme);
 
+// The group of every row: the first capture group of `pattern` (ECMAScript) searched in the
+// row's take name, numbered by the groups' names in ascending order (the names, if wanted, in
+// *names). For Bandai take names like dataset-2_wave-left-hand_active_001, '_([a-z-]+)_[0-9]+$'
+// groups by style. kInvalidInput for a bad pattern, one without a capture group, or a take that
+// does not match (naming it).
+Result<std::vector<int>> row_groups(const EvaluationData& data, const std::string& pattern,
+                                    std::vector<std::string>* names = nullptr);
+
 // The held-out rows of every fold. Each row is in exactly one fold; a fold's training rows are
 // all rows of the other folds. kLeaveOneTakeOut: one fold per take, in take-id order.
 // kLeaveOneOut: one fold per row, in row order. kTakeFolds: takes sorted by (label of the take,
 // take id) are dealt round-robin into `folds` folds, so every fold holds takes of every gesture
-// with enough takes and no take is split; kInvalidInput unless 2 <= folds <= takes.
+// with enough takes and no take is split; kInvalidInput unless 2 <= folds <= takes. kGroups: one
+// fold per group of `groups` (one entry per row, row_groups), in group order; kInvalidInput
+// without groups or with fewer than two.
 Result<std::vector<std::vector<int>>> make_folds(const EvaluationData& data, Protocol protocol,
-                                                 int folds = 0);
+                                                 int folds = 0,
+                                                 const std::vector<int>& groups = {});
 
 // The take vote: per take (in take-id order), its label (the most frequent label of its rows) and
 // the label most of its rows were estimated as; estimates < 0 do not vote, and ties in either go to
@@ -95,11 +116,19 @@ struct EvaluationOptions {
   Protocol protocol = Protocol::kLeaveOneTakeOut;
   int folds = 0;    // kTakeFolds only: number of folds
   int threads = 1;  // folds trained at once (std::thread); results do not depend on it
-  // false (the paper): the nearest training segment of the same phase. true: of the same phase
-  // and the same hand (a left-hand segment is only matched with left-hand segments), and the
-  // metric learns from triplets whose three segments are of one hand (half the triplet budget
-  // per hand), the comparison the search then makes.
-  bool match_hand = false;
+  // false (the paper): the nearest training segment of the same phase. true (the default): of
+  // the same phase and the same hand (a left-hand segment is only matched with left-hand
+  // segments), and the metric learns from triplets whose three segments are of one hand
+  // (ModelSpec::same_hand is set to this for every fold), the comparison the search then makes.
+  bool match_hand = true;
+  // Non-empty: row_groups(data, group_pattern) groups the takes. The kGroups protocol holds out
+  // one group per fold; under every protocol target neighbours then come from other groups and
+  // the inner folds hold out whole groups (instead of takes).
+  std::string group_pattern;
+  // Called once per fold, before training, with the rows (ascending) the fold trains on
+  // (standardization, RBM, triplets, metric and inner folds all see exactly these): lets a test
+  // check that no held-out row is among them. From worker threads, possibly at the same time.
+  std::function<void(int fold, const std::vector<int>& training_rows)> on_training_rows;
   // Fold f trains with RBM, triplet and metric seeds derived from (seed, f) by SplitMix64; the
   // seeds in the spec are replaced.
   std::uint64_t seed = 1;
@@ -122,6 +151,7 @@ struct ConfigurationResult {
   int folds = 0;  // number of folds run
   std::uint64_t seed = 1;
   bool match_hand = false;
+  std::string group_pattern;
   std::string dataset_sha256;  // EvaluationData::sha256()
   std::vector<std::string> label_names;
 
@@ -139,6 +169,16 @@ struct ConfigurationResult {
   // confusion[true][estimated] counts segments; column label_names.size() counts unestimated.
   std::vector<std::vector<std::int64_t>> confusion;
   std::int64_t unestimated = 0;
+
+  // The C and k each fold's metric of each phase was trained with (chosen by inner
+  // cross-validation when the spec has inner folds), in (fold, phase) order.
+  struct MetricChoice {
+    int fold = 0;  // 1-based
+    Phase phase = Phase::kP1;
+    double c = 0;     // 0: the prior itself won
+    int targets = 0;  // 0: not target-neighbour triplets
+  };
+  std::vector<MetricChoice> metric_choices;
 
   double wall_seconds = 0;        // the whole configuration
   double train_seconds_sum = 0;   // Model::train summed over folds
@@ -170,8 +210,9 @@ struct Configuration {
   std::string name;
   ModelSpec spec;
 };
-// full, no-rbm, jorg2012, euclidean, each `base` (training settings: RBM, metric, triplets) with
-// feature set, scheme, use_rbm and learn_weights set as in the header comment.
+// full, paper, no-rbm, jorg2012, euclidean, euclidean-extended: full is `base` (normally
+// default_model_spec() with the caller's training settings), the others `base` with the settings
+// of the header comment changed.
 std::vector<Configuration> standard_configurations(const ModelSpec& base);
 // Diagnostics that swap one ingredient of the comparison, equal weights, no RBM:
 //   jorg-five-phase       Jörg's wrist features on the five-phase segments

@@ -40,6 +40,11 @@ struct PhaseMetricSettings {
   bool within_partitions = false;
   MetricOptions metric;  // c is used when inner_folds == 0; prior_ones always
   int inner_folds = 0;   // 0: no selection
+  // > 0: the inner folds score candidates on the first `selection_columns` columns only (the
+  // standardized inputs, when RBM hidden units follow them), and the final fit weighs every
+  // column with the chosen C and k: choosing on 883 columns costs 7x as much and the hidden
+  // units' prior weight is 0 anyway.
+  int selection_columns = 0;
   std::vector<double> c_grid;  // strictly increasing, > 0
   std::vector<int> k_grid;     // kNeighbours only
 };

@@ -26,6 +26,11 @@ struct QueryOptions {
   // true: rank every point of the phase's index by brute force (what an exact scan returns),
   // whatever the index's algorithm.
   bool exact = false;
+  // Which store segments may match a query segment of one hand: kModel follows the model
+  // (ModelSpec::same_hand: same hand only when its metric learned same-hand comparisons), kSame
+  // and kAny force it.
+  enum class HandMatch { kModel, kSame, kAny };
+  HandMatch hand_match = HandMatch::kModel;
 };
 
 struct QueryMatch {
