@@ -21,6 +21,14 @@ add_library(motiondb
   src/crc32c.cc
   src/crc32c.h
   src/phase_index.cc
+  src/phase_index_build.cc
+  src/phase_index_exact.cc
+  src/phase_index_exact.h
+  src/phase_index_flann.cc
+  src/phase_index_flann.h
+  src/phase_index_format.cc
+  src/phase_index_format.h
+  src/phase_index_impl.h
   src/import.cc
   src/labels.cc
   src/rbm.cc
