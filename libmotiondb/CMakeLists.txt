@@ -20,6 +20,7 @@ add_library(motiondb
   src/sha256.cc
   src/crc32c.cc
   src/crc32c.h
+  src/byte_codec.h
   src/phase_index.cc
   src/phase_index_build.cc
   src/phase_index_exact.cc

@@ -67,6 +67,7 @@ std::uint64_t IndexHeaderInfo::file_size() const {
   return std::uint64_t{header_size} +
          num_points * (sizeof(std::int64_t) + std::uint64_t{feature_dim} * sizeof(float));
 }
+
 PhaseIndex::PhaseIndex(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 PhaseIndex::PhaseIndex(PhaseIndex&& other) noexcept = default;
 PhaseIndex& PhaseIndex::operator=(PhaseIndex&& other) noexcept = default;

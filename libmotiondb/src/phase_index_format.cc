@@ -7,45 +7,26 @@
 #include <cstring>
 #include <utility>
 
+#include "byte_codec.h"
 #include "crc32c.h"
 
 namespace motiondb {
 namespace phase_index_detail {
 namespace {
 
-void put_u32(std::string* out, std::size_t at, std::uint32_t v) {
-  for (int i = 0; i < 4; ++i) (*out)[at + i] = static_cast<char>((v >> (8 * i)) & 0xFFu);
-}
-void put_u64(std::string* out, std::size_t at, std::uint64_t v) {
-  for (int i = 0; i < 8; ++i) (*out)[at + i] = static_cast<char>((v >> (8 * i)) & 0xFFu);
-}
-void put_f64(std::string* out, std::size_t at, double v) {
-  std::uint64_t bits;
-  std::memcpy(&bits, &v, sizeof bits);
-  put_u64(out, at, bits);
-}
+using byte_codec::get_f64_at;
+using byte_codec::get_u32_at;
+using byte_codec::get_u64_at;
+using byte_codec::put_f64_at;
+using byte_codec::put_u32_at;
+using byte_codec::put_u64_at;
+
 void put_digest(std::string* out, std::size_t at, const Sha256Digest& d) {
-  std::memcpy(out->data() + at, d.data(), d.size());
-}
-std::uint32_t get_u32(std::string_view in, std::size_t at) {
-  std::uint32_t v = 0;
-  for (int i = 0; i < 4; ++i) v |= std::uint32_t{static_cast<std::uint8_t>(in[at + i])} << (8 * i);
-  return v;
-}
-std::uint64_t get_u64(std::string_view in, std::size_t at) {
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v |= std::uint64_t{static_cast<std::uint8_t>(in[at + i])} << (8 * i);
-  return v;
-}
-double get_f64(std::string_view in, std::size_t at) {
-  const std::uint64_t bits = get_u64(in, at);
-  double v;
-  std::memcpy(&v, &bits, sizeof v);
-  return v;
+  byte_codec::put_bytes_at(out, at, d.data(), d.size());
 }
 Sha256Digest get_digest(std::string_view in, std::size_t at) {
   Sha256Digest d;
-  std::memcpy(d.data(), in.data() + at, d.size());
+  byte_codec::get_bytes_at(in, at, d.data(), d.size());
   return d;
 }
 
@@ -91,9 +72,7 @@ std::uint64_t derive_build_id(const Sha256Digest& payload, const Sha256Digest& p
   hasher.update(points.data(), points.size());
   hasher.update(ids.data(), ids.size());
   const Sha256Digest d = hasher.finish();
-  std::uint64_t v = 0;
-  for (int i = 0; i < 8; ++i) v |= std::uint64_t{d[i]} << (8 * i);
-  return v;
+  return byte_codec::load_le<std::uint64_t>(reinterpret_cast<const char*>(d.data()));
 }
 
 bool valid_stem(std::string_view stem) {
@@ -110,39 +89,39 @@ std::string payload_file_name(std::string_view stem, std::uint64_t build_id) {
 
 std::string encode_header(const IndexHeaderInfo& info) {
   std::string h(kIndexHeaderSizeV1, '\0');
-  std::memcpy(h.data() + kOffMagic, kMagic, sizeof kMagic);
-  put_u32(&h, kOffFormatVersion, kIndexFormatVersion);
-  put_u32(&h, kOffHeaderSize, kIndexHeaderSizeV1);
-  put_u32(&h, kOffDbSchemaVersion, info.identity.db_schema_version);
-  put_u32(&h, kOffPhase, info.identity.phase);
-  put_u32(&h, kOffFeatureDim, info.feature_dim);
-  put_u32(&h, kOffDistance, kDistanceEuclidean);
-  put_u32(&h, kOffAlgorithm, static_cast<std::uint32_t>(info.algorithm));
-  put_u32(&h, kOffRequestedAlgorithm, static_cast<std::uint32_t>(info.requested_algorithm));
-  put_u64(&h, kOffNumPoints, info.num_points);
-  put_u64(&h, kOffModelId, static_cast<std::uint64_t>(info.identity.model_id));
+  byte_codec::put_bytes_at(&h, kOffMagic, kMagic, sizeof kMagic);
+  put_u32_at(&h, kOffFormatVersion, kIndexFormatVersion);
+  put_u32_at(&h, kOffHeaderSize, kIndexHeaderSizeV1);
+  put_u32_at(&h, kOffDbSchemaVersion, info.identity.db_schema_version);
+  put_u32_at(&h, kOffPhase, info.identity.phase);
+  put_u32_at(&h, kOffFeatureDim, info.feature_dim);
+  put_u32_at(&h, kOffDistance, kDistanceEuclidean);
+  put_u32_at(&h, kOffAlgorithm, static_cast<std::uint32_t>(info.algorithm));
+  put_u32_at(&h, kOffRequestedAlgorithm, static_cast<std::uint32_t>(info.requested_algorithm));
+  put_u64_at(&h, kOffNumPoints, info.num_points);
+  put_u64_at(&h, kOffModelId, static_cast<std::uint64_t>(info.identity.model_id));
   put_digest(&h, kOffRbmSha, info.identity.rbm_sha256);
   put_digest(&h, kOffMetricSha, info.identity.metric_weights_sha256);
   put_digest(&h, kOffSegmentsSha, info.identity.segments_sha256);
   put_digest(&h, kOffSegmentIdsSha, info.segment_ids_sha256);
   put_digest(&h, kOffPointsSha, info.points_sha256);
-  put_u64(&h, kOffBuildId, info.build_id);
-  put_u64(&h, kOffPayloadSize, info.payload_size);
+  put_u64_at(&h, kOffBuildId, info.build_id);
+  put_u64_at(&h, kOffPayloadSize, info.payload_size);
   put_digest(&h, kOffPayloadSha, info.payload_sha256);
-  std::memcpy(h.data() + kOffPayloadName, info.payload_name.data(),
-              std::min(info.payload_name.size(), kPayloadNameBytes - 1));
-  put_u32(&h, kOffKdTreeTrees, info.kdtree_trees);
-  put_u32(&h, kOffKMeansBranching, info.kmeans_branching);
-  put_u32(&h, kOffKMeansIterations, info.kmeans_iterations);
-  put_u32(&h, kOffSearchChecks, info.search_checks);
-  put_u32(&h, kOffTuningQueries, info.tuning_queries);
-  put_u32(&h, kOffTuningK, info.tuning_k);
-  put_u64(&h, kOffTuningSeed, info.tuning_seed);
-  put_f64(&h, kOffMeasuredRecall, info.measured_recall);
-  put_f64(&h, kOffExactSeconds, info.exact_seconds_per_query);
-  put_f64(&h, kOffApproxSeconds, info.approx_seconds_per_query);
-  put_u32(&h, kOffReserved, 0);
-  put_u32(&h, kOffCrcV1, crc32c(h.data(), kOffCrcV1));
+  byte_codec::put_bytes_at(&h, kOffPayloadName, info.payload_name.data(),
+                           std::min(info.payload_name.size(), kPayloadNameBytes - 1));
+  put_u32_at(&h, kOffKdTreeTrees, info.kdtree_trees);
+  put_u32_at(&h, kOffKMeansBranching, info.kmeans_branching);
+  put_u32_at(&h, kOffKMeansIterations, info.kmeans_iterations);
+  put_u32_at(&h, kOffSearchChecks, info.search_checks);
+  put_u32_at(&h, kOffTuningQueries, info.tuning_queries);
+  put_u32_at(&h, kOffTuningK, info.tuning_k);
+  put_u64_at(&h, kOffTuningSeed, info.tuning_seed);
+  put_f64_at(&h, kOffMeasuredRecall, info.measured_recall);
+  put_f64_at(&h, kOffExactSeconds, info.exact_seconds_per_query);
+  put_f64_at(&h, kOffApproxSeconds, info.approx_seconds_per_query);
+  put_u32_at(&h, kOffReserved, 0);
+  put_u32_at(&h, kOffCrcV1, crc32c(h.data(), kOffCrcV1));
   return h;
 }
 
@@ -236,7 +215,7 @@ Result<IndexHeaderInfo> read_index_header(std::string_view bytes, std::string_vi
     return corrupt(where, "not a motiondb index: bad magic (expected \"MDBIDX\\r\\n\")");
   }
   IndexHeaderInfo info;
-  info.format_version = get_u32(bytes, kOffFormatVersion);
+  info.format_version = get_u32_at(bytes, kOffFormatVersion);
   if (info.format_version == 0) return corrupt(where, "format version 0 is invalid");
   if (info.format_version > kIndexFormatVersion) {
     return Error(ErrorCode::kUnsupported, std::string(where),
@@ -245,7 +224,7 @@ Result<IndexHeaderInfo> read_index_header(std::string_view bytes, std::string_vi
                      "); upgrade motiondb or rebuild with `motiondb index`");
   }
   // Only version 1 exists; older versions would get their own branch here.
-  info.header_size = get_u32(bytes, kOffHeaderSize);
+  info.header_size = get_u32_at(bytes, kOffHeaderSize);
   if (info.header_size < kIndexHeaderSizeV1 || info.header_size > kMaxIndexHeaderSize ||
       info.header_size % 8 != 0) {
     return corrupt(where, "header size " + uint_string(info.header_size) +
@@ -257,44 +236,44 @@ Result<IndexHeaderInfo> read_index_header(std::string_view bytes, std::string_vi
                               uint_string(info.header_size) + "-byte header");
   }
   const std::size_t crc_at = info.header_size - 4;
-  info.header_crc32c = get_u32(bytes, crc_at);
+  info.header_crc32c = get_u32_at(bytes, crc_at);
   const std::uint32_t actual = crc32c(bytes.data(), crc_at);
   if (actual != info.header_crc32c) {
     return corrupt(where, "header CRC-32C mismatch (stored " + hex16(info.header_crc32c).substr(8) +
                               ", computed " + hex16(actual).substr(8) + ")");
   }
-  if (get_u32(bytes, kOffDistance) != kDistanceEuclidean) {
-    return corrupt(where, "distance " + uint_string(get_u32(bytes, kOffDistance)) +
+  if (get_u32_at(bytes, kOffDistance) != kDistanceEuclidean) {
+    return corrupt(where, "distance " + uint_string(get_u32_at(bytes, kOffDistance)) +
                               " unknown (1 = Euclidean)");
   }
-  if (get_u32(bytes, kOffReserved) != 0) return corrupt(where, "reserved field is not zero");
-  info.identity.db_schema_version = get_u32(bytes, kOffDbSchemaVersion);
-  info.identity.phase = get_u32(bytes, kOffPhase);
-  info.feature_dim = get_u32(bytes, kOffFeatureDim);
-  info.algorithm = static_cast<IndexAlgorithm>(get_u32(bytes, kOffAlgorithm));
-  info.requested_algorithm = static_cast<IndexAlgorithm>(get_u32(bytes, kOffRequestedAlgorithm));
-  info.num_points = get_u64(bytes, kOffNumPoints);
-  info.identity.model_id = static_cast<std::int64_t>(get_u64(bytes, kOffModelId));
+  if (get_u32_at(bytes, kOffReserved) != 0) return corrupt(where, "reserved field is not zero");
+  info.identity.db_schema_version = get_u32_at(bytes, kOffDbSchemaVersion);
+  info.identity.phase = get_u32_at(bytes, kOffPhase);
+  info.feature_dim = get_u32_at(bytes, kOffFeatureDim);
+  info.algorithm = static_cast<IndexAlgorithm>(get_u32_at(bytes, kOffAlgorithm));
+  info.requested_algorithm = static_cast<IndexAlgorithm>(get_u32_at(bytes, kOffRequestedAlgorithm));
+  info.num_points = get_u64_at(bytes, kOffNumPoints);
+  info.identity.model_id = static_cast<std::int64_t>(get_u64_at(bytes, kOffModelId));
   info.identity.rbm_sha256 = get_digest(bytes, kOffRbmSha);
   info.identity.metric_weights_sha256 = get_digest(bytes, kOffMetricSha);
   info.identity.segments_sha256 = get_digest(bytes, kOffSegmentsSha);
   info.segment_ids_sha256 = get_digest(bytes, kOffSegmentIdsSha);
   info.points_sha256 = get_digest(bytes, kOffPointsSha);
-  info.build_id = get_u64(bytes, kOffBuildId);
-  info.payload_size = get_u64(bytes, kOffPayloadSize);
+  info.build_id = get_u64_at(bytes, kOffBuildId);
+  info.payload_size = get_u64_at(bytes, kOffPayloadSize);
   info.payload_sha256 = get_digest(bytes, kOffPayloadSha);
   const std::string_view raw_name = bytes.substr(kOffPayloadName, kPayloadNameBytes);
   info.payload_name = std::string(raw_name.substr(0, raw_name.find('\0')));
-  info.kdtree_trees = get_u32(bytes, kOffKdTreeTrees);
-  info.kmeans_branching = get_u32(bytes, kOffKMeansBranching);
-  info.kmeans_iterations = get_u32(bytes, kOffKMeansIterations);
-  info.search_checks = get_u32(bytes, kOffSearchChecks);
-  info.tuning_queries = get_u32(bytes, kOffTuningQueries);
-  info.tuning_k = get_u32(bytes, kOffTuningK);
-  info.tuning_seed = get_u64(bytes, kOffTuningSeed);
-  info.measured_recall = get_f64(bytes, kOffMeasuredRecall);
-  info.exact_seconds_per_query = get_f64(bytes, kOffExactSeconds);
-  info.approx_seconds_per_query = get_f64(bytes, kOffApproxSeconds);
+  info.kdtree_trees = get_u32_at(bytes, kOffKdTreeTrees);
+  info.kmeans_branching = get_u32_at(bytes, kOffKMeansBranching);
+  info.kmeans_iterations = get_u32_at(bytes, kOffKMeansIterations);
+  info.search_checks = get_u32_at(bytes, kOffSearchChecks);
+  info.tuning_queries = get_u32_at(bytes, kOffTuningQueries);
+  info.tuning_k = get_u32_at(bytes, kOffTuningK);
+  info.tuning_seed = get_u64_at(bytes, kOffTuningSeed);
+  info.measured_recall = get_f64_at(bytes, kOffMeasuredRecall);
+  info.exact_seconds_per_query = get_f64_at(bytes, kOffExactSeconds);
+  info.approx_seconds_per_query = get_f64_at(bytes, kOffApproxSeconds);
   MOTIONDB_TRY_STATUS(check_header_fields(info, raw_name, where));
   return info;
 }

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <system_error>
 
+#include "byte_codec.h"
 #include "motiondb/sha256.h"
 #include "schema_migrations.h"
 #include "sqlite_statement.h"
@@ -266,26 +267,6 @@ Status prepare_schema(Store::Impl& impl, const StoreOptions& options) {
 // SQLite stores a REAL -0.0 as the integer 0, so the hash sees +0.0 for both.
 double canonical_zero(double value) { return value == 0.0 ? 0.0 : value; }
 
-void put_u64(std::string& out, std::uint64_t value) {
-  for (int i = 0; i < 8; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xff));
-}
-void put_u32(std::string& out, std::uint32_t value) {
-  for (int i = 0; i < 4; ++i) out.push_back(static_cast<char>((value >> (8 * i)) & 0xff));
-}
-void put_i32(std::string& out, std::int32_t value) {
-  put_u32(out, static_cast<std::uint32_t>(value));
-}
-void put_f64(std::string& out, double value) {
-  std::uint64_t bits;
-  const double canonical = canonical_zero(value);
-  std::memcpy(&bits, &canonical, sizeof(bits));
-  put_u64(out, bits);
-}
-void put_string(std::string& out, std::string_view text) {
-  put_u32(out, static_cast<std::uint32_t>(text.size()));
-  out.append(text);
-}
-
 std::string channels_text(const std::vector<ChannelType>& channels) {
   std::string text;
   for (ChannelType type : channels) {
@@ -323,51 +304,40 @@ std::vector<std::string> rig_roles(const Skeleton& skeleton, const HandRig& rig)
 }
 
 std::string skeleton_hash(const Skeleton& skeleton, const std::vector<std::string>& roles) {
-  std::string bytes = "motiondb.skeleton.v1";
-  bytes.push_back('\0');
-  put_f64(bytes, skeleton.metres_per_unit);
-  put_u32(bytes, static_cast<std::uint32_t>(skeleton.joints.size()));
+  byte_codec::ByteWriter bytes(std::string("motiondb.skeleton.v1", 21));  // with its NUL
+  bytes.f64(canonical_zero(skeleton.metres_per_unit));
+  bytes.u32(static_cast<std::uint32_t>(skeleton.joints.size()));
   for (std::size_t i = 0; i < skeleton.joints.size(); ++i) {
     const Joint& joint = skeleton.joints[i];
-    put_string(bytes, joint.name);
-    put_i32(bytes, joint.parent);
-    for (int k = 0; k < 3; ++k) put_f64(bytes, joint.offset[k]);
-    put_f64(bytes, joint.axis.w());
-    put_f64(bytes, joint.axis.x());
-    put_f64(bytes, joint.axis.y());
-    put_f64(bytes, joint.axis.z());
-    put_string(bytes, channels_text(joint.channels));
-    put_i32(bytes, joint.first_channel);
-    bytes.push_back(joint.end_site ? '\1' : '\0');
-    put_string(bytes, i < roles.size() ? roles[i] : std::string());
+    bytes.string(joint.name);
+    bytes.i32(joint.parent);
+    for (int k = 0; k < 3; ++k) bytes.f64(canonical_zero(joint.offset[k]));
+    bytes.f64(canonical_zero(joint.axis.w()));
+    bytes.f64(canonical_zero(joint.axis.x()));
+    bytes.f64(canonical_zero(joint.axis.y()));
+    bytes.f64(canonical_zero(joint.axis.z()));
+    bytes.string(channels_text(joint.channels));
+    bytes.i32(joint.first_channel);
+    bytes.u8(joint.end_site ? 1 : 0);
+    bytes.string(i < roles.size() ? roles[i] : std::string());
   }
-  return to_hex(sha256(bytes));
+  return to_hex(sha256(bytes.data()));
 }
 
 std::string encode_channels(const ChannelMatrix& channels) {
-  std::string bytes;
+  byte_codec::ByteWriter bytes;
   bytes.reserve(static_cast<std::size_t>(channels.size()) * 8);
   for (Eigen::Index r = 0; r < channels.rows(); ++r) {
-    for (Eigen::Index c = 0; c < channels.cols(); ++c) {
-      std::uint64_t bits;
-      const double value = channels(r, c);
-      std::memcpy(&bits, &value, sizeof(bits));
-      put_u64(bytes, bits);
-    }
+    for (Eigen::Index c = 0; c < channels.cols(); ++c) bytes.f64(channels(r, c));
   }
-  return bytes;
+  return bytes.take();
 }
 
 void decode_channels(std::string_view bytes, ChannelMatrix* channels) {
-  const auto* data = reinterpret_cast<const unsigned char*>(bytes.data());
   std::size_t at = 0;
   for (Eigen::Index r = 0; r < channels->rows(); ++r) {
     for (Eigen::Index c = 0; c < channels->cols(); ++c, at += 8) {
-      std::uint64_t bits = 0;
-      for (int i = 0; i < 8; ++i) bits |= std::uint64_t{data[at + i]} << (8 * i);
-      double value;
-      std::memcpy(&value, &bits, sizeof(value));
-      (*channels)(r, c) = value;
+      (*channels)(r, c) = byte_codec::get_f64_at(bytes, at);
     }
   }
 }

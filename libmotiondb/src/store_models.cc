@@ -1,9 +1,9 @@
 // Store methods for schema 3: models, metrics, phase indices and evaluations.
-#include <cstring>
 #include <iterator>
 #include <set>
 #include <string>
 
+#include "byte_codec.h"
 #include "motiondb/sha256.h"
 #include "motiondb/store.h"
 #include "store_impl.h"
@@ -13,9 +13,10 @@ namespace motiondb {
 namespace {
 
 std::string vector_blob(const Eigen::VectorXd& v) {
-  std::string bytes(static_cast<size_t>(v.size()) * sizeof(double), '\0');
-  if (!bytes.empty()) std::memcpy(bytes.data(), v.data(), bytes.size());  // little-endian hosts
-  return bytes;
+  byte_codec::ByteWriter bytes;
+  bytes.reserve(static_cast<size_t>(v.size()) * sizeof(double));
+  for (Eigen::Index i = 0; i < v.size(); ++i) bytes.f64(v[i]);
+  return bytes.take();
 }
 
 Result<Eigen::VectorXd> blob_vector(std::string_view bytes, const std::string& where) {
@@ -24,7 +25,9 @@ Result<Eigen::VectorXd> blob_vector(std::string_view bytes, const std::string& w
                  "vector blob of " + std::to_string(bytes.size()) + " bytes");
   }
   Eigen::VectorXd v(static_cast<Eigen::Index>(bytes.size() / sizeof(double)));
-  std::memcpy(v.data(), bytes.data(), bytes.size());
+  for (Eigen::Index i = 0; i < v.size(); ++i) {
+    v[i] = byte_codec::get_f64_at(bytes, static_cast<std::size_t>(i) * sizeof(double));
+  }
   if (!v.allFinite()) return Error(ErrorCode::kCorrupt, where, "vector blob holds NaN or infinity");
   return v;
 }
