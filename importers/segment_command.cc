@@ -1,11 +1,11 @@
 #include "importers/segment_command.h"
 
 #include <cstdio>
-#include <fstream>
 #include <iostream>
 
 #include "cli/command.h"
 #include "motiondb/analysis.h"
+#include "motiondb/file_io.h"
 #include "motiondb/plot.h"
 
 namespace motiondb::cli {
@@ -109,10 +109,8 @@ int run_plot(const std::vector<std::string>& args) {
                             hand + " hand: " + std::to_string(segments.size()) + " segments";
   const std::string svg = segmentation_svg(wrist_signals(track.value(), segmentation.value()),
                                            segments, motion.frame_time, title);
-  std::ofstream out(output, std::ios::binary);
-  out << svg;
-  out.close();
-  if (!out) return report(Error(ErrorCode::kIoError, output, "cannot write the SVG"));
+  const Status written = write_file_atomically(output, svg);
+  if (!written.ok()) return report(written.error());
   std::printf("wrote %s: %zu segments\n", output.c_str(), segments.size());
   return kExitOk;
 }

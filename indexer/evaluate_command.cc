@@ -14,6 +14,7 @@
 #include "cli/command.h"
 #include "indexer/finger_evaluate_command.h"
 #include "motiondb/evaluation.h"
+#include "motiondb/file_io.h"
 #include "motiondb/store.h"
 
 namespace motiondb::cli {
@@ -64,26 +65,7 @@ Result<std::vector<double>> parse_values(const std::string& text) {
 
 // Writes to PATH.tmp, then renames over PATH.
 Status write_file(const std::filesystem::path& path, const std::string& contents) {
-  std::filesystem::path temp = path;
-  temp += ".tmp";
-  {
-    std::ofstream out(temp, std::ios::binary | std::ios::trunc);
-    out << contents;
-    out.flush();
-    if (!out) {
-      std::error_code ignored;
-      std::filesystem::remove(temp, ignored);
-      return Error(ErrorCode::kIoError, path.string(), "cannot write");
-    }
-  }
-  std::error_code error;
-  std::filesystem::rename(temp, path, error);
-  if (error) {
-    std::error_code ignored;
-    std::filesystem::remove(temp, ignored);
-    return Error(ErrorCode::kIoError, path.string(), "cannot rename: " + error.message());
-  }
-  return {};
+  return write_file_atomically(path, contents);
 }
 
 struct TrainingFlags {

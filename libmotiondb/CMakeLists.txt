@@ -1,5 +1,7 @@
 add_library(motiondb
   src/error.cc
+  src/file_io.cc
+  src/posix_fd.h
   src/motion.cc
   src/bvh.cc
   src/asf_amc.cc

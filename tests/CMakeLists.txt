@@ -3,6 +3,7 @@ include(Catch)
 
 add_executable(motiondb_tests
   error_test.cc
+  file_io_test.cc
   motion_test.cc
   bvh_test.cc
   asf_amc_test.cc

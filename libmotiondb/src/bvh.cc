@@ -1,9 +1,5 @@
 #include "motiondb/bvh.h"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <charconv>
@@ -16,6 +12,8 @@
 #include <unordered_set>
 #include <utility>
 #include <vector>
+
+#include "motiondb/file_io.h"
 
 namespace motiondb {
 namespace {
@@ -889,10 +887,6 @@ std::string write_text(const Motion& motion) {
   return out;
 }
 
-Error io_error(ErrorCode code, const std::filesystem::path& path, const std::string& what) {
-  return Error(code, path.string(), what + ": " + std::strerror(errno));
-}
-
 }  // namespace
 
 Result<Motion> parse_bvh(std::string_view text, std::string_view source_name,
@@ -908,56 +902,11 @@ Result<Motion> parse_bvh(std::string_view text, std::string_view source_name,
 }
 
 Result<Motion> read_bvh(const std::filesystem::path& path, const BvhLimits& limits) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) {
-    return io_error(errno == ENOENT ? ErrorCode::kNotFound : ErrorCode::kIoError, path,
-                    "cannot open BVH file");
-  }
-  std::string text;
-  try {
-    struct stat info;
-    if (::fstat(fd, &info) == 0 && info.st_size > 0) {
-      text.reserve(static_cast<size_t>(info.st_size));
-    }
-    // Lines are measured while reading, so that a line of gigabytes (or a sparse file of zeros)
-    // is refused after max_line_bytes instead of after it is all in memory.
-    const auto line_limit = static_cast<size_t>(std::max(limits.max_line_bytes, 1L));
-    size_t line_bytes = 0;
-    long line = 1;
-    char buffer[1 << 16];
-    for (;;) {
-      const ssize_t got = ::read(fd, buffer, sizeof(buffer));
-      if (got < 0 && errno == EINTR) continue;
-      if (got < 0) {
-        Error error = io_error(ErrorCode::kIoError, path, "cannot read BVH file");
-        ::close(fd);
-        return error;
-      }
-      if (got == 0) break;
-      const char* p = buffer;
-      const char* const end = buffer + got;
-      for (;;) {
-        const void* found = std::memchr(p, '\n', static_cast<size_t>(end - p));
-        const char* line_end = found ? static_cast<const char*>(found) : end;
-        line_bytes += static_cast<size_t>(line_end - p);
-        if (line_bytes > line_limit) {
-          ::close(fd);
-          return Error(ErrorCode::kLimitExceeded, at_line(path.string(), line),
-                       "line is more than " + std::to_string(line_limit) +
-                           " bytes long (BvhLimits::max_line_bytes); stopped reading");
-        }
-        if (!found) break;
-        line_bytes = 0;
-        ++line;
-        p = line_end + 1;
-      }
-      text.append(buffer, static_cast<size_t>(got));
-    }
-  } catch (const std::bad_alloc&) {
-    ::close(fd);
-    return Error(ErrorCode::kLimitExceeded, path.string(), "file too large to read into memory");
-  }
-  ::close(fd);
+  ReadFileOptions options;
+  options.what = "BVH file";
+  options.max_line_bytes = static_cast<size_t>(std::max(limits.max_line_bytes, 1L));
+  options.line_limit_note = " (BvhLimits::max_line_bytes); stopped reading";
+  MOTIONDB_TRY(const std::string text, read_file(path, options));
   return parse_bvh(text, path.string(), limits);
 }
 
@@ -989,37 +938,7 @@ Status save_bvh(const Motion& motion, const std::filesystem::path& path) {
   } catch (const std::bad_alloc&) {
     return Error(ErrorCode::kLimitExceeded, where, "out of memory while writing BVH");
   }
-  std::filesystem::path temp = path;
-  temp += ".tmp";
-  const int fd = ::open(temp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
-  if (fd < 0) return io_error(ErrorCode::kIoError, temp, "cannot create");
-  auto abandon = [&](const char* what) {
-    Error error = io_error(ErrorCode::kIoError, temp, what);
-    ::close(fd);
-    ::unlink(temp.c_str());
-    return error;
-  };
-  const char* p = text.data();
-  size_t left = text.size();
-  while (left > 0) {
-    const ssize_t written = ::write(fd, p, left);
-    if (written < 0 && errno == EINTR) continue;
-    if (written < 0) return abandon("cannot write");
-    p += written;
-    left -= static_cast<size_t>(written);
-  }
-  if (::fsync(fd) != 0) return abandon("cannot sync");
-  if (::close(fd) != 0) {
-    Error error = io_error(ErrorCode::kIoError, temp, "cannot close");
-    ::unlink(temp.c_str());
-    return error;
-  }
-  if (std::rename(temp.c_str(), path.c_str()) != 0) {
-    Error error = io_error(ErrorCode::kIoError, path, "cannot rename " + temp.string() + " to");
-    ::unlink(temp.c_str());
-    return error;
-  }
-  return {};
+  return write_file_atomically(path, text);
 }
 
 }  // namespace motiondb

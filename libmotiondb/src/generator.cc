@@ -9,12 +9,12 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 #include <system_error>
 #include <utility>
 
 #include "motiondb/bvh.h"
+#include "motiondb/file_io.h"
 
 namespace motiondb {
 
@@ -841,30 +841,6 @@ GeneratedTake make_take(const GeneratorOptions& options, int gesture, int variat
   return take;
 }
 
-Status write_text_file(const std::filesystem::path& path, const std::string& text) {
-  std::filesystem::path tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << text;
-    out.flush();
-    if (!out) {
-      std::error_code ignored;
-      std::filesystem::remove(tmp, ignored);
-      return Error(ErrorCode::kIoError, path.string(), "cannot write file");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) {
-    std::error_code ignored;
-    std::filesystem::remove(tmp, ignored);
-    return Error(ErrorCode::kIoError, path.string(),
-                 "cannot rename temporary file: " + ec.message());
-  }
-  return {};
-}
-
 }  // namespace
 
 const std::vector<std::string>& gesture_types() {
@@ -941,8 +917,8 @@ Status write_gesture_set(const GeneratorOptions& options, const std::filesystem:
       }
     }
   }
-  MOTIONDB_TRY_STATUS(write_text_file(dir / "phases.csv", phases.str()));
-  return write_text_file(dir / "labels.csv", labels.str());
+  MOTIONDB_TRY_STATUS(write_file_atomically(dir / "phases.csv", phases.str()));
+  return write_file_atomically(dir / "labels.csv", labels.str());
 }
 
 }  // namespace motiondb

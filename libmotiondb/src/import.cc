@@ -3,13 +3,13 @@
 #include <algorithm>
 #include <cctype>
 #include <cstring>
-#include <fstream>
 #include <limits>
 #include <sstream>
 #include <system_error>
 #include <vector>
 
 #include "motiondb/bvh.h"
+#include "motiondb/file_io.h"
 #include "motiondb/sha256.h"
 
 namespace motiondb {
@@ -17,54 +17,17 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// Reads a whole file. With max_line_bytes > 0, lines are measured while reading, so that a line of
-// gigabytes (or a sparse file of zeros) is refused after that many bytes instead of after it is
-// all in memory.
 Result<std::string> read_bytes(const fs::path& path, std::string_view what,
                                std::size_t max_line_bytes = 0) {
   std::error_code ec;
-  const fs::file_status status = fs::status(path, ec);
-  if (!fs::exists(status)) {
-    return Error(ErrorCode::kNotFound, path.string(), "no such " + std::string(what));
-  }
-  if (fs::is_directory(status)) {
+  if (fs::is_directory(fs::status(path, ec))) {
     return Error(ErrorCode::kInvalidInput, path.string(), "is a directory");
   }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return Error(ErrorCode::kIoError, path.string(), "cannot open the " + std::string(what));
-  try {
-    std::string bytes;
-    const std::uintmax_t size = fs::file_size(path, ec);
-    if (!ec && size > 0 && size < bytes.max_size()) bytes.reserve(static_cast<std::size_t>(size));
-    std::size_t line_bytes = 0;
-    long line = 1;
-    std::vector<char> buffer(1 << 16);
-    while (in) {
-      in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
-      const auto got = static_cast<std::size_t>(in.gcount());
-      const char* p = buffer.data();
-      const char* const end = p + got;
-      while (max_line_bytes > 0) {
-        const void* found = std::memchr(p, '\n', static_cast<std::size_t>(end - p));
-        const char* line_end = found ? static_cast<const char*>(found) : end;
-        line_bytes += static_cast<std::size_t>(line_end - p);
-        if (line_bytes > max_line_bytes) {
-          return Error(ErrorCode::kLimitExceeded, at_line(path.string(), line),
-                       "line is more than " + std::to_string(max_line_bytes) +
-                           " bytes long; stopped reading (not a motion capture file?)");
-        }
-        if (!found) break;
-        line_bytes = 0;
-        ++line;
-        p = line_end + 1;
-      }
-      bytes.append(buffer.data(), got);
-    }
-    if (in.bad()) return Error(ErrorCode::kIoError, path.string(), "read failed");
-    return bytes;
-  } catch (const std::bad_alloc&) {
-    return Error(ErrorCode::kLimitExceeded, path.string(), "file too large to read into memory");
-  }
+  ReadFileOptions options;
+  options.what = what;
+  options.max_line_bytes = max_line_bytes;
+  options.line_limit_note = "; stopped reading (not a motion capture file?)";
+  return read_file(path, options);
 }
 
 std::string lower(std::string text) {

@@ -4,7 +4,7 @@
 //   phase_index_flann.{h,cc}   FLANN behind an opaque handle (the only file including FLANN)
 //   phase_index_build.cc       PhaseIndex::build and the measured choice of structure
 // Loading checks every byte of the header file and the payload here before FLANN sees any;
-// saving writes both through write_file_atomically, payload first, header last.
+// saving writes both through write_file_atomically (file_io.h), payload first, header last.
 #include "motiondb/phase_index.h"
 
 #include <fcntl.h>
@@ -18,10 +18,12 @@
 #include <system_error>
 #include <utility>
 
+#include "motiondb/file_io.h"
 #include "phase_index_exact.h"
 #include "phase_index_flann.h"
 #include "phase_index_format.h"
 #include "phase_index_impl.h"
+#include "posix_fd.h"
 
 #if !defined(__BYTE_ORDER__) || __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
 #error "phase_index.cc writes the id and point arrays as raw little-endian memory"
@@ -127,26 +129,6 @@ namespace {
 
 std::string errno_text() { return std::strerror(errno); }
 
-class Fd {
- public:
-  explicit Fd(int fd) : fd_(fd) {}
-  Fd(const Fd&) = delete;
-  Fd& operator=(const Fd&) = delete;
-  ~Fd() {
-    if (fd_ >= 0) ::close(fd_);
-  }
-  int get() const { return fd_; }
-  // Closes now, reporting the result (close can report a deferred write error).
-  bool close() {
-    const int fd = fd_;
-    fd_ = -1;
-    return fd < 0 || ::close(fd) == 0;
-  }
-
- private:
-  int fd_;
-};
-
 bool read_at(int fd, void* buffer, std::size_t size, std::uint64_t offset) {
   auto* p = static_cast<char*>(buffer);
   while (size > 0) {
@@ -158,72 +140,6 @@ bool read_at(int fd, void* buffer, std::size_t size, std::uint64_t offset) {
     offset += static_cast<std::uint64_t>(got);
   }
   return true;
-}
-
-bool write_all(int fd, const char* p, std::size_t size) {
-  while (size > 0) {
-    const ssize_t put = ::write(fd, p, size);
-    if (put < 0 && errno == EINTR) continue;
-    if (put <= 0) return false;
-    p += put;
-    size -= static_cast<std::size_t>(put);
-  }
-  return true;
-}
-
-// Writes the concatenation of `chunks` to `path`.tmp, syncs it, re-reads it to check its size and
-// SHA-256, and renames it over `path`. On any failure the temporary file is removed.
-Status write_file_atomically(const fs::path& path, const std::vector<std::string_view>& chunks) {
-  const fs::path tmp = fs::path(path.string() + ".tmp");
-  const std::string where = path_string(tmp);
-  const auto fail = [&](const std::string& what) {
-    const std::string reason = errno_text();
-    ::unlink(tmp.c_str());
-    return Error(ErrorCode::kIoError, where, what + ": " + reason);
-  };
-  Sha256 hasher;
-  std::uint64_t total = 0;
-  {
-    Fd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
-    if (fd.get() < 0) return fail("cannot create");
-    for (std::string_view c : chunks) {
-      if (!write_all(fd.get(), c.data(), c.size())) return fail("write failed");
-      hasher.update(c.data(), c.size());
-      total += c.size();
-    }
-    if (::fsync(fd.get()) != 0) return fail("fsync failed");
-    if (!fd.close()) return fail("close failed");
-  }
-  const Sha256Digest written = hasher.finish();
-  {
-    Fd fd(::open(tmp.c_str(), O_RDONLY | O_CLOEXEC));
-    struct stat st;
-    if (fd.get() < 0 || ::fstat(fd.get(), &st) != 0) return fail("cannot reopen to verify");
-    if (static_cast<std::uint64_t>(st.st_size) != total) {
-      errno = EIO;
-      return fail("wrote " + uint_string(total) + " bytes but the file has " +
-                  uint_string(static_cast<std::uint64_t>(st.st_size)));
-    }
-    std::string buffer(1 << 20, '\0');
-    for (std::uint64_t at = 0; at < total;) {
-      const std::size_t n =
-          static_cast<std::size_t>(std::min<std::uint64_t>(buffer.size(), total - at));
-      if (!read_at(fd.get(), buffer.data(), n, at)) return fail("cannot re-read to verify");
-      hasher.update(buffer.data(), n);
-      at += n;
-    }
-    if (hasher.finish() != written) {
-      errno = EIO;
-      return fail("re-read content differs from what was written");
-    }
-  }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return fail("cannot rename to " + path.string());
-  return {};
-}
-
-void sync_directory(const fs::path& dir) {
-  Fd fd(::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC));
-  if (fd.get() >= 0) ::fsync(fd.get());
 }
 
 bool is_payload_of_stem(const std::string& name, std::string_view stem) {
@@ -408,7 +324,6 @@ Status PhaseIndex::save(const fs::path& dir, std::string_view stem) const {
       if (has_payload && !payload_existed) ::unlink(payload_path.c_str());
       return written;
     }
-    sync_directory(dir);
     // info() describes the files last written (the header says so too).
     impl_->info.payload_name = info.payload_name;
     impl_->info.header_crc32c = read_index_header(header, dir_where).value().header_crc32c;

@@ -1,0 +1,50 @@
+// Whole-file reading and writing: the one place that opens a file for writing, and the one
+// atomic-file writer (LevelDB keeps this job in env_posix.cc). Every file motiondb writes — index
+// headers and payloads, BVH, SVG plots, generated gesture sets, evaluation reports — goes through
+// write_file_atomically, so a reader sees either the old file or the complete new one, never a
+// torn one, and a crash leaves at most a "<name>.tmp" beside it.
+#ifndef MOTIONDB_FILE_IO_H_
+#define MOTIONDB_FILE_IO_H_
+
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <initializer_list>
+#include <string>
+#include <string_view>
+
+#include "motiondb/error.h"
+
+namespace motiondb {
+
+struct ReadFileOptions {
+  // Names the file in errors: "no such <what>", "cannot open <what>: <reason>".
+  std::string_view what = "file";
+  // 0: any size. Otherwise a larger file is kLimitExceeded before any of it is read.
+  std::uint64_t max_bytes = 0;
+  // 0: lines are not measured. Otherwise lines are measured while reading, so that a line of
+  // gigabytes (or a sparse file of zeros) is refused after this many bytes instead of after it is
+  // all in memory: kLimitExceeded at "<path>:<line>", "line is more than N bytes long" followed
+  // by line_limit_note.
+  std::size_t max_line_bytes = 0;
+  std::string_view line_limit_note;
+};
+
+// The whole content of the file at `path`. kNotFound if it does not exist, kLimitExceeded for the
+// limits above or when memory runs out, kIoError if it cannot be opened or read (a directory:
+// "cannot read <what>: Is a directory"). Errors name `path` as where.
+Result<std::string> read_file(const std::filesystem::path& path,
+                              const ReadFileOptions& options = {});
+
+// Writes the concatenation of `chunks` to "<path>.tmp", fsyncs and closes it (checking both),
+// re-reads it to check its size and SHA-256 against what was written, renames it over `path`
+// and fsyncs the folder. On any failure the temporary file is removed, `path` is as it was and
+// the error (kIoError, where = the temporary file) says which step failed and why. The folder
+// must exist. The views must stay valid for the call.
+Status write_file_atomically(const std::filesystem::path& path,
+                             std::initializer_list<std::string_view> chunks);
+Status write_file_atomically(const std::filesystem::path& path, std::string_view contents);
+
+}  // namespace motiondb
+
+#endif  // MOTIONDB_FILE_IO_H_

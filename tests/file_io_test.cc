@@ -1,0 +1,117 @@
+#include "motiondb/file_io.h"
+
+#include <catch2/catch.hpp>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "test_util.h"
+
+namespace motiondb {
+namespace {
+
+namespace fs = std::filesystem;
+using Catch::Matchers::StartsWith;
+
+void put(const fs::path& path, const std::string& text) {
+  std::ofstream(path, std::ios::binary) << text;
+}
+
+TEST_CASE("read_file returns the whole file", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_read");
+  std::string text;
+  for (int i = 0; i < 20000; ++i) text += "line " + std::to_string(i) + "\n";
+  put(dir / "a.txt", text);
+  const Result<std::string> got = read_file(dir / "a.txt");
+  REQUIRE(got.ok());
+  CHECK(got.value() == text);
+  put(dir / "empty", "");
+  REQUIRE(read_file(dir / "empty").ok());
+  CHECK(read_file(dir / "empty").value().empty());
+}
+
+TEST_CASE("read_file names what is missing, a directory, and a file over the size limit",
+          "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_read_errors");
+  ReadFileOptions options;
+  options.what = "take";
+  const auto missing = read_file(dir / "nothere.bvh", options);
+  REQUIRE_FALSE(missing.ok());
+  CHECK(missing.error().code() == ErrorCode::kNotFound);
+  CHECK(missing.error().to_string() == (dir / "nothere.bvh").string() + ": no such take");
+
+  const auto folder = read_file(dir, options);
+  REQUIRE_FALSE(folder.ok());
+  CHECK(folder.error().code() == ErrorCode::kIoError);
+  CHECK_THAT(folder.error().what(), StartsWith("cannot read take: "));
+
+  put(dir / "big", std::string(1000, 'x'));
+  options.max_bytes = 999;
+  const auto big = read_file(dir / "big", options);
+  REQUIRE_FALSE(big.ok());
+  CHECK(big.error().code() == ErrorCode::kLimitExceeded);
+  CHECK(big.error().what() == "file is 1000 bytes, more than the limit of 999");
+  options.max_bytes = 1000;
+  CHECK(read_file(dir / "big", options).ok());
+}
+
+TEST_CASE("read_file refuses an overlong line early, naming its number", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_lines");
+  // The long line spans several 64 KiB read buffers.
+  put(dir / "long", "short\nalso short\n" + std::string(200000, 'y') + "\nend\n");
+  ReadFileOptions options;
+  options.max_line_bytes = 100000;
+  options.line_limit_note = "; stopped reading";
+  const auto got = read_file(dir / "long", options);
+  REQUIRE_FALSE(got.ok());
+  CHECK(got.error().code() == ErrorCode::kLimitExceeded);
+  CHECK(got.error().to_string() ==
+        (dir / "long").string() + ":3: line is more than 100000 bytes long; stopped reading");
+  options.max_line_bytes = 200000;  // the limit itself is allowed
+  CHECK(read_file(dir / "long", options).ok());
+  options.max_line_bytes = 0;  // not measured
+  CHECK(read_file(dir / "long", options).ok());
+}
+
+TEST_CASE("write_file_atomically replaces the file and leaves no temporary file", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_write");
+  const fs::path path = dir / "out.txt";
+  put(path, "old content that is longer than the new one");
+  REQUIRE(write_file_atomically(path, {"new ", "", "content"}).ok());
+  CHECK(test::read_file(path) == "new content");
+  REQUIRE(write_file_atomically(path, std::string_view("again")).ok());
+  CHECK(test::read_file(path) == "again");
+  REQUIRE(write_file_atomically(dir / "empty", std::string_view()).ok());
+  CHECK(fs::file_size(dir / "empty") == 0);
+  CHECK_FALSE(fs::exists(dir / "out.txt.tmp"));
+  CHECK_FALSE(fs::exists(dir / "empty.tmp"));
+}
+
+TEST_CASE("write_file_atomically into a folder that cannot hold files fails cleanly", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_unwritable");
+  put(dir / "plain", "a file, not a folder");
+  const Status status = write_file_atomically(dir / "plain" / "out.txt", std::string_view("x"));
+  REQUIRE_FALSE(status.ok());
+  CHECK(status.error().code() == ErrorCode::kIoError);
+  CHECK_THAT(status.error().to_string(),
+             StartsWith((dir / "plain" / "out.txt.tmp").string() + ": cannot create: "));
+  const Status missing = write_file_atomically(dir / "no" / "out.txt", std::string_view("x"));
+  REQUIRE_FALSE(missing.ok());
+  CHECK_FALSE(fs::exists(dir / "no"));
+  CHECK(test::read_file(dir / "plain") == "a file, not a folder");
+}
+
+TEST_CASE("write_file_atomically removes its temporary file when the rename fails", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_rename");
+  const fs::path target = dir / "occupied";
+  fs::create_directories(target / "child");  // a non-empty folder cannot be replaced by a file
+  const Status status = write_file_atomically(target, std::string_view("content"));
+  REQUIRE_FALSE(status.ok());
+  CHECK(status.error().code() == ErrorCode::kIoError);
+  CHECK_THAT(status.error().what(), StartsWith("cannot rename to " + target.string()));
+  CHECK_FALSE(fs::exists(dir / "occupied.tmp"));
+  CHECK(fs::is_directory(target / "child"));
+}
+
+}  // namespace
+}  // namespace motiondb
