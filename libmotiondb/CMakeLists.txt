@@ -16,6 +16,7 @@ add_library(motiondb
   src/store.cc
   src/store_segments.cc
   src/store_models.cc
+  src/store_inspection.cc
   src/store_impl.h
   src/sqlite_statement.h
   src/schema_migrations.h

@@ -17,6 +17,7 @@ add_executable(motiondb_tests
   hand_rig_test.cc
   generator_test.cc
   store_test.cc
+  store_inspection_test.cc
   sha256_test.cc
   byte_codec_test.cc
   phase_index_test.cc

@@ -181,6 +181,32 @@ struct EvaluationRecord {
   std::optional<std::int64_t> model_id;
 };
 
+// Raw facts about rows, for `motiondb verify` (the Store::inspect_* functions): read straight from
+// the tables, without the typed reads' checks, so that a damaged row can be named by table and id.
+struct ForeignKeyViolation {
+  std::string table;       // the referring table
+  std::int64_t rowid = 0;  // its row
+  std::string parent;      // the table the missing row belongs to
+};
+struct TakeFrames {
+  TakeId take = 0;
+  std::string name;
+  std::int64_t frame_count = 0;
+};
+struct TakeChannelsSize {
+  TakeId take = 0;
+  std::int64_t frame_count = 0;
+  std::optional<std::int64_t> channel_count;  // none: the take's skeleton row is missing
+  std::optional<std::int64_t> blob_bytes;     // none: the take has no take_channels row
+};
+struct SegmentSpan {
+  std::int64_t segment_id = 0;
+  TakeId take = 0;
+  std::string scheme;  // as stored: "five_phase", "two_phase"
+  std::string hand;    // as stored: "left", "right"
+  std::int64_t first_frame = 0, last_frame = 0;
+};
+
 class Transaction;
 
 class Store {
@@ -288,6 +314,26 @@ class Store {
   // The models that have phase_index rows, newest first.
   Result<std::vector<std::int64_t>> indexed_models() const;
   Result<std::int64_t> insert_evaluation(const EvaluationRecord& record);
+
+  // --- Inspection (`motiondb verify`; store_inspection.cc) ---
+  // Opens `path` read-only without checking or migrating its schema, so that the inspect_*
+  // functions can look at a store that open() refuses (the other functions may then fail).
+  // kIoError ("cannot open: ...") if SQLite cannot open the file.
+  static Result<Store> open_for_inspection(const std::filesystem::path& path);
+  // The lines of PRAGMA integrity_check: exactly {"ok"} for a sound file.
+  Result<std::vector<std::string>> inspect_integrity() const;
+  // The rows of PRAGMA foreign_key_check: references to missing rows.
+  Result<std::vector<ForeignKeyViolation>> inspect_foreign_keys() const;
+  // Every take's name and frame count, by id.
+  Result<std::vector<TakeFrames>> inspect_take_frames() const;
+  // Every take's channel blob size beside what its frames and skeleton call for, by take id.
+  Result<std::vector<TakeChannelsSize>> inspect_channel_sizes() const;
+  // Every segment, by take, scheme, hand, first frame and id.
+  Result<std::vector<SegmentSpan>> inspect_segment_spans() const;
+  // The ids of segments that have no segment_features row.
+  Result<std::vector<std::int64_t>> inspect_segments_without_features() const;
+  // The ids of every model row, ascending (list_model_ids reads no blobs).
+  Result<std::vector<std::int64_t>> list_model_ids() const;
 
   struct Impl;  // defined in src/store_impl.h, for the store*.cc files of later modules
 
