@@ -11,6 +11,8 @@ add_library(motiondb
   src/analysis.cc
   src/json.cc
   src/plot.cc
+  src/svg_writer.cc
+  src/svg_writer.h
   src/hand_rig.cc
   src/generator.cc
   src/store.cc
@@ -76,7 +78,7 @@ target_compile_definitions(motiondb PRIVATE
   MOTIONDB_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(motiondb
   PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
+  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> $<BUILD_INTERFACE:Boost::headers> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
           Threads::Threads)
 set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

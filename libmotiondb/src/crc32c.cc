@@ -1,36 +1,32 @@
+// CRC-32C through Boost.CRC (header-only, installed with Boost): Castagnoli's polynomial, initial
+// value and final XOR all ones, input and remainder reflected.
 #include "crc32c.h"
 
-#include <array>
+#include <boost/crc.hpp>
 
 namespace motiondb {
 namespace {
 
-constexpr std::uint32_t kReflectedPolynomial = 0x82F63B78u;
+using Crc32cComputer = boost::crc_optimal<32, 0x1EDC6F41, ~0u, ~0u, true, true>;
 
-constexpr std::array<std::uint32_t, 256> make_table() {
-  std::array<std::uint32_t, 256> table{};
-  for (std::uint32_t byte = 0; byte < 256; ++byte) {
-    std::uint32_t value = byte;
-    for (int bit = 0; bit < 8; ++bit) {
-      value = (value & 1u) ? (value >> 1) ^ kReflectedPolynomial : value >> 1;
-    }
-    table[byte] = value;
+// Boost keeps the interim remainder unreflected and before the final XOR; a finished CRC-32C is
+// its reflection XOR all ones. This undoes that, so that a computation can resume from a result.
+std::uint32_t interim_remainder_of(std::uint32_t crc) {
+  std::uint32_t value = ~crc;
+  std::uint32_t reflected = 0;
+  for (int bit = 0; bit < 32; ++bit) {
+    reflected = (reflected << 1) | (value & 1u);
+    value >>= 1;
   }
-  return table;
+  return reflected;
 }
-
-constexpr std::array<std::uint32_t, 256> kTable = make_table();
 
 }  // namespace
 
 std::uint32_t crc32c(const void* data, std::size_t size, std::uint32_t crc) {
-  const auto* bytes = static_cast<const std::uint8_t*>(data);
-  // The running register is kept inverted between calls, so that chaining works.
-  std::uint32_t value = ~crc;
-  for (std::size_t i = 0; i < size; ++i) {
-    value = kTable[(value ^ bytes[i]) & 0xFFu] ^ (value >> 8);
-  }
-  return ~value;
+  Crc32cComputer computer(interim_remainder_of(crc));
+  if (size > 0) computer.process_bytes(data, size);
+  return computer.checksum();
 }
 
 }  // namespace motiondb

@@ -1,6 +1,6 @@
 // CRC-32C (Castagnoli, polynomial 0x1EDC6F41, reflected 0x82F63B78, initial value and final XOR
 // 0xFFFFFFFF), as in iSCSI (RFC 3720) and ext4: the checksum of an index file's header
-// (doc/index_format.md). Table-driven, one byte at a time; headers are a few hundred bytes.
+// (doc/index_format.md). Computed by Boost.CRC (crc32c.cc); headers are a few hundred bytes.
 #ifndef MOTIONDB_SRC_CRC32C_H_
 #define MOTIONDB_SRC_CRC32C_H_
 

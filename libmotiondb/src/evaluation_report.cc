@@ -9,6 +9,7 @@
 
 #include "motiondb/evaluation.h"
 #include "motiondb/json.h"
+#include "svg_writer.h"
 
 namespace motiondb {
 namespace {
@@ -115,29 +116,6 @@ double confusion_rate(const ConfigurationResult& result, size_t truth, size_t co
 bool same_labels(const ConfigurationResult& a, const ConfigurationResult* b) {
   return b != nullptr && a.label_names == b->label_names &&
          a.confusion.size() == b->confusion.size();
-}
-
-std::string svg_escape(std::string_view text) {
-  std::string out;
-  for (const char c : text) {
-    switch (c) {
-      case '&':
-        out += "&amp;";
-        break;
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        out += c;
-    }
-  }
-  return out;
 }
 
 std::string grid_value_text(double value) {
@@ -409,24 +387,21 @@ std::string confusion_svg(const ConfigurationResult& primary, const Configuratio
   const double top = 60 + 5.5 * static_cast<double>(longest);
   const double width = left + cell_w * static_cast<double>(labels) + 30;
   const double height = top + cell_h * static_cast<double>(labels) + 50;
-  std::ostringstream svg;
-  svg.imbue(std::locale::classic());
-  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
-      << "\" viewBox=\"0 0 " << width << " " << height
-      << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-      << "<text x=\"" << width / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">"
-      << svg_escape(title) << "</text>\n";
+  std::ostringstream svg = svg_writer::document_stream();
+  svg_writer::open(svg, width, height, 12);
+  svg_writer::white_background(svg);
+  svg << "<text x=\"" << width / 2 << "\" y=\"22\" text-anchor=\"middle\" font-size=\"15\">"
+      << svg_writer::escape(title) << "</text>\n";
   for (size_t c = 0; c < labels; ++c) {
     const double x = left + cell_w * (static_cast<double>(c) + 0.5);
     svg << "<text class=\"column\" x=\"" << x << "\" y=\"" << top - 8
         << "\" transform=\"rotate(-45 " << x << " " << top - 8 << ")\">"
-        << svg_escape(primary.label_names[c]) << "</text>\n";
+        << svg_writer::escape(primary.label_names[c]) << "</text>\n";
   }
   for (size_t t = 0; t < labels; ++t) {
     const double y = top + cell_h * static_cast<double>(t);
     svg << "<text class=\"row\" x=\"" << left - 8 << "\" y=\"" << y + cell_h / 2 + 4
-        << "\" text-anchor=\"end\">" << svg_escape(primary.label_names[t]) << "</text>\n";
+        << "\" text-anchor=\"end\">" << svg_writer::escape(primary.label_names[t]) << "</text>\n";
     for (size_t c = 0; c < labels; ++c) {
       const double rate = confusion_rate(primary, t, c);
       const double shade = rate < 0 ? 0 : rate;
@@ -439,11 +414,11 @@ std::string confusion_svg(const ConfigurationResult& primary, const Configuratio
         const double other = confusion_rate(*secondary, t, c);
         text += " (" + (other < 0 ? std::string("-") : fixed(other, 2)) + ")";
       }
-      svg << "<rect class=\"cell\" data-true=\"" << svg_escape(primary.label_names[t])
-          << "\" data-estimated=\"" << svg_escape(primary.label_names[c]) << "\" data-rate=\""
-          << (rate < 0 ? 0.0 : rate) << "\" x=\"" << x << "\" y=\"" << y << "\" width=\"" << cell_w
-          << "\" height=\"" << cell_h << "\" fill=\"rgb(" << red << "," << green << "," << blue
-          << ")\" stroke=\"#999\"/>\n"
+      svg << "<rect class=\"cell\" data-true=\"" << svg_writer::escape(primary.label_names[t])
+          << "\" data-estimated=\"" << svg_writer::escape(primary.label_names[c])
+          << "\" data-rate=\"" << (rate < 0 ? 0.0 : rate) << "\" x=\"" << x << "\" y=\"" << y
+          << "\" width=\"" << cell_w << "\" height=\"" << cell_h << "\" fill=\"rgb(" << red << ","
+          << green << "," << blue << ")\" stroke=\"#999\"/>\n"
           << "<text x=\"" << x + cell_w / 2 << "\" y=\"" << y + cell_h / 2 + 4
           << "\" text-anchor=\"middle\" fill=\"" << (shade > 0.55 ? "white" : "black") << "\">"
           << text << "</text>\n";
@@ -451,10 +426,11 @@ std::string confusion_svg(const ConfigurationResult& primary, const Configuratio
   }
   svg << "<text x=\"" << left << "\" y=\"" << height - 18
       << "\" font-size=\"11\">rows: true gesture; "
-      << "columns: estimated; " << svg_escape(primary.name)
-      << (both ? " (" + svg_escape(secondary->name) + " in parentheses)" : std::string()) << "; "
-      << protocol_name(primary.protocol) << ", " << primary.segments.count
-      << " segments</text>\n</svg>\n";
+      << "columns: estimated; " << svg_writer::escape(primary.name)
+      << (both ? " (" + svg_writer::escape(secondary->name) + " in parentheses)" : std::string())
+      << "; " << protocol_name(primary.protocol) << ", " << primary.segments.count
+      << " segments</text>\n";
+  svg_writer::close(svg);
   return svg.str();
 }
 
@@ -483,14 +459,11 @@ std::string grid_svg(const GridResult& grid,
            (n <= 1 ? plot_w / 2 : plot_w * static_cast<double>(i) / static_cast<double>(n - 1));
   };
   auto y_of = [&](double rate) { return top + plot_h * (1.0 - std::clamp(rate, 0.0, 1.0)); };
-  std::ostringstream svg;
-  svg.imbue(std::locale::classic());
-  svg << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << width << "\" height=\"" << height
-      << "\" viewBox=\"0 0 " << width << " " << height
-      << "\" font-family=\"sans-serif\" font-size=\"12\">\n"
-      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n"
-      << "<text x=\"" << width / 2 << "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">"
-      << svg_escape(title) << "</text>\n";
+  std::ostringstream svg = svg_writer::document_stream();
+  svg_writer::open(svg, width, height, 12);
+  svg_writer::white_background(svg);
+  svg << "<text x=\"" << width / 2 << "\" y=\"24\" text-anchor=\"middle\" font-size=\"15\">"
+      << svg_writer::escape(title) << "</text>\n";
   for (int tick = 0; tick <= 10; ++tick) {
     const double y = y_of(tick / 10.0);
     svg << "<line x1=\"" << left << "\" x2=\"" << left + plot_w << "\" y1=\"" << y << "\" y2=\""
@@ -536,7 +509,7 @@ std::string grid_svg(const GridResult& grid,
     svg << "<line x1=\"" << left + plot_w + 12 << "\" x2=\"" << left + plot_w + 36 << "\" y1=\""
         << legend_y << "\" y2=\"" << legend_y << "\" stroke=\"" << colour << "\" stroke-width=\"2\""
         << dash << "/>\n<text x=\"" << left + plot_w + 40 << "\" y=\"" << legend_y + 4 << "\">"
-        << svg_escape(label) << "</text>\n";
+        << svg_writer::escape(label) << "</text>\n";
     legend_y += 20;
   };
   legend("#1f5fa8", "", "segments");
@@ -549,7 +522,8 @@ std::string grid_svg(const GridResult& grid,
     legend("#777", " stroke-dasharray=\"2 3\"", name + " " + percent(rate));
   }
   svg << "<rect x=\"" << left << "\" y=\"" << top << "\" width=\"" << plot_w << "\" height=\""
-      << plot_h << "\" fill=\"none\" stroke=\"#333\"/>\n</svg>\n";
+      << plot_h << "\" fill=\"none\" stroke=\"#333\"/>\n";
+  svg_writer::close(svg);
   return svg.str();
 }
 

@@ -4,6 +4,8 @@
 #include <cstdio>
 #include <sstream>
 
+#include "svg_writer.h"
+
 namespace motiondb {
 
 namespace {
@@ -28,34 +30,6 @@ const char* phase_colour(Phase phase) {
   return "#ffffff";
 }
 
-std::string escape(const std::string& text) {
-  std::string out;
-  for (char c : text) {
-    switch (c) {
-      case '<':
-        out += "&lt;";
-        break;
-      case '>':
-        out += "&gt;";
-        break;
-      case '&':
-        out += "&amp;";
-        break;
-      case '"':
-        out += "&quot;";
-        break;
-      default:
-        // Control bytes are not allowed in XML 1.0.
-        if (static_cast<unsigned char>(c) < 0x20 && c != '\t') {
-          out += '?';
-        } else {
-          out += c;
-        }
-    }
-  }
-  return out;
-}
-
 }  // namespace
 
 std::string segmentation_svg(const WristSignals& signals, const std::vector<Segment>& segments,
@@ -72,14 +46,11 @@ std::string segmentation_svg(const WristSignals& signals, const std::vector<Segm
   auto x_of = [&](double frame) { return kLeft + plot_w * frame / std::max(1, n - 1); };
   auto y_of = [&](double value, double max) { return kTop + plot_h * (1.0 - value / max); };
 
-  std::ostringstream svg;
-  svg.precision(6);
-  svg << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n"
-      << "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"" << kWidth << "\" height=\"" << kHeight
-      << "\" viewBox=\"0 0 " << kWidth << ' ' << kHeight
-      << "\" font-family=\"sans-serif\" font-size=\"11\">\n"
-      << "<title>" << escape(title) << "</title>\n"
-      << "<rect width=\"100%\" height=\"100%\" fill=\"white\"/>\n";
+  std::ostringstream svg = svg_writer::document_stream();
+  svg << "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
+  svg_writer::open(svg, kWidth, kHeight, 11);
+  svg << "<title>" << svg_writer::escape(title) << "</title>\n";
+  svg_writer::white_background(svg);
   for (const Segment& s : segments) {
     const double x0 = x_of(s.first_frame);
     const double x1 = x_of(s.last_frame + 1 <= n - 1 ? s.last_frame + 1 : n - 1);
@@ -121,8 +92,9 @@ std::string segmentation_svg(const WristSignals& signals, const std::vector<Segm
   std::snprintf(axis, sizeof(axis), "distance d (max %.2f arm)", max_d);
   svg << "<text x=\"" << kLeft + 260 << "\" y=\"" << kHeight - 6 << "\" fill=\"#1f77b4\">" << axis
       << "</text>\n";
-  svg << "<text x=\"" << kLeft << "\" y=\"16\" font-size=\"13\">" << escape(title) << "</text>\n";
-  svg << "</svg>\n";
+  svg << "<text x=\"" << kLeft << "\" y=\"16\" font-size=\"13\">" << svg_writer::escape(title)
+      << "</text>\n";
+  svg_writer::close(svg);
   return svg.str();
 }
 
