@@ -3,8 +3,12 @@ add_library(motiondb
   src/file_io.cc
   src/posix_fd.h
   src/motion.cc
-  src/bvh.cc
-  src/asf_amc.cc
+  src/bvh_lexer.h
+  src/bvh_reader.cc
+  src/bvh_writer.cc
+  src/asf.cc
+  src/amc.cc
+  src/asf_amc_lexer.h
   src/kinematics.cc
   src/segmentation.cc
   src/features.cc
