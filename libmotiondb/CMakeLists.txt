@@ -1,26 +1,44 @@
 add_library(motiondb
   src/error.cc
+  src/file_io.cc
+  src/posix_fd.h
   src/motion.cc
-  src/bvh.cc
-  src/asf_amc.cc
+  src/bvh_lexer.h
+  src/bvh_reader.cc
+  src/bvh_writer.cc
+  src/asf.cc
+  src/amc.cc
+  src/asf_amc_lexer.h
   src/kinematics.cc
   src/segmentation.cc
   src/features.cc
   src/analysis.cc
   src/json.cc
   src/plot.cc
+  src/svg_writer.cc
+  src/svg_writer.h
   src/hand_rig.cc
   src/generator.cc
   src/store.cc
   src/store_segments.cc
   src/store_models.cc
+  src/store_inspection.cc
   src/store_impl.h
   src/sqlite_statement.h
   src/schema_migrations.h
   src/sha256.cc
   src/crc32c.cc
   src/crc32c.h
+  src/byte_codec.h
   src/phase_index.cc
+  src/phase_index_build.cc
+  src/phase_index_exact.cc
+  src/phase_index_exact.h
+  src/phase_index_flann.cc
+  src/phase_index_flann.h
+  src/phase_index_format.cc
+  src/phase_index_format.h
+  src/phase_index_impl.h
   src/import.cc
   src/labels.cc
   src/rbm.cc
@@ -67,7 +85,7 @@ target_compile_definitions(motiondb PRIVATE
   MOTIONDB_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(motiondb
   PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
+  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> $<BUILD_INTERFACE:Boost::headers> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
           Threads::Threads)
 set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -3,6 +3,7 @@ include(Catch)
 
 add_executable(motiondb_tests
   error_test.cc
+  file_io_test.cc
   motion_test.cc
   bvh_test.cc
   asf_amc_test.cc
@@ -18,7 +19,9 @@ add_executable(motiondb_tests
   generator_test.cc
   store_test.cc
   store_features_test.cc
+  store_inspection_test.cc
   sha256_test.cc
+  byte_codec_test.cc
   phase_index_test.cc
   import_test.cc
   rbm_test.cc
