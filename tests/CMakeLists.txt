@@ -37,14 +37,24 @@ add_dependencies(motiondb_tests motiondb_cli)
 target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain
                       SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
 
-# Unit tests: one CTest entry per TEST_CASE, real-data ones excluded.
-catch_discover_tests(motiondb_tests TEST_SPEC "~[realdata]~[.]" TEST_PREFIX "unit: ")
+# Unit tests: one CTest entry per TEST_CASE, real-data ones excluded. "-w NoTests": an entry whose
+# filter selects no TEST_CASE fails (Catch exits 2) instead of passing with "No tests ran"; the
+# ctest_entries test below checks that every TEST_CASE is run (issue 16).
+catch_discover_tests(motiondb_tests TEST_SPEC "~[realdata]~[.]" TEST_PREFIX "unit: "
+                     EXTRA_ARGS -w NoTests)
 
 # Real-data tests: one entry that reports "skipped" (exit 77) where ../shared/data is absent.
 add_test(NAME realdata
          COMMAND sh -c "if [ ! -d '${MOTIONDB_TEST_DATA_DIR}' ]; then echo 'real captures not found: ${MOTIONDB_TEST_DATA_DIR}'; exit 77; fi; exec \"$0\" '[realdata]'"
                  $<TARGET_FILE:motiondb_tests>)
 set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77)
+
+# Every CTest entry that runs motiondb_tests selects a TEST_CASE, and every TEST_CASE that is not
+# hidden is selected by one (tools/check_ctest_entries.sh).
+add_test(NAME ctest_entries
+         COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                 -DTEST_BINARY=$<TARGET_FILE:motiondb_tests> -DCTEST=${CMAKE_CTEST_COMMAND}
+                 -P ${PROJECT_SOURCE_DIR}/tools/check_ctest_entries.cmake)
 
 # The exported CMake package works for a project outside this tree.
 add_test(NAME install_consumer

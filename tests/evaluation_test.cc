@@ -325,7 +325,7 @@ TEST_CASE("EvaluationData::sha256 follows the content", "[evaluation]") {
   CHECK(changed.sha256() != data.sha256());
 }
 
-TEST_CASE("make_folds: every row once; loto and kfold never split a take", "[evaluation]") {
+TEST_CASE("make_folds: every row once, and loto and kfold never split a take", "[evaluation]") {
   const EvaluationData data = synthetic(3, 5, 4, 3, 0.1, 2);
   auto check_partition = [&](const std::vector<std::vector<int>>& folds) {
     std::vector<int> seen;
@@ -396,7 +396,7 @@ TEST_CASE("random labels are estimated at about chance level", "[evaluation]") {
   }
 }
 
-TEST_CASE("loto never trains on the held-out take; loo does", "[evaluation]") {
+TEST_CASE("loto never trains on the held-out take, loo does", "[evaluation]") {
   // Random labels per take, each segment duplicated within its take: a segment's copy is at
   // distance 0. loo keeps the copy in training (accuracy 1); loto holds it out with the take.
   const EvaluationData data = duplicated(synthetic(4, 10, 4, 5, 1.0, 5, /*shuffle_labels=*/true));
@@ -687,7 +687,7 @@ TEST_CASE("grid: one result per value, settings applied", "[evaluation]") {
   CHECK_FALSE(motiondb::run_grid(data, euclidean, motiondb::GridAxis::kHidden, {4}, options).ok());
 }
 
-TEST_CASE("reports: JSON parses and carries the numbers; text and SVG show them", "[evaluation]") {
+TEST_CASE("reports: JSON parses and carries the numbers, text and SVG show them", "[evaluation]") {
   EvaluationData data = synthetic(3, 3, 4, 4, 4.0, 12);
   data.label_names[2] = "quote\"back\\slash";  // must be escaped
   const ConfigurationResult a = evaluate(data, small_spec(false, true), Protocol::kLeaveOneTakeOut);

@@ -356,7 +356,7 @@ TEST_CASE("import_file stores a BVH take that loads back equal to the parsed fil
   CHECK(store.get_take(second.take_id).value().session_id == session.id);
 }
 
-TEST_CASE("re-importing the same bytes is skipped; --replace re-imports", "[import]") {
+TEST_CASE("re-importing the same bytes is skipped, --replace re-imports", "[import]") {
   const fs::path dir = motiondb::test::temp_dir("import_again");
   const fs::path file = write_take(dir, "a.bvh", 3);
   Store store = open_store(dir / "store.db");
@@ -549,7 +549,7 @@ TEST_CASE("after_insert runs once per imported take with the take's motion and r
   CHECK(seen.size() == 1);
 }
 
-TEST_CASE("labels from a CSV and from a pattern; unlabelled files and unused rows are reported",
+TEST_CASE("labels from a CSV and from a pattern, unlabelled files and unused rows are reported",
           "[import]") {
   const fs::path dir = motiondb::test::temp_dir("import_labels");
   const std::vector<fs::path> files = {

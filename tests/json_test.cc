@@ -14,7 +14,7 @@ TEST_CASE("json_quote escapes what JSON requires and keeps valid UTF-8", "[json]
         "\"gr\xc3\xbc\xc3\x9f \xe2\x9c\x8b \xf0\x9f\x91\x8b\"");  // ü ß ✋ 👋 kept
 }
 
-TEST_CASE("json_quote writes bytes outside valid UTF-8 as \\u00XX", "[json]") {
+TEST_CASE("json_quote writes bytes outside valid UTF-8 as u-escapes of their code", "[json]") {
   CHECK(json_quote("a\xff"
                    "b") == "\"a\\u00ffb\"");
   CHECK(json_quote("\xc3") == "\"\\u00c3\"");                        // truncated sequence

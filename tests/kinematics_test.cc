@@ -115,7 +115,7 @@ TEST_CASE("root_relative removes root position and heading", "[kinematics][prope
   }
 }
 
-TEST_CASE("root_heading of a pure yaw is the yaw; near-vertical forward falls back",
+TEST_CASE("root_heading of a pure yaw is the yaw, near-vertical forward falls back",
           "[kinematics]") {
   for (double yaw : {-2.5, -0.3, 0.0, 0.7, 3.0}) {
     CHECK(root_heading(Eigen::Quaterniond(Eigen::AngleAxisd(yaw, Eigen::Vector3d::UnitY()))) ==

@@ -144,7 +144,7 @@ TEST_CASE("finger_descriptor samples the hand's finger rotations", "[model]") {
         ErrorCode::kNotFound);
 }
 
-TEST_CASE("index, load and query a store; exact equals brute force; stale after a change",
+TEST_CASE("index, load and query a store: exact equals brute force, stale after a change",
           "[indexing][query]") {
   GeneratedStore g = generated_store(2, true);
   TrainOptions train;
@@ -306,7 +306,7 @@ TEST_CASE("a new model's indices replace the old set only once complete", "[inde
   CHECK(g.store.indexed_models().value().empty());
 }
 
-TEST_CASE("unlabelled stores learn from finger motion; models transfer between stores",
+TEST_CASE("unlabelled stores learn from finger motion, models transfer between stores",
           "[indexing]") {
   GeneratedStore unlabelled = generated_store(1, false);
   TrainOptions train;
