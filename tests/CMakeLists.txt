@@ -43,11 +43,15 @@ target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::
 catch_discover_tests(motiondb_tests TEST_SPEC "~[realdata]~[.]" TEST_PREFIX "unit: "
                      EXTRA_ARGS -w NoTests)
 
-# Real-data tests: one entry that reports "skipped" (exit 77) where ../shared/data is absent.
+# Real-data tests: one entry. Where the data folder is absent, run_realdata.sh prints "real
+# captures not found: <dir>" and CTest reports the entry skipped; the skip comes from that check
+# only, never from Catch's exit status (the number of failed assertions). MOTIONDB_TEST_DATA_DIR in
+# the environment replaces the configured folder at run time, for the Catch tests as well.
+set(motiondb_realdata_skip "^real captures not found: ")
 add_test(NAME realdata
-         COMMAND sh -c "if [ ! -d '${MOTIONDB_TEST_DATA_DIR}' ]; then echo 'real captures not found: ${MOTIONDB_TEST_DATA_DIR}'; exit 77; fi; exec \"$0\" '[realdata]'"
-                 $<TARGET_FILE:motiondb_tests>)
-set_tests_properties(realdata PROPERTIES SKIP_RETURN_CODE 77)
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/run_realdata.sh ${MOTIONDB_TEST_DATA_DIR}
+                 $<TARGET_FILE:motiondb_tests> "[realdata]" -w NoTests)
+set_tests_properties(realdata PROPERTIES SKIP_REGULAR_EXPRESSION "${motiondb_realdata_skip}")
 
 # Every CTest entry that runs motiondb_tests selects a TEST_CASE, and every TEST_CASE that is not
 # hidden is selected by one (tools/check_ctest_entries.sh).

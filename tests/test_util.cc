@@ -10,7 +10,11 @@
 
 namespace motiondb::test {
 
-std::filesystem::path data_dir() { return MOTIONDB_TEST_DATA_DIR; }
+std::filesystem::path data_dir() {
+  const char* override_dir = std::getenv("MOTIONDB_TEST_DATA_DIR");
+  if (override_dir != nullptr && *override_dir != '\0') return override_dir;
+  return MOTIONDB_TEST_DATA_DIR;
+}
 
 std::filesystem::path source_dir() { return MOTIONDB_TEST_SOURCE_DIR; }
 

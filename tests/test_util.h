@@ -11,7 +11,9 @@
 
 namespace motiondb::test {
 
-// ../shared/data (MOTIONDB_TEST_DATA_DIR). [realdata] tests run only where it exists.
+// ../shared/data (the MOTIONDB_TEST_DATA_DIR cache variable), or MOTIONDB_TEST_DATA_DIR from the
+// environment when set and not empty (as tests/run_realdata.sh reads it). [realdata] tests run
+// only where it exists.
 std::filesystem::path data_dir();
 // tests/ in the source tree (fixtures live in tests/bad_input/, tests/golden/).
 std::filesystem::path source_dir();

@@ -16,12 +16,6 @@ motiondb_cli_test(evaluate_bad_epochs "--epochs must be at least 1.*exit=2"
                   evaluate --db usage.db --epochs 0)
 motiondb_cli_test(evaluate_missing_store "nothere.db.*exit=1" evaluate --db nothere.db)
 
-if(IS_DIRECTORY ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures)
-  file(GLOB motiondb_cli_bandai1 ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures/*.bvh)
-  add_test(NAME cli_evaluate_realdata
-           COMMAND sh -c "cd '${motiondb_cli_dir}' && rm -f eval.db* eval.svg && \"$0\" import --db eval.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$@\" >/dev/null && \"$0\" evaluate --db eval.db --configurations euclidean,jorg2012 --format json --svg eval.svg && grep -c 'class=\"cell\"' eval.svg; echo \"exit=$?\""
-                   $<TARGET_FILE:motiondb_cli> ${motiondb_cli_bandai1})
-  set_tests_properties(cli_evaluate_realdata PROPERTIES
-    PASS_REGULAR_EXPRESSION
-    "\\{\"protocol\":\"loto\",\"configurations\":\\[\\{\"name\":\"euclidean\".*\"name\":\"jorg2012\".*\"settings\":.*\"data\":.*\n36\nexit=0")
-endif()
+motiondb_cli_realdata_test(evaluate_realdata bandai1_gestures
+  "rm -f eval.db* eval.svg && \"$0\" import --db eval.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$d\"/bandai1_gestures/*.bvh >/dev/null && \"$0\" evaluate --db eval.db --configurations euclidean,jorg2012 --format json --svg eval.svg && grep -c 'class=\"cell\"' eval.svg"
+  "\\{\"protocol\":\"loto\",\"configurations\":\\[\\{\"name\":\"euclidean\".*\"name\":\"jorg2012\".*\"settings\":.*\"data\":.*\n36\nexit=0")

@@ -11,11 +11,6 @@ motiondb_cli_test(evaluate_fingers_bad_method "unknown method 'best'.*exit=2"
 motiondb_cli_test(evaluate_fingers_missing_take "nothere.bvh: cannot open the take.*exit=1"
                   evaluate --protocol fingers --db fingers.db --take nothere.bvh)
 
-if(EXISTS ${MOTIONDB_TEST_DATA_DIR}/genea2023_twh/sample1.bvh)
-  add_test(NAME cli_evaluate_fingers_realdata
-           COMMAND sh -c "cd '${motiondb_cli_dir}' && rm -f genea_fingers.db* && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$1\" --methods mean-pose,random-segment --format json && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$1\" --methods mean-pose; echo \"exit=$?\""
-                   $<TARGET_FILE:motiondb_cli> ${MOTIONDB_TEST_DATA_DIR}/genea2023_twh/sample1.bvh)
-  set_tests_properties(cli_evaluate_fingers_realdata PROPERTIES
-    PASS_REGULAR_EXPRESSION
-    "\\{\"protocol\": \"fingers\", \"take\": \"sample1\".*\"split_frame\": 531.*\"method\": \"mean-pose\".*\"liveliness\": \\{\"ratio\": 0,.*\"method\": \"random-segment\".*store frames \\[0, 531\\), held out \\[531, 759\\).*mean-pose +baseline.*exit=0")
-endif()
+motiondb_cli_realdata_test(evaluate_fingers_realdata genea2023_twh/sample1.bvh
+  "rm -f genea_fingers.db* && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$d\"/genea2023_twh/sample1.bvh --methods mean-pose,random-segment --format json && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$d\"/genea2023_twh/sample1.bvh --methods mean-pose"
+  "\\{\"protocol\": \"fingers\", \"take\": \"sample1\".*\"split_frame\": 531.*\"method\": \"mean-pose\".*\"liveliness\": \\{\"ratio\": 0,.*\"method\": \"random-segment\".*store frames \\[0, 531\\), held out \\[531, 759\\).*mean-pose +baseline.*exit=0")

@@ -10,6 +10,20 @@ function(motiondb_cli_test name expected)
   set_tests_properties(cli_${name} PROPERTIES PASS_REGULAR_EXPRESSION "${expected}")
 endfunction()
 
+# A CLI test on the real captures, registered whether or not they are there. When the test runs,
+# `needed` (a path below the data folder) is checked; where it is missing the test prints "real
+# captures not found: <path>" and CTest reports it skipped (SKIP_REGULAR_EXPRESSION: the skip
+# comes from this check only). MOTIONDB_TEST_DATA_DIR in the environment replaces the configured
+# folder. In `script`, "$0" is the motiondb binary and "$d" the data folder; it runs in
+# ${motiondb_cli_dir}, and "exit=<code>" of its last command is appended.
+function(motiondb_cli_realdata_test name needed script expected)
+  add_test(NAME cli_${name}
+           COMMAND sh -c "exec 2>&1; d=\${MOTIONDB_TEST_DATA_DIR:-'${MOTIONDB_TEST_DATA_DIR}'}; if [ ! -e \"$d/${needed}\" ]; then echo \"real captures not found: $d/${needed}\"; exit 0; fi; cd '${motiondb_cli_dir}' && ${script}; echo \"exit=$?\""
+                   $<TARGET_FILE:motiondb_cli>)
+  set_tests_properties(cli_${name} PROPERTIES PASS_REGULAR_EXPRESSION "${expected}"
+                       SKIP_REGULAR_EXPRESSION "${motiondb_realdata_skip}")
+endfunction()
+
 motiondb_cli_test(import_help "usage: motiondb import --db FILE.*exit=0" import --help)
 motiondb_cli_test(import_no_files "no files to import.*exit=2" import --db usage.db)
 motiondb_cli_test(import_no_db "'--db' is required.*exit=2" import a.bvh)
@@ -24,20 +38,14 @@ motiondb_cli_test(import_bad_label_csv
 motiondb_cli_test(import_missing_file "missing.bvh: no such file.*failed 1.*exit=1"
                   import --db missing.db missing.bvh)
 motiondb_cli_test(import_asf_file "an ASF file is a skeleton, not a take.*exit=1"
-                  import --db asf.db ${MOTIONDB_TEST_DATA_DIR}/cmu_subject02/02.asf)
+                  import --db asf.db ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/amc/base.asf)
 motiondb_cli_test(info_missing_store "nothere.db: no such store.*exit=1"
                   info --db nothere.db)
 motiondb_cli_test(info_help "usage: motiondb info --db FILE.*exit=0" info --help)
 
-if(IS_DIRECTORY ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures)
-  file(GLOB motiondb_cli_bandai ${MOTIONDB_TEST_DATA_DIR}/bandai1_gestures/*.bvh)
-  add_test(NAME cli_import_info_realdata
-           COMMAND sh -c "cd '${motiondb_cli_dir}' && rm -f real.db* && \"$0\" import --db real.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$@\" && \"$0\" import --db real.db \"$@\" && \"$0\" info --db real.db; echo \"exit=$?\""
-                   $<TARGET_FILE:motiondb_cli> ${motiondb_cli_bandai})
-  set_tests_properties(cli_import_info_realdata PROPERTIES
-    PASS_REGULAR_EXPRESSION
-    "imported [1-9][0-9]* takes, replaced 0 .*failed 0.*already imported as take 1 .*imported 0 takes.*skipped [1-9][0-9]*, failed 0.*gestures: [1-9][0-9]* labels.*bow: [1-9][0-9]* takes.*unlabelled takes: 0.*exit=0")
-endif()
+motiondb_cli_realdata_test(import_info_realdata bandai1_gestures
+  "rm -f real.db* && \"$0\" import --db real.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$d\"/bandai1_gestures/*.bvh && \"$0\" import --db real.db \"$d\"/bandai1_gestures/*.bvh && \"$0\" info --db real.db"
+  "imported [1-9][0-9]* takes, replaced 0 .*failed 0.*already imported as take 1 .*imported 0 takes.*skipped [1-9][0-9]*, failed 0.*gestures: [1-9][0-9]* labels.*bow: [1-9][0-9]* takes.*unlabelled takes: 0.*exit=0")
 
 # `motiondb plot segments`: the bands of every take and hand of a generated store against the
 # stored segments (read back with the sqlite3 shell), and the error cases.
