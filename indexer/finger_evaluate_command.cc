@@ -7,6 +7,7 @@
 #include <iterator>
 #include <optional>
 #include <sstream>
+#include <system_error>
 
 #include "cli/command.h"
 #include "motiondb/bvh.h"
@@ -29,7 +30,8 @@ constexpr const char* kUsage =
     "[--same-hand]\n"
     "                         [--knn K]\n"
     "                         [--epochs N] [--hidden N] [--max-triplets N] [--seed S] "
-    "[--no-record]\n\n"
+    "[--no-record]\n"
+    "                         [--allow-other-takes]\n\n"
     "Finger accuracy on real data: the first --store-fraction of a real finger take goes into the\n"
     "store (--db, created if missing), the rest is held out and queried with its body motion "
     "only;\n"
@@ -103,7 +105,10 @@ int run_finger_evaluate(const std::vector<std::string>& args) {
       ("seed", po::value(&seed)->default_value(1)->value_name("S"),
        "seed of training and of the random-segment baseline")
       ("format", po::value(&format)->default_value("table")->value_name("F"), "table or json")
-      ("no-record", po::bool_switch(&no_record), "do not write evaluation rows to the store");
+      ("no-record", po::bool_switch(&no_record), "do not write evaluation rows to the store")
+      ("allow-other-takes", po::bool_switch(&evaluation.allow_other_takes),
+       "the store's other takes imported from the take's path are other data (else refused: "
+       "they may hold the held-out frames); a take with the same bytes is refused always");
   // clang-format on
   po::variables_map vm;
   int exit_code = kExitOk;
@@ -146,9 +151,14 @@ int run_finger_evaluate(const std::vector<std::string>& args) {
   if (!store.ok()) return report(store.error());
 
   const std::string name = std::filesystem::path(take_path).stem().string();
-  const Result<FingerEvaluationReport> result = evaluate_fingers(
-      store.value(), take.value(), name, std::filesystem::absolute(take_path).string(),
-      to_hex(sha256(bytes)), evaluation, labelled ? &*labelled : nullptr);
+  // The path as `motiondb import` records it, so that a take imported from it is recognised.
+  std::error_code ec;
+  std::filesystem::path source = std::filesystem::weakly_canonical(take_path, ec);
+  if (ec) source = std::filesystem::absolute(take_path, ec);
+  if (ec) source = take_path;
+  const Result<FingerEvaluationReport> result =
+      evaluate_fingers(store.value(), take.value(), name, source.string(), to_hex(sha256(bytes)),
+                       evaluation, labelled ? &*labelled : nullptr);
   if (!result.ok()) return report(result.error());
   std::cout << (format == "json" ? finger_report_json(result.value())
                                  : finger_report_text(result.value()))

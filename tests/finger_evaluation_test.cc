@@ -2,9 +2,15 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <filesystem>
+#include <string>
+#include <vector>
 
+#include "motiondb/analysis.h"
+#include "motiondb/bvh.h"
 #include "motiondb/generator.h"
 #include "motiondb/hand_rig.h"
+#include "motiondb/import.h"
 #include "motiondb/sha256.h"
 #include "test_util.h"
 
@@ -144,14 +150,16 @@ TEST_CASE("compare_finger_rotations refuses mismatched layouts and seams", "[fin
   CHECK(none.error().what().find("no finger joint moves") != std::string::npos);
 }
 
-TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
-          "[finger_evaluation]") {
-  // Four generated takes at 30 fps, one after the other, make one take with finger motion.
+namespace {
+
+// Four generated takes at 30 fps (variation `variation`), one after the other, make one take
+// with finger motion.
+Motion joined_take(int variation = 1) {
   motiondb::GeneratorOptions generator;
   generator.fps = 30;
   Motion take;
   for (int g = 0; g < 4; ++g) {
-    auto one = motiondb::generate_take(generator, g, 1);
+    auto one = motiondb::generate_take(generator, g, variation);
     REQUIRE(one.ok());
     if (g == 0) {
       take = one.value().motion;
@@ -162,15 +170,28 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
       take.channels = joined;
     }
   }
-  const auto dir = motiondb::test::temp_dir("finger_evaluation");
-  auto store = motiondb::Store::open(dir / "fingers.db");
-  REQUIRE(store.ok());
+  return take;
+}
+
+motiondb::FingerEvaluationOptions small_options() {
   motiondb::FingerEvaluationOptions options;
   options.k = 3;
   options.spec.rbm.hidden = 16;
   options.spec.rbm.epochs = 2;
   options.spec.triplets.max_triplets = 200;
   options.finger.triplets_per_reference = 5;
+  return options;
+}
+
+}  // namespace
+
+TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
+          "[finger_evaluation]") {
+  const Motion take = joined_take();
+  const auto dir = motiondb::test::temp_dir("finger_evaluation");
+  auto store = motiondb::Store::open(dir / "fingers.db");
+  REQUIRE(store.ok());
+  motiondb::FingerEvaluationOptions options = small_options();
   const std::string sha = motiondb::to_hex(motiondb::sha256("generated"));
   auto report =
       motiondb::evaluate_fingers(store.value(), take, "generated", "generated.bvh", sha, options);
@@ -218,4 +239,152 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
   CHECK_FALSE(
       motiondb::evaluate_fingers(store.value(), take, "generated", "generated.bvh", sha, options)
           .ok());
+}
+
+namespace {
+
+// A file imported with `motiondb import`'s library call, as a user would import it before running
+// the protocol on the same store.
+void import_file(motiondb::Store& store, const std::filesystem::path& path) {
+  motiondb::ImportOptions options;
+  options.after_insert = motiondb::segmenting_hook({});
+  motiondb::ImportSession session;
+  const motiondb::ImportReport imported = motiondb::import_files(store, {path}, options, &session);
+  REQUIRE(imported.failed == 0);
+  REQUIRE(imported.imported == 1);
+}
+
+struct TakeFile {
+  Motion motion;  // as parsed back from the file
+  std::string source;
+  std::string sha256;
+};
+
+TakeFile write_take(const Motion& motion, const std::filesystem::path& path) {
+  REQUIRE(motiondb::save_bvh(motion, path).ok());
+  const std::string bytes = motiondb::test::read_file(path);
+  auto parsed = motiondb::parse_bvh(bytes, path.string());
+  REQUIRE(parsed.ok());
+  return {parsed.value(), std::filesystem::weakly_canonical(path).string(),
+          motiondb::to_hex(motiondb::sha256(bytes))};
+}
+
+}  // namespace
+
+TEST_CASE("issue 16: evaluate_fingers refuses a store that already holds the held-out frames",
+          "[finger_evaluation]") {
+  const auto dir = motiondb::test::temp_dir("finger_evaluation_contaminated");
+  const TakeFile file = write_take(joined_take(), dir / "take.bvh");
+  motiondb::FingerEvaluationOptions options = small_options();
+  options.methods = {"mean-pose"};
+
+  SECTION("the whole take, imported first") {
+    auto store = motiondb::Store::open(dir / "whole.db");
+    REQUIRE(store.ok());
+    import_file(store.value(), dir / "take.bvh");
+    auto report = motiondb::evaluate_fingers(store.value(), file.motion, "take", file.source,
+                                             file.sha256, options);
+    REQUIRE_FALSE(report.ok());
+    CHECK(report.error().code() == motiondb::ErrorCode::kInvalidInput);
+    CHECK_THAT(report.error().to_string(),
+               Catch::Contains("take 1 'take' has the bytes of") &&
+                   Catch::Contains("already holds the held-out frames"));
+    options.allow_other_takes = true;  // identical bytes are never other data
+    CHECK_FALSE(motiondb::evaluate_fingers(store.value(), file.motion, "take", file.source,
+                                           file.sha256, options)
+                    .ok());
+    CHECK(store.value().list_takes().value().size() == 1);  // refused before writing
+  }
+
+  SECTION("another split of the same file") {
+    auto store = motiondb::Store::open(dir / "split.db");
+    REQUIRE(store.ok());
+    options.store_fraction = 0.8;  // holds frames 70-80%, which the 0.7 split holds out
+    REQUIRE(motiondb::evaluate_fingers(store.value(), file.motion, "take", file.source, file.sha256,
+                                       options)
+                .ok());
+    options.store_fraction = 0.7;
+    auto refused = motiondb::evaluate_fingers(store.value(), file.motion, "take", file.source,
+                                              file.sha256, options);
+    REQUIRE_FALSE(refused.ok());
+    CHECK_THAT(refused.error().to_string(),
+               Catch::Contains("take 1 'take[0,") &&
+                   Catch::Contains("was imported from " + file.source) &&
+                   Catch::Contains("--allow-other-takes"));
+    CHECK(store.value().list_takes().value().size() == 1);
+    // The same split again is its own store part: reused, not refused.
+    options.store_fraction = 0.8;
+    CHECK(motiondb::evaluate_fingers(store.value(), file.motion, "take", file.source, file.sha256,
+                                     options)
+              .ok());
+    // Declared other data: runs, and the report says so.
+    options.store_fraction = 0.7;
+    options.allow_other_takes = true;
+    auto allowed = motiondb::evaluate_fingers(store.value(), file.motion, "take", file.source,
+                                              file.sha256, options);
+    REQUIRE(allowed.ok());
+    REQUIRE(allowed.value().notes.size() == 1);
+    CHECK_THAT(allowed.value().notes[0],
+               Catch::Contains("take 1 'take[0,") && Catch::Contains("--allow-other-takes"));
+    CHECK_THAT(motiondb::finger_report_text(allowed.value()),
+               Catch::Contains("note: store: take 1"));
+    CHECK(store.value().list_takes().value().size() == 2);
+  }
+
+  SECTION("a take of another file is other data, named in the notes") {
+    auto store = motiondb::Store::open(dir / "other.db");
+    REQUIRE(store.ok());
+    write_take(joined_take(2), dir / "other.bvh");
+    import_file(store.value(), dir / "other.bvh");
+    auto report = motiondb::evaluate_fingers(store.value(), file.motion, "take", file.source,
+                                             file.sha256, options);
+    REQUIRE(report.ok());
+    REQUIRE(report.value().notes.size() == 1);
+    CHECK_THAT(report.value().notes[0],
+               Catch::Contains("also holds take 1 'other' from other sources"));
+  }
+}
+
+TEST_CASE("the mean-pose baseline is the mean finger pose of the store part",
+          "[finger_evaluation]") {
+  // Computed here from the split's first part, independently of the store: the chordal mean
+  // (sign-aligned sum of quaternions, normalized) per finger joint over the store frames.
+  const Motion take = joined_take();
+  const HandRig rig = motiondb::find_hand_rig(take.skeleton).value();
+  auto store = motiondb::Store::open(motiondb::test::temp_dir("finger_mean_pose") / "mean.db");
+  REQUIRE(store.ok());
+  motiondb::FingerEvaluationOptions options = small_options();
+  options.methods = {"mean-pose"};
+  const std::string sha = motiondb::to_hex(motiondb::sha256("mean pose"));
+  auto report = motiondb::evaluate_fingers(store.value(), take, "take", "take.bvh", sha, options);
+  REQUIRE(report.ok());
+  REQUIRE(report.value().results.size() == 1);
+  const FingerMetrics& reported = report.value().results[0].metrics;
+
+  const motiondb::TakeSplit split = motiondb::split_take(take, options.store_fraction).value();
+  auto error_of_mean_over = [&](const Motion& part) {
+    const auto rotations = motiondb::finger_rotations(part, rig);
+    std::array<HandRotations, 2> output;
+    for (int s = 0; s < 2; ++s) {
+      const size_t joints = rig.arms[s].finger_joints().size();
+      std::vector<Eigen::Quaterniond> mean(joints);
+      for (size_t k = 0; k < joints; ++k) {
+        Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+        for (const auto& frame : rotations[s]) {
+          const Eigen::Vector4d c = frame[k].coeffs();
+          sum += c.dot(sum) < 0 ? Eigen::Vector4d(-c) : c;
+        }
+        mean[k].coeffs() = sum.normalized();
+      }
+      output[s].assign(static_cast<size_t>(split.held_out.num_frames()), mean);
+    }
+    return compare(Case{split.held_out, rig}, output).error_mean_deg;
+  };
+  const double store_part = error_of_mean_over(split.store_part);
+  const double whole_take = error_of_mean_over(take);
+  INFO("store part " << store_part << " deg, whole take " << whole_take << " deg");
+  CHECK(reported.error_mean_deg == Approx(store_part).epsilon(1e-6));
+  // The check can tell: the mean over the whole take (held-out frames included) scores otherwise.
+  CHECK(std::abs(whole_take - store_part) > 1e-3);
+  CHECK(reported.liveliness == 0);
 }

@@ -13,6 +13,7 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <limits>
 #include <memory>
@@ -628,6 +629,61 @@ std::map<Phase, PhaseError> per_phase_errors(const Context& ctx, const FingerMet
   return out;
 }
 
+bool same_path(const std::string& a, const std::string& b) {
+  return std::filesystem::path(a).lexically_normal() == std::filesystem::path(b).lexically_normal();
+}
+
+// "take 3 'a', take 4 'b'", the first five of them and "and N more".
+std::string name_takes(const std::vector<std::string>& named) {
+  constexpr size_t kShown = 5;
+  std::string out;
+  for (size_t i = 0; i < named.size() && i < kShown; ++i) out += (i ? ", " : "") + named[i];
+  if (named.size() > kShown) out += " and " + std::to_string(named.size() - kShown) + " more";
+  return out;
+}
+
+// The store's takes other than the store part of this split (dataset_sha256). Refused when they
+// hold or may hold the held-out frames (see evaluate_fingers); otherwise the notes that name them.
+Result<std::vector<std::string>> check_other_takes(const Store& store,
+                                                   const FingerEvaluationReport& report,
+                                                   const std::string& source_sha256,
+                                                   bool allow_other_takes) {
+  MOTIONDB_TRY(const std::vector<TakeRecord> takes, store.list_takes());
+  std::vector<std::string> same_source, others;
+  for (const TakeRecord& t : takes) {
+    if (t.sha256 == report.dataset_sha256) continue;
+    const std::string named = "take " + std::to_string(t.id) + " '" + t.name + "'";
+    if (t.sha256 == source_sha256) {
+      return Error(ErrorCode::kInvalidInput, store.path().string(),
+                   named + " has the bytes of " + report.source +
+                       ": the store already holds the held-out frames, which would be matched "
+                       "with themselves; evaluate into a store without that take");
+    }
+    if (same_path(t.source_path, report.source)) {
+      if (!allow_other_takes) {
+        return Error(ErrorCode::kInvalidInput, store.path().string(),
+                     named + " was imported from " + report.source +
+                         ", the take being evaluated, and may hold its held-out frames; evaluate "
+                         "into a store without it, or pass --allow-other-takes if it is other "
+                         "data");
+      }
+      same_source.push_back(named);
+    } else {
+      others.push_back(named);
+    }
+  }
+  std::vector<std::string> notes;
+  if (!same_source.empty()) {
+    notes.push_back("store: " + name_takes(same_source) + " imported from " + report.source +
+                    " treated as other data (--allow-other-takes); every method searches it");
+  }
+  if (!others.empty()) {
+    notes.push_back("store: also holds " + name_takes(others) +
+                    " from other sources; every method searches them too");
+  }
+  return notes;
+}
+
 std::string split_sha256(const std::string& source_sha256, int frames, int split,
                          const std::string& settings) {
   return to_hex(sha256("motiondb finger split v1\n" + source_sha256 + "\nframes " +
@@ -682,7 +738,9 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
   report.dataset_sha256 = split_sha256(source_sha256, take.num_frames(), split.split_frame,
                                        ctx.segmentation.to_string());
 
-  // The store part, imported once.
+  // The store must not hold the held-out frames already; then the store part, imported once.
+  MOTIONDB_TRY(report.notes,
+               check_other_takes(store, report, source_sha256, options.allow_other_takes));
   MOTIONDB_TRY(const std::optional<TakeId> existing,
                store.find_take_by_sha256(report.dataset_sha256));
   if (existing) {

@@ -125,6 +125,12 @@ struct FingerEvaluationOptions {
   // a labelled store).
   std::vector<std::string> methods;
   FingerMetricOptions metrics;
+  // false: evaluate_fingers refuses a store holding a take, other than this split's own store
+  // part, that was imported from the same source path (another split, or the whole file): it may
+  // hold the held-out frames (issue 16). true: the caller says such takes are other data; the
+  // report names them in its notes. A take with the evaluated take's own bytes is refused either
+  // way.
+  bool allow_other_takes = false;
 };
 
 // "finger-motion", "transfer", "euclidean" (the method), "mean-pose", "random-segment",
@@ -156,12 +162,17 @@ struct FingerEvaluationReport {
   std::optional<std::string> labelled_store;  // where the transfer's model came from
   FingerEvaluationOptions options;
   std::vector<FingerMethodResult> results;
-  std::vector<std::string> notes;  // methods skipped and why
+  // Methods skipped and why; the store's other takes (every method searches them too).
+  std::vector<std::string> notes;
 };
 
 // Runs the protocol. The store part of `take` is imported into `store` (segmented with the
 // store's settings, or the defaults) unless the store already holds this split of this take
-// (same source_sha256 and split); the store's other takes, if any, are part of the store as well.
+// (same source_sha256 and split); the store's other takes, if any, are part of the store as well
+// and are named in the notes. Refused with kInvalidInput, before anything is written, when the
+// store holds the held-out frames or may: a take with the bytes of `take` (sha256 ==
+// source_sha256), or, unless options.allow_other_takes, a take imported from the same source path
+// (another split of the take, or the whole file) other than this split's store part.
 // `labelled` (optional) provides the model of the "transfer" variant (its newest). take_name,
 // source and source_sha256 (64 hex digits of the file's bytes) name the take. Models trained here
 // are kept in memory only. kInvalidInput for bad options, a take without moving fingers or an
