@@ -10,6 +10,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <optional>
 #include <random>
 #include <set>
 #include <string>
@@ -418,6 +419,169 @@ TEST_CASE("loto never trains on the held-out take, loo does", "[evaluation]") {
     const ConfigurationResult kfold = evaluate(data, spec, Protocol::kTakeFolds, 2, 4);
     CHECK(kfold.segments.accuracy() < 0.5);
   }
+}
+
+namespace {
+
+// What on_train saw of one fold, copied out of the callback.
+struct SeenFold {
+  int fold = 0;
+  std::vector<int> held_out, training_rows;
+  motiondb::TrainingSet training;
+  ModelSpec spec;
+  std::optional<motiondb::Model> model;
+};
+
+std::vector<SeenFold> observe_folds(const EvaluationData& data, const ModelSpec& spec,
+                                    EvaluationOptions options) {
+  std::vector<SeenFold> seen;
+  options.threads = 2;
+  options.on_train = [&seen](const motiondb::FoldTraining& t) {
+    seen.push_back({t.fold, t.held_out, t.training_rows, t.training, t.spec, t.model});
+  };
+  auto result = motiondb::evaluate_configuration(data, "leak", spec, options);
+  INFO((result.ok() ? std::string() : result.error().to_string()));
+  REQUIRE(result.ok());
+  REQUIRE(static_cast<int>(seen.size()) == result.value().folds);
+  std::sort(seen.begin(), seen.end(),
+            [](const SeenFold& a, const SeenFold& b) { return a.fold < b.fold; });
+  return seen;
+}
+
+bool same_matrix(const Eigen::MatrixXd& a, const Eigen::MatrixXd& b) {
+  return a.rows() == b.rows() && a.cols() == b.cols() &&
+         (a.size() == 0 || (a - b).cwiseAbs().maxCoeff() <= 1e-9 * (1.0 + b.cwiseAbs().maxCoeff()));
+}
+
+// The checks of one fold: no held-out row (by index or by content) among the rows the training
+// saw, the standardization is the mean of exactly the expected rows, triplets refer to training
+// rows only, and a model the test trains itself on the expected rows (same spec and seeds) has the
+// same standardization, RBM and metric weights: nothing else went into the fold's model.
+void check_fold(const EvaluationData& data, const SeenFold& fold,
+                const std::vector<int>& expected_held_out, bool retrain) {
+  INFO("fold " << fold.fold);
+  CHECK(fold.held_out == expected_held_out);
+  std::vector<int> expected_training;
+  for (int r = 0; r < data.rows(); ++r) {
+    if (std::find(expected_held_out.begin(), expected_held_out.end(), r) ==
+        expected_held_out.end()) {
+      expected_training.push_back(r);
+    }
+  }
+  CHECK(fold.training_rows == expected_training);
+  // The training set's rows, by content: each is its data row, none is a held-out row.
+  const Eigen::MatrixXd& seen = fold.training.features;
+  REQUIRE(seen.rows() == static_cast<Eigen::Index>(expected_training.size()));
+  int held_out_rows_seen = 0;
+  for (Eigen::Index i = 0; i < seen.rows(); ++i) {
+    for (int r : expected_held_out) held_out_rows_seen += seen.row(i) == data.features.row(r);
+    CHECK(seen.row(i) == data.features.row(expected_training[static_cast<size_t>(i)]));
+  }
+  CHECK(held_out_rows_seen == 0);
+  // Standardization: the mean over the expected training rows.
+  Eigen::VectorXd mean = Eigen::VectorXd::Zero(data.features.cols());
+  for (int r : expected_training) mean += data.features.row(r).transpose();
+  mean /= static_cast<double>(expected_training.size());
+  REQUIRE(fold.model.has_value());
+  CHECK(same_matrix(fold.model->mean(), mean));
+  // RBM: the rows it trained on are training rows.
+  for (Eigen::Index i : motiondb::Model::rbm_training_rows(seen.rows(), fold.spec)) {
+    CHECK(i < static_cast<Eigen::Index>(expected_training.size()));
+  }
+  // Triplets chosen by the evaluation (match_hand) index the training rows of their phase.
+  for (const auto& [phase, triplets] : fold.training.triplets) {
+    std::vector<int> phase_rows;
+    for (int r : expected_training) {
+      if (data.phases[static_cast<size_t>(r)] == phase) phase_rows.push_back(r);
+    }
+    for (const motiondb::Triplet& t : triplets) {
+      for (int local : {t.r, t.f, t.g}) {
+        REQUIRE(local >= 0);
+        REQUIRE(local < static_cast<int>(phase_rows.size()));
+      }
+      const auto hand = [&](int local) {
+        return data.hands[static_cast<size_t>(phase_rows[static_cast<size_t>(local)])];
+      };
+      CHECK(hand(t.r) == hand(t.f));
+      CHECK(hand(t.r) == hand(t.g));
+    }
+  }
+  if (!retrain) return;
+  motiondb::TrainingSet mine;
+  mine.features =
+      Eigen::MatrixXd(static_cast<Eigen::Index>(expected_training.size()), data.features.cols());
+  for (size_t i = 0; i < expected_training.size(); ++i) {
+    mine.features.row(static_cast<Eigen::Index>(i)) = data.features.row(expected_training[i]);
+    mine.phases.push_back(data.phases[static_cast<size_t>(expected_training[i])]);
+    mine.labels.push_back(data.labels[static_cast<size_t>(expected_training[i])]);
+  }
+  mine.label_names = data.label_names;
+  mine.triplets = fold.training.triplets;  // checked above
+  const auto model = motiondb::Model::train(mine, fold.spec);
+  REQUIRE(model.ok());
+  CHECK(same_matrix(model.value().mean(), fold.model->mean()));
+  CHECK(same_matrix(model.value().stddev(), fold.model->stddev()));
+  REQUIRE(model.value().rbm().has_value() == fold.model->rbm().has_value());
+  if (model.value().rbm()) {
+    CHECK(same_matrix(model.value().rbm()->parameters().weights,
+                      fold.model->rbm()->parameters().weights));
+    CHECK(same_matrix(model.value().rbm()->parameters().hidden_bias,
+                      fold.model->rbm()->parameters().hidden_bias));
+  }
+  REQUIRE(model.value().metrics().size() == fold.model->metrics().size());
+  for (const auto& [phase, metric] : model.value().metrics()) {
+    REQUIRE(fold.model->has_metric(phase));
+    CHECK(same_matrix(metric.weights, fold.model->metrics().at(phase).weights));
+  }
+}
+
+}  // namespace
+
+TEST_CASE("issue 16: no fold trains on a held-out row (standardization, RBM, triplets, metric)",
+          "[evaluation]") {
+  EvaluationData data = synthetic(3, 4, 6, 4, 1.0, 21);
+  for (int r = 0; r < data.rows(); ++r) {
+    data.hands[static_cast<size_t>(r)] =
+        (r / 3) % 2 ? motiondb::Side::kLeft : motiondb::Side::kRight;
+  }
+  // The held-out rows of each protocol, from the take ids (not from make_folds).
+  std::map<std::int64_t, std::vector<int>> rows_of_take;
+  for (int r = 0; r < data.rows(); ++r) {
+    rows_of_take[data.take_ids[static_cast<size_t>(r)]].push_back(r);
+  }
+  const ModelSpec spec = small_spec(true, true);
+  for (const bool match_hand : {false, true}) {
+    INFO("match_hand " << match_hand);
+    EvaluationOptions options;
+    options.match_hand = match_hand;
+    options.protocol = Protocol::kLeaveOneTakeOut;
+    const std::vector<SeenFold> loto = observe_folds(data, spec, options);
+    REQUIRE(loto.size() == rows_of_take.size());
+    size_t f = 0;
+    for (const auto& [take, rows] : rows_of_take) check_fold(data, loto[f++], rows, true);
+
+    options.protocol = Protocol::kTakeFolds;
+    options.folds = 3;
+    const std::vector<SeenFold> kfold = observe_folds(data, spec, options);
+    REQUIRE(kfold.size() == 3);
+    for (const SeenFold& fold : kfold) {
+      // Whole takes: the held-out rows are the rows of the takes they touch.
+      std::vector<int> expected;
+      for (const auto& [take, rows] : rows_of_take) {
+        if (std::find(fold.held_out.begin(), fold.held_out.end(), rows.front()) !=
+            fold.held_out.end()) {
+          expected.insert(expected.end(), rows.begin(), rows.end());
+        }
+      }
+      std::sort(expected.begin(), expected.end());
+      check_fold(data, fold, expected, true);
+    }
+  }
+  EvaluationOptions loo;
+  loo.protocol = Protocol::kLeaveOneOut;
+  const std::vector<SeenFold> one = observe_folds(data, small_spec(false, true), loo);
+  REQUIRE(static_cast<int>(one.size()) == data.rows());
+  for (int r = 0; r < data.rows(); ++r) check_fold(data, one[static_cast<size_t>(r)], {r}, false);
 }
 
 TEST_CASE("results do not depend on the thread count", "[evaluation]") {

@@ -355,8 +355,11 @@ Result<std::map<Phase, std::vector<Triplet>>> same_hand_triplets(const Evaluatio
   return out;
 }
 
+using TrainObserver = std::function<void(const FoldTraining&)>;
+
 Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>& test_rows,
-                             const ModelSpec& spec, int fold, std::uint64_t seed, bool match_hand) {
+                             const ModelSpec& spec, int fold, std::uint64_t seed, bool match_hand,
+                             const TrainObserver& on_train) {
   const std::string where = "fold " + std::to_string(fold + 1);
   std::vector<char> held_out(static_cast<size_t>(data.rows()), 0);
   for (int r : test_rows) held_out[static_cast<size_t>(r)] = 1;
@@ -391,6 +394,7 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
   outcome.train_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!model.ok()) return Error(model.error().code(), where, model.error().to_string());
+  if (on_train) on_train({fold, test_rows, train_rows, training, fold_spec, model.value()});
 
   // Search groups: the phase, and the hand too when matching hands (-1: any hand).
   using Group = std::pair<Phase, int>;
@@ -439,9 +443,9 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
 // run_fold with every exception (std::bad_alloc from Eigen, ...) turned into an Error.
 Result<FoldOutcome> run_fold_guarded(const EvaluationData& data, const std::vector<int>& rows,
                                      const ModelSpec& spec, int fold, std::uint64_t seed,
-                                     bool match_hand) {
+                                     bool match_hand, const TrainObserver& on_train) {
   try {
-    return run_fold(data, rows, spec, fold, seed, match_hand);
+    return run_fold(data, rows, spec, fold, seed, match_hand, on_train);
   } catch (const std::exception& e) {
     return Error(ErrorCode::kInternal, "fold " + std::to_string(fold + 1), e.what());
   } catch (...) {
@@ -471,13 +475,21 @@ std::vector<std::optional<Result<FoldOutcome>>> run_folds(
   std::atomic<bool> failed{false};
   std::mutex progress_mutex;
   int done = 0;
+  std::mutex observer_mutex;
+  TrainObserver on_train;
+  if (options.on_train) {
+    on_train = [&](const FoldTraining& training) {
+      std::lock_guard<std::mutex> lock(observer_mutex);
+      options.on_train(training);
+    };
+  }
   auto worker = [&]() {
     for (;;) {
       const int fold = next.fetch_add(1);
       if (fold >= total || failed.load()) return;
       Result<FoldOutcome> outcome =
           run_fold_guarded(data, folds[static_cast<size_t>(fold)], spec, fold, options.seed,
-                           options.match_hand);
+                           options.match_hand, on_train);
       if (!outcome.ok()) failed.store(true);
       outcomes[static_cast<size_t>(fold)] = std::move(outcome);
       std::lock_guard<std::mutex> lock(progress_mutex);

@@ -91,6 +91,20 @@ struct TakeVote {
 };
 std::vector<TakeVote> take_votes(const EvaluationData& data, const std::vector<int>& estimated);
 
+// What one fold trained on (EvaluationOptions::on_train), for tests and audits of leakage: the
+// rows held out (indices into the EvaluationData), the training rows (the other folds' rows, in
+// increasing order), the TrainingSet given to Model::train (row i is training_rows[i]; its
+// standardization, RBM, triplets and metric see only these rows; `triplets` is set where the
+// evaluation chose them, with match_hand) and the trained model. fold counts from 0.
+struct FoldTraining {
+  int fold;
+  const std::vector<int>& held_out;
+  const std::vector<int>& training_rows;
+  const TrainingSet& training;
+  const ModelSpec& spec;  // with the fold's seeds
+  const Model& model;
+};
+
 struct EvaluationOptions {
   Protocol protocol = Protocol::kLeaveOneTakeOut;
   int folds = 0;    // kTakeFolds only: number of folds
@@ -105,6 +119,9 @@ struct EvaluationOptions {
   std::uint64_t seed = 1;
   // Called after each finished fold with (done, total), from worker threads one at a time.
   std::function<void(int done, int total)> on_fold;
+  // Called once per fold after Model::train succeeded, from worker threads one at a time; the
+  // references are valid during the call only.
+  std::function<void(const FoldTraining&)> on_train;
 };
 
 // Counts of a group of estimates.
