@@ -739,10 +739,27 @@ TEST_CASE("take vote accuracy beside segment accuracy", "[evaluation]") {
   // Noisy gestures: some segments are wrong, but most of each take's segments are right.
   const EvaluationData data = synthetic(3, 5, 9, 4, 5.0, 9);
   const ConfigurationResult result = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
-  const auto votes = motiondb::take_votes(data, result.estimated);
+  // The vote counted here, without take_votes: per take, the most frequent estimate (ties to the
+  // smaller label) against the take's own label (every row of a synthetic take has it).
+  std::map<std::int64_t, std::map<int, int>> estimates_of_take;
+  std::map<std::int64_t, int> label_of_take;
+  for (int r = 0; r < data.rows(); ++r) {
+    const auto i = static_cast<size_t>(r);
+    ++estimates_of_take[data.take_ids[i]][result.estimated[i]];
+    label_of_take[data.take_ids[i]] = data.labels[i];
+  }
   std::int64_t correct = 0;
-  for (const auto& vote : votes) correct += vote.vote == vote.label ? 1 : 0;
-  CHECK(result.takes.count == static_cast<std::int64_t>(votes.size()));
+  for (const auto& [take, counts] : estimates_of_take) {
+    int vote = -1, most = 0;
+    for (const auto& [label, count] : counts) {  // increasing label: ties keep the smaller
+      if (label >= 0 && count > most) {
+        vote = label;
+        most = count;
+      }
+    }
+    correct += vote == label_of_take.at(take) ? 1 : 0;
+  }
+  CHECK(result.takes.count == static_cast<std::int64_t>(estimates_of_take.size()));
   CHECK(result.takes.correct == correct);
   CHECK(result.segments.accuracy() < 1.0);
   CHECK(result.takes.accuracy() > result.segments.accuracy());
@@ -985,7 +1002,8 @@ TEST_CASE("load_evaluation_data reads labelled segments and Jörg features from 
   CHECK(none.error().code() == motiondb::ErrorCode::kNotFound);
 }
 
-TEST_CASE("Bandai gestures: loto beats chance from arm features alone", "[evaluation][realdata]") {
+TEST_CASE("Bandai gestures: Jörg's wrist features beat the majority class under loto",
+          "[evaluation][realdata]") {
   const std::filesystem::path dir = motiondb::test::data_dir() / "bandai1_gestures";
   REQUIRE(std::filesystem::is_directory(dir));
   const std::filesystem::path path = motiondb::test::temp_dir("evaluation") / "bandai1.db";
@@ -1002,20 +1020,40 @@ TEST_CASE("Bandai gestures: loto beats chance from arm features alone", "[evalua
   motiondb::ImportSession session;
   const motiondb::ImportReport imported = motiondb::import_files(store, files, options, &session);
   REQUIRE(imported.failed == 0);
-  for (const auto& configuration : motiondb::standard_configurations(ModelSpec{})) {
-    if (configuration.spec.learn_weights) continue;  // the untrained baselines: fast
-    const auto data = motiondb::load_evaluation_data(store, configuration.spec.feature_set,
-                                                     configuration.spec.scheme);
-    REQUIRE(data.ok());
-    CHECK(data.value().takes() == static_cast<int>(files.size()));
-    EvaluationOptions evaluation;
-    evaluation.threads = 2;
-    const auto result = motiondb::evaluate_configuration(data.value(), configuration.name,
-                                                         configuration.spec, evaluation);
-    REQUIRE(result.ok());
-    INFO(configuration.name << " " << result.value().segments.accuracy());
-    const double chance = 1.0 / static_cast<double>(data.value().label_names.size());
-    CHECK(result.value().segments.accuracy() > chance);
-    CHECK(result.value().takes.accuracy() > chance);
+  // A constant estimate of the most frequent gesture scores the majority rate of the data
+  // (bandai1: 29.8% of the five-phase segments), not 1/labels (16.7%): that is the rate to beat.
+  // The 69 arm features alone (euclidean) do not beat it on bandai1 (27.9%, doc/evaluation.md) and
+  // are not claimed to.
+  const auto configuration = motiondb::standard_configuration("jorg2012", ModelSpec{});
+  REQUIRE(configuration.ok());
+  const auto data = motiondb::load_evaluation_data(store, configuration.value().spec.feature_set,
+                                                   configuration.value().spec.scheme);
+  REQUIRE(data.ok());
+  CHECK(data.value().takes() == static_cast<int>(files.size()));
+  std::map<int, int> segments_of_label, takes_of_label;
+  std::map<std::int64_t, int> label_of_take;
+  for (int r = 0; r < data.value().rows(); ++r) {
+    const auto i = static_cast<size_t>(r);
+    ++segments_of_label[data.value().labels[i]];
+    label_of_take[data.value().take_ids[i]] = data.value().labels[i];  // one label per file
   }
+  for (const auto& [take, label] : label_of_take) ++takes_of_label[label];
+  const auto most = [](const std::map<int, int>& counts) {
+    int best = 0;
+    for (const auto& [label, count] : counts) best = std::max(best, count);
+    return best;
+  };
+  const double segment_majority =
+      most(segments_of_label) / static_cast<double>(data.value().rows());
+  const double take_majority = most(takes_of_label) / static_cast<double>(label_of_take.size());
+  EvaluationOptions evaluation;
+  evaluation.threads = 2;
+  const auto result = motiondb::evaluate_configuration(data.value(), configuration.value().name,
+                                                       configuration.value().spec, evaluation);
+  REQUIRE(result.ok());
+  INFO("segments " << result.value().segments.accuracy() << " (majority " << segment_majority
+                   << "), takes " << result.value().takes.accuracy() << " (majority "
+                   << take_majority << ")");
+  CHECK(result.value().segments.accuracy() > segment_majority);
+  CHECK(result.value().takes.accuracy() > take_majority);
 }

@@ -108,9 +108,18 @@ TEST_CASE("Model::train: standardization, RBM, a metric per phase, embed", "[mod
   }
   TrainingSet empty;
   CHECK_FALSE(Model::train(empty, small_spec()).ok());
-  CHECK(data.sha256() == data.sha256());
+  // The hash follows the content: an equal copy hashes the same, each field changes it.
+  const TrainingSet copy = data;
+  CHECK(copy.sha256() == data.sha256());
+  CHECK(data.sha256().size() == 64);
   TrainingSet other = data;
   other.labels[0] = 1;
+  CHECK(other.sha256() != data.sha256());
+  other = data;
+  other.features(7, 2) += 1e-9;
+  CHECK(other.sha256() != data.sha256());
+  other = data;
+  other.phases[0] = Phase::kP3;
   CHECK(other.sha256() != data.sha256());
 }
 
@@ -154,9 +163,33 @@ TEST_CASE("index, load and query a store: exact equals brute force, stale after 
   CHECK(g.store.latest_model().value() == model.value());
   const ModelRecord record = g.store.get_model(model.value()).value();
   CHECK(record.provenance.source == "labels");
-  // The stored model equals the trained one in what it computes.
+  // The stored model equals the trained one in what it computes: training again on the same
+  // rows with the same spec (seeded: the same model) gives the parameters and embeddings that the
+  // store gives back.
   const Model loaded_model = g.store.load_model(model.value()).value();
   CHECK(loaded_model.spec().to_string() == train.spec.to_string());
+  const StoreTrainingSet training = store_training_set(g.store, train).value();
+  const Model trained = Model::train(training.data, train.spec).value();
+  CHECK(record.provenance.training_set_sha256 == training.data.sha256());
+  CHECK(loaded_model.mean() == trained.mean());
+  CHECK(loaded_model.stddev() == trained.stddev());
+  REQUIRE(loaded_model.rbm().has_value());
+  REQUIRE(trained.rbm().has_value());
+  CHECK(loaded_model.rbm()->parameters().weights == trained.rbm()->parameters().weights);
+  CHECK(loaded_model.rbm()->parameters().visible_bias == trained.rbm()->parameters().visible_bias);
+  CHECK(loaded_model.rbm()->parameters().hidden_bias == trained.rbm()->parameters().hidden_bias);
+  REQUIRE(loaded_model.metrics().size() == trained.metrics().size());
+  REQUIRE_FALSE(trained.metrics().empty());
+  for (const auto& [phase, metric] : trained.metrics()) {
+    INFO(phase_name(phase));
+    REQUIRE(loaded_model.has_metric(phase));
+    CHECK(loaded_model.metrics().at(phase).weights == metric.weights);
+    const Eigen::MatrixXd stored_embedding =
+        loaded_model.embed(training.data.features, phase).value();
+    const Eigen::MatrixXd trained_embedding = trained.embed(training.data.features, phase).value();
+    CHECK(stored_embedding.rows() == training.data.features.rows());
+    CHECK((stored_embedding - trained_embedding).cwiseAbs().maxCoeff() <= 1e-12);
+  }
 
   IndexBuildOptions build;
   build.exact = true;
