@@ -11,12 +11,14 @@
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/resource.h>
+#include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
+#include <cmath>
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
@@ -594,6 +596,10 @@ std::pair<TakeSet, double> clean_import(const fs::path& dir, const std::vector<f
   return {takes, seconds};
 }
 
+// A kill trial whose run finishes before the kill is repeated with half the delay, at most 12
+// times (delays down to 1/4096 of the first: a kill before the run can have done anything).
+constexpr double kSmallestDelayScale = 1.0 / 4096;
+
 // `trials` runs of: up to three SIGKILLs of `motiondb import` in a row at random moments, each
 // followed by check_store, then a rerun that must complete the store.
 void import_kill_trials(const std::string& name, int trials) {
@@ -609,9 +615,12 @@ void import_kill_trials(const std::string& name, int trials) {
   for (int trial = 0; trial < trials; ++trial) {
     INFO("trial " << trial << " (seed 20240611)");
     remove_store(db);
-    // Up to three kills in a row on the same store, each run resuming what the last one left.
+    // Up to three kills in a row on the same store, each run resuming what the last one left. A
+    // first run that finishes before its kill is repeated on an empty store with half the delay:
+    // every trial kills at least once, however loaded the machine (issue 16).
+    double scale = 1.0;
     for (int k = 0; k < 3; ++k) {
-      const double wait = delay(rng);
+      const double wait = scale * delay(rng);
       const pid_t pid = spawn_cli(import_args(db, files), dir / "killed.out");
       std::this_thread::sleep_for(std::chrono::duration<double>(wait));
       kill(pid, SIGKILL);
@@ -626,6 +635,15 @@ void import_kill_trials(const std::string& name, int trials) {
         INFO("take " << take.name << " after a kill " << wait << " s into the import");
         REQUIRE(reference.count(sha) == 1);
         REQUIRE(take == reference.at(sha));  // all of it or nothing
+      }
+      if (run.signal != SIGKILL && k == 0) {
+        INFO("the import finished before its kill " << wait << " s in, with the delay halved "
+                                                    << std::lround(-std::log2(scale)) << " times");
+        REQUIRE(scale > kSmallestDelayScale);
+        remove_store(db);
+        scale /= 2;
+        k = -1;  // this trial again, sooner
+        continue;
       }
       if (run.signal != SIGKILL) break;
       ++kills;
@@ -644,7 +662,7 @@ void import_kill_trials(const std::string& name, int trials) {
   WARN("kill trials: " << trials << ", SIGKILLs delivered: " << kills
                        << ", runs that finished first: " << finished_before_kill << ", import time "
                        << import_seconds << " s, takes present after a kill" << histogram);
-  CHECK(kills >= trials / 2);
+  CHECK(kills >= trials);  // by construction: a trial repeats until a kill lands
 }
 
 TEST_CASE("motiondb import killed at random moments leaves whole takes that a rerun completes",
@@ -799,13 +817,17 @@ void index_kill_trials(const std::string& name, int trials) {
   int kills = 0;
   int temporaries = 0;
   std::uniform_real_distribution<double> write_delay(0.0, 0.05);
+  int finished_before_kill = 0;
+  double scale = 1.0;  // halved each time a trial's run finishes before its kill
   for (int trial = 0; trial < trials; ++trial) {
     INFO("trial " << trial << " (seed 20261212)");
     // Even trials: a random moment of the whole run (mostly training). Odd trials: aim at the
-    // writing, a random moment within 50 ms after the index folder first changes.
+    // writing, a random moment within 50 ms after the index folder first changes. A run that
+    // finishes before its kill is checked like any other, then the trial is repeated with half the
+    // delay: every trial kills once, however loaded the machine (issue 16).
     const bool aim_at_writing = trial % 2 == 1;
     const std::string before = listing(s.index_dir);
-    double wait = aim_at_writing ? write_delay(rng) : delay(rng);  // then: seconds until the kill
+    double wait = scale * (aim_at_writing ? write_delay(rng) : delay(rng));  // then: until the kill
     const pid_t pid = spawn_cli(fast_index_args(s.db, 2 + trial), s.dir / "killed.out");
     const auto spawned = std::chrono::steady_clock::now();
     if (aim_at_writing) {
@@ -836,15 +858,24 @@ void index_kill_trials(const std::string& name, int trials) {
     REQUIRE(rerun.exit_code == 0);
     REQUIRE(recorded_indices(s.db).second == s.phases);
     REQUIRE(query_outcome(s) == "answered");
+    if (run.signal != SIGKILL) {
+      ++finished_before_kill;
+      REQUIRE(scale > kSmallestDelayScale);
+      scale /= 2;
+      --trial;  // this trial again, sooner
+    } else {
+      scale = 1.0;
+    }
   }
   std::string histogram;
   for (const auto& [outcome, times] : outcomes) {
     histogram += "; " + outcome + ": " + std::to_string(times);
   }
-  WARN("index kill trials: " << trials << ", SIGKILLs delivered: " << kills << ", index time "
-                             << s.index_seconds
+  WARN("index kill trials: " << trials << ", SIGKILLs delivered: " << kills
+                             << ", runs that finished first: " << finished_before_kill
+                             << ", index time " << s.index_seconds
                              << " s, .tmp files seen after a kill: " << temporaries << histogram);
-  CHECK(kills >= trials / 2);
+  CHECK(kills == trials);  // by construction: a trial repeats until its kill lands
 }
 
 TEST_CASE("motiondb index killed at random moments leaves the previous indices answering",
@@ -978,49 +1009,73 @@ TEST_CASE("motiondb query refuses every changed header byte and every 8th-byte t
 // ---------------------------------------------------------------------------------------------
 // Concurrency: readers and a second writer while an import runs
 
+// One read-only pass over the store as `motiondb query` makes it; every few passes `motiondb
+// info` as well. `seen`: the takes the last pass saw (committed takes never disappear).
+void read_store(const fs::path& db, const fs::path& dir, int pass, std::size_t* seen,
+                int* info_runs) {
+  StoreOptions read_only;
+  read_only.read_only = true;
+  auto store = Store::open(db, read_only);
+  INFO(outcome_of(store));
+  REQUIRE(store.ok());
+  auto takes = store.value().list_takes();
+  INFO(outcome_of(takes));
+  REQUIRE(takes.ok());
+  REQUIRE(takes.value().size() >= *seen);
+  *seen = takes.value().size();
+  REQUIRE(store.value().load_take(takes.value().back().id).ok());
+  REQUIRE(store.value().summary().ok());
+  if (pass % 5 == 4) {
+    const CliRun info = run_cli({"info", "--db", db.string()}, dir / "info.out");
+    INFO(info.output);
+    REQUIRE(info.exit_code == 0);
+    REQUIRE_THAT(info.output, Contains("takes: "));
+    ++*info_runs;
+  }
+}
+
 TEST_CASE("queries keep answering while an import runs in another process",
           "[reliability][concurrency]") {
   const fs::path dir = motiondb::test::temp_dir("reliability_readers");
-  const std::vector<fs::path> files = write_takes(dir, 10, 300, 700);
+  std::vector<fs::path> files = write_takes(dir, 10, 300, 700);
   const fs::path db = dir / "store.db";
   {
     const CliRun first = run_cli(import_args(db, {files[0]}), dir / "first.out");
     INFO(first.output);
     REQUIRE(first.exit_code == 0);
   }
+  // The sixth file is a FIFO: the import commits takes 2-5, then waits for the FIFO's bytes
+  // until the test has read the store kReadsWhileHeld times, so those reads certainly overlap
+  // the running import however the machine is loaded (issue 16: no rate is required).
+  constexpr int kReadsWhileHeld = 10;
+  const std::string held_bytes = motiondb::test::read_file(files[5]);
+  files[5] = dir / "take_5_fifo.bvh";
+  REQUIRE(mkfifo(files[5].c_str(), 0600) == 0);
   const pid_t importer = spawn_cli(import_args(db, files), dir / "import.out");
-  int queries = 0;
-  int info_runs = 0;
   std::size_t seen = 1;
-  int exited = 0;
-  while (waitpid(importer, &exited, WNOHANG) == 0) {
-    StoreOptions read_only;
-    read_only.read_only = true;
-    auto store = Store::open(db, read_only);
-    INFO(outcome_of(store));
-    REQUIRE(store.ok());
-    auto takes = store.value().list_takes();
-    INFO(outcome_of(takes));
-    REQUIRE(takes.ok());
-    REQUIRE(takes.value().size() >= seen);  // committed takes never disappear
-    seen = takes.value().size();
-    REQUIRE(store.value().load_take(takes.value().back().id).ok());
-    REQUIRE(store.value().summary().ok());
-    ++queries;
-    if (queries % 5 == 0) {
-      const CliRun info = run_cli({"info", "--db", db.string()}, dir / "info.out");
-      INFO(info.output);
-      REQUIRE(info.exit_code == 0);
-      REQUIRE_THAT(info.output, Contains("takes: "));
-      ++info_runs;
-    }
+  int reads = 0;
+  int info_runs = 0;
+  const auto spawned = std::chrono::steady_clock::now();
+  while (seen < 5) {  // takes 1-5 committed: the importer is at the FIFO or about to be
+    REQUIRE(waitpid(importer, nullptr, WNOHANG) == 0);
+    REQUIRE(seconds_since(spawned) < 300);  // a hang guard, not a rate
+    read_store(db, dir, reads++, &seen, &info_runs);
   }
+  for (int i = 0; i < kReadsWhileHeld; ++i) read_store(db, dir, reads++, &seen, &info_runs);
+  int exited = 0;
+  REQUIRE(waitpid(importer, &exited, WNOHANG) == 0);  // still importing: it cannot pass the FIFO
+  CHECK(seen == 5);
+  {
+    std::ofstream fifo(files[5], std::ios::binary);
+    fifo << held_bytes;
+  }
+  while (waitpid(importer, &exited, WNOHANG) == 0) read_store(db, dir, reads++, &seen, &info_runs);
   REQUIRE(WIFEXITED(exited));
   REQUIRE(WEXITSTATUS(exited) == 0);
   CHECK(check_store(db).size() == files.size());
-  WARN("queries answered during the import: " << queries << " (" << info_runs
-                                              << " of them `motiondb info`)");
-  CHECK(queries >= 3);
+  WARN("reads of the store during the import: " << reads << " (" << info_runs
+                                                << " with `motiondb info`), " << kReadsWhileHeld
+                                                << " of them while it waited at the FIFO");
 }
 
 TEST_CASE("issue: a Store::open that waited out another's migration kept the write lock",
