@@ -2,8 +2,8 @@
 # The whole test suite: installs the packages, then
 #   1. builds everything with g++ and warnings as errors and runs every CTest test (build/ci);
 #   2. builds the unit tests, the CLI and the fuzz targets with clang-14 and ASan + UBSan
-#      (build/ci-asan) and runs the unit tests and the CLI tests under the sanitizers: any report
-#      fails the test that triggered it (doc/reliability.md);
+#      (build/ci-asan) and runs the unit tests and the CLI tests under the sanitizers, the
+#      real-data ones excepted: any report fails the test that triggered it (doc/reliability.md);
 #   3. runs each libFuzzer target for MOTIONDB_CI_FUZZ_SECONDS (default 30) with its seed corpus.
 # Real-data tests read ../shared/data (MOTIONDB_TEST_DATA_DIR) and report "skipped" where it is absent.
 # Hidden Catch cases (long kill and corruption runs, benchmarks) are not run here.
