@@ -135,9 +135,12 @@ TEST_CASE("no fold trains on a held-out row, under every protocol and configurat
     REQUIRE(folds.ok());
     std::mutex mutex;
     std::vector<std::vector<int>> seen(folds.value().size());
-    options.on_training_rows = [&](int fold, const std::vector<int>& rows) {
+    options.on_train = [&](const motiondb::FoldTraining& fold) {
       std::lock_guard<std::mutex> lock(mutex);
-      seen[static_cast<size_t>(fold)] = rows;
+      seen[static_cast<size_t>(fold.fold)] = fold.training_rows;
+      // The groups and hands the inner folds and triplets use are the training rows' own.
+      REQUIRE(fold.training.groups.size() == fold.training_rows.size());
+      REQUIRE(fold.training.partitions.size() == fold.training_rows.size());
     };
     auto result = motiondb::evaluate_configuration(data, "full", small_default(), options);
     REQUIRE(result.ok());

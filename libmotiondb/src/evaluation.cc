@@ -392,9 +392,11 @@ void nearest(const Eigen::MatrixXd& train, const Eigen::MatrixXd& test, std::vec
   }
 }
 
+using TrainObserver = std::function<void(const FoldTraining&)>;
+
 Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>& test_rows,
                              const ModelSpec& spec, int fold, const EvaluationOptions& options,
-                             const std::vector<int>& groups) {
+                             const std::vector<int>& groups, const TrainObserver& on_train) {
   const std::uint64_t seed = options.seed;
   const bool match_hand = options.match_hand;
   const std::string where = "fold " + std::to_string(fold + 1);
@@ -420,7 +422,6 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
     training.groups.push_back(groups.empty() ? static_cast<int>(data.take_ids[i]) : groups[i]);
     training.partitions.push_back(static_cast<int>(data.hands[i]));
   }
-  if (options.on_training_rows) options.on_training_rows(fold, train_rows);
   ModelSpec fold_spec = spec;
   fold_spec.rbm.seed = fold_seed(seed, fold, 1);
   fold_spec.triplets.seed = fold_seed(seed, fold, 2);
@@ -435,6 +436,7 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
   outcome.train_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (!model.ok()) return Error(model.error().code(), where, model.error().to_string());
+  if (on_train) on_train({fold, test_rows, train_rows, training, fold_spec, model.value()});
   if (spec.learn_weights) {
     for (const auto& [phase, metric] : model.value().metrics()) {
       // No triplet: the weights are the prior's (C = 0 in the report).
@@ -492,9 +494,10 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
 Result<FoldOutcome> run_fold_guarded(const EvaluationData& data, const std::vector<int>& rows,
                                      const ModelSpec& spec, int fold,
                                      const EvaluationOptions& options,
-                                     const std::vector<int>& groups) {
+                                     const std::vector<int>& groups,
+                                     const TrainObserver& on_train) {
   try {
-    return run_fold(data, rows, spec, fold, options, groups);
+    return run_fold(data, rows, spec, fold, options, groups, on_train);
   } catch (const std::exception& e) {
     return Error(ErrorCode::kInternal, "fold " + std::to_string(fold + 1), e.what());
   } catch (...) {
@@ -524,12 +527,21 @@ std::vector<std::optional<Result<FoldOutcome>>> run_folds(
   std::atomic<bool> failed{false};
   std::mutex progress_mutex;
   int done = 0;
+  std::mutex observer_mutex;
+  TrainObserver on_train;
+  if (options.on_train) {
+    on_train = [&](const FoldTraining& training) {
+      std::lock_guard<std::mutex> lock(observer_mutex);
+      options.on_train(training);
+    };
+  }
   auto worker = [&]() {
     for (;;) {
       const int fold = next.fetch_add(1);
       if (fold >= total || failed.load()) return;
       Result<FoldOutcome> outcome =
-          run_fold_guarded(data, folds[static_cast<size_t>(fold)], spec, fold, options, groups);
+          run_fold_guarded(data, folds[static_cast<size_t>(fold)], spec, fold, options, groups,
+                           on_train);
       if (!outcome.ok()) failed.store(true);
       outcomes[static_cast<size_t>(fold)] = std::move(outcome);
       std::lock_guard<std::mutex> lock(progress_mutex);

@@ -112,6 +112,21 @@ struct TakeVote {
 };
 std::vector<TakeVote> take_votes(const EvaluationData& data, const std::vector<int>& estimated);
 
+// What one fold trained on (EvaluationOptions::on_train), for tests and audits of leakage: the
+// rows held out (indices into the EvaluationData), the training rows (the other folds' rows, in
+// increasing order), the TrainingSet given to Model::train (row i is training_rows[i]; its
+// standardization, RBM, triplets, metric and the inner cross-validation of C and k see only these
+// rows; training.groups and training.partitions are the rows' groups and hands) and the trained
+// model. fold counts from 0.
+struct FoldTraining {
+  int fold;
+  const std::vector<int>& held_out;
+  const std::vector<int>& training_rows;
+  const TrainingSet& training;
+  const ModelSpec& spec;  // with the fold's seeds
+  const Model& model;
+};
+
 struct EvaluationOptions {
   Protocol protocol = Protocol::kLeaveOneTakeOut;
   int folds = 0;    // kTakeFolds only: number of folds
@@ -125,15 +140,14 @@ struct EvaluationOptions {
   // one group per fold; under every protocol target neighbours then come from other groups and
   // the inner folds hold out whole groups (instead of takes).
   std::string group_pattern;
-  // Called once per fold, before training, with the rows (ascending) the fold trains on
-  // (standardization, RBM, triplets, metric and inner folds all see exactly these): lets a test
-  // check that no held-out row is among them. From worker threads, possibly at the same time.
-  std::function<void(int fold, const std::vector<int>& training_rows)> on_training_rows;
   // Fold f trains with RBM, triplet and metric seeds derived from (seed, f) by SplitMix64; the
   // seeds in the spec are replaced.
   std::uint64_t seed = 1;
   // Called after each finished fold with (done, total), from worker threads one at a time.
   std::function<void(int done, int total)> on_fold;
+  // Called once per fold after Model::train succeeded, from worker threads one at a time; the
+  // references are valid during the call only.
+  std::function<void(const FoldTraining&)> on_train;
 };
 
 // Counts of a group of estimates.
