@@ -319,7 +319,7 @@ TEST_CASE("uniform phase_triplets keep each partition's triplets inside it", "[m
   CHECK(mixed.value().size() == 12 * 5 * 6);
 }
 
-TEST_CASE("model specs carry the new settings; old specs parse as the paper's pipeline",
+TEST_CASE("model specs carry the new settings, and old specs parse as the paper's pipeline",
           "[model]") {
   const motiondb::ModelSpec spec = motiondb::default_model_spec();
   CHECK(spec.feature_set == motiondb::FeatureSet::kExtended);

@@ -361,7 +361,7 @@ TEST_CASE("unlabelled stores learn from finger motion, models transfer between s
   CHECK(load_store_indices(unlabelled.store).error().code() == ErrorCode::kNotFound);
 }
 
-TEST_CASE("same-hand models match only segments of the query's hand; --match overrides it",
+TEST_CASE("same-hand models match only segments of the query's hand, and --match overrides it",
           "[indexing][query]") {
   GeneratedStore g = generated_store(1, true);
   TrainOptions train;

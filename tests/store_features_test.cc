@@ -93,7 +93,7 @@ DescribedSegment hand_made(Scheme scheme, Side hand, int first, int last, double
   return d;
 }
 
-TEST_CASE("insert_segments stores the extra features; list and get read them back",
+TEST_CASE("insert_segments stores the extra features, and list and get read them back",
           "[store][families]") {
   const fs::path path = test::temp_dir("store_extra") / "store.db";
   Store store = Store::open(path).value();
