@@ -359,6 +359,24 @@ TEST_CASE("unlabelled stores learn from finger motion, models transfer between s
   CHECK(record.provenance.source == "transferred");
   CHECK(record.rbm_sha256 == labelled.store.get_model(model).value().rbm_sha256);
   CHECK(load_store_indices(unlabelled.store).error().code() == ErrorCode::kNotFound);
+
+  // The default spec on an unlabelled store: finger-motion triplets with finger_motion_spec.
+  TrainOptions defaults;
+  defaults.spec = default_model_spec();
+  defaults.spec.rbm.hidden = 8;
+  defaults.spec.rbm.epochs = 2;
+  const ModelSpec expected = finger_motion_spec(defaults.spec);
+  CHECK(expected.feature_set == FeatureSet::kPaper69);
+  CHECK(expected.triplet_rule == TripletRule::kUniform);
+  CHECK(expected.prior == WeightPrior::kZero);
+  CHECK_FALSE(expected.rbm_inputs);
+  CHECK_FALSE(expected.same_hand);
+  CHECK(expected.inner_folds == 0);
+  CHECK(expected.rbm.hidden == 8);
+  const std::int64_t finger_model = train_store_model(unlabelled.store, defaults).value();
+  const ModelRecord finger_record = unlabelled.store.get_model(finger_model).value();
+  CHECK(finger_record.provenance.source == "finger_motion");
+  CHECK(finger_record.spec == expected.to_string());
 }
 
 TEST_CASE("same-hand models match only segments of the query's hand, and --match overrides it",

@@ -171,11 +171,31 @@ Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptio
   return out;
 }
 
+ModelSpec finger_motion_spec(const ModelSpec& spec) {
+  const ModelSpec measured;  // the struct's defaults: the configuration finger protocols measure
+  ModelSpec out = spec;
+  out.feature_set = measured.feature_set;
+  out.triplet_rule = measured.triplet_rule;
+  out.prior = measured.prior;
+  out.rbm_inputs = measured.rbm_inputs;
+  out.same_hand = measured.same_hand;
+  out.inner_folds = 0;
+  return out;
+}
+
 Result<std::int64_t> train_store_model(
     Store& store, const TrainOptions& options,
     const std::function<void(const TrainingProgress&)>& on_progress) {
-  MOTIONDB_TRY(const StoreTrainingSet training, store_training_set(store, options));
-  MOTIONDB_TRY(const Model model, Model::train(training.data, options.spec, on_progress));
+  TrainOptions resolved = options;
+  if (options.triplets == TripletSource::kFingerMotion) resolved.spec = finger_motion_spec(options.spec);
+  MOTIONDB_TRY(StoreTrainingSet training, store_training_set(store, resolved));
+  if (training.source == "finger_motion" && options.triplets != TripletSource::kFingerMotion) {
+    // kAuto chose finger motion: read the store again with the finger-motion spec's features.
+    resolved.spec = finger_motion_spec(options.spec);
+    resolved.triplets = TripletSource::kFingerMotion;
+    MOTIONDB_TRY(training, store_training_set(store, resolved));
+  }
+  MOTIONDB_TRY(const Model model, Model::train(training.data, resolved.spec, on_progress));
   ModelProvenance provenance;
   provenance.source = training.source;
   provenance.training_segments = training.data.features.rows();

@@ -44,7 +44,16 @@ struct StoreTrainingSet {
 };
 Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptions& options);
 
-// Trains and stores a model; returns its id.
+// The spec an unlabelled store trains with from finger-motion triplets: `spec` with the feature
+// set and metric settings of ModelSpec's own defaults (the 69 features, RBM hidden units only, the
+// paper's regularizer, matches of either hand, C as given) — the configuration the finger
+// protocols measure (doc/finger_evaluation.md). The labelled default (133 features, target
+// neighbours, Euclidean prior, inner cross-validation) needs gesture labels for its selection and
+// has not been measured on finger error.
+ModelSpec finger_motion_spec(const ModelSpec& spec);
+
+// Trains and stores a model; returns its id. Finger-motion triplets (asked for, or chosen by
+// kAuto for a store without two labelled gestures) train with finger_motion_spec(options.spec).
 Result<std::int64_t> train_store_model(
     Store& store, const TrainOptions& options,
     const std::function<void(const TrainingProgress&)>& on_progress = {});
