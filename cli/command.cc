@@ -1,5 +1,7 @@
 #include "cli/command.h"
 
+#include <cmath>
+
 #include <unistd.h>
 
 #include <cstdio>
@@ -68,6 +70,31 @@ std::vector<std::string> split_list(const std::string& text) {
   while (std::getline(in, item, ',')) {
     if (!item.empty()) out.push_back(item);
   }
+  return out;
+}
+
+std::string number_list_text(const std::vector<double>& values) {
+  std::ostringstream out;
+  for (size_t i = 0; i < values.size(); ++i) out << (i ? "," : "") << values[i];
+  return out.str();
+}
+
+Result<std::vector<double>> parse_number_list(const std::string& text, const std::string& flag) {
+  std::vector<double> out;
+  for (const std::string& item : split_list(text)) {
+    std::size_t used = 0;
+    double value = 0;
+    try {
+      value = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || !std::isfinite(value)) {
+      return Error(ErrorCode::kInvalidInput, flag, "not a number: '" + item + "'");
+    }
+    out.push_back(value);
+  }
+  if (out.empty()) return Error(ErrorCode::kInvalidInput, flag, "no values");
   return out;
 }
 

@@ -40,6 +40,12 @@ int report(const Error& error);
 // The non-empty items of a comma-separated list ("a,,b" -> {"a", "b"}).
 std::vector<std::string> split_list(const std::string& text);
 
+// The finite numbers of a comma-separated list; kInvalidInput naming `flag` for an item that is
+// not one, or for an empty list.
+Result<std::vector<double>> parse_number_list(const std::string& text, const std::string& flag);
+// "1e-06,0.001,0.1": what parse_number_list reads back (default precision of an ostream).
+std::string number_list_text(const std::vector<double>& values);
+
 // A one-line progress bar on stderr, drawn only when stderr is a terminal.
 class Progress {
  public:

@@ -52,22 +52,7 @@ int usage_error(const std::string& message, const po::options_description& optio
 
 Result<std::vector<double>> parse_values(const std::string& text,
                                          const std::string& flag = "--grid-values") {
-  std::vector<double> out;
-  for (const std::string& item : split_list(text)) {
-    std::size_t used = 0;
-    double value = 0;
-    try {
-      value = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size() || !std::isfinite(value)) {
-      return Error(ErrorCode::kInvalidInput, flag, "not a number: '" + item + "'");
-    }
-    out.push_back(value);
-  }
-  if (out.empty()) return Error(ErrorCode::kInvalidInput, flag, "no values");
-  return out;
+  return parse_number_list(text, flag);
 }
 
 // Writes to PATH.tmp, then renames over PATH.
@@ -134,11 +119,6 @@ Result<ModelSpec> training_spec(const TrainingFlags& flags) {
   return spec;
 }
 
-std::string list_text(const std::vector<double>& values) {
-  std::ostringstream out;
-  for (size_t i = 0; i < values.size(); ++i) out << (i ? "," : "") << values[i];
-  return out.str();
-}
 
 // Loads each data set a configuration needs, once.
 class DataSets {
@@ -236,14 +216,14 @@ int run_evaluate(const std::vector<std::string>& args) {
       "part (0: --c and --targets as given)")(
       "c-grid",
       po::value<std::string>(&flags.c_grid)
-          ->default_value(list_text(defaults.c_grid))
+          ->default_value(number_list_text(defaults.c_grid))
           ->value_name("LIST"),
       "C values the inner cross-validation tries")(
       "k-grid",
       po::value<std::string>(&flags.k_grid)
           ->default_value([&] {
             std::vector<double> ks(defaults.k_grid.begin(), defaults.k_grid.end());
-            return list_text(ks);
+            return number_list_text(ks);
           }())
           ->value_name("LIST"),
       "target-neighbour counts the inner cross-validation tries")(

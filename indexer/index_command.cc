@@ -29,29 +29,7 @@ Result<TripletSource> parse_triplets(const std::string& text, ModelSpec* spec) {
                "'" + text + "' is not one of auto, neighbours, uniform, labels, finger-motion");
 }
 
-Result<std::vector<double>> parse_numbers(const std::string& flag, const std::string& text) {
-  std::vector<double> out;
-  for (const std::string& item : split_list(text)) {
-    std::size_t used = 0;
-    double value = 0;
-    try {
-      value = std::stod(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size() || !std::isfinite(value)) {
-      return Error(ErrorCode::kInvalidInput, flag, "not a number: '" + item + "'");
-    }
-    out.push_back(value);
-  }
-  return out;
-}
 
-std::string numbers_text(const std::vector<double>& values) {
-  std::ostringstream out;
-  for (size_t i = 0; i < values.size(); ++i) out << (i ? "," : "") << values[i];
-  return out.str();
-}
 
 // The model-spec flags beyond the RBM and SVM numbers, applied after parsing.
 struct SpecFlags {
@@ -79,10 +57,10 @@ Status apply_spec_flags(const SpecFlags& flags, const po::variables_map& vm, Mod
   }
   if (flags.any_hand) spec->same_hand = false;
   if (vm.count("c-grid") && !vm["c-grid"].defaulted()) {
-    MOTIONDB_TRY(spec->c_grid, parse_numbers("--c-grid", flags.c_grid));
+    MOTIONDB_TRY(spec->c_grid, parse_number_list(flags.c_grid, "--c-grid"));
   }
   if (vm.count("k-grid") && !vm["k-grid"].defaulted()) {
-    MOTIONDB_TRY(const std::vector<double> ks, parse_numbers("--k-grid", flags.k_grid));
+    MOTIONDB_TRY(const std::vector<double> ks, parse_number_list(flags.k_grid, "--k-grid"));
     spec->k_grid.clear();
     for (double k : ks) {
       if (k != std::floor(k) || k < 1 || k > 1000) {
@@ -133,9 +111,9 @@ int run_index(const std::vector<std::string>& args) {
        "learn from triplets of mixed hands and let queries match either hand")
       ("inner-folds", po::value(&train.spec.inner_folds)->default_value(train.spec.inner_folds),
        "choose C and k per phase by this many take-grouped folds of the store (0: --c, --targets)")
-      ("c-grid", po::value(&spec_flags.c_grid)->default_value(numbers_text(train.spec.c_grid)),
+      ("c-grid", po::value(&spec_flags.c_grid)->default_value(number_list_text(train.spec.c_grid)),
        "C values the inner cross-validation tries")
-      ("k-grid", po::value(&spec_flags.k_grid)->default_value(numbers_text(default_ks)),
+      ("k-grid", po::value(&spec_flags.k_grid)->default_value(number_list_text(default_ks)),
        "target-neighbour counts the inner cross-validation tries")
       ("targets", po::value(&train.spec.targets)->default_value(train.spec.targets),
        "target neighbours per reference with --inner-folds 0")

@@ -33,16 +33,6 @@ using motiondb::MetricWeights;
 using motiondb::Triplet;
 using motiondb::TripletOptions;
 
-MatrixXd random_matrix(int rows, int cols, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  MatrixXd m(rows, cols);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) m(r, c) = normal(rng);
-  }
-  return m;
-}
-
 // Eq. 13 literally.
 VectorXd paper_delta(const MatrixXd& x, const Triplet& t) {
   VectorXd d(x.cols());
@@ -126,7 +116,7 @@ struct Labelled {
 };
 Labelled two_informative_features(int rows, int dims, std::uint32_t seed) {
   Labelled out;
-  out.features = 2.0 * random_matrix(rows, dims, seed);
+  out.features = 2.0 * motiondb::test::normal_matrix(rows, dims, seed);
   for (int r = 0; r < rows; ++r) {
     const int label = r % 4;
     out.labels.push_back(label);
@@ -159,7 +149,7 @@ TEST_CASE("weighted_distance is Eq. 10", "[metric]") {
 }
 
 TEST_CASE("scale_by_metric turns d_a into the Euclidean distance", "[metric]") {
-  const MatrixXd rows = random_matrix(5, 4, 1);
+  const MatrixXd rows = motiondb::test::normal_matrix(5, 4, 1);
   const VectorXd a = Eigen::Vector4d(0.25, 0.0, 3.0, 1.0);
   auto scaled = motiondb::scale_by_metric(a, rows);
   REQUIRE(scaled.ok());
@@ -308,7 +298,7 @@ TEST_CASE("learn_metric weights are non-negative and the duality gap is honest",
   std::mt19937 rng(seed);
   const int dims = 1 + static_cast<int>(rng() % 8);
   const int rows = 5 + static_cast<int>(rng() % 20);
-  const MatrixXd x = random_matrix(rows, dims, seed);
+  const MatrixXd x = motiondb::test::normal_matrix(rows, dims, seed);
   const std::vector<Triplet> triplets =
       random_triplets(rows, 10 + static_cast<int>(rng() % 200), seed);
   MetricOptions options;
@@ -349,7 +339,7 @@ TEST_CASE("learn_metric's stopping rule certifies the weights too", "[metric]") 
   // ||a - a*|| <= tolerance ||a||; check it against a tightly solved reference.
   const std::uint32_t seed = GENERATE(range(1u, 6u));
   INFO("seed " << seed);
-  MatrixXd x = random_matrix(30, 6, 500 + seed);
+  MatrixXd x = motiondb::test::normal_matrix(30, 6, 500 + seed);
   std::vector<int> labels;
   for (int r = 0; r < 30; ++r) labels.push_back(r % 3);
   for (int r = 0; r < 30; ++r) x(r, 0) += 2.0 * labels[static_cast<std::size_t>(r)];
@@ -391,7 +381,7 @@ TEST_CASE("learn_metric reaches the exact minimum of tiny problems", "[metric]")
   INFO("seed " << seed);
   const int dims = 2 + static_cast<int>(seed % 2);
   const int count = dims == 2 ? 5 : 6;
-  const MatrixXd x = random_matrix(6, dims, 100 + seed);
+  const MatrixXd x = motiondb::test::normal_matrix(6, dims, 100 + seed);
   const std::vector<Triplet> triplets = random_triplets(6, count, 200 + seed);
   MetricOptions options;
   options.c = seed % 3 == 0 ? 10.0 : (seed % 3 == 1 ? 1.0 : 0.1);
@@ -479,7 +469,7 @@ TEST_CASE("learn_metric is deterministic", "[metric]") {
 }
 
 TEST_CASE("learn_metric refuses bad input", "[metric]") {
-  const MatrixXd x = random_matrix(4, 2, 9);
+  const MatrixXd x = motiondb::test::normal_matrix(4, 2, 9);
   auto out_of_range = motiondb::learn_metric(x, {{0, 1, 2}, {0, 4, 1}}, MetricOptions{});
   REQUIRE_FALSE(out_of_range.ok());
   CHECK(out_of_range.error().code() == ErrorCode::kInvalidInput);

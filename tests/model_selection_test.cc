@@ -13,6 +13,7 @@
 
 #include "motiondb/metric.h"
 #include "motiondb/model.h"
+#include "test_util.h"
 
 namespace {
 
@@ -23,21 +24,11 @@ using motiondb::ErrorCode;
 using motiondb::MetricOptions;
 using motiondb::Triplet;
 
-MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed) {
-  std::mt19937 rng(seed);
-  std::normal_distribution<double> normal(0.0, 1.0);
-  MatrixXd m(rows, cols);
-  for (int r = 0; r < rows; ++r) {
-    for (int c = 0; c < cols; ++c) m(r, c) = normal(rng);
-  }
-  return m;
-}
-
 // Two classes that differ in column 0 only; `noise` more columns of pure noise with a large
 // spread, so plain Euclidean distance is dominated by them. Rows alternate between four groups.
 motiondb::PhaseRows noisy_classes(int rows, int noise, double noise_scale, std::uint32_t seed) {
   motiondb::PhaseRows in;
-  in.rows = normal_matrix(rows, 1 + noise, seed);
+  in.rows = motiondb::test::normal_matrix(rows, 1 + noise, seed);
   in.rows.rightCols(noise) *= noise_scale;
   for (int r = 0; r < rows; ++r) {
     const int label = r % 2;
@@ -102,7 +93,7 @@ TEST_CASE("the Euclidean prior keeps the weights dense and near 1 at small C", "
 
 TEST_CASE("learn_metric_path matches separate solves and refuses a non-increasing grid",
           "[metric]") {
-  const MatrixXd x = normal_matrix(30, 4, 11);
+  const MatrixXd x = motiondb::test::normal_matrix(30, 4, 11);
   std::vector<Triplet> triplets;
   for (int r = 0; r + 2 < 30; r += 3) triplets.push_back({r, r + 1, r + 2});
   MetricOptions options;
@@ -295,7 +286,7 @@ TEST_CASE("learn_phase_metric keeps the prior where learning does not help", "[m
 
 TEST_CASE("uniform phase_triplets keep each partition's triplets inside it", "[model]") {
   motiondb::PhaseRows in;
-  in.rows = normal_matrix(12, 2, 5);
+  in.rows = motiondb::test::normal_matrix(12, 2, 5);
   in.labels = {0, 1, 0, 1, 0, 1, 0, 1, 0, 1, 0, 1};
   in.partitions = {0, 0, 0, 0, 0, 0, 1, 1, 1, 1, 1, 1};
   motiondb::PhaseMetricSettings settings;
@@ -389,7 +380,7 @@ TEST_CASE("feature_row appends the stored families the set names", "[model]") {
 TEST_CASE("a model with rbm_inputs weighs the standardized inputs next to the hidden units",
           "[model]") {
   motiondb::TrainingSet data;
-  data.features = normal_matrix(80, 5, 9);
+  data.features = motiondb::test::normal_matrix(80, 5, 9);
   for (int r = 0; r < 80; ++r) {
     data.phases.push_back(motiondb::Phase::kP1);
     data.labels.push_back(r % 2);

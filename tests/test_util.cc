@@ -148,4 +148,14 @@ Motion random_motion(const Skeleton& skeleton, int frames, std::uint32_t seed) {
   return motion;
 }
 
+Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> normal(0.0, 1.0);
+  Eigen::MatrixXd m(rows, cols);
+  for (int r = 0; r < rows; ++r) {
+    for (int c = 0; c < cols; ++c) m(r, c) = normal(rng);
+  }
+  return m;
+}
+
 }  // namespace motiondb::test

@@ -3,6 +3,7 @@
 #ifndef MOTIONDB_TESTS_TEST_UTIL_H_
 #define MOTIONDB_TESTS_TEST_UTIL_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
 #include <string>
@@ -26,6 +27,9 @@ std::filesystem::path temp_dir(const std::string& name);
 Skeleton test_skeleton();
 // Random smooth motion on a skeleton, reproducible from the seed.
 Motion random_motion(const Skeleton& skeleton, int frames, std::uint32_t seed);
+
+// rows x cols standard-normal entries (std::mt19937 seeded with `seed`).
+Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed);
 
 }  // namespace motiondb::test
 
