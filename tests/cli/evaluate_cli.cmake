@@ -19,3 +19,15 @@ motiondb_cli_test(evaluate_missing_store "nothere.db.*exit=1" evaluate --db noth
 motiondb_cli_realdata_test(evaluate_realdata bandai1_gestures
   "rm -f eval.db* eval.svg && \"$0\" import --db eval.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$d\"/bandai1_gestures/*.bvh >/dev/null && \"$0\" evaluate --db eval.db --configurations euclidean,jorg2012 --format json --svg eval.svg && grep -c 'class=\"cell\"' eval.svg"
   "\\{\"protocol\":\"loto\",\"configurations\":\\[\\{\"name\":\"euclidean\".*\"name\":\"jorg2012\".*\"settings\":.*\"data\":.*\n36\nexit=0")
+
+# Leave-one-style-out: --protocol groups needs a pattern with a capture group; every Bandai take
+# name matches '_([a-z-]+)_[0-9]+$' (its style), one fold per style.
+motiondb_cli_test(evaluate_groups_needs_pattern "--protocol groups needs --group-pattern RE.*exit=2"
+                  evaluate --db usage.db --protocol groups)
+motiondb_cli_test(evaluate_match_and_any_hand "--match-hand and --any-hand exclude each other.*exit=2"
+                  evaluate --db usage.db --match-hand --any-hand)
+motiondb_cli_test(evaluate_bad_k_grid "--k-grid values are whole numbers.*exit=2"
+                  evaluate --db usage.db --k-grid 1.5)
+motiondb_cli_realdata_test(evaluate_groups_realdata bandai1_gestures
+  "rm -f groups.db* && \"$0\" import --db groups.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$d\"/bandai1_gestures/*.bvh >/dev/null && \"$0\" evaluate --db groups.db --protocol groups --group-pattern '_([a-z-]+)_[0-9]+$' --configurations euclidean-extended,jorg2012 --format json --no-record"
+  "\\{\"protocol\":\"groups\",\"configurations\":\\[\\{\"name\":\"euclidean-extended\".*\"folds\":10,.*\"group_pattern\":\"_\\(\\[a-z-\\]\\+\\)_\\[0-9\\]\\+\\$\".*\"name\":\"jorg2012\".*exit=0")
