@@ -50,10 +50,6 @@ int usage_error(const std::string& message, const po::options_description& optio
   return kExitUsage;
 }
 
-Result<std::vector<double>> parse_values(const std::string& text,
-                                         const std::string& flag = "--grid-values") {
-  return parse_number_list(text, flag);
-}
 
 // Writes to PATH.tmp, then renames over PATH.
 Status write_file(const std::filesystem::path& path, const std::string& contents) {
@@ -107,8 +103,8 @@ Result<ModelSpec> training_spec(const TrainingFlags& flags) {
   MOTIONDB_TRY(spec.prior, parse_weight_prior(flags.prior));
   spec.inner_folds = flags.inner_folds;
   spec.targets = flags.targets;
-  MOTIONDB_TRY(const std::vector<double> c_grid, parse_values(flags.c_grid, "--c-grid"));
-  MOTIONDB_TRY(const std::vector<double> k_grid, parse_values(flags.k_grid, "--k-grid"));
+  MOTIONDB_TRY(const std::vector<double> c_grid, parse_number_list(flags.c_grid, "--c-grid"));
+  MOTIONDB_TRY(const std::vector<double> k_grid, parse_number_list(flags.k_grid, "--k-grid"));
   spec.c_grid = c_grid;
   spec.k_grid.clear();
   for (double k : k_grid) {
@@ -333,7 +329,7 @@ int run_evaluate(const std::vector<std::string>& args) {
     if (!axis.ok()) return usage_error(axis.error().what(), options);
     grid_axis = axis.value();
     if (vm.count("grid-values")) {
-      auto values = parse_values(grid_values_text);
+      auto values = parse_number_list(grid_values_text, "--grid-values");
       if (!values.ok()) return usage_error(values.error().to_string(), options);
       grid_values = values.value();
     } else {

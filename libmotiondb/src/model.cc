@@ -378,16 +378,34 @@ Status check_training_set(const TrainingSet& data) {
 
 namespace {
 
-// A seeded uniform sample (selection sampling, in order) of at most `limit` of `rows`.
+// Selection sampling (Knuth, TAOCP vol. 2, Algorithm S): `wanted` of the indices 0..count-1, each
+// taken with probability (still wanted) / (indices left), which gives every wanted-subset the same
+// chance, in ascending order. All of them when wanted >= count.
+std::vector<Eigen::Index> selection_sample(Eigen::Index count, Eigen::Index wanted,
+                                           std::uint64_t seed) {
+  std::vector<Eigen::Index> chosen;
+  wanted = std::min(std::max<Eigen::Index>(wanted, 0), count);
+  chosen.reserve(static_cast<size_t>(wanted));
+  if (wanted == count) {
+    for (Eigen::Index i = 0; i < count; ++i) chosen.push_back(i);
+    return chosen;
+  }
+  std::mt19937_64 rng(seed);
+  for (Eigen::Index i = 0; i < count && static_cast<Eigen::Index>(chosen.size()) < wanted; ++i) {
+    const auto left = static_cast<std::uint64_t>(count - i);
+    const auto still = static_cast<std::uint64_t>(wanted - static_cast<Eigen::Index>(chosen.size()));
+    if (learning_random::uniform_below(rng, left) < still) chosen.push_back(i);
+  }
+  return chosen;
+}
+
+// A seeded uniform sample of at most `limit` of `rows` (0: all), in order.
 std::vector<int> sample_rows(const std::vector<int>& rows, std::int64_t limit, std::uint64_t seed) {
   if (limit <= 0 || static_cast<std::int64_t>(rows.size()) <= limit) return rows;
   std::vector<int> chosen;
-  chosen.reserve(static_cast<size_t>(limit));
-  std::mt19937_64 rng(seed ^ 0x6a09e667f3bcc909ULL);
-  for (size_t i = 0; i < rows.size() && static_cast<std::int64_t>(chosen.size()) < limit; ++i) {
-    const auto left = static_cast<std::uint64_t>(rows.size() - i);
-    const auto still = static_cast<std::uint64_t>(limit - static_cast<std::int64_t>(chosen.size()));
-    if (learning_random::uniform_below(rng, left) < still) chosen.push_back(rows[i]);
+  for (const Eigen::Index i : selection_sample(static_cast<Eigen::Index>(rows.size()), limit,
+                                               seed ^ 0x6a09e667f3bcc909ULL)) {
+    chosen.push_back(rows[static_cast<size_t>(i)]);
   }
   return chosen;
 }
@@ -531,23 +549,9 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
 }
 
 std::vector<Eigen::Index> Model::rbm_training_rows(Eigen::Index rows, const ModelSpec& spec) {
-  std::vector<Eigen::Index> chosen;
   const Eigen::Index wanted =
       spec.rbm_max_rows > 0 ? std::min<Eigen::Index>(rows, spec.rbm_max_rows) : rows;
-  chosen.reserve(static_cast<size_t>(std::max<Eigen::Index>(wanted, 0)));
-  if (wanted == rows) {
-    for (Eigen::Index r = 0; r < rows; ++r) chosen.push_back(r);
-    return chosen;
-  }
-  // Selection sampling (Knuth, TAOCP vol. 2, Algorithm S): row r is taken with probability
-  // (still wanted) / (rows left), which gives every wanted-subset the same chance, in row order.
-  std::mt19937_64 rng(spec.rbm.seed ^ 0x9e3779b97f4a7c15ULL);
-  for (Eigen::Index r = 0; r < rows && static_cast<Eigen::Index>(chosen.size()) < wanted; ++r) {
-    const auto left = static_cast<std::uint64_t>(rows - r);
-    const auto still = static_cast<std::uint64_t>(wanted - static_cast<Eigen::Index>(chosen.size()));
-    if (learning_random::uniform_below(rng, left) < still) chosen.push_back(r);
-  }
-  return chosen;
+  return selection_sample(rows, wanted, spec.rbm.seed ^ 0x9e3779b97f4a7c15ULL);
 }
 
 Result<Model> Model::from_parts(ModelSpec spec, Eigen::VectorXd mean, Eigen::VectorXd stddev,

@@ -65,6 +65,7 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
     const int available = static_cast<int>(phase_index.size());
     int fetch = same_hand ? std::min(available, 4 * options.k) : options.k;
     std::vector<std::pair<Neighbour, SegmentRecord>> kept;
+    std::map<std::int64_t, SegmentRecord> read;  // each store segment read once per query segment
     for (;;) {
       std::vector<Neighbour> neighbours;
       if (options.exact) {
@@ -75,9 +76,13 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
       kept.clear();
       for (const Neighbour& neighbour : neighbours) {
         if (static_cast<int>(kept.size()) == options.k) break;
-        MOTIONDB_TRY(SegmentRecord record, store.get_segment(neighbour.segment_id));
-        if (same_hand && record.segment.hand != d.segment.hand) continue;
-        kept.emplace_back(neighbour, std::move(record));
+        auto record = read.find(neighbour.segment_id);
+        if (record == read.end()) {
+          MOTIONDB_TRY(SegmentRecord fetched, store.get_segment(neighbour.segment_id));
+          record = read.emplace(neighbour.segment_id, std::move(fetched)).first;
+        }
+        if (same_hand && record->second.segment.hand != d.segment.hand) continue;
+        kept.emplace_back(neighbour, record->second);
       }
       if (!same_hand || static_cast<int>(kept.size()) == options.k || fetch >= available) break;
       fetch = std::min(available, fetch * 4);
