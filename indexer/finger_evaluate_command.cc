@@ -91,6 +91,21 @@ int run_finger_evaluate(const std::vector<std::string>& args) {
       ("time-warp", po::value(&evaluation.synthesis.time_warp)
            ->default_value(evaluation.synthesis.time_warp)->value_name("X"),
        "1: stretch each candidate onto its segment; 0: play it at its own speed")
+      ("anchor-weight", po::value(&evaluation.synthesis.anchor_weight)
+           ->default_value(evaluation.synthesis.anchor_weight)->value_name("B"),
+       "re-centring: pull each segment's mean pose toward the retrieval's mean pose, in [0, 1]")
+      ("anchor-confidence", po::value(&evaluation.synthesis.anchor_confidence)
+           ->default_value(evaluation.synthesis.anchor_confidence)->value_name("X"),
+       "re-centring: added to the pull per unit of match distance above the median")
+      ("pose-average", po::value(&evaluation.synthesis.pose_average)
+           ->default_value(evaluation.synthesis.pose_average)->value_name("M"),
+       "re-centring: mean pose of the best M candidates as each segment's centre")
+      ("motion-gain", po::value(&evaluation.synthesis.motion_gain)
+           ->default_value(evaluation.synthesis.motion_gain)->value_name("G"),
+       "re-centring: scale of each candidate's motion about its mean pose")
+      ("match-speed", po::value(&evaluation.synthesis.match_speed)
+           ->default_value(evaluation.synthesis.match_speed)->value_name("X"),
+       "re-centring: choose the motion gain so the output moves X times as fast as the store")
       ("same-hand", po::bool_switch(&evaluation.same_hand),
        "method variants: only candidates of the query segment's own hand")
       ("knn", po::value(&evaluation.knn_k)->default_value(evaluation.knn_k)->value_name("K"),

@@ -188,7 +188,8 @@ int run_query(const std::vector<std::string>& args) {
       return FingerSource{&it->second.motion, &it->second.rig};
     };
     const Result<SynthesisResult> synthesized =
-        synthesize_fingers(motion.value(), rig.value(), matches, sources);
+        synthesize_fingers(motion.value(), rig.value(), matches, sources,
+                           recommended_synthesis_options());
     if (!synthesized.ok()) return report(synthesized.error());
     const Status saved = save_bvh(synthesized.value().motion, synthesize);
     if (!saved.ok()) return report(saved.error());

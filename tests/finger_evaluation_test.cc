@@ -1,5 +1,6 @@
 #include "motiondb/finger_evaluation.h"
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
@@ -83,6 +84,9 @@ TEST_CASE("identical finger motion has error 0 and liveliness 1", "[finger_evalu
   CHECK(m.seams == 2);
   CHECK(m.seam_max_step_deg <= m.captured_max_step_deg);
   CHECK(m.output_max_step_deg == Approx(m.captured_max_step_deg));
+  CHECK(m.speed_hellinger == Approx(0).margin(1e-6));
+  CHECK(m.acceleration_hellinger == Approx(0).margin(1e-6));
+  CHECK(m.jerk_ratio == Approx(1.0).epsilon(1e-9));
 }
 
 TEST_CASE("a frozen finger pose has liveliness 0", "[finger_evaluation]") {
@@ -96,6 +100,37 @@ TEST_CASE("a frozen finger pose has liveliness 0", "[finger_evaluation]") {
   CHECK(m.output_speed_rad_s == 0);
   CHECK(m.output_max_step_deg == 0);
   CHECK(m.error_mean_deg > 1);  // the captured fingers move away from frame 0
+  CHECK(m.jerk_ratio == 0);
+  CHECK(m.speed_hellinger > 0.8);  // every speed 0 against the captured spread
+}
+
+TEST_CASE("distribution measures: a jittery output scores badly, a slowed one in between",
+          "[finger_evaluation]") {
+  const Case c = random_case(80, 9);
+  const auto truth = motiondb::finger_rotations(c.motion, c.rig);
+  // Jitter: every other frame turned 0.3 rad about X.
+  auto jittery = truth;
+  const Eigen::Quaterniond kick(Eigen::AngleAxisd(0.3, Eigen::Vector3d::UnitX()));
+  for (auto& hand : jittery) {
+    for (size_t f = 1; f < hand.size(); f += 2) {
+      for (auto& q : hand[f]) q = q * kick;
+    }
+  }
+  // Slowed: each frame the rotation halfway between the first frame and the captured one.
+  auto slowed = truth;
+  for (int s = 0; s < 2; ++s) {
+    for (size_t f = 0; f < slowed[s].size(); ++f) {
+      for (size_t k = 0; k < slowed[s][f].size(); ++k) {
+        slowed[s][f][k] = truth[s][0][k].slerp(0.5, truth[s][f][k]);
+      }
+    }
+  }
+  const FingerMetrics jitter = compare(c, jittery);
+  const FingerMetrics slow = compare(c, slowed);
+  CHECK(jitter.jerk_ratio > 2);
+  CHECK(jitter.speed_hellinger > slow.speed_hellinger);
+  CHECK(slow.speed_hellinger > 0.05);
+  CHECK(slow.jerk_ratio < 1);
 }
 
 TEST_CASE("a known rotation offset gives its angle as the error", "[finger_evaluation]") {
@@ -200,9 +235,16 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
   CHECK(r.split_frame == static_cast<int>(std::lround(0.7 * take.num_frames())));
   CHECK(r.query_segments > 0);
   CHECK(r.store_segments > 0);
-  REQUIRE(r.results.size() == 6);  // every method but the transfer (no labelled store)
-  REQUIRE(r.notes.size() == 1);
-  CHECK(r.notes[0].find("transfer: skipped") != std::string::npos);
+  REQUIRE(r.results.size() == 10);  // every method but the transfer (no labelled store)
+  // The transfer's skip (and finger-neighbours' choice of C and k per phase, where the store part
+  // has two ten-second blocks to hold out).
+  REQUIRE_FALSE(r.notes.empty());
+  CHECK(std::count_if(r.notes.begin(), r.notes.end(), [](const std::string& note) {
+          return note.find("transfer: skipped") != std::string::npos;
+        }) == 1);
+  for (const std::string& note : r.notes) {
+    if (note.rfind("finger-neighbours P", 0) == 0) CHECK_THAT(note, Catch::Contains("finger loss"));
+  }
   for (const auto& method : r.results) {
     INFO(method.name);
     CHECK(std::isfinite(method.metrics.error_mean_deg));
@@ -212,15 +254,27 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
     CHECK(method.metrics.frames == take.num_frames() - r.split_frame);
     CHECK_FALSE(method.per_phase.empty());
   }
-  CHECK(r.results[2].name == "mean-pose");
-  CHECK(r.results[2].metrics.liveliness == 0);
+  CHECK(r.results[0].name == "default");
+  CHECK(r.results[1].name == "oracle-all");
+  CHECK(r.results[2].name == "oracle-top-k");
+  CHECK(r.results[3].name == "finger-neighbours");
+  CHECK(r.results[4].name == "finger-motion");
+  CHECK(r.results[6].name == "mean-pose");
+  CHECK(r.results[6].metrics.liveliness == 0);
   CHECK(r.results[0].metrics.liveliness > 0);
   CHECK(r.results[0].metrics.seams > 0);
+  CHECK(r.results[0].spec == r.results[4].spec);  // the same model, re-centred or not
+  // The bounds: the best of every candidate beats the best of the top k, which beats the
+  // ranking's own first choices played the same way (finger-motion, no re-centring).
+  CHECK(r.results[1].kind == "bound");
+  CHECK(r.results[2].kind == "bound");
+  CHECK(r.results[1].metrics.error_mean_deg <= r.results[2].metrics.error_mean_deg + 1e-9);
+  CHECK(r.results[2].metrics.error_mean_deg <= r.results[4].metrics.error_mean_deg + 1e-9);
 
   const auto records = motiondb::finger_evaluation_records(r);
   REQUIRE(records.size() == r.results.size());
   CHECK(records[0].protocol == "fingers");
-  CHECK(records[0].configuration == "finger-motion");
+  CHECK(records[0].configuration == "default");
   CHECK(motiondb::finger_report_json(r).find("\"method\": \"frame-knn\"") != std::string::npos);
   CHECK(motiondb::finger_report_text(r).find("random-segment") != std::string::npos);
 
@@ -233,7 +287,7 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
   CHECK(store.value().list_takes().value().size() == 1);
   CHECK(again.value().results.size() == 1);
   CHECK(again.value().results[0].metrics.error_mean_deg ==
-        Approx(r.results[2].metrics.error_mean_deg));
+        Approx(r.results[6].metrics.error_mean_deg));
 
   options.methods = {"no-such-method"};
   CHECK_FALSE(

@@ -9,8 +9,10 @@
 #include <cmath>
 #include <random>
 #include <set>
+#include <string>
 #include <vector>
 
+#include "motiondb/finger_motion.h"
 #include "motiondb/metric.h"
 #include "motiondb/model.h"
 #include "test_util.h"
@@ -420,4 +422,151 @@ TEST_CASE("a model with rbm_inputs weighs the standardized inputs next to the hi
   // Bad groups are refused.
   data.groups.pop_back();
   CHECK_FALSE(motiondb::Model::train(data, spec).ok());
+}
+
+// ---------------------------------------------------------------------------------------------
+// The finger objective (issue 13): targets in finger space, impostors the arm space ranks first.
+
+namespace {
+
+// Arm column 0 predicts the fingers (finger descriptor = 2 * column 0); `noise` more arm
+// columns of large pure noise. Rows alternate between four groups and two hands.
+motiondb::PhaseRows finger_rows(int rows, int noise, std::uint32_t seed) {
+  motiondb::PhaseRows in;
+  in.rows = motiondb::test::normal_matrix(rows, 1 + noise, seed);
+  in.rows.rightCols(noise) *= 3.0;
+  in.finger.resize(rows, 2);
+  for (int r = 0; r < rows; ++r) {
+    in.finger(r, 0) = 2.0 * in.rows(r, 0);
+    in.finger(r, 1) = 0.0;
+    in.labels.push_back(-1);
+    in.groups.push_back(r % 4);
+    in.partitions.push_back((r / 4) % 2);
+  }
+  return in;
+}
+
+}  // namespace
+
+TEST_CASE("finger_neighbour_triplets: targets nearest in finger space, impostors ranked above",
+          "[model]") {
+  // Row 0 is the reference. Arm space (1-D): rows 1..4 at 1, 2, 3, 4. Finger space: row 3 and
+  // row 4 are nearest, rows 1 and 2 far. With 2 targets (3, 4) the arm space ranks 1 and 2 above
+  // both: triplets (0, 3, 1), (0, 3, 2), (0, 4, 1), (0, 4, 2) for reference 0.
+  MatrixXd space(5, 1);
+  space << 0, 1, 2, 3, 4;
+  MatrixXd finger(5, 1);
+  finger << 0, 9, 8, 1, 2;
+  motiondb::NeighbourTripletOptions options;
+  options.targets = 2;
+  options.impostors = 4;
+  const std::vector<int> groups = {0, 1, 2, 3, 4};
+  auto triplets = motiondb::finger_neighbour_triplets(space, finger, groups, {}, options);
+  REQUIRE(triplets.ok());
+  std::vector<Triplet> of_zero;
+  for (const Triplet& t : triplets.value()) {
+    if (t.r == 0) of_zero.push_back(t);
+  }
+  REQUIRE(of_zero.size() == 4);
+  CHECK(of_zero[0].f == 3);
+  CHECK(of_zero[0].g == 1);
+  CHECK(of_zero[1].f == 3);
+  CHECK(of_zero[1].g == 2);
+  CHECK(of_zero[2].f == 4);
+  CHECK(of_zero[3].g == 2);
+  for (const Triplet& t : triplets.value()) {
+    CHECK(std::abs(finger(t.r, 0) - finger(t.f, 0)) < std::abs(finger(t.r, 0) - finger(t.g, 0)));
+    CHECK(std::abs(space(t.r, 0) - space(t.g, 0)) < std::abs(space(t.r, 0) - space(t.f, 0)));
+  }
+
+  // Same group: no pairs; a NaN descriptor: in no triplet; other partitions: never mixed.
+  auto none = motiondb::finger_neighbour_triplets(space, finger, {0, 0, 0, 0, 0}, {}, options);
+  REQUIRE(none.ok());
+  CHECK(none.value().empty());
+  MatrixXd gap = finger;
+  gap(3, 0) = std::nan("");
+  auto without = motiondb::finger_neighbour_triplets(space, gap, groups, {}, options);
+  REQUIRE(without.ok());
+  for (const Triplet& t : without.value()) {
+    CHECK(t.r != 3);
+    CHECK(t.f != 3);
+    CHECK(t.g != 3);
+  }
+  const std::vector<int> hands = {0, 0, 1, 0, 1};
+  auto split = motiondb::finger_neighbour_triplets(space, finger, groups, hands, options);
+  REQUIRE(split.ok());
+  for (const Triplet& t : split.value()) {
+    CHECK(hands[t.r] == hands[t.f]);
+    CHECK(hands[t.r] == hands[t.g]);
+  }
+  CHECK_FALSE(motiondb::finger_neighbour_triplets(space, finger.topRows(4), groups, {}, options).ok());
+  options.targets = 0;
+  CHECK_FALSE(motiondb::finger_neighbour_triplets(space, finger, groups, {}, options).ok());
+}
+
+TEST_CASE("nearest_finger_loss is the finger distance of each row's nearest training row",
+          "[model]") {
+  MatrixXd rows(3, 2);
+  rows << 0, 0, 1, 10, 3, 0;
+  MatrixXd finger(3, 1);
+  finger << 0, 5, 7;
+  // Row 0 against rows 1 and 2: Euclidean picks row 2 (distance 9 < 101), finger loss 7; with
+  // weight 0 on column 1, row 1 (1 < 9), loss 5.
+  auto [euclidean, count] = motiondb::nearest_finger_loss(rows, finger, {}, {1, 2}, {0},
+                                                          VectorXd::Ones(2), false);
+  CHECK(count == 1);
+  CHECK(euclidean == Approx(7.0));
+  auto [weighted, scored] = motiondb::nearest_finger_loss(rows, finger, {}, {1, 2}, {0},
+                                                          VectorXd::Unit(2, 0), false);
+  CHECK(scored == 1);
+  CHECK(weighted == Approx(5.0));
+  // Within partitions, only row 1 shares row 0's.
+  auto [own, one] = motiondb::nearest_finger_loss(rows, finger, {0, 0, 1}, {1, 2}, {0},
+                                                  VectorXd::Ones(2), true);
+  CHECK(one == 1);
+  CHECK(own == Approx(5.0));
+}
+
+TEST_CASE("learn_phase_metric with finger-neighbour triplets lowers the held-out finger loss",
+          "[model]") {
+  const motiondb::PhaseRows in = finger_rows(160, 6, 31);
+  motiondb::PhaseMetricSettings settings;
+  settings.rule = motiondb::TripletRule::kFingerNeighbours;
+  settings.metric.prior_ones = 7;
+  settings.inner_folds = 4;
+  settings.within_partitions = true;
+  settings.c_grid = {1e-3, 1e-1, 1.0};
+  settings.k_grid = {1, 3};
+  auto learned = motiondb::learn_phase_metric(in, settings);
+  REQUIRE(learned.ok());
+  const motiondb::PhaseMetric& out = learned.value();
+  REQUIRE(out.points.size() == 2 * 4);
+  const motiondb::SelectionPoint& prior = out.points.front();
+  CHECK(prior.c == 0.0);
+  CHECK(prior.count == 0);  // scored on fingers, not labels
+  CHECK(prior.finger_count == 160);
+  const auto best = std::min_element(out.points.begin(), out.points.end(), [](const auto& a,
+                                                                               const auto& b) {
+    return a.mean_finger_loss() < b.mean_finger_loss();
+  });
+  CHECK(best->mean_finger_loss() < 0.8 * prior.mean_finger_loss());
+  CHECK(out.metric.options.c == best->c);
+  CHECK_THAT(out.metric.selection, Contains("finger loss"));
+  CHECK(out.metric.weights(0) > out.metric.weights.tail(6).maxCoeff());
+
+  motiondb::PhaseRows missing = in;
+  missing.finger.resize(0, 0);
+  CHECK_FALSE(motiondb::learn_phase_metric(missing, settings).ok());
+}
+
+TEST_CASE("triplet rule names parse back, finger-neighbours included", "[model]") {
+  for (const auto rule : {motiondb::TripletRule::kUniform, motiondb::TripletRule::kNeighbours,
+                          motiondb::TripletRule::kFingerNeighbours}) {
+    auto parsed = motiondb::parse_triplet_rule(motiondb::triplet_rule_name(rule));
+    REQUIRE(parsed.ok());
+    CHECK(parsed.value() == rule);
+  }
+  CHECK(std::string(motiondb::triplet_rule_name(motiondb::TripletRule::kFingerNeighbours)) ==
+        "finger-neighbours");
+  CHECK_FALSE(motiondb::parse_triplet_rule("fingers").ok());
 }

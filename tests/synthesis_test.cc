@@ -391,6 +391,133 @@ TEST_CASE("synthesize_fingers: time warp of a constant-speed rotation is exact",
   CHECK(out.value().report.chosen[kRight] == std::vector<int>{0});
 }
 
+// Re-centring (SynthesisOptions::anchor_weight ..., issue 13). The source turns every right
+// finger joint about Z at 0.02 rad per frame over 41 frames: its mean pose is 0.4 rad.
+Motion turning_source(const Skeleton& skeleton, const HandRig& rig) {
+  Motion source = still_motion(skeleton, 41, 1.0 / 30);
+  set_fingers(&source, rig, Side::kRight, ChannelType::kZrotation, [](int f) { return 0.02 * f; });
+  return source;
+}
+
+double largest_z_error(const Motion& motion, const HandRig& rig,
+                       const std::function<double(int)>& expected) {
+  double worst = 0;
+  for (int joint : rig.arm(Side::kRight).finger_joints()) {
+    const int z = column_of(motion.skeleton, joint, ChannelType::kZrotation);
+    for (int j = 0; j < motion.num_frames(); ++j) {
+      worst = std::max(worst, std::abs(motion.channels(j, z) - expected(j)));
+    }
+  }
+  return worst;
+}
+
+TEST_CASE("re-centring: full anchor weight and no motion hold the source take's mean pose",
+          "[synthesis]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const HandRig rig = rig_of(skeleton);
+  Takes takes;
+  takes.add(1, turning_source(skeleton, rig));
+  const Motion query = still_motion(skeleton, 11, 1.0 / 30);
+  Matches matches;
+  matches[kRight].push_back(segment(Side::kRight, 0, 10, {candidate(1, Side::kRight, 0, 10, 1)}));
+  SynthesisOptions options;
+  options.anchor_weight = 1;
+  options.motion_gain = 0;
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), options);
+  REQUIRE(out.ok());
+  CHECK(largest_z_error(out.value().motion, rig, [](int) { return 0.4; }) < 1e-9);
+  CHECK(out.value().report.motion_gain[kRight] == 0);
+
+  // Half the weight: halfway (on the arc) between the segment's mean (0.1) and the anchor.
+  options.anchor_weight = 0.5;
+  const Result<SynthesisResult> half =
+      synthesize_fingers(query, rig, matches, takes.callback(), options);
+  REQUIRE(half.ok());
+  CHECK(largest_z_error(half.value().motion, rig, [](int) { return 0.25; }) < 1e-9);
+}
+
+TEST_CASE("re-centring: motion_gain scales the motion about the segment's own mean",
+          "[synthesis]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const HandRig rig = rig_of(skeleton);
+  Takes takes;
+  takes.add(1, turning_source(skeleton, rig));
+  const Motion query = still_motion(skeleton, 21, 1.0 / 30);
+  Matches matches;
+  matches[kRight].push_back(segment(Side::kRight, 0, 20, {candidate(1, Side::kRight, 0, 20, 1)}));
+  SynthesisOptions options;
+  options.motion_gain = 2;
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), options);
+  REQUIRE(out.ok());
+  // Segment mean 0.2 rad; out(j) = 0.2 + 2 (0.02 j - 0.2).
+  CHECK(largest_z_error(out.value().motion, rig,
+                        [](int j) { return 0.2 + 2 * (0.02 * j - 0.2); }) < 1e-9);
+
+  // The defaults play the candidate as it is.
+  const Result<SynthesisResult> plain = synthesize_fingers(query, rig, matches, takes.callback());
+  REQUIRE(plain.ok());
+  CHECK(largest_z_error(plain.value().motion, rig, [](int j) { return 0.02 * j; }) < 1e-12);
+  CHECK(plain.value().report.motion_gain[kRight] == 1);
+}
+
+TEST_CASE("re-centring: match_speed chooses the gain that gives the sources' finger speed",
+          "[synthesis]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const HandRig rig = rig_of(skeleton);
+  Takes takes;
+  takes.add(1, turning_source(skeleton, rig));
+  // The whole take onto 41 query frames: at gain 1 the output moves exactly as fast as the source.
+  const Motion query = still_motion(skeleton, 41, 1.0 / 30);
+  Matches matches;
+  matches[kRight].push_back(segment(Side::kRight, 0, 40, {candidate(1, Side::kRight, 0, 40, 1)}));
+  for (const double wanted : {1.0, 0.5, 1.5}) {
+    SynthesisOptions options;
+    options.match_speed = wanted;
+    const Result<SynthesisResult> out =
+        synthesize_fingers(query, rig, matches, takes.callback(), options);
+    REQUIRE(out.ok());
+    CHECK(out.value().report.motion_gain[kRight] == Approx(wanted).epsilon(1e-6));
+    CHECK(out.value().report.motion_gain[kLeft] == 1);  // no segments
+  }
+}
+
+TEST_CASE("re-centring options are checked and the recommended ones are named", "[synthesis]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const HandRig rig = rig_of(skeleton);
+  Takes takes;
+  takes.add(1, turning_source(skeleton, rig));
+  const Motion query = still_motion(skeleton, 11, 1.0 / 30);
+  Matches matches;
+  matches[kRight].push_back(segment(Side::kRight, 0, 10, {candidate(1, Side::kRight, 0, 10, 1)}));
+  auto refused = [&](const std::function<void(SynthesisOptions*)>& change, const char* field) {
+    SynthesisOptions options;
+    change(&options);
+    const Result<SynthesisResult> out =
+        synthesize_fingers(query, rig, matches, takes.callback(), options);
+    REQUIRE_FALSE(out.ok());
+    CHECK(out.error().code() == ErrorCode::kInvalidInput);
+    CHECK_THAT(out.error().to_string(), Catch::Contains(field));
+  };
+  refused([](SynthesisOptions* o) { o->anchor_weight = 1.5; }, "anchor_weight");
+  refused([](SynthesisOptions* o) { o->anchor_confidence = -1; }, "anchor_confidence");
+  refused([](SynthesisOptions* o) { o->pose_average = 0; }, "pose_average");
+  refused([](SynthesisOptions* o) { o->motion_gain = -0.5; }, "motion_gain");
+  refused([](SynthesisOptions* o) { o->match_speed = std::nan(""); }, "match_speed");
+
+  const SynthesisOptions recommended = recommended_synthesis_options();
+  const SynthesisOptions plain;
+  CHECK(recommended.anchor_weight == 0.6);
+  CHECK(recommended.match_speed == 1.0);
+  CHECK(recommended.pose_average == plain.pose_average);
+  CHECK(recommended.transition_weight == plain.transition_weight);
+  CHECK(recommended.blend_seconds == plain.blend_seconds);
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), recommended);
+  REQUIRE(out.ok());
+}
+
 TEST_CASE("synthesize_fingers warps a 120 fps source into a 30 fps query by duration",
           "[synthesis]") {
   const Skeleton skeleton = test::test_skeleton();

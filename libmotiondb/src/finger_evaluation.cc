@@ -86,6 +86,56 @@ std::vector<int> moving_slots(const Motion& motion, const HandRig& rig, Side sid
   return out;
 }
 
+// Magnitudes of a joint's angular velocity (rad/s), acceleration (rad/s^2) and jerk (rad/s^3):
+// the velocity of step t is the rotation vector of q_t^-1 q_{t+1} over the frame time (local
+// frame), the others its finite differences.
+struct Derivatives {
+  std::vector<double> speed, acceleration, jerk;
+};
+
+void add_derivatives(const HandRotations& track, int slot, double frame_time, Derivatives* out) {
+  std::vector<Eigen::Vector3d> velocity;
+  for (size_t f = 1; f < track.size(); ++f) {
+    Eigen::Quaterniond step = track[f - 1][slot].conjugate() * track[f][slot];
+    if (step.w() < 0) step.coeffs() = -step.coeffs();
+    const double s = step.vec().norm();
+    const double angle = 2.0 * std::atan2(s, step.w());
+    velocity.push_back(s > 1e-15 ? Eigen::Vector3d(step.vec() * (angle / s / frame_time))
+                                 : Eigen::Vector3d::Zero());
+    out->speed.push_back(velocity.back().norm());
+  }
+  std::vector<Eigen::Vector3d> acceleration;
+  for (size_t t = 1; t < velocity.size(); ++t) {
+    acceleration.push_back((velocity[t] - velocity[t - 1]) / frame_time);
+    out->acceleration.push_back(acceleration.back().norm());
+  }
+  for (size_t t = 1; t < acceleration.size(); ++t) {
+    out->jerk.push_back(((acceleration[t] - acceleration[t - 1]) / frame_time).norm());
+  }
+}
+
+// Hellinger distance between the histograms of two samples: sqrt(1 - sum_b sqrt(p_b q_b)) over
+// 32 equal bins on [0, 2 x the 99th percentile of `reference`) plus one bin above; 0 for equal
+// distributions, 1 for disjoint ones (0 when either sample is empty).
+double hellinger(const std::vector<double>& sample, const std::vector<double>& reference) {
+  if (sample.empty() || reference.empty()) return 0;
+  constexpr int kBins = 32;
+  const double top = 2.0 * quantile(reference, 0.99);
+  auto histogram = [&](const std::vector<double>& values) {
+    std::vector<double> counts(kBins + 1, 0.0);
+    for (const double v : values) {
+      const int bin = top > 0 ? static_cast<int>(v / top * kBins) : (v > 0 ? kBins : 0);
+      counts[static_cast<size_t>(std::clamp(bin, 0, kBins))] += 1.0;
+    }
+    for (double& c : counts) c /= static_cast<double>(values.size());
+    return counts;
+  };
+  const std::vector<double> p = histogram(sample), q = histogram(reference);
+  double overlap = 0;
+  for (size_t b = 0; b < p.size(); ++b) overlap += std::sqrt(p[b] * q[b]);
+  return std::sqrt(std::max(0.0, 1.0 - overlap));
+}
+
 // World position of each finger's tip, chained from the captured wrist pose with `rotations`
 // (one local rotation per finger joint, rig order) and the captured translations of `row`.
 struct TipChain {
@@ -224,6 +274,7 @@ Result<FingerMetrics> compare_finger_rotations(const Motion& captured, const Han
 
   const PoseTrack world = forward_kinematics(captured);
   std::vector<double> errors, tips, output_steps, captured_steps;
+  Derivatives out_motion, cap_motion;
   double seam_max = 0;
   for (int s = 0; s < 2; ++s) {
     m.frame_error_deg[s].assign(static_cast<size_t>(frames),
@@ -265,6 +316,10 @@ Result<FingerMetrics> compare_finger_rotations(const Motion& captured, const Han
         if (in_seam[f]) seam_max = std::max(seam_max, out_step);
       }
     }
+    for (int k : moving[s]) {
+      add_derivatives(output[s], k, captured.frame_time, &out_motion);
+      add_derivatives(truth[s], k, captured.frame_time, &cap_motion);
+    }
     m.seams += static_cast<int>(seams[s].size());
   }
   m.error_mean_deg = mean_of(errors);
@@ -285,6 +340,10 @@ Result<FingerMetrics> compare_finger_rotations(const Motion& captured, const Han
                               : *std::max_element(captured_steps.begin(), captured_steps.end())) *
       kDeg;
   m.seam_ratio = m.captured_max_step_deg > 0 ? m.seam_max_step_deg / m.captured_max_step_deg : 0;
+  m.speed_hellinger = hellinger(out_motion.speed, cap_motion.speed);
+  m.acceleration_hellinger = hellinger(out_motion.acceleration, cap_motion.acceleration);
+  const double captured_jerk = mean_of(cap_motion.jerk);
+  m.jerk_ratio = captured_jerk > 0 ? mean_of(out_motion.jerk) / captured_jerk : 0;
   return m;
 }
 
@@ -292,9 +351,10 @@ Result<FingerMetrics> compare_finger_rotations(const Motion& captured, const Han
 // The protocol.
 
 const std::vector<std::string>& finger_evaluation_methods() {
-  static const std::vector<std::string> names = {"finger-motion", "transfer",       "euclidean",
-                                                 "mean-pose",     "random-segment", "jorg2012",
-                                                 "frame-knn"};
+  static const std::vector<std::string> names = {
+      "default", "oracle-all", "oracle-top-k", "finger-neighbours", "finger-motion", "transfer",
+      "euclidean",
+      "mean-pose",         "random-segment", "jorg2012", "frame-knn"};
   return names;
 }
 
@@ -312,6 +372,7 @@ struct Context {
   std::vector<DescribedSegment> query_described;  // both schemes
   std::vector<Segment> query_five;                // five-phase, left then right, frame order
   std::map<TakeId, StoredTake> takes;             // source cache
+  SynthesisOptions synthesis;                     // of the method being run
 
   Result<const StoredTake*> take(TakeId id) {
     auto it = takes.find(id);
@@ -336,6 +397,26 @@ struct Output {
   std::array<std::vector<int>, 2> seams;
 };
 
+// The model an unlabelled store trains (`motiondb index`): finger-motion triplets; or, for
+// `euclidean`, the same features with equal weights and no RBM.
+Result<Model> train_finger_motion(const Store& store, const FingerEvaluationOptions& options,
+                                  bool euclidean) {
+  TrainOptions train;
+  train.spec = options.spec;
+  train.spec.rbm.seed = options.seed;
+  train.spec.triplets.seed = options.seed;
+  train.spec.metric.seed = options.seed;
+  train.finger = options.finger;
+  train.finger.seed = options.seed;
+  train.triplets = TripletSource::kFingerMotion;
+  if (euclidean) {
+    train.spec.use_rbm = false;
+    train.spec.learn_weights = false;
+  }
+  MOTIONDB_TRY(const StoreTrainingSet data, store_training_set(store, train));
+  return Model::train(data.data, train.spec);
+}
+
 // Synthesis over per-hand candidate lists, as `motiondb query --synthesize` does it.
 Result<Output> synthesize(Context& ctx, const std::array<std::vector<QuerySegmentMatches>, 2>& m) {
   auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
@@ -343,7 +424,7 @@ Result<Output> synthesize(Context& ctx, const std::array<std::vector<QuerySegmen
     return FingerSource{&take->motion, &take->rig};
   };
   MOTIONDB_TRY(const SynthesisResult result,
-               synthesize_fingers(ctx.query_body, ctx.rig, m, sources, ctx.options->synthesis));
+               synthesize_fingers(ctx.query_body, ctx.rig, m, sources, ctx.synthesis));
   Output out;
   out.rotations = finger_rotations(result.motion, result.rig);
   out.seams = seams_of(m);
@@ -358,10 +439,13 @@ Result<LoadedIndices> in_memory_indices(const Store& store, Model model) {
     MOTIONDB_TRY(const std::vector<SegmentRecord> segments,
                  store.list_segments(Scheme::kFivePhase, phase));
     if (segments.empty()) continue;
-    Eigen::MatrixXd raw(static_cast<Eigen::Index>(segments.size()), kNumFeatures);
+    const FeatureSet features = loaded.model.spec().feature_set;
+    Eigen::MatrixXd raw(static_cast<Eigen::Index>(segments.size()),
+                        feature_set_dimension(features));
     std::vector<std::int64_t> ids;
     for (size_t i = 0; i < segments.size(); ++i) {
-      raw.row(static_cast<Eigen::Index>(i)) = segments[i].features.transpose();
+      MOTIONDB_TRY(raw.row(static_cast<Eigen::Index>(i)),
+                   feature_row(features, segments[i].features, segments[i].extra));
       ids.push_back(segments[i].id);
     }
     MOTIONDB_TRY(const Eigen::MatrixXd embedded, loaded.model.embed(raw, phase));
@@ -376,7 +460,10 @@ Result<LoadedIndices> in_memory_indices(const Store& store, Model model) {
   return loaded;
 }
 
-Result<Output> run_model(Context& ctx, const Model& model) {
+using HandMatches = std::array<std::vector<QuerySegmentMatches>, 2>;
+
+// The top-k candidates of every query segment under `model` (exact search of in-memory indices).
+Result<HandMatches> retrieve(Context& ctx, const Model& model) {
   MOTIONDB_TRY(const LoadedIndices indices, in_memory_indices(*ctx.store, model));
   QueryOptions query;
   query.k = ctx.options->same_hand ? 4 * ctx.options->k : ctx.options->k;
@@ -396,7 +483,77 @@ Result<Output> run_model(Context& ctx, const Model& model) {
     if (m.candidates.empty()) continue;
     matches[static_cast<int>(s.segment.hand)].push_back(std::move(m));
   }
+  return matches;
+}
+
+Result<Output> run_model(Context& ctx, const Model& model) {
+  MOTIONDB_TRY(const HandMatches matches, retrieve(ctx, model));
   return synthesize(ctx, matches);
+}
+
+// Synthesis without re-centring: each candidate as it is.
+SynthesisOptions plain_synthesis(SynthesisOptions options) {
+  options.anchor_weight = 0;
+  options.anchor_confidence = 0;
+  options.pose_average = 1;
+  options.motion_gain = 1;
+  options.match_speed = 0;
+  return options;
+}
+
+// A bound, not a method (issue 13): per query segment, the one candidate of `pools` whose fingers,
+// warped onto the segment, are closest to the captured ones (mean geodesic angle over the
+// segment's frames and the hand's moving joints); then the same synthesis without re-centring.
+Result<Output> run_oracle(Context& ctx, const HandMatches& pools) {
+  auto sources = [&ctx](std::int64_t take_id) -> Result<FingerSource> {
+    MOTIONDB_TRY(const StoredTake* take, ctx.take(take_id));
+    return FingerSource{&take->motion, &take->rig};
+  };
+  CandidateRotations warped(ctx.query_body, ctx.rig, sources, ctx.synthesis.time_warp);
+  const std::array<HandRotations, 2> captured = finger_rotations(ctx.captured, ctx.rig);
+  HandMatches best;
+  for (int s = 0; s < 2; ++s) {
+    const std::vector<int> moving = moving_slots(ctx.captured, ctx.rig, static_cast<Side>(s),
+                                                 ctx.options->metrics.moving_threshold);
+    for (const QuerySegmentMatches& pool : pools[s]) {
+      double lowest = std::numeric_limits<double>::infinity();
+      size_t chosen = 0;
+      for (size_t c = 0; c < pool.candidates.size() && !moving.empty(); ++c) {
+        MOTIONDB_TRY(const HandRotations rotations,
+                     warped.rotations(pool.segment, pool.candidates[c]));
+        double sum = 0;
+        for (size_t j = 0; j < rotations.size(); ++j) {
+          const auto& truth = captured[s][static_cast<size_t>(pool.segment.first_frame) + j];
+          for (const int k : moving) sum += geodesic_angle(rotations[j][k], truth[k]);
+        }
+        if (sum < lowest) {
+          lowest = sum;
+          chosen = c;
+        }
+      }
+      best[s].push_back({pool.segment, {pool.candidates[chosen]}});
+    }
+  }
+  ctx.synthesis = plain_synthesis(ctx.synthesis);
+  return synthesize(ctx, best);
+}
+
+// Every store segment of the query segment's phase and hand, as candidates.
+Result<HandMatches> whole_phase_pools(Context& ctx) {
+  MOTIONDB_TRY(const std::vector<SegmentRecord> segments,
+               ctx.store->list_segments(Scheme::kFivePhase));
+  HandMatches pools;
+  for (const Segment& q : ctx.query_five) {
+    QuerySegmentMatches m;
+    m.segment = q;
+    for (const SegmentRecord& s : segments) {
+      if (s.segment.phase != q.phase || s.segment.hand != q.hand) continue;
+      m.candidates.push_back(
+          {s.take_id, s.segment.hand, s.segment.first_frame, s.segment.last_frame, 0.0});
+    }
+    if (!m.candidates.empty()) pools[static_cast<int>(q.hand)].push_back(std::move(m));
+  }
+  return pools;
 }
 
 Result<Output> run_random_segment(Context& ctx) {
@@ -802,27 +959,56 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
     result.query_segments = report.query_segments;
     const auto start = std::chrono::steady_clock::now();
     Result<Output> output = invalid("not run");
-    if (name == "finger-motion" || name == "euclidean") {
+    ctx.synthesis = options.synthesis;
+    if (name == "finger-motion") ctx.synthesis = plain_synthesis(options.synthesis);
+    if (name == "oracle-all" || name == "oracle-top-k") {
+      result.kind = "bound";
+      result.description =
+          name == "oracle-all"
+              ? "bound: per segment the best single store segment of its phase and hand, chosen "
+                "with the captured fingers"
+              : "bound: per segment the best of the default's top k, chosen with the captured "
+                "fingers";
+      HandMatches pools;
+      if (name == "oracle-all") {
+        MOTIONDB_TRY(pools, whole_phase_pools(ctx));
+      } else {
+        MOTIONDB_TRY(const Model model, train_finger_motion(store, options, false));
+        result.spec = model.spec().to_string();
+        MOTIONDB_TRY(pools, retrieve(ctx, model));
+      }
+      output = run_oracle(ctx, pools);
+    } else if (name == "finger-neighbours") {
       TrainOptions train;
-      train.spec = options.spec;
+      train.spec = finger_model_spec(options.spec);
       train.spec.rbm.seed = options.seed;
       train.spec.triplets.seed = options.seed;
       train.spec.metric.seed = options.seed;
-      train.finger = options.finger;
-      train.finger.seed = options.seed;
       train.triplets = TripletSource::kFingerMotion;
-      if (name == "euclidean") {
-        train.spec.use_rbm = false;
-        train.spec.learn_weights = false;
+      result.kind = "method";
+      result.description =
+          "133 features, RBM units beside them, metric from finger-space target neighbours, C and "
+          "k by inner folds on finger error";
+      MOTIONDB_TRY(const StoreTrainingSet data, store_training_set(store, train));
+      MOTIONDB_TRY(const Model model, Model::train(data.data, train.spec));
+      result.spec = train.spec.to_string();
+      for (const auto& [phase, metric] : model.metrics()) {
+        if (!metric.selection.empty()) {
+          report.notes.push_back(name + " " + phase_name(phase) + ": " + metric.selection);
+        }
       }
+      output = run_model(ctx, model);
+    } else if (name == "default" || name == "finger-motion" || name == "euclidean") {
       result.kind = "method";
       result.description =
           name == "euclidean"
               ? "69 standardized features, equal weights, same search and synthesis"
-              : "69 features, RBM, metric learned from finger-motion triplets of this store";
-      MOTIONDB_TRY(const StoreTrainingSet data, store_training_set(store, train));
-      MOTIONDB_TRY(const Model model, Model::train(data.data, train.spec));
-      result.spec = train.spec.to_string();
+          : name == "default"
+              ? "what motiondb query does: the finger-motion model, re-centred synthesis"
+              : "69 features, RBM, metric learned from finger-motion triplets of this store, "
+                "candidates played as they are (no re-centring)";
+      MOTIONDB_TRY(const Model model, train_finger_motion(store, options, name == "euclidean"));
+      result.spec = model.spec().to_string();
       output = run_model(ctx, model);
     } else if (name == "transfer") {
       result.kind = "method";
@@ -932,7 +1118,10 @@ std::string finger_method_json(const FingerMethodResult& r) {
       << ", \"seam_max_step_deg\": " << number(m.seam_max_step_deg)
       << ", \"output_max_step_deg\": " << number(m.output_max_step_deg)
       << ", \"captured_max_step_deg\": " << number(m.captured_max_step_deg)
-      << ", \"seam_ratio\": " << number(m.seam_ratio) << "}, \"per_phase\": {";
+      << ", \"seam_ratio\": " << number(m.seam_ratio) << "}, \"distribution\": {"
+      << "\"speed_hellinger\": " << number(m.speed_hellinger)
+      << ", \"acceleration_hellinger\": " << number(m.acceleration_hellinger)
+      << ", \"jerk_ratio\": " << number(m.jerk_ratio) << "}, \"per_phase\": {";
   bool first = true;
   for (const auto& [phase, p] : r.per_phase) {
     out << (first ? "" : ", ") << "\"" << phase_name(phase) << "\": {\"segments\": " << p.segments
@@ -961,6 +1150,11 @@ std::string finger_report_json(const FingerEvaluationReport& report) {
       << ", \"transition_weight\": " << number(o.synthesis.transition_weight)
       << ", \"blend_seconds\": " << number(o.synthesis.blend_seconds)
       << ", \"time_warp\": " << number(o.synthesis.time_warp)
+      << ", \"anchor_weight\": " << number(o.synthesis.anchor_weight)
+      << ", \"anchor_confidence\": " << number(o.synthesis.anchor_confidence)
+      << ", \"pose_average\": " << o.synthesis.pose_average
+      << ", \"motion_gain\": " << number(o.synthesis.motion_gain)
+      << ", \"match_speed\": " << number(o.synthesis.match_speed)
       << ", \"same_hand\": " << (o.same_hand ? "true" : "false") << ", \"knn_k\": " << o.knn_k
       << ", \"seed\": " << o.seed << ", \"seam_radius_frames\": " << o.metrics.seam_radius_frames
       << ", \"moving_threshold_rad\": " << number(o.metrics.moving_threshold)
@@ -990,28 +1184,30 @@ std::string finger_report_text(const FingerEvaluationReport& report) {
   for (const FingerMethodResult& r : report.results) {
     if (r.name == "mean-pose") mean_pose = r.metrics.error_mean_deg;
   }
-  out << "\nmethod          kind      err mean   p50    p90    p99  | tip cm mean  p90 | "
-         "liveliness | seam max  captured max  (ratio) | target\n";
+  out << "\nmethod            kind      err mean   p50    p90    p99  | tip cm mean  p90 | "
+         "liveliness | speed H  jerk  | seam max  captured max  (ratio) | target\n";
   for (const FingerMethodResult& r : report.results) {
     const FingerMetrics& m = r.metrics;
     std::snprintf(line, sizeof(line),
-                  "%-15s %-8s  %7.2f %6.2f %6.2f %6.2f  | %6.2f %6.2f     | %6.3f     | %7.2f  "
-                  "%9.2f   (%5.2f)  | %s\n",
+                  "%-17s %-8s  %7.2f %6.2f %6.2f %6.2f  | %6.2f %6.2f     | %6.3f     | %6.3f %5.2f  "
+                  "| %7.2f  %9.2f   (%5.2f)  | %s\n",
                   r.name.c_str(), r.kind.c_str(), m.error_mean_deg, m.error_p50_deg,
                   m.error_p90_deg, m.error_p99_deg, m.tip_error_mean_cm, m.tip_error_p90_cm,
-                  m.liveliness, m.seam_max_step_deg, m.captured_max_step_deg, m.seam_ratio,
-                  mean_pose > 0 ? verdict(m, mean_pose).c_str() : "-");
+                  m.liveliness, m.speed_hellinger, m.jerk_ratio, m.seam_max_step_deg, m.captured_max_step_deg, m.seam_ratio,
+                  r.kind == "bound" ? "(bound, not a method)"
+                  : mean_pose > 0   ? verdict(m, mean_pose).c_str()
+                                    : "-");
     out << line;
   }
   out << "\nerror by query phase (mean degrees; segments):\n";
-  out << "method         ";
+  out << "method           ";
   for (int p = 1; p <= kNumPhases; ++p) {
     std::snprintf(line, sizeof(line), "  %-12s", phase_name(static_cast<Phase>(p)));
     out << line;
   }
   out << "\n";
   for (const FingerMethodResult& r : report.results) {
-    std::snprintf(line, sizeof(line), "%-15s", r.name.c_str());
+    std::snprintf(line, sizeof(line), "%-17s", r.name.c_str());
     out << line;
     for (int p = 1; p <= kNumPhases; ++p) {
       const auto it = r.per_phase.find(static_cast<Phase>(p));

@@ -42,18 +42,29 @@ Result<IndexIdentity> expected_identity(const Store& store, const ModelRecord& m
   return identity;
 }
 
-// Finger descriptors of the segments, loading each take once.
+// Finger descriptors of the segments, loading each take once. `groups` (per segment) becomes the
+// segment's time block: take and the kFingerGroupSeconds-long stretch of it where the segment
+// begins, so that finger neighbours and inner folds do not pair a segment with its own moment.
+constexpr double kFingerGroupSeconds = 10.0;
+
 Result<std::vector<Eigen::VectorXd>> segment_finger_descriptors(
-    const Store& store, const std::vector<SegmentRecord>& segments) {
+    const Store& store, const std::vector<SegmentRecord>& segments, std::vector<int>* groups) {
   std::map<TakeId, StoredTake> takes;
+  std::map<std::pair<TakeId, int>, int> block_ids;
   std::vector<Eigen::VectorXd> out;
   out.reserve(segments.size());
+  groups->clear();
   for (const SegmentRecord& s : segments) {
     auto it = takes.find(s.take_id);
     if (it == takes.end()) {
       MOTIONDB_TRY(StoredTake take, store.load_take(s.take_id));
       it = takes.emplace(s.take_id, std::move(take)).first;
     }
+    const double frame_time = it->second.motion.frame_time;
+    const int block = static_cast<int>(s.segment.first_frame * frame_time / kFingerGroupSeconds);
+    const auto key = std::make_pair(s.take_id, block);
+    const auto found = block_ids.emplace(key, static_cast<int>(block_ids.size())).first;
+    groups->push_back(found->second);
     Result<Eigen::VectorXd> d = finger_descriptor(it->second.motion, it->second.rig, s.segment.hand,
                                                   s.segment.first_frame, s.segment.last_frame);
     out.push_back(d.ok() ? std::move(d).value() : Eigen::VectorXd());
@@ -150,8 +161,22 @@ Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptio
     return out;
   }
   out.source = "finger_motion";
-  MOTIONDB_TRY(const std::vector<Eigen::VectorXd> descriptors,
-               segment_finger_descriptors(store, segments));
+  std::vector<int> blocks;
+  MOTIONDB_TRY(std::vector<Eigen::VectorXd> descriptors,
+               segment_finger_descriptors(store, segments, &blocks));
+  if (options.spec.triplet_rule == TripletRule::kFingerNeighbours) {
+    // Model::train builds the triplets itself (C and k by inner folds over the time blocks).
+    size_t described = 0;
+    for (const Eigen::VectorXd& d : descriptors) described += d.size() > 0 ? 1 : 0;
+    if (described < 2) {
+      return Error(ErrorCode::kInvalidInput, store.path().string(),
+                   "no gesture labels and no finger motion to learn from; import finger captures "
+                   "or use --model-from a labelled store");
+    }
+    out.data.finger = std::move(descriptors);
+    out.data.groups = std::move(blocks);
+    return out;
+  }
   std::map<Phase, std::vector<Eigen::VectorXd>> by_phase;
   for (size_t i = 0; i < segments.size(); ++i) {
     by_phase[segments[i].segment.phase].push_back(descriptors[i]);
@@ -180,6 +205,19 @@ ModelSpec finger_motion_spec(const ModelSpec& spec) {
   out.rbm_inputs = measured.rbm_inputs;
   out.same_hand = measured.same_hand;
   out.inner_folds = 0;
+  return out;
+}
+
+ModelSpec finger_model_spec(const ModelSpec& spec) {
+  const ModelSpec labelled = default_model_spec();
+  ModelSpec out = spec;
+  out.feature_set = labelled.feature_set;
+  out.use_rbm = labelled.use_rbm;
+  out.rbm_inputs = labelled.rbm_inputs;
+  out.prior = labelled.prior;
+  out.same_hand = labelled.same_hand;
+  out.inner_folds = labelled.inner_folds;
+  out.triplet_rule = TripletRule::kFingerNeighbours;
   return out;
 }
 

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <random>
 #include <sstream>
 #include <type_traits>
@@ -74,14 +75,21 @@ Result<Eigen::RowVectorXd> feature_row(FeatureSet set, const FeatureVector& feat
 }
 
 const char* triplet_rule_name(TripletRule rule) {
-  return rule == TripletRule::kUniform ? "uniform" : "neighbours";
+  switch (rule) {
+    case TripletRule::kUniform: return "uniform";
+    case TripletRule::kNeighbours: return "neighbours";
+    case TripletRule::kFingerNeighbours: return "finger-neighbours";
+  }
+  return "neighbours";
 }
 
 Result<TripletRule> parse_triplet_rule(std::string_view name) {
   if (name == "uniform") return TripletRule::kUniform;
   if (name == "neighbours") return TripletRule::kNeighbours;
+  if (name == "finger-neighbours") return TripletRule::kFingerNeighbours;
   return Error(ErrorCode::kInvalidInput, "model spec",
-               "unknown triplet rule '" + std::string(name) + "' (uniform or neighbours)");
+               "unknown triplet rule '" + std::string(name) +
+                   "' (uniform, neighbours or finger-neighbours)");
 }
 
 const char* weight_prior_name(WeightPrior prior) {
@@ -301,7 +309,7 @@ Status ModelSpec::validate() const {
     if (k < 1) return bad("k_grid values must be >= 1");
   }
   if (inner_folds > 0 && c_grid.empty()) return bad("inner_folds needs a c_grid");
-  if (inner_folds > 0 && triplet_rule == TripletRule::kNeighbours && k_grid.empty()) {
+  if (inner_folds > 0 && triplet_rule != TripletRule::kUniform && k_grid.empty()) {
     return bad("inner_folds with neighbour triplets needs a k_grid");
   }
   if (!(metric.c > 0.0) || !std::isfinite(metric.c)) return bad("c must be finite and > 0");
@@ -412,6 +420,35 @@ std::vector<int> sample_rows(const std::vector<int>& rows, std::int64_t limit, s
 
 }  // namespace
 
+namespace {
+
+// The finger descriptors of `rows` as a matrix; rows without one are NaN.
+Result<Eigen::MatrixXd> finger_matrix(const TrainingSet& data, const std::vector<int>& rows,
+                                      Phase phase) {
+  if (data.finger.size() != static_cast<size_t>(data.features.rows())) {
+    return Error(ErrorCode::kInvalidInput, "training set",
+                 "finger-neighbour triplets need a finger descriptor per row");
+  }
+  Eigen::Index width = 0;
+  for (const int row : rows) width = std::max(width, data.finger[static_cast<size_t>(row)].size());
+  Eigen::MatrixXd out = Eigen::MatrixXd::Constant(static_cast<Eigen::Index>(rows.size()), width,
+                                                  std::numeric_limits<double>::quiet_NaN());
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const Eigen::VectorXd& d = data.finger[static_cast<size_t>(rows[i])];
+    if (d.size() == 0) continue;
+    if (d.size() != width) {
+      return Error(ErrorCode::kInvalidInput, "training set",
+                   std::string("finger descriptors of phase ") + phase_name(phase) +
+                       " differ in length (" + std::to_string(d.size()) + " and " +
+                       std::to_string(width) + ")");
+    }
+    out.row(static_cast<Eigen::Index>(i)) = d.transpose();
+  }
+  return out;
+}
+
+}  // namespace
+
 int Model::prior_ones() const {
   if (spec_.prior == WeightPrior::kZero) return 0;
   if (rbm_.has_value() && !spec_.rbm_inputs) return output_dimension();
@@ -465,6 +502,9 @@ Result<MetricWeights> Model::learn_phase(const TrainingSet& data, Phase phase,
   const std::vector<int> sample = sample_rows(rows, spec.metric_max_rows, spec.triplets.seed);
   PhaseRows in;
   MOTIONDB_TRY(in.rows, transform(data.features(sample, Eigen::all)));
+  if (spec.triplet_rule == TripletRule::kFingerNeighbours) {
+    MOTIONDB_TRY(in.finger, finger_matrix(data, sample, phase));
+  }
   for (const int row : sample) {
     const auto r = static_cast<size_t>(row);
     in.labels.push_back(data.labels[r]);

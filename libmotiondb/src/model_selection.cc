@@ -9,6 +9,8 @@
 #include <sstream>
 #include <utility>
 
+#include "motiondb/finger_motion.h"
+
 namespace motiondb {
 namespace {
 
@@ -39,6 +41,18 @@ Result<std::vector<Triplet>> phase_triplets(const PhaseRows& in, const std::vect
   const std::vector<int> labels = pick(in.labels, rows);
   const std::vector<int> partitions =
       settings.within_partitions ? pick(in.partitions, rows) : std::vector<int>{};
+  if (settings.rule == TripletRule::kFingerNeighbours) {
+    const Eigen::MatrixXd subset = in.rows(rows, Eigen::all);
+    const int ones = settings.metric.prior_ones;
+    const Eigen::MatrixXd space = ones > 0 ? Eigen::MatrixXd(subset.leftCols(ones)) : subset;
+    NeighbourTripletOptions options;
+    options.targets = targets;
+    options.impostors = settings.impostors;
+    options.max_references = settings.max_references;
+    options.seed = settings.uniform.seed;
+    return finger_neighbour_triplets(space, in.finger(rows, Eigen::all), pick(in.groups, rows),
+                                     partitions, options);
+  }
   if (settings.rule == TripletRule::kNeighbours) {
     const Eigen::MatrixXd subset = in.rows(rows, Eigen::all);
     // Neighbours are found in the prior's space: the coordinates of weight 1 (all of them under
@@ -145,7 +159,8 @@ Result<std::vector<SelectionPoint>> score_candidates(const PhaseRows& in,
   const Eigen::Index dim = in.rows.cols();
   const Eigen::VectorXd prior = prior_weights(dim, settings.metric.prior_ones);
   const std::vector<int> ks =
-      settings.rule == TripletRule::kNeighbours ? settings.k_grid : std::vector<int>{0};
+      settings.rule != TripletRule::kUniform ? settings.k_grid : std::vector<int>{0};
+  const bool finger = settings.rule == TripletRule::kFingerNeighbours;
   std::vector<double> cs;
   if (settings.metric.prior_ones > 0) cs.push_back(0.0);
   cs.insert(cs.end(), settings.c_grid.begin(), settings.c_grid.end());
@@ -180,9 +195,16 @@ Result<std::vector<SelectionPoint>> score_candidates(const PhaseRows& in,
           weights = path[ci - (settings.metric.prior_ones > 0 ? 1 : 0)].weights;
         }
         SelectionPoint& point = points[ki * cs.size() + ci];
-        point.correct +=
-            nearest_label_correct(in, train, test, weights, settings.within_partitions);
-        point.count += scored;
+        if (finger) {
+          const auto [loss, count] = nearest_finger_loss(in.rows, in.finger, in.partitions, train,
+                                                         test, weights, settings.within_partitions);
+          point.finger_loss += loss;
+          point.finger_count += count;
+        } else {
+          point.correct +=
+              nearest_label_correct(in, train, test, weights, settings.within_partitions);
+          point.count += scored;
+        }
       }
     }
   }
@@ -206,7 +228,12 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
   }
   PhaseMetric out;
   double c = settings.metric.c;
-  int k = settings.rule == TripletRule::kNeighbours ? settings.targets : 0;
+  const bool finger = settings.rule == TripletRule::kFingerNeighbours;
+  if (finger && in.finger.rows() != static_cast<Eigen::Index>(n)) {
+    return Error(ErrorCode::kInvalidInput, "learn_phase_metric",
+                 "finger-neighbour triplets need a finger descriptor row per row");
+  }
+  int k = settings.rule != TripletRule::kUniform ? settings.targets : 0;
   const std::vector<std::vector<int>> folds =
       settings.inner_folds > 0 ? group_folds(in.groups, static_cast<int>(n), settings.inner_folds)
                                : std::vector<std::vector<int>>{};
@@ -216,7 +243,7 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
   if (can_select) {
     const auto columns = static_cast<Eigen::Index>(settings.selection_columns);
     if (columns > 0 && columns < in.rows.cols()) {
-      PhaseRows narrow{in.rows.leftCols(columns), in.labels, in.groups, in.partitions};
+      PhaseRows narrow{in.rows.leftCols(columns), in.labels, in.groups, in.partitions, in.finger};
       PhaseMetricSettings narrow_settings = settings;
       narrow_settings.metric.prior_ones =
           std::min(settings.metric.prior_ones, static_cast<int>(columns));
@@ -228,7 +255,9 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
     // (the prior itself first), the choice closest to no learning.
     const SelectionPoint* best = &out.points.front();
     for (const SelectionPoint& point : out.points) {
-      if (point.correct > best->correct) best = &point;
+      const bool better = finger ? point.mean_finger_loss() < best->mean_finger_loss()
+                                 : point.correct > best->correct;
+      if (better) best = &point;
     }
     c = best->c;
     k = best->targets;
@@ -263,9 +292,14 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
       line << " (on the first " << settings.selection_columns << " columns)";
     }
     line << ": C=" << (c > 0.0 ? number(c) : std::string("0 (prior)"));
-    if (settings.rule == TripletRule::kNeighbours) line << " k=" << k;
-    if (chosen != nullptr) line << " accuracy " << number(chosen->accuracy());
-    if (at_prior != nullptr) line << " (prior " << number(at_prior->accuracy()) << ")";
+    if (settings.rule != TripletRule::kUniform) line << " k=" << k;
+    if (finger) {
+      if (chosen != nullptr) line << " finger loss " << number(chosen->mean_finger_loss());
+      if (at_prior != nullptr) line << " (prior " << number(at_prior->mean_finger_loss()) << ")";
+    } else {
+      if (chosen != nullptr) line << " accuracy " << number(chosen->accuracy());
+      if (at_prior != nullptr) line << " (prior " << number(at_prior->accuracy()) << ")";
+    }
     out.metric.selection = line.str();
   }
   return out;

@@ -72,6 +72,26 @@ Status check_options(const SynthesisOptions& options) {
     return invalid(kWhere, "blend_seconds must be finite and >= 0, got " +
                                std::to_string(options.blend_seconds));
   }
+  if (!(options.anchor_weight >= 0 && options.anchor_weight <= 1)) {
+    return invalid(kWhere, "anchor_weight must be in [0, 1], got " +
+                               std::to_string(options.anchor_weight));
+  }
+  if (!std::isfinite(options.anchor_confidence) || options.anchor_confidence < 0) {
+    return invalid(kWhere, "anchor_confidence must be finite and >= 0, got " +
+                               std::to_string(options.anchor_confidence));
+  }
+  if (options.pose_average < 1) {
+    return invalid(kWhere,
+                   "pose_average must be at least 1, got " + std::to_string(options.pose_average));
+  }
+  if (!std::isfinite(options.match_speed) || options.match_speed < 0) {
+    return invalid(kWhere, "match_speed must be finite and >= 0, got " +
+                               std::to_string(options.match_speed));
+  }
+  if (!(options.motion_gain >= 0 && options.motion_gain <= 4)) {
+    return invalid(kWhere, "motion_gain must be in [0, 4], got " +
+                               std::to_string(options.motion_gain));
+  }
   return {};
 }
 
@@ -665,8 +685,32 @@ struct Warp {
   double u0 = 0;
   double slope = 0;
   int anchor = 0;
+  // Re-centring (SynthesisOptions::anchor_weight ...): per slot, out = target * pow(P * mean^-1,
+  // gain); empty: none.
+  Pose target, mean_inverse;
+  double gain = 1;
 
   double source_frame(int j) const { return u0 + slope * (j - anchor); }
+
+  void sample(int j, Pose* pose) const {
+    sampler->sample(source_frame(j), pose);
+    if (target.empty()) return;
+    for (size_t k = 0; k < pose->size(); ++k) {
+      (*pose)[k] = target[k] * rotation_power((*pose)[k] * mean_inverse[k], gain);
+    }
+  }
+
+  static Eigen::Quaterniond rotation_power(Eigen::Quaterniond q, double gain) {
+    if (gain == 1) return q;
+    if (q.w() < 0) q.coeffs() = -q.coeffs();
+    const double s = q.vec().norm();
+    if (s < 1e-12) return Eigen::Quaterniond::Identity();
+    const double half = gain * std::atan2(s, q.w());
+    Eigen::Quaterniond out;
+    out.w() = std::cos(half);
+    out.vec() = q.vec() * (std::sin(half) / s);
+    return out;
+  }
 };
 
 Warp make_warp(const Sampler& sampler, const Segment& segment, const FingerCandidate& candidate,
@@ -839,24 +883,163 @@ Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& match
   return result;
 }
 
+// Weighted chordal mean of unit quaternions (signs aligned with the first); identity when the
+// weights sum to zero.
+Eigen::Quaterniond mean_rotation(const std::vector<Eigen::Quaterniond>& rotations,
+                                 const std::vector<double>& weights) {
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  for (size_t n = 0; n < rotations.size(); ++n) {
+    Eigen::Vector4d q = rotations[n].coeffs();
+    if (q.dot(rotations[0].coeffs()) < 0) q = -q;
+    sum += weights[n] * q;
+  }
+  if (sum.norm() < 1e-12) return Eigen::Quaterniond::Identity();
+  sum.normalize();
+  return Eigen::Quaterniond(sum[3], sum[0], sum[1], sum[2]);
+}
+
+Pose mean_pose(const std::vector<Pose>& poses, const std::vector<double>& weights) {
+  Pose mean(poses.empty() ? 0 : poses[0].size());
+  std::vector<Eigen::Quaterniond> column(poses.size());
+  for (size_t k = 0; k < mean.size(); ++k) {
+    for (size_t n = 0; n < poses.size(); ++n) column[n] = poses[n][k];
+    mean[k] = mean_rotation(column, weights);
+  }
+  return mean;
+}
+
+// The mean pose of a warped candidate over its query segment (9 evenly spaced times from its
+// first to its last frame; one for a one-frame segment).
+Pose segment_mean_pose(const Warp& warp, const Segment& segment) {
+  const int span = segment.last_frame - segment.first_frame;
+  const int samples = span == 0 ? 1 : 9;
+  std::vector<Pose> poses(static_cast<size_t>(samples));
+  for (int n = 0; n < samples; ++n) {
+    const double x = samples == 1 ? segment.first_frame
+                                  : segment.first_frame + span * static_cast<double>(n) / (samples - 1);
+    warp.sampler->sample(warp.u0 + warp.slope * (x - warp.anchor), &poses[n]);
+  }
+  return mean_pose(poses, std::vector<double>(poses.size(), 1.0));
+}
+
+bool recentres(const SynthesisOptions& options) {
+  return options.anchor_weight > 0 || options.anchor_confidence > 0 || options.pose_average > 1 ||
+         options.motion_gain != 1 || options.match_speed > 0;
+}
+
+// Mean over (step, slot) of the rotation between consecutive poses, per second.
+double mean_speed(const std::vector<Pose>& track, double frame_time) {
+  double sum = 0;
+  std::int64_t count = 0;
+  for (size_t f = 1; f < track.size(); ++f) {
+    for (size_t k = 0; k < track[f].size(); ++k) {
+      sum += rotation_angle(track[f - 1][k], track[f][k]);
+      ++count;
+    }
+  }
+  return count == 0 ? 0.0 : sum / (static_cast<double>(count) * frame_time);
+}
+
+// The mean finger speed of the source takes (at most 2,000 steps each), weighted by frames.
+double source_speed(const std::vector<std::unique_ptr<Sampler>>& samplers) {
+  double sum = 0, weight = 0;
+  for (const std::unique_ptr<Sampler>& sampler : samplers) {
+    const int steps = std::min(sampler->num_frames() - 1, 2000);
+    if (steps < 1) continue;
+    std::vector<Pose> track(static_cast<size_t>(steps) + 1);
+    for (int n = 0; n <= steps; ++n) sampler->sample(n, &track[n]);
+    sum += mean_speed(track, sampler->frame_time()) * sampler->num_frames();
+    weight += sampler->num_frames();
+  }
+  return weight > 0 ? sum / weight : 0.0;
+}
+
+// Fills each chosen warp's target and mean_inverse (SynthesisOptions, "Re-centring").
+void recentre_warps(const std::vector<QuerySegmentMatches>& matches, const HandSetup& setup,
+                    const std::vector<int>& chosen, double frame_time,
+                    const SynthesisOptions& options, const Pose& anchor,
+                    std::vector<Warp>* warps) {
+  const size_t m = matches.size();
+  std::vector<std::vector<Pose>> means(m);
+  std::vector<double> distances;
+  for (size_t i = 0; i < m; ++i) {
+    for (size_t c = 0; c < matches[i].candidates.size(); ++c) {
+      const Warp warp = make_warp(*setup.samplers[i][c], matches[i].segment,
+                                  matches[i].candidates[c], frame_time, options.time_warp);
+      means[i].push_back(segment_mean_pose(warp, matches[i].segment));
+      distances.push_back(matches[i].candidates[c].distance);
+    }
+  }
+  const double scale = std::max(median(distances), 1e-12);
+  for (size_t i = 0; i < m; ++i) {
+    const int c = chosen[i];
+    std::vector<Pose> poses{means[i][c]};
+    std::vector<double> weights{1.0 / (0.1 + matches[i].candidates[c].distance / scale)};
+    for (size_t o = 0; o < matches[i].candidates.size() &&
+                       static_cast<int>(poses.size()) < options.pose_average;
+         ++o) {
+      if (static_cast<int>(o) == c) continue;
+      poses.push_back(means[i][o]);
+      weights.push_back(1.0 / (0.1 + matches[i].candidates[o].distance / scale));
+    }
+    const Pose centre = mean_pose(poses, weights);
+    const double beta =
+        std::clamp(options.anchor_weight +
+                       options.anchor_confidence * (matches[i].candidates[c].distance / scale - 1),
+                   0.0, 1.0);
+    Warp& warp = (*warps)[i];
+    warp.gain = options.motion_gain;
+    warp.target.resize(centre.size());
+    warp.mean_inverse.resize(centre.size());
+    for (size_t k = 0; k < centre.size(); ++k) {
+      warp.target[k] = slerp_shortest(centre[k], anchor[k], beta);
+      warp.mean_inverse[k] = means[i][c][k].conjugate();
+    }
+  }
+}
+
+// The anchor of re-centring: the mean pose, carried to the query hand, over the frames (at most
+// 2,000 evenly spaced per take) of every take and hand the candidates come from, each take
+// weighted by its frame count. With one source take this is that take's mean finger pose.
+Pose source_mean_pose(const std::vector<std::unique_ptr<Sampler>>& samplers) {
+  std::vector<Pose> poses;
+  std::vector<double> weights;
+  for (const std::unique_ptr<Sampler>& sampler : samplers) {
+    const int frames = sampler->num_frames();
+    const int samples = std::min(frames, 2000);
+    std::vector<Pose> own(static_cast<size_t>(samples));
+    for (int n = 0; n < samples; ++n) {
+      sampler->sample(samples == 1 ? 0.0 : static_cast<double>(n) * (frames - 1) / (samples - 1),
+                      &own[n]);
+    }
+    poses.push_back(mean_pose(own, std::vector<double>(own.size(), 1.0)));
+    weights.push_back(frames);
+  }
+  return mean_pose(poses, weights);
+}
+
 // The hand's local rotations for every query frame ([frame][slot]). Frame j belongs to the
 // segment containing it; frames in a gap, to the segment before; frames before the first segment,
 // to the first. Around each seam (centred between the last frame of one owner and the first of
 // the next) the two warps are cross-faded with a smoothstep weight over the blend window.
 std::vector<Pose> synthesize_hand(const std::vector<QuerySegmentMatches>& matches,
                                   const HandSetup& setup, const std::vector<int>& chosen,
-                                  int num_frames, double frame_time, double blend_seconds,
-                                  double time_warp) {
+                                  int num_frames, double frame_time,
+                                  const SynthesisOptions& options, const Pose& anchor) {
   const size_t m = matches.size();
   std::vector<Warp> warps(m);
   std::vector<int> own_first(m), own_last(m);
   for (size_t i = 0; i < m; ++i) {
     const int c = chosen[i];
     warps[i] = make_warp(*setup.samplers[i][c], matches[i].segment, matches[i].candidates[c],
-                         frame_time, time_warp);
+                         frame_time, options.time_warp);
     own_first[i] = i == 0 ? 0 : matches[i].segment.first_frame;
     own_last[i] = i + 1 < m ? matches[i + 1].segment.first_frame - 1 : num_frames - 1;
   }
+  if (recentres(options)) {
+    recentre_warps(matches, setup, chosen, frame_time, options, anchor, &warps);
+  }
+  const double blend_seconds = options.blend_seconds;
   // Seam i lies between owners i and i + 1.
   std::vector<double> centre(m > 0 ? m - 1 : 0), half(m > 0 ? m - 1 : 0);
   const double half_window = 0.5 * blend_seconds / frame_time;
@@ -872,14 +1055,14 @@ std::vector<Pose> synthesize_hand(const std::vector<QuerySegmentMatches>& matche
   for (size_t i = 0; i < m; ++i) {
     for (int j = own_first[i]; j <= own_last[i]; ++j) {
       Pose& pose = track[j];
-      warps[i].sampler->sample(warps[i].source_frame(j), &pose);
+      warps[i].sample(j, &pose);
       if (i + 1 < m && j > centre[i] - half[i]) {
-        warps[i + 1].sampler->sample(warps[i + 1].source_frame(j), &other_pose);
+        warps[i + 1].sample(j, &other_pose);
         const double w = smoothstep((j - (centre[i] - half[i])) / (2 * half[i]));
         for (size_t k = 0; k < pose.size(); ++k)
           pose[k] = slerp_shortest(pose[k], other_pose[k], w);
       } else if (i > 0 && j < centre[i - 1] + half[i - 1]) {
-        warps[i - 1].sampler->sample(warps[i - 1].source_frame(j), &other_pose);
+        warps[i - 1].sample(j, &other_pose);
         const double w = smoothstep((j - (centre[i - 1] - half[i - 1])) / (2 * half[i - 1]));
         for (size_t k = 0; k < pose.size(); ++k)
           pose[k] = slerp_shortest(other_pose[k], pose[k], w);
@@ -904,6 +1087,80 @@ std::optional<std::pair<std::int64_t, Side>> attachment_source(
 }
 
 }  // namespace
+
+struct CandidateRotations::State {
+  std::function<Result<FingerSource>(std::int64_t)> fetch;
+  SourceCache cache;
+  const Motion* query;
+  const HandRig* query_rig;
+  TakeContext query_context;
+  double time_warp;
+  std::map<std::tuple<std::int64_t, int, int>, std::unique_ptr<HandMap>> maps;
+  std::array<std::vector<Slot>, 2> slots;
+
+  State(const Motion& q, const HandRig& rig, std::function<Result<FingerSource>(std::int64_t)> f,
+        double warp)
+      : fetch(std::move(f)),
+        cache(fetch),
+        query(&q),
+        query_rig(&rig),
+        query_context(&q, &rig),
+        time_warp(warp) {
+    for (int s = 0; s < 2; ++s) slots[s] = hand_slots(rig, static_cast<Side>(s));
+  }
+};
+
+CandidateRotations::CandidateRotations(
+    const Motion& query, const HandRig& query_rig,
+    std::function<Result<FingerSource>(std::int64_t take_id)> sources, double time_warp)
+    : state_(std::make_unique<State>(query, query_rig, std::move(sources), time_warp)) {}
+
+CandidateRotations::~CandidateRotations() = default;
+
+Result<std::vector<std::vector<Eigen::Quaterniond>>> CandidateRotations::rotations(
+    const Segment& segment, const FingerCandidate& candidate) {
+  State& st = *state_;
+  const int side = static_cast<int>(segment.hand);
+  const std::string where = std::string(kWhere) + ": " + side_name(segment.hand) +
+                            " segment " + std::to_string(segment.first_frame) + ".." +
+                            std::to_string(segment.last_frame);
+  if (st.slots[side].empty()) return invalid(where, "the query hand has no finger joints");
+  if (segment.first_frame < 0 || segment.last_frame < segment.first_frame ||
+      segment.last_frame >= st.query->num_frames()) {
+    return invalid(where, "outside the query's " + std::to_string(st.query->num_frames()) +
+                              " frames");
+  }
+  MOTIONDB_TRY(TakeContext * take, st.cache.get(candidate.take_id, where));
+  if (candidate.first_frame < 0 || candidate.last_frame < candidate.first_frame ||
+      candidate.last_frame >= take->motion->num_frames() ||
+      !take->rig->arm(candidate.hand).has_fingers()) {
+    return invalid(where, "candidate frames " + std::to_string(candidate.first_frame) + ".." +
+                              std::to_string(candidate.last_frame) + " of take " +
+                              std::to_string(candidate.take_id) +
+                              " are outside it or its hand has no fingers");
+  }
+  std::unique_ptr<HandMap>& map = st.maps[std::make_tuple(
+      candidate.take_id, static_cast<int>(candidate.hand), side)];
+  if (!map) {
+    map = std::make_unique<HandMap>(
+        make_hand_map(take, candidate.hand, &st.query_context, segment.hand));
+  }
+  const Sampler sampler(*take, candidate.hand, st.slots[side], *map);
+  const Warp warp = make_warp(sampler, segment, candidate, st.query->frame_time, st.time_warp);
+  std::vector<std::vector<Eigen::Quaterniond>> out(
+      static_cast<size_t>(segment.last_frame - segment.first_frame + 1));
+  for (int j = segment.first_frame; j <= segment.last_frame; ++j) {
+    warp.sample(j, &out[static_cast<size_t>(j - segment.first_frame)]);
+  }
+  return out;
+}
+
+SynthesisOptions recommended_synthesis_options() {
+  SynthesisOptions options;
+  options.anchor_weight = 0.6;
+  options.match_speed = 1.0;
+  return options;
+}
 
 Eigen::Quaterniond slerp_shortest(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b,
                                   double t) {
@@ -1095,9 +1352,40 @@ Result<SynthesisResult> synthesize_fingers(
     result.report.match_cost_scale[s] = chosen.match_scale;
     result.report.seam_cost_scale[s] = chosen.seam_scale;
 
+    Pose anchor;
+    SynthesisOptions hand_options = options;
+    if (recentres(options)) {
+      std::set<std::pair<std::int64_t, int>> seen;
+      std::vector<std::unique_ptr<Sampler>> whole_takes;
+      for (const QuerySegmentMatches& segment : matches[s]) {
+        for (const FingerCandidate& candidate : segment.candidates) {
+          if (!seen.insert({candidate.take_id, static_cast<int>(candidate.hand)}).second) continue;
+          MOTIONDB_TRY(TakeContext * take, cache.get(candidate.take_id, kWhere));
+          const HandMap* map = hand_map(candidate.take_id, take, candidate.hand, side);
+          whole_takes.push_back(std::make_unique<Sampler>(*take, candidate.hand, setup.slots, *map));
+        }
+      }
+      anchor = source_mean_pose(whole_takes);
+      if (options.match_speed > 0) {
+        const double wanted = options.match_speed * source_speed(whole_takes);
+        hand_options.motion_gain = 0;
+        const double still = mean_speed(synthesize_hand(matches[s], setup, chosen.chosen,
+                                                        query.num_frames(), query.frame_time,
+                                                        hand_options, anchor),
+                                        query.frame_time);
+        hand_options.motion_gain = 1;
+        const double moving = mean_speed(synthesize_hand(matches[s], setup, chosen.chosen,
+                                                         query.num_frames(), query.frame_time,
+                                                         hand_options, anchor),
+                                         query.frame_time);
+        hand_options.motion_gain =
+            moving > still ? std::clamp((wanted - still) / (moving - still), 0.25, 4.0) : 1.0;
+      }
+      result.report.motion_gain[s] = hand_options.motion_gain;
+    }
     const std::vector<Pose> track =
         synthesize_hand(matches[s], setup, chosen.chosen, query.num_frames(), query.frame_time,
-                        options.blend_seconds, options.time_warp);
+                        hand_options, anchor);
     std::vector<RotationWriter> writers;
     for (const Slot& slot : setup.slots) {
       writers.emplace_back(result.motion.skeleton.joints[slot.joint]);

@@ -84,6 +84,12 @@ struct FingerMetrics {
   // captured motion; degrees. seam_ratio = seam / captured (<= 1: no rougher than captured).
   int seams = 0;
   double seam_max_step_deg = 0, output_max_step_deg = 0, captured_max_step_deg = 0, seam_ratio = 0;
+  // Distributions (GENEA's numerical measures), over (step, moving joint): Hellinger distance
+  // between the histograms of the output's and the captured angular speed, and of the angular
+  // acceleration (32 bins on [0, 2 x the captured 99th percentile) and one above; 0 = same
+  // distribution, 1 = disjoint), and the mean angular jerk of the output over the captured one's.
+  // A frozen pose and a jittery one both score badly here.
+  double speed_hellinger = 0, acceleration_hellinger = 0, jerk_ratio = 0;
   // Mean error over the moving joints of each hand, per frame ([side][frame]), degrees; NaN
   // where the hand has no moving joint. For per-phase breakdowns.
   std::array<std::vector<double>, 2> frame_error_deg;
@@ -111,7 +117,10 @@ struct PhaseError {
 struct FingerEvaluationOptions {
   double store_fraction = 0.7;
   int k = 5;  // candidates per query segment (method, jorg2012)
-  SynthesisOptions synthesis;
+  // Every method's synthesis (the command line's defaults: recommended_synthesis_options());
+  // "finger-motion" turns re-centring off (anchor_weight 0, match_speed 0, motion_gain 1,
+  // pose_average 1), the configuration measured before it.
+  SynthesisOptions synthesis = recommended_synthesis_options();
   // Training settings of the finger-motion and Euclidean variants (seeds set from `seed`).
   ModelSpec spec;
   FingerTripletOptions finger;
@@ -133,8 +142,9 @@ struct FingerEvaluationOptions {
   bool allow_other_takes = false;
 };
 
-// "finger-motion", "transfer", "euclidean" (the method), "mean-pose", "random-segment",
-// "jorg2012", "frame-knn" (baselines).
+// "default" (what `motiondb query` does with no options on an unlabelled store: the finger-motion
+// model, recommended synthesis), "finger-neighbours", "finger-motion", "transfer", "euclidean"
+// (methods), "mean-pose", "random-segment", "jorg2012", "frame-knn" (baselines).
 const std::vector<std::string>& finger_evaluation_methods();
 
 struct FingerMethodResult {

@@ -6,6 +6,7 @@
 #define MOTIONDB_FINGER_MOTION_H_
 
 #include <cstdint>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -37,6 +38,34 @@ struct FingerTripletOptions {
 // deterministic for a seed. Rows with an empty descriptor take part in none.
 std::vector<Triplet> finger_triplets(const std::vector<Eigen::VectorXd>& descriptors,
                                      const FingerTripletOptions& options);
+
+// Target-neighbour triplets for the finger objective (issue 13): for every reference r with a
+// finger descriptor (a row of `finger` with a finite first value), f runs over the `targets` rows
+// nearest to r in finger space (Euclidean distance between descriptors) and g over the rows that
+// the arm space ranks above f although their fingers are farther from r's than f's: among the
+// `impostors` rows nearest to r in `space` (squared Euclidean), those nearer to r than f is and
+// farther in finger space. Candidates share r's partition and come from other groups than r's
+// (groups: e.g. ten-second blocks of a take, so that a reference does not learn from its own
+// neighbourhood). Rows whose first finger value is NaN take part in none. Ordered by (r, f, g);
+// deterministic (max_references samples with options.seed). kInvalidInput for size mismatches
+// or targets/impostors < 1.
+Result<std::vector<Triplet>> finger_neighbour_triplets(const Eigen::MatrixXd& space,
+                                                       const Eigen::MatrixXd& finger,
+                                                       const std::vector<int>& groups,
+                                                       const std::vector<int>& partitions,
+                                                       const NeighbourTripletOptions& options);
+
+// Mean over the rows of `test` with a finger descriptor of the finger distance to their nearest
+// row of `train` in the space of `rows` scaled by sqrt(weights) (same partition when
+// `within_partitions`; candidates with descriptors only): the retrieval's finger error, lower is
+// better. Returns the sum and the number of rows scored.
+std::pair<double, std::int64_t> nearest_finger_loss(const Eigen::MatrixXd& rows,
+                                                    const Eigen::MatrixXd& finger,
+                                                    const std::vector<int>& partitions,
+                                                    const std::vector<int>& train,
+                                                    const std::vector<int>& test,
+                                                    const Eigen::VectorXd& weights,
+                                                    bool within_partitions);
 
 }  // namespace motiondb
 

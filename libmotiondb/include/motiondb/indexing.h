@@ -52,6 +52,12 @@ Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptio
 // has not been measured on finger error.
 ModelSpec finger_motion_spec(const ModelSpec& spec);
 
+// The finger-objective spec (issue 13): `spec` with the default model's features and metric
+// (paper69+context+wrist_pose, [inputs, RBM units], Euclidean prior, same hand) and
+// finger-neighbour triplets, C and k chosen by three inner folds over ten-second blocks of the
+// takes, scored by finger error.
+ModelSpec finger_model_spec(const ModelSpec& spec);
+
 // Trains and stores a model; returns its id. Finger-motion triplets (asked for, or chosen by
 // kAuto for a store without two labelled gestures) train with finger_motion_spec(options.spec).
 Result<std::int64_t> train_store_model(

@@ -48,8 +48,12 @@ Result<Eigen::RowVectorXd> feature_row(FeatureSet set, const FeatureVector& feat
 enum class TripletRule {
   kUniform,     // the paper's: (f, g) pairs drawn uniformly (labelled_triplets)
   kNeighbours,  // target neighbours and impostors (neighbour_triplets)
+  // target neighbours in finger space, impostors the arm space ranks above them
+  // (finger_neighbour_triplets; TrainingSet::finger); C and k scored by finger error
+  kFingerNeighbours,
 };
-const char* triplet_rule_name(TripletRule rule);  // "uniform", "neighbours"
+// "uniform", "neighbours", "finger-neighbours"
+const char* triplet_rule_name(TripletRule rule);
 Result<TripletRule> parse_triplet_rule(std::string_view name);
 
 // The a0 of the metric's regularizer 1/2 ||a - a0||^2 (MetricOptions::prior_ones).
@@ -149,6 +153,9 @@ struct TrainingSet {
   // finger-motion similarity for stores without gesture labels). Indices count the rows of that
   // phase only, in their order in `features`.
   std::map<Phase, std::vector<Triplet>> triplets;
+  // Optional, one per row: the finger descriptor of the segment (finger_descriptor; an empty
+  // vector where the hand has no fingers), for TripletRule::kFingerNeighbours.
+  std::vector<Eigen::VectorXd> finger;
 
   // SHA-256 (hex) over the features, phases and labels: identifies what a model was trained on.
   std::string sha256() const;

@@ -1,7 +1,8 @@
 // The metric of one phase, with its hyperparameters chosen on the training rows alone: triplets
 // (uniform label pairs, or target neighbours and impostors), C of Eq. 14 and the number k of
 // target neighbours by cross-validation over groups of rows (takes, or styles), each candidate
-// scored by the 1-nearest-neighbour gesture accuracy on the held-out groups. doc/learning.md
+// scored by the 1-nearest-neighbour gesture accuracy on the held-out groups (or, for
+// finger-neighbour triplets, by the finger error of the nearest neighbour). doc/learning.md
 // ("Choosing C and k") is the normative description.
 //
 // Data flow: Model::train (standardized, RBM-transformed rows of a phase) -> learn_phase_metric
@@ -26,6 +27,9 @@ struct PhaseRows {
   std::vector<int> labels;      // per row; < 0: unlabelled (in no triplet, not scored)
   std::vector<int> groups;      // per row, or empty: every row its own group
   std::vector<int> partitions;  // per row, or empty: one partition (see PhaseMetricSettings)
+  // kFingerNeighbours: per row the finger descriptor (NaN row: none); candidates are then scored
+  // by the finger distance of each held-out row's nearest training row (nearest_finger_loss).
+  Eigen::MatrixXd finger;
 };
 
 struct PhaseMetricSettings {
@@ -56,7 +60,13 @@ struct SelectionPoint {
   int targets = 0;
   std::int64_t correct = 0;
   std::int64_t count = 0;
+  // kFingerNeighbours: summed finger distance of the held-out rows' nearest rows, and their count
+  double finger_loss = 0;
+  std::int64_t finger_count = 0;
   double accuracy() const { return count == 0 ? 0.0 : static_cast<double>(correct) / count; }
+  double mean_finger_loss() const {
+    return finger_count == 0 ? 0.0 : finger_loss / static_cast<double>(finger_count);
+  }
 };
 
 struct PhaseMetric {

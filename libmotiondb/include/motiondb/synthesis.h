@@ -14,6 +14,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <vector>
 
 #include "motiondb/error.h"
@@ -59,7 +60,31 @@ struct SynthesisOptions {
   // 0 plays it at its own speed from its first frame on (running past its end, or stopping short,
   // in the source take); in between, the playback speed is interpolated linearly.
   double time_warp = 1.0;
+  // Confidence-aware pose (issue 13; doc/synthesis.md, "Re-centring"). Each chosen candidate keeps
+  // its motion about its own mean pose M over the segment, scaled by motion_gain, around a
+  // target pose T:  out(j) = T * pow(P(j) * M^-1, motion_gain)  (per finger joint; P the warped
+  // candidate). T = slerp(C, A, beta): C is the weighted mean pose of the chosen candidate and the
+  // best-ranked others, `pose_average` in all (weights 1 / (0.1 + d / median d)); A, the anchor,
+  // is the mean finger pose over every frame of the takes (and hands) the candidates come from,
+  // carried to the query hand (with one store take, the store's mean pose); beta = clamp(anchor_weight + anchor_confidence * (d / median d -
+  // 1), 0, 1) with d the chosen candidate's match distance: a poor match leans on the anchor.
+  // The defaults (0, 0, 1, 1) play each candidate as it is.
+  double anchor_weight = 0.0;
+  double anchor_confidence = 0.0;
+  int pose_average = 1;
+  double motion_gain = 1.0;
+  // > 0: motion_gain is chosen per hand instead (in [0.25, 4]) so that the output's mean finger
+  // speed is `match_speed` times the mean finger speed of the takes the candidates come from (the
+  // performer's own pace; seams and re-centring slow a retrieval down). The output's speed is
+  // measured at gains 0 and 1 and taken as linear in between.
+  double match_speed = 0.0;
 };
+
+// What `motiondb query --synthesize` uses: the struct's defaults with re-centring, anchor_weight
+// 0.6 and match_speed 1.0, chosen on the shared ZEGGS 70/30 split as the lowest finger error among
+// the settings with liveliness 0.8-1.25 and seams no rougher than captured
+// (doc/finger_evaluation.md, "Re-centring").
+SynthesisOptions recommended_synthesis_options();
 
 struct SynthesisReport {
   // Per hand (index = Side), the chosen candidate index per query segment.
@@ -72,6 +97,8 @@ struct SynthesisReport {
   std::array<double, 2> match_cost_scale{1.0, 1.0};
   std::array<double, 2> seam_cost_scale{1.0, 1.0};
   std::array<bool, 2> attached{false, false};
+  // Per hand: the motion gain applied (SynthesisOptions::motion_gain, or the one match_speed chose).
+  std::array<double, 2> motion_gain{1.0, 1.0};
 };
 
 struct SynthesisResult {
@@ -99,6 +126,32 @@ Result<SynthesisResult> synthesize_fingers(
     const std::array<std::vector<QuerySegmentMatches>, 2>& matches,
     const std::function<Result<FingerSource>(std::int64_t take_id)>& sources,
     const SynthesisOptions& options = {});
+
+// The finger rotations single candidates give a query segment, as synthesize_fingers carries them
+// (time warp, rest-geometry alignment, mirroring across hands), without seams or re-centring:
+// for bounds (the finger protocol's oracle rows) and finger-space supervision. Takes and hand
+// alignments are cached across calls; `sources` as for synthesize_fingers and must outlive the
+// object.
+class CandidateRotations {
+ public:
+  CandidateRotations(const Motion& query, const HandRig& query_rig,
+                     std::function<Result<FingerSource>(std::int64_t take_id)> sources,
+                     double time_warp = 1.0);
+  ~CandidateRotations();
+  CandidateRotations(const CandidateRotations&) = delete;
+  CandidateRotations& operator=(const CandidateRotations&) = delete;
+
+  // [frame - segment.first_frame][slot] for the segment's frames, slots finger by finger from the
+  // hand outwards (the layout of finger_rotations). kInvalidInput if the query hand has no finger
+  // joints, the segment lies outside the query or the candidate outside its take; the error of
+  // `sources` is passed on.
+  Result<std::vector<std::vector<Eigen::Quaterniond>>> rotations(const Segment& segment,
+                                                                 const FingerCandidate& candidate);
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
 
 // The building blocks, exposed for tests and for callers with their own costs.
 
