@@ -18,6 +18,7 @@ add_library(motiondb
   src/svg_writer.cc
   src/svg_writer.h
   src/hand_rig.cc
+  src/finger_phalanges.cc
   src/generator.cc
   src/store.cc
   src/store_segments.cc
@@ -48,6 +49,7 @@ add_library(motiondb
   src/evaluation.cc
   src/evaluation_report.cc
   src/synthesis.cc
+  src/finger_retarget.cc
   src/finger_motion.cc
   src/finger_evaluation.cc
   src/verify.cc

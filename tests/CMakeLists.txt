@@ -31,6 +31,7 @@ add_executable(motiondb_tests
   evaluation_test.cc
   evaluation_groups_test.cc
   synthesis_test.cc
+  finger_retarget_test.cc
   finger_evaluation_test.cc
   verify_test.cc
   reliability_test.cc

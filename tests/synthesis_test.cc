@@ -576,13 +576,18 @@ TEST_CASE("synthesize_fingers keeps query finger joints without a source counter
   matches[kRight].push_back(segment(Side::kRight, 0, 19, {candidate(1, Side::kRight, 0, 19, 0)}));
   const Result<SynthesisResult> out = synthesize_fingers(query, rig, matches, takes.callback());
   REQUIRE(out.ok());
-  for (const std::vector<int>& chain : rig.arm(Side::kRight).fingers) {
+  // Joints pair by phalanx (finger_retarget.h): the truncated source fingers are proximal,
+  // middle (the thumb: proximal, distal), so the query's distal joint (the thumb's metacarpal)
+  // has no counterpart.
+  const Eigen::Quaterniond bent(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()));
+  for (int f = 0; f < kNumFingers; ++f) {
+    const std::vector<int>& chain = rig.arm(Side::kRight).fingers[f];
     REQUIRE(chain.size() == 3);
-    CHECK(angle_between(local_rotation(out.value().motion, 7, chain[0]),
-                        Eigen::Quaterniond(Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()))) <
-          1e-9);
-    CHECK(angle_between(local_rotation(out.value().motion, 7, chain[2]),
-                        Eigen::Quaterniond::Identity()) < 1e-12);
+    const size_t still = f == static_cast<int>(Finger::kThumb) ? 0 : 2;
+    for (size_t k = 0; k < 3; ++k) {
+      const Eigen::Quaterniond expected = k == still ? Eigen::Quaterniond::Identity() : bent;
+      CHECK(angle_between(local_rotation(out.value().motion, 7, chain[k]), expected) < 1e-9);
+    }
   }
   // The left hand had no segments: its fingers are the query's.
   for (int joint : rig.arm(Side::kLeft).finger_joints()) {

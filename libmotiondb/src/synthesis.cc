@@ -30,6 +30,7 @@
 #include <tuple>
 #include <utility>
 
+#include "motiondb/finger_retarget.h"
 #include "motiondb/kinematics.h"
 
 namespace motiondb {
@@ -613,16 +614,9 @@ using Pose = std::vector<Eigen::Quaterniond>;  // one local rotation per slot
 
 class Sampler {
  public:
-  Sampler(const TakeContext& source, Side source_side, const std::vector<Slot>& slots,
-          const HandMap& map)
-      : motion_(source.motion), map_(map) {
-    const ArmRig& arm = source.rig->arm(source_side);
-    for (const Slot& slot : slots) {
-      const std::vector<int>& chain = arm.fingers[slot.finger];
-      source_joints_.push_back(slot.position < static_cast<int>(chain.size()) ? chain[slot.position]
-                                                                              : -1);
-    }
-  }
+  // source_joints: per slot, the source joint paired with it (finger_retarget.h), or -1.
+  Sampler(const TakeContext& source, std::vector<int> source_joints, const HandMap& map)
+      : motion_(source.motion), map_(map), source_joints_(std::move(source_joints)) {}
 
   int num_frames() const { return motion_->num_frames(); }
   double frame_time() const { return motion_->frame_time; }
@@ -1080,12 +1074,22 @@ Result<SynthesisResult> synthesize_fingers(
     HandSetup setup;
     setup.slots = hand_slots(result.rig, side);
     setup.samplers.resize(matches[s].size());
+    // Query finger joint <- source joint, by finger and phalanx, once per (take, source hand).
+    std::map<std::pair<std::int64_t, int>, std::vector<int>> paired;
     for (size_t i = 0; i < matches[s].size(); ++i) {
       for (const FingerCandidate& candidate : matches[s][i].candidates) {
         MOTIONDB_TRY(TakeContext * take, cache.get(candidate.take_id, kWhere));
         const HandMap* map = hand_map(candidate.take_id, take, candidate.hand, side);
-        setup.samplers[i].push_back(
-            std::make_unique<Sampler>(*take, candidate.hand, setup.slots, *map));
+        std::vector<int>& joints =
+            paired[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))];
+        if (joints.empty()) {
+          for (const FingerJointPair& pair :
+               retarget_finger_joints(result.motion.skeleton, result.rig.arm(side),
+                                      take->motion->skeleton, take->rig->arm(candidate.hand))) {
+            joints.push_back(pair.source_joint);
+          }
+        }
+        setup.samplers[i].push_back(std::make_unique<Sampler>(*take, joints, *map));
       }
     }
     MOTIONDB_TRY(const HandResult chosen,

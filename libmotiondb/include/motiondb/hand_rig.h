@@ -49,6 +49,26 @@ struct HandRig {
   std::string role(int joint) const;
 };
 
+// Where a finger-chain joint sits in the hand, named by the bone it turns (finger_phalanges):
+// kProximal turns the proximal phalanx (the knuckle, MCP), kMiddle the middle phalanx (PIP),
+// kDistal the distal phalanx (DIP; the thumb's IP), kMetacarpal the metacarpal (the thumb's CMC,
+// or a palm joint before the knuckle), kCarpal any joint nearer the wrist than that (GENEA's
+// b_r_thumb0), kTip a joint at the finger's end whose rotation moves no bone (ZEGGS's
+// RightHandIndex4: its End Site has zero length).
+enum class Phalanx { kCarpal = 0, kMetacarpal, kProximal, kMiddle, kDistal, kTip };
+const char* phalanx_name(Phalanx phalanx);  // "carpal", "metacarpal", "proximal", ..., "tip"
+
+// The Phalanx of each joint of arm.fingers[finger], from the chain's shape, never from names:
+// a last joint without a child joint whose End Sites (if any) have zero length is kTip; of the
+// rest, the last three (two for the thumb, which has no middle phalanx) are proximal, middle,
+// distal; the joint before them is kMetacarpal and any earlier ones kCarpal. A chain shorter
+// than its phalanges (CMU's `rthumb`, the `rhand > rfingers` mitten) is read from the knuckle
+// outwards: proximal, middle. `skeleton` is the one `arm` was found on. Empty for no chain.
+std::vector<Phalanx> finger_phalanges(const Skeleton& skeleton, const ArmRig& arm, Finger finger);
+
+// The joint of `finger` on `arm` with that Phalanx (finger_phalanges), or -1.
+int finger_joint(const Skeleton& skeleton, const ArmRig& arm, Finger finger, Phalanx phalanx);
+
 // Name -> role assignments that replace the rules for the joints they name. One line per joint:
 // `joint_name role`, roles as above (`right.shoulder`, `left.index.1`, ...); `#` starts a comment.
 struct RigOverrides {

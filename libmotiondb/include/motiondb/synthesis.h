@@ -86,10 +86,11 @@ struct SynthesisResult {
 // they are (or at rest if attached). sources(take_id) returns the stored take a candidate refers
 // to (kNotFound if unknown); its pointers must stay valid for the duration of the call.
 //
-// Finger joints are mapped between source and query through the rigs (finger, index along the
-// chain), never by name; local rotations are carried over through the rest-geometry alignment of
-// the two hands (doc/synthesis.md), mirrored when the candidate's hand is the other side. A query
-// finger joint with no counterpart in the source stays at rest. If the query has no finger joints
+// Finger joints are paired between source and query through the rigs (finger and phalanx:
+// retarget_finger_joints in finger_retarget.h), never by name; local rotations are carried over
+// through the rest-geometry alignment of the two hands (doc/synthesis.md), mirrored when the
+// candidate's hand is the other side. A query finger joint with no counterpart in the source
+// stays at rest. If the query has no finger joints
 // on a side, the chains of the first candidate's take (of that side's first segment, else of the
 // other side's) are attached under the query's wrist, replacing its End Site. Body channels are
 // copied bit for bit. Fails with kInvalidInput (naming hand, segment and candidate) on bad
