@@ -7,7 +7,9 @@
 //
 // Usage: make_synth_bvh OUT_DIR [DATA_DIR]. Always writes a synthetic case (a Bandai-like
 // finger-less skeleton given the test skeleton's fingers); with DATA_DIR/zeggs present also
-// ZEGGS -> Bandai (attached fingers) and ZEGGS 70% -> 30% (mapped fingers).
+// ZEGGS -> Bandai (attached fingers) and ZEGGS 70% -> 30% (mapped fingers), and where GENEA and
+// CMU are there ZEGGS -> GENEA and ZEGGS -> CMU 02_01 (the query's own finger joints, paired by
+// phalanx) and GENEA -> Bandai (GENEA's chains attached).
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -16,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/kinematics.h"
@@ -215,6 +218,34 @@ Status run(const std::filesystem::path& out_dir, const std::filesystem::path& da
     MOTIONDB_TRY(const SynthesisResult mapped,
                  synthesize_fingers(query.motion, query.rig, to_query, from(source)));
     MOTIONDB_TRY_STATUS(write_case(out_dir, "zeggs_70_30.bvh", mapped.motion, &manifest));
+
+    // Cross-rig: a query with its own finger joints (GENEA; CMU's ASF/AMC thumb and mitten),
+    // written by phalanx from ZEGGS; and GENEA's chains attached to finger-less Bandai.
+    const std::filesystem::path genea_path = data_dir / "genea2023_twh" / "sample1.bvh";
+    if (std::filesystem::exists(genea_path)) {
+      MOTIONDB_TRY(const Take genea, read_take(genea_path));
+      MOTIONDB_TRY(const Matches to_genea, match_by_phase(genea, zeggs, 1));
+      MOTIONDB_TRY(const SynthesisResult mapped_genea,
+                   synthesize_fingers(genea.motion, genea.rig, to_genea, from(zeggs)));
+      MOTIONDB_TRY_STATUS(
+          write_case(out_dir, "zeggs_to_genea.bvh", mapped_genea.motion, &manifest));
+      MOTIONDB_TRY(const Matches genea_to_bandai, match_by_phase(bandai, genea, 1));
+      MOTIONDB_TRY(const SynthesisResult attached_genea,
+                   synthesize_fingers(bandai.motion, bandai.rig, genea_to_bandai, from(genea)));
+      MOTIONDB_TRY_STATUS(
+          write_case(out_dir, "genea_to_bandai.bvh", attached_genea.motion, &manifest));
+    }
+    const std::filesystem::path asf_path = data_dir / "cmu_subject02" / "02.asf";
+    if (std::filesystem::exists(asf_path)) {
+      MOTIONDB_TRY(const AsfSkeleton asf, read_asf(asf_path));
+      MOTIONDB_TRY(Motion cmu_motion, read_amc(data_dir / "cmu_subject02" / "02_01.amc", asf));
+      MOTIONDB_TRY(HandRig cmu_rig, find_hand_rig(cmu_motion.skeleton));
+      const Take cmu{std::move(cmu_motion), std::move(cmu_rig)};
+      MOTIONDB_TRY(const Matches to_cmu, match_by_phase(cmu, zeggs, 1));
+      MOTIONDB_TRY(const SynthesisResult mapped_cmu,
+                   synthesize_fingers(cmu.motion, cmu.rig, to_cmu, from(zeggs)));
+      MOTIONDB_TRY_STATUS(write_case(out_dir, "zeggs_to_cmu.bvh", mapped_cmu.motion, &manifest));
+    }
   } else {
     std::printf("real captures not found under %s: synthetic case only\n",
                 data_dir.string().c_str());
