@@ -15,6 +15,8 @@ add_library(motiondb
   src/analysis.cc
   src/json.cc
   src/plot.cc
+  src/plot_fingers.cc
+  src/plot_hands.cc
   src/svg_writer.cc
   src/svg_writer.h
   src/hand_rig.cc

@@ -14,6 +14,8 @@ add_executable(motiondb_tests
   analysis_test.cc
   json_test.cc
   plot_test.cc
+  plot_fingers_test.cc
+  plot_hands_test.cc
   pipeline_test.cc
   hand_rig_test.cc
   generator_test.cc

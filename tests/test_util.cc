@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -146,6 +147,69 @@ Motion random_motion(const Skeleton& skeleton, int frames, std::uint32_t seed) {
     }
   }
   return motion;
+}
+
+std::string svg_structure(const std::string& svg) {
+  std::string out;
+  int depth = 0;
+  size_t at = 0;
+  while ((at = svg.find('<', at)) != std::string::npos) {
+    const size_t end = svg.find('>', at);
+    if (end == std::string::npos) break;
+    const std::string tag = svg.substr(at + 1, end - at - 1);
+    at = end + 1;
+    if (tag.empty() || tag[0] == '?' || tag[0] == '!') continue;
+    if (tag[0] == '/') {
+      --depth;
+      continue;
+    }
+    const bool self_closing = tag.back() == '/';
+    const size_t name_end = tag.find_first_of(" /");
+    std::string line(static_cast<size_t>(2 * std::max(depth, 0)), ' ');
+    line += tag.substr(0, name_end);
+    // Attributes: name="value" pairs; keep class and data-*.
+    size_t pos = name_end == std::string::npos ? tag.size() : name_end;
+    while (pos < tag.size()) {
+      const size_t eq = tag.find("=\"", pos);
+      if (eq == std::string::npos) break;
+      size_t name_start = tag.rfind(' ', eq);
+      name_start = name_start == std::string::npos ? 0 : name_start + 1;
+      const std::string attribute = tag.substr(name_start, eq - name_start);
+      const size_t close = tag.find('"', eq + 2);
+      if (close == std::string::npos) break;
+      if (attribute == "class" || attribute.rfind("data-", 0) == 0) {
+        line += " " + attribute + "=" + tag.substr(eq + 2, close - eq - 2);
+      }
+      pos = close + 1;
+    }
+    out += line + "\n";
+    if (!self_closing) ++depth;
+  }
+  return out;
+}
+
+std::string golden_difference(const std::string& name, const std::string& actual) {
+  const std::filesystem::path path = source_dir() / "golden" / name;
+  const char* update = std::getenv("MOTIONDB_UPDATE_GOLDEN");
+  if (update != nullptr && std::string(update) == "1") {
+    std::ofstream(path, std::ios::binary) << actual;
+    return "";
+  }
+  const std::string expected = std::filesystem::exists(path) ? read_file(path) : "";
+  if (expected == actual) return "";
+  std::istringstream a(expected), b(actual);
+  std::string la, lb;
+  for (int line = 1;; ++line) {
+    const bool more_a = static_cast<bool>(std::getline(a, la));
+    const bool more_b = static_cast<bool>(std::getline(b, lb));
+    if (!more_a && !more_b) break;
+    if (!more_a || !more_b || la != lb) {
+      return path.string() + ":" + std::to_string(line) + ": expected '" + (more_a ? la : "<end>") +
+             "', got '" + (more_b ? lb : "<end>") +
+             "' (MOTIONDB_UPDATE_GOLDEN=1 rewrites the file; review its diff)";
+    }
+  }
+  return path.string() + ": differs";
 }
 
 Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed) {

@@ -28,6 +28,14 @@ Skeleton test_skeleton();
 // Random smooth motion on a skeleton, reproducible from the seed.
 Motion random_motion(const Skeleton& skeleton, int frames, std::uint32_t seed);
 
+// The structure of an SVG document for golden files: one line per element start tag, indented by
+// nesting depth, with the element name and only its class and data-* attributes (in document
+// order); text, coordinates and styling are left out, so the file pins what is drawn, not where.
+std::string svg_structure(const std::string& svg);
+// Compares `actual` with the golden file tests/golden/<name>; MOTIONDB_UPDATE_GOLDEN=1 rewrites
+// the file instead. Returns "" when equal, else the first differing line of each.
+std::string golden_difference(const std::string& name, const std::string& actual);
+
 // rows x cols standard-normal entries (std::mt19937 seeded with `seed`).
 Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed);
 

@@ -8,30 +8,6 @@
 
 namespace motiondb {
 
-namespace {
-
-const char* phase_colour(Phase phase) {
-  switch (phase) {
-    case Phase::kP1:
-      return "#fde0c5";
-    case Phase::kP2:
-      return "#facba6";
-    case Phase::kP3:
-      return "#e5e5e5";
-    case Phase::kP4:
-      return "#c9e4de";
-    case Phase::kP5:
-      return "#a8d5e2";
-    case Phase::kMotion:
-      return "#f6c6c6";
-    case Phase::kHold:
-      return "#dcdcf0";
-  }
-  return "#ffffff";
-}
-
-}  // namespace
-
 std::string segmentation_svg(const WristSignals& signals, const std::vector<Segment>& segments,
                              double frame_time, const std::string& title) {
   constexpr double kWidth = 1000, kHeight = 360, kLeft = 60, kRight = 60, kTop = 40, kBottom = 40;
@@ -57,7 +33,7 @@ std::string segmentation_svg(const WristSignals& signals, const std::vector<Segm
     svg << "<rect class=\"band\" data-phase=\"" << phase_name(s.phase) << "\" data-first=\""
         << s.first_frame << "\" data-last=\"" << s.last_frame << "\" x=\"" << x0 << "\" y=\""
         << kTop << "\" width=\"" << std::max(0.5, x1 - x0) << "\" height=\"" << plot_h
-        << "\" fill=\"" << phase_colour(s.phase) << "\"><title>" << phase_name(s.phase)
+        << "\" fill=\"" << svg_writer::phase_colour(s.phase) << "\"><title>" << phase_name(s.phase)
         << " frames " << s.first_frame << "-" << s.last_frame << "</title></rect>\n";
     // A label only where it fits: on long takes most bands are narrower than "P1".
     if (x1 - x0 >= kMinLabelledBandWidth) {

@@ -1,5 +1,6 @@
 #include "svg_writer.h"
 
+#include <cmath>
 #include <locale>
 
 namespace motiondb::svg_writer {
@@ -46,5 +47,30 @@ void white_background(std::ostream& out) {
 }
 
 void close(std::ostream& out) { out << "</svg>\n"; }
+
+const char* phase_colour(Phase phase) {
+  switch (phase) {
+    case Phase::kP1:
+      return "#fde0c5";
+    case Phase::kP2:
+      return "#facba6";
+    case Phase::kP3:
+      return "#e5e5e5";
+    case Phase::kP4:
+      return "#c9e4de";
+    case Phase::kP5:
+      return "#a8d5e2";
+    case Phase::kMotion:
+      return "#f6c6c6";
+    case Phase::kHold:
+      return "#dcdcf0";
+  }
+  return "#ffffff";
+}
+
+double px(double coordinate) {
+  const double rounded = std::round(coordinate * 10.0) / 10.0;
+  return rounded == 0 ? 0.0 : rounded;  // no "-0"
+}
 
 }  // namespace motiondb::svg_writer
