@@ -1,12 +1,14 @@
 #include "cli/command.h"
 
-#include <cmath>
-
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
+
+#include "motiondb/asf_amc.h"
+#include "motiondb/bvh.h"
 
 namespace motiondb::cli {
 
@@ -96,6 +98,14 @@ Result<std::vector<double>> parse_number_list(const std::string& text, const std
   }
   if (out.empty()) return Error(ErrorCode::kInvalidInput, flag, "no values");
   return out;
+}
+
+Result<Motion> read_motion_file(const std::string& path, const std::string& skeleton) {
+  if (!skeleton.empty()) {
+    MOTIONDB_TRY(const AsfSkeleton asf, read_asf(skeleton));
+    return read_amc(path, asf);
+  }
+  return read_bvh(path);
 }
 
 }  // namespace motiondb::cli

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "motiondb/error.h"
+#include "motiondb/motion.h"
 
 namespace motiondb::cli {
 
@@ -45,6 +46,10 @@ std::vector<std::string> split_list(const std::string& text);
 Result<std::vector<double>> parse_number_list(const std::string& text, const std::string& flag);
 // "1e-06,0.001,0.1": what parse_number_list reads back (default precision of an ostream).
 std::string number_list_text(const std::vector<double>& values);
+
+// A take from a file: the AMC file at `path` on the ASF `skeleton` when one is given, else the
+// BVH file at `path`. Errors name the file (and line) as the readers do.
+Result<Motion> read_motion_file(const std::string& path, const std::string& skeleton);
 
 // A one-line progress bar on stderr, drawn only when stderr is a terminal.
 class Progress {

@@ -8,6 +8,7 @@
 #include "importers/generate_command.h"
 #include "importers/import_command.h"
 #include "importers/info_command.h"
+#include "importers/plot_command.h"
 #include "importers/segment_command.h"
 #include "indexer/evaluate_command.h"
 #include "indexer/index_command.h"
@@ -26,7 +27,7 @@ const std::vector<Command>& commands() {
       {"info", "summarize what a store holds", motiondb::cli::run_info},
       {"segment", "recompute every take's segments and features with new settings",
        motiondb::cli::run_segment},
-      {"plot", "plot segments: wrist speed and distance with phase bands (SVG)",
+      {"plot", "SVG plots: segments (wrist speed, phases), fingers (flexion), hands (poses)",
        motiondb::cli::run_plot},
       {"index", "train the model and build the per-phase indices", motiondb::cli::run_index},
       {"evaluate", "leave-one-take/segment-out gesture estimation: full, no-rbm, jorg2012, ...",

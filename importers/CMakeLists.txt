@@ -7,6 +7,8 @@ add_library(motiondb_importers STATIC
   import_command.h
   info_command.cc
   info_command.h
+  plot_command.cc
+  plot_command.h
   segment_command.cc
   segment_command.h
 )

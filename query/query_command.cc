@@ -6,7 +6,6 @@
 #include <sstream>
 
 #include "cli/command.h"
-#include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
 #include "motiondb/json.h"
 #include "motiondb/query.h"
@@ -79,14 +78,6 @@ void print_table(const QueryResult& result, double frame_time) {
   std::printf("gesture vote: %s\n", result.gesture_vote.value_or("(no labels)").c_str());
 }
 
-Result<Motion> read_query_motion(const std::string& path, const std::string& skeleton) {
-  if (!skeleton.empty()) {
-    MOTIONDB_TRY(const AsfSkeleton asf, read_asf(skeleton));
-    return read_amc(path, asf);
-  }
-  return read_bvh(path);
-}
-
 }  // namespace
 
 int run_query(const std::vector<std::string>& args) {
@@ -154,7 +145,7 @@ int run_query(const std::vector<std::string>& args) {
   const Result<LoadedIndices> indices = load_store_indices(store.value());
   if (!indices.ok()) return report(indices.error());
   if (!indices.value().note.empty()) std::cerr << "motiondb: note: " << indices.value().note << "\n";
-  const Result<Motion> motion = read_query_motion(body, skeleton);
+  const Result<Motion> motion = read_motion_file(body, skeleton);
   if (!motion.ok()) return report(motion.error());
   const Result<HandRig> rig = find_hand_rig(motion.value().skeleton);
   if (!rig.ok()) return report(rig.error());

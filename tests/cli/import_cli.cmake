@@ -35,7 +35,7 @@ motiondb_cli_test(import_bad_label_csv
                   "one_field.csv:2: expected 2 fields \\(file,gesture\\), found 1.*exit=1"
                   import --db usage.db --labels ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/csv/one_field.csv
                   a.bvh)
-motiondb_cli_test(import_missing_file "missing.bvh: no such file.*failed 1.*exit=1"
+motiondb_cli_test(import_missing_file "missing.bvh: no such.*failed 1.*exit=1"
                   import --db missing.db missing.bvh)
 motiondb_cli_test(import_asf_file "an ASF file is a skeleton, not a take.*exit=1"
                   import --db asf.db ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/amc/base.asf)
@@ -54,3 +54,11 @@ add_test(NAME cli_plot_segments
                  ${CMAKE_CURRENT_BINARY_DIR}/cli_plot)
 set_tests_properties(cli_plot_segments PROPERTIES PASS_REGULAR_EXPRESSION
   "bands checked: [1-9][0-9]*\n.*no such take.*--hand must be left or right.*plot check ok")
+
+# `motiondb plot fingers` and `motiondb plot hands` on a generated take, and their errors.
+add_test(NAME cli_plot_fingers_hands
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/cli/plot_fingers_hands.sh $<TARGET_FILE:motiondb_cli>
+                 ${CMAKE_CURRENT_BINARY_DIR}/cli_plot_fh
+                 ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/bvh/bad_number.bvh)
+set_tests_properties(cli_plot_fingers_hands PROPERTIES PASS_REGULAR_EXPRESSION
+  "default panels: 4, captured curves: 4\nchosen panels: 2\nwrote h.svg: 3 frames of 2 take\\(s\\)\nhands: 24, fingers: 120\ndefault-frame hands: 12\n.*nothere.bvh: no such.*exit=1.*short.bvh: has [0-9]+ frames.*exit=1.*no joint named 'RightHandIndex9'.*exit=1.*bad_number.bvh:[0-9]+: .*exit=1.*frame 99999 is outside.*exit=1.*--frames: not a number: 'x'.*exit=2.*missing.bvh: no such.*exit=1.*can plot segments, fingers or hands, not 'bogus'.*exit=2.*plot fingers/hands check ok")
