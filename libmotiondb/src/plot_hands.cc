@@ -199,10 +199,8 @@ Result<std::string> hands_svg(const std::vector<PlotTake>& takes, const std::vec
   svg_writer::white_background(svg);
   svg << "<text x=\"8\" y=\"16\" font-size=\"13\">" << svg_writer::escape(title) << "</text>\n";
   char note[160];
-  std::snprintf(
-      note, sizeof(note),
-      "each hand centred in its cell (dot: the wrist; grey: towards the elbow); cell = %.1f cm",
-      100 * kCell / scale);
+  std::snprintf(note, sizeof(note), "cell %.1f cm, hand centred; dot: wrist; grey: to the elbow;",
+                100 * kCell / scale);
   svg << "<text class=\"legend\" x=\"8\" y=\"30\" fill=\"#555\">" << note << ";";
   for (int f = 0; f < kNumFingers; ++f) {
     svg << " <tspan fill=\"" << kFingerColours[f] << "\">" << finger_name(static_cast<Finger>(f))
