@@ -62,3 +62,6 @@ add_test(NAME cli_plot_fingers_hands
                  ${CMAKE_CURRENT_SOURCE_DIR}/bad_input/bvh/bad_number.bvh)
 set_tests_properties(cli_plot_fingers_hands PROPERTIES PASS_REGULAR_EXPRESSION
   "default panels: 4, captured curves: 4\nchosen panels: 2\nwrote h.svg: 3 frames of 2 take\\(s\\)\nhands: 24, fingers: 120\ndefault-frame hands: 12\n.*nothere.bvh: no such.*exit=1.*short.bvh: has [0-9]+ frames.*exit=1.*no joint named 'RightHandIndex9'.*exit=1.*bad_number.bvh:[0-9]+: .*exit=1.*frame 99999 is outside.*exit=1.*--frames: not a number: 'x'.*exit=2.*missing.bvh: no such.*exit=1.*can plot segments, fingers or hands, not 'bogus'.*exit=2.*plot fingers/hands check ok")
+motiondb_cli_realdata_test(plot_fingers_hands_realdata cmu_subject02/02_01.amc
+  "\"$0\" plot hands \"$d\"/cmu_subject02/02_01.amc --skeleton \"$d\"/cmu_subject02/02.asf --frames 0,100 --compare \"$d\"/genea2023_twh/sample1.bvh -o rd_hands.svg && grep -c 'class=\"finger\"' rd_hands.svg && \"$0\" plot fingers --captured \"$d\"/genea2023_twh/sample1.bvh --synthesized \"$d\"/genea2023_twh/sample1.bvh --joint b_r_thumb2 --joint b_l_pinky3 -o rd_fingers.svg && grep -c 'class=\"panel\"' rd_fingers.svg"
+  "wrote rd_hands.svg: 2 frames of 2 take\\(s\\)\n56\nwrote rd_fingers.svg\n2\nexit=0")
