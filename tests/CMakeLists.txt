@@ -14,6 +14,8 @@ add_executable(motiondb_tests
   analysis_test.cc
   json_test.cc
   plot_test.cc
+  plot_fingers_test.cc
+  plot_hands_test.cc
   pipeline_test.cc
   hand_rig_test.cc
   generator_test.cc
@@ -31,6 +33,7 @@ add_executable(motiondb_tests
   evaluation_test.cc
   evaluation_groups_test.cc
   synthesis_test.cc
+  finger_retarget_test.cc
   finger_evaluation_test.cc
   verify_test.cc
   reliability_test.cc
