@@ -11,6 +11,7 @@
 
 #include "cli/command.h"
 #include "motiondb/bvh.h"
+#include "motiondb/file_io.h"
 #include "motiondb/finger_evaluation.h"
 #include "motiondb/sha256.h"
 #include "motiondb/store.h"
@@ -60,7 +61,8 @@ bool wants_finger_protocol(const std::vector<std::string>& args) {
 }
 
 int run_finger_evaluate(const std::vector<std::string>& args) {
-  std::string db, take_path, protocol, model_from, methods_text, format;
+  std::string db, take_path, protocol, model_from, methods_text, format, tradeoff_svg;
+  bool sweep = false;
   FingerEvaluationOptions evaluation;
   unsigned long long seed = 1;
   bool no_record = false;
@@ -121,6 +123,11 @@ int run_finger_evaluate(const std::vector<std::string>& args) {
        "seed of training and of the random-segment baseline")
       ("format", po::value(&format)->default_value("table")->value_name("F"), "table or json")
       ("no-record", po::bool_switch(&no_record), "do not write evaluation rows to the store")
+      ("sweep", po::bool_switch(&sweep),
+       "also synthesize the default model's candidates with a grid of re-centring settings "
+       "(42: anchor weight x motion gain or match speed), one row each")
+      ("tradeoff-svg", po::value(&tradeoff_svg)->value_name("SVG"),
+       "write error against liveliness of every row (and setting) as an SVG with the Pareto front")
       ("allow-other-takes", po::bool_switch(&evaluation.allow_other_takes),
        "the store's other takes imported from the take's path are other data (else refused: "
        "they may hold the held-out frames); a take with the same bytes is refused always");
@@ -149,6 +156,7 @@ int run_finger_evaluate(const std::vector<std::string>& args) {
     }
   }
   evaluation.seed = seed;
+  if (sweep) evaluation.sweep = synthesis_sweep(evaluation.synthesis);
 
   std::ifstream in(take_path, std::ios::binary);
   if (!in) return report(Error(ErrorCode::kNotFound, take_path, "cannot open the take"));
@@ -175,6 +183,11 @@ int run_finger_evaluate(const std::vector<std::string>& args) {
       evaluate_fingers(store.value(), take.value(), name, source.string(), to_hex(sha256(bytes)),
                        evaluation, labelled ? &*labelled : nullptr);
   if (!result.ok()) return report(result.error());
+  if (!tradeoff_svg.empty()) {
+    const Status written =
+        write_file_atomically(tradeoff_svg, finger_tradeoff_svg(result.value()));
+    if (!written.ok()) return report(written.error());
+  }
   std::cout << (format == "json" ? finger_report_json(result.value())
                                  : finger_report_text(result.value()))
             << std::flush;

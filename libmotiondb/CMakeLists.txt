@@ -54,6 +54,7 @@ add_library(motiondb
   src/finger_retarget.cc
   src/finger_motion.cc
   src/finger_evaluation.cc
+  src/finger_tradeoff.cc
   src/verify.cc
   src/indexing.cc
   src/query.cc

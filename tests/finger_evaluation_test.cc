@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -219,6 +220,60 @@ motiondb::FingerEvaluationOptions small_options() {
 }
 
 }  // namespace
+
+TEST_CASE("pareto_front keeps the points nothing beats on error and liveliness",
+          "[finger_evaluation]") {
+  // (liveliness, error): 0 (0.9, 10) and 1 (1.0, 12) are on the front; 2 (0.5, 11) loses to 0;
+  // 3 (1.3, 9) is on it (most accurate); 4 (0.7, 10) loses to 0 (same error, farther from 1).
+  const std::vector<std::pair<double, double>> points = {
+      {0.9, 10}, {1.0, 12}, {0.5, 11}, {1.3, 9}, {0.7, 10}};
+  CHECK(motiondb::pareto_front(points) == std::vector<int>{0, 1, 3});
+  CHECK(motiondb::pareto_front({}).empty());
+}
+
+TEST_CASE("the synthesis sweep and the trade-off SVG", "[finger_evaluation]") {
+  const auto grid = motiondb::synthesis_sweep(motiondb::recommended_synthesis_options());
+  REQUIRE(grid.size() == 42);
+  CHECK(grid.front().name == "anchor 0.0, gain 0.0");
+  std::set<std::string> names;
+  for (const auto& setting : grid) names.insert(setting.name);
+  CHECK(names.size() == grid.size());
+
+  const Motion take = joined_take();
+  const auto dir = motiondb::test::temp_dir("finger_sweep");
+  auto store = motiondb::Store::open(dir / "fingers.db");
+  REQUIRE(store.ok());
+  motiondb::FingerEvaluationOptions options = small_options();
+  options.methods = {"default", "mean-pose"};
+  options.sweep = {grid[0], grid[4]};  // anchor 0 gain 0; anchor 0 match speed 1.0
+  const std::string sha = motiondb::to_hex(motiondb::sha256("generated"));
+  auto report =
+      motiondb::evaluate_fingers(store.value(), take, "generated", "generated.bvh", sha, options);
+  REQUIRE(report.ok());
+  const auto& r = report.value();
+  REQUIRE(r.sweep.size() == 2);
+  CHECK(r.sweep[0].kind == "setting");
+  CHECK(r.sweep[0].name == grid[0].name);
+  CHECK(r.sweep[0].metrics.liveliness < r.sweep[1].metrics.liveliness);
+  CHECK(motiondb::finger_report_json(r).find("\"sweep\": [{\"method\": \"anchor 0.0, gain 0.0\"") !=
+        std::string::npos);
+  CHECK(motiondb::finger_report_text(r).find("synthesis sweep") != std::string::npos);
+
+  const std::string svg = motiondb::finger_tradeoff_svg(r);
+  auto count = [&svg](const std::string& what) {
+    size_t n = 0;
+    for (size_t at = svg.find(what); at != std::string::npos; at = svg.find(what, at + 1)) ++n;
+    return n;
+  };
+  CHECK(svg.rfind("<svg", 0) == 0);
+  CHECK(count("<circle class=\"setting\"") == 2);
+  CHECK(count("<circle class=\"method\"") == 1);  // default; the mean pose is the square
+  CHECK(count("class=\"reference mean-pose\"") == 1);
+  CHECK(count("class=\"reference captured\"") == 1);
+  CHECK(count("<polyline class=\"front\"") == 1);
+  CHECK(count("class=\"target\"") == 1);
+  CHECK(svg.find("</svg>") != std::string::npos);
+}
 
 TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
           "[finger_evaluation]") {

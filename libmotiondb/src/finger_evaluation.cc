@@ -1054,6 +1054,27 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
     result.per_phase = per_phase_errors(ctx, result.metrics);
     report.results.push_back(std::move(result));
   }
+  if (!options.sweep.empty()) {
+    MOTIONDB_TRY(const Model model, train_finger_motion(store, options, false));
+    MOTIONDB_TRY(const HandMatches matches, retrieve(ctx, model));
+    for (const SynthesisSetting& setting : options.sweep) {
+      FingerMethodResult result;
+      result.name = setting.name;
+      result.kind = "setting";
+      result.description = "the default model's candidates, synthesized with " + setting.name;
+      result.spec = model.spec().to_string();
+      result.query_segments = report.query_segments;
+      const auto start = std::chrono::steady_clock::now();
+      ctx.synthesis = setting.synthesis;
+      MOTIONDB_TRY(const Output output, synthesize(ctx, matches));
+      MOTIONDB_TRY(result.metrics, compare_finger_rotations(ctx.captured, rig, output.rotations,
+                                                            output.seams, options.metrics));
+      result.seconds =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      result.per_phase = per_phase_errors(ctx, result.metrics);
+      report.sweep.push_back(std::move(result));
+    }
+  }
   return report;
 }
 
@@ -1162,6 +1183,10 @@ std::string finger_report_json(const FingerEvaluationReport& report) {
   for (size_t i = 0; i < report.results.size(); ++i) {
     out << (i ? ", " : "") << finger_method_json(report.results[i]);
   }
+  out << "], \"sweep\": [";
+  for (size_t i = 0; i < report.sweep.size(); ++i) {
+    out << (i ? ", " : "") << finger_method_json(report.sweep[i]);
+  }
   out << "], \"notes\": [";
   for (size_t i = 0; i < report.notes.size(); ++i) {
     out << (i ? ", " : "") << json_text(report.notes[i]);
@@ -1198,6 +1223,18 @@ std::string finger_report_text(const FingerEvaluationReport& report) {
                   : mean_pose > 0   ? verdict(m, mean_pose).c_str()
                                     : "-");
     out << line;
+  }
+  if (!report.sweep.empty()) {
+    out << "\nsynthesis sweep (the default model's candidates; target as above):\n";
+    out << "setting                          err mean  liveliness  speed H  jerk  seam max | target\n";
+    for (const FingerMethodResult& r : report.sweep) {
+      const FingerMetrics& m = r.metrics;
+      std::snprintf(line, sizeof(line), "%-32s %7.2f   %8.3f   %6.3f %5.2f  %7.2f | %s\n",
+                    r.name.c_str(), m.error_mean_deg, m.liveliness, m.speed_hellinger,
+                    m.jerk_ratio, m.seam_max_step_deg,
+                    mean_pose > 0 ? verdict(m, mean_pose).c_str() : "-");
+      out << line;
+    }
   }
   out << "\nerror by query phase (mean degrees; segments):\n";
   out << "method           ";

@@ -670,6 +670,18 @@ class Sampler {
   std::vector<int> source_joints_;
 };
 
+// The source joint of every query finger joint of `query_arm` (-1: none, stays at rest), by
+// finger and phalanx (finger_retarget.h).
+std::vector<int> source_joints_for(const Skeleton& query, const ArmRig& query_arm,
+                                   const TakeContext& source, Side source_side) {
+  std::vector<int> joints;
+  for (const FingerJointPair& pair : retarget_finger_joints(
+           query, query_arm, source.motion->skeleton, source.rig->arm(source_side))) {
+    joints.push_back(pair.source_joint);
+  }
+  return joints;
+}
+
 // Linear time warp of one chosen candidate onto its query segment: query frame j reads source
 // frame u(j) = u0 + slope * (j - anchor). The segment's first and last frames map onto the
 // candidate's, i.e. normalized time is preserved whatever the two frame rates; outside the
@@ -1090,6 +1102,7 @@ struct CandidateRotations::State {
   TakeContext query_context;
   double time_warp;
   std::map<std::tuple<std::int64_t, int, int>, std::unique_ptr<HandMap>> maps;
+  std::map<std::tuple<std::int64_t, int, int>, std::vector<int>> joints;
   std::array<std::vector<Slot>, 2> slots;
 
   State(const Motion& q, const HandRig& rig, std::function<Result<FingerSource>(std::int64_t)> f,
@@ -1139,7 +1152,13 @@ Result<std::vector<std::vector<Eigen::Quaterniond>>> CandidateRotations::rotatio
     map = std::make_unique<HandMap>(
         make_hand_map(take, candidate.hand, &st.query_context, segment.hand));
   }
-  const Sampler sampler(*take, candidate.hand, st.slots[side], *map);
+  std::vector<int>& joints =
+      st.joints[std::make_tuple(candidate.take_id, static_cast<int>(candidate.hand), side)];
+  if (joints.empty()) {
+    joints = source_joints_for(st.query->skeleton, st.query_rig->arm(segment.hand), *take,
+                               candidate.hand);
+  }
+  const Sampler sampler(*take, joints, *map);
   const Warp warp = make_warp(sampler, segment, candidate, st.query->frame_time, st.time_warp);
   std::vector<std::vector<Eigen::Quaterniond>> out(
       static_cast<size_t>(segment.last_frame - segment.first_frame + 1));
@@ -1340,11 +1359,8 @@ Result<SynthesisResult> synthesize_fingers(
         std::vector<int>& joints =
             paired[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))];
         if (joints.empty()) {
-          for (const FingerJointPair& pair :
-               retarget_finger_joints(result.motion.skeleton, result.rig.arm(side),
-                                      take->motion->skeleton, take->rig->arm(candidate.hand))) {
-            joints.push_back(pair.source_joint);
-          }
+          joints = source_joints_for(result.motion.skeleton, result.rig.arm(side), *take,
+                                     candidate.hand);
         }
         setup.samplers[i].push_back(std::make_unique<Sampler>(*take, joints, *map));
       }
@@ -1366,7 +1382,9 @@ Result<SynthesisResult> synthesize_fingers(
           if (!seen.insert({candidate.take_id, static_cast<int>(candidate.hand)}).second) continue;
           MOTIONDB_TRY(TakeContext * take, cache.get(candidate.take_id, kWhere));
           const HandMap* map = hand_map(candidate.take_id, take, candidate.hand, side);
-          whole_takes.push_back(std::make_unique<Sampler>(*take, candidate.hand, setup.slots, *map));
+          whole_takes.push_back(std::make_unique<Sampler>(
+              *take, paired[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))],
+              *map));
         }
       }
       anchor = source_mean_pose(whole_takes);

@@ -24,6 +24,7 @@
 #include <map>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "motiondb/error.h"
@@ -114,6 +115,17 @@ struct PhaseError {
   double error_mean_deg = 0;
 };
 
+// One setting of the synthesis sweep: a name ("anchor 0.6, match speed 1.0") and its options.
+struct SynthesisSetting {
+  std::string name;
+  SynthesisOptions synthesis;
+};
+
+// The grid of `--sweep` around `base` (its transition weight, blend and time warp kept): anchor
+// weights {0, 0.3, 0.5, 0.6, 0.7, 0.8, 1} x (motion gains {0, 1, 1.3} and match speeds
+// {0.9, 1.0, 1.2}): 42 settings.
+std::vector<SynthesisSetting> synthesis_sweep(const SynthesisOptions& base);
+
 struct FingerEvaluationOptions {
   double store_fraction = 0.7;
   int k = 5;  // candidates per query segment (method, jorg2012)
@@ -140,6 +152,9 @@ struct FingerEvaluationOptions {
   // report names them in its notes. A take with the evaluated take's own bytes is refused either
   // way.
   bool allow_other_takes = false;
+  // Synthesis settings to run on the default model's retrieval besides the methods (error against
+  // liveliness: the trade-off map of issue 13); empty: none.
+  std::vector<SynthesisSetting> sweep;
 };
 
 // "default" (what `motiondb query` does with no options on an unlabelled store: the finger-motion
@@ -172,6 +187,9 @@ struct FingerEvaluationReport {
   std::optional<std::string> labelled_store;  // where the transfer's model came from
   FingerEvaluationOptions options;
   std::vector<FingerMethodResult> results;
+  // One per options.sweep setting (kind "setting", name = the setting's): the default model's
+  // candidates synthesized with that setting.
+  std::vector<FingerMethodResult> sweep;
   // Methods skipped and why; the store's other takes (every method searches them too).
   std::vector<std::string> notes;
 };
@@ -197,6 +215,15 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
 // Text tables (one row per method; per-phase errors) and JSON (doc/finger_evaluation.md).
 std::string finger_report_text(const FingerEvaluationReport& report);
 std::string finger_report_json(const FingerEvaluationReport& report);
+// Error against liveliness as an SVG: every result and sweep setting a dot (class = its kind, a
+// <title> with the numbers), the mean pose and the captured motion as black squares, the target
+// band (liveliness 0.8-1.25, error at most the mean pose's) shaded, and the Pareto front (points
+// that no other point beats on both error and distance of liveliness from 1) as a dashed line.
+std::string finger_tradeoff_svg(const FingerEvaluationReport& report);
+// The indices of the Pareto front of (liveliness, error) points, by ascending liveliness: a point
+// is on it when no other has an error and a |liveliness - 1| both at most its own, one smaller.
+std::vector<int> pareto_front(const std::vector<std::pair<double, double>>& liveliness_error);
+
 // The JSON of one method (an element of "results" and the evaluation row's result_json).
 std::string finger_method_json(const FingerMethodResult& result);
 // One evaluation row per method: protocol "fingers", configuration = method name, segments =

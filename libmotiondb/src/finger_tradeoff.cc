@@ -1,0 +1,184 @@
+// The synthesis sweep of the finger protocol and its picture: error against liveliness for every
+// method, baseline and synthesis setting, with the mean pose and the captured motion marked and the
+// Pareto front (no other point both more accurate and closer to liveliness 1) drawn through.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <string>
+#include <vector>
+
+#include "motiondb/finger_evaluation.h"
+#include "svg_writer.h"
+
+namespace motiondb {
+
+std::vector<SynthesisSetting> synthesis_sweep(const SynthesisOptions& base) {
+  std::vector<SynthesisSetting> out;
+  char name[64];
+  for (const double beta : {0.0, 0.3, 0.5, 0.6, 0.7, 0.8, 1.0}) {
+    for (const double gain : {0.0, 1.0, 1.3}) {
+      SynthesisOptions o = base;
+      o.anchor_weight = beta;
+      o.anchor_confidence = 0;
+      o.pose_average = 1;
+      o.match_speed = 0;
+      o.motion_gain = gain;
+      std::snprintf(name, sizeof(name), "anchor %.1f, gain %.1f", beta, gain);
+      out.push_back({name, o});
+    }
+    for (const double speed : {0.9, 1.0, 1.2}) {
+      SynthesisOptions o = base;
+      o.anchor_weight = beta;
+      o.anchor_confidence = 0;
+      o.pose_average = 1;
+      o.motion_gain = 1;
+      o.match_speed = speed;
+      std::snprintf(name, sizeof(name), "anchor %.1f, match speed %.1f", beta, speed);
+      out.push_back({name, o});
+    }
+  }
+  return out;
+}
+
+namespace {
+
+struct Point {
+  double liveliness;
+  double error;
+  std::string label;
+  std::string kind;  // method, baseline, bound, setting, reference
+};
+
+// Point a dominates b when it is at least as accurate and at least as close to liveliness 1, and
+// better in one of the two.
+bool dominates(const Point& a, const Point& b) {
+  const double da = std::abs(a.liveliness - 1), db = std::abs(b.liveliness - 1);
+  return a.error <= b.error && da <= db && (a.error < b.error || da < db);
+}
+
+}  // namespace
+
+std::vector<int> pareto_front(const std::vector<std::pair<double, double>>& liveliness_error) {
+  std::vector<int> front;
+  for (size_t i = 0; i < liveliness_error.size(); ++i) {
+    const Point a{liveliness_error[i].first, liveliness_error[i].second, "", ""};
+    bool dominated = false;
+    for (size_t j = 0; j < liveliness_error.size() && !dominated; ++j) {
+      const Point b{liveliness_error[j].first, liveliness_error[j].second, "", ""};
+      dominated = j != i && dominates(b, a);
+    }
+    if (!dominated) front.push_back(static_cast<int>(i));
+  }
+  std::sort(front.begin(), front.end(), [&](int a, int b) {
+    return liveliness_error[a].first < liveliness_error[b].first;
+  });
+  return front;
+}
+
+std::string finger_tradeoff_svg(const FingerEvaluationReport& report) {
+  std::vector<Point> points;
+  for (const FingerMethodResult& r : report.results) {
+    if (r.name == "mean-pose") continue;  // drawn as the reference below
+    points.push_back({r.metrics.liveliness, r.metrics.error_mean_deg, r.name, r.kind});
+  }
+  for (const FingerMethodResult& r : report.sweep) {
+    points.push_back({r.metrics.liveliness, r.metrics.error_mean_deg, r.name, "setting"});
+  }
+  double mean_pose = -1;
+  for (const FingerMethodResult& r : report.results) {
+    if (r.name == "mean-pose") mean_pose = r.metrics.error_mean_deg;
+  }
+  // Axes: liveliness 0..max(1.5, largest shown up to 3); error 0..max error (+10%).
+  double live_max = 1.5, error_max = mean_pose > 0 ? mean_pose : 1;
+  for (const Point& p : points) {
+    live_max = std::max(live_max, std::min(p.liveliness, 3.0));
+    error_max = std::max(error_max, p.error);
+  }
+  error_max *= 1.1;
+  const double width = 760, height = 520, left = 70, right = 240, top = 40, bottom = 60;
+  const double plot_w = width - left - right, plot_h = height - top - bottom;
+  auto x = [&](double live) { return left + plot_w * std::min(live, live_max) / live_max; };
+  auto y = [&](double error) { return top + plot_h * (1 - error / error_max); };
+
+  std::ostringstream out = svg_writer::document_stream();
+  svg_writer::open(out, width, height, 12);
+  svg_writer::white_background(out);
+  out << "<text x=\"" << left << "\" y=\"22\" font-size=\"14\">"
+      << svg_writer::escape("finger error against liveliness: " + report.take) << "</text>\n";
+  // The target band: liveliness 0.8-1.25, error at most the mean pose's.
+  if (mean_pose > 0) {
+    out << "<rect class=\"target\" x=\"" << x(0.8) << "\" y=\"" << y(mean_pose) << "\" width=\""
+        << x(1.25) - x(0.8) << "\" height=\"" << y(0) - y(mean_pose)
+        << "\" fill=\"#e8f5e9\"><title>target: liveliness 0.8-1.25, error at most the mean "
+           "pose's</title></rect>\n";
+  }
+  out << "<line class=\"axis\" x1=\"" << left << "\" y1=\"" << y(0) << "\" x2=\"" << left + plot_w
+      << "\" y2=\"" << y(0) << "\" stroke=\"black\"/>\n";
+  out << "<line class=\"axis\" x1=\"" << left << "\" y1=\"" << top << "\" x2=\"" << left
+      << "\" y2=\"" << y(0) << "\" stroke=\"black\"/>\n";
+  for (double t = 0; t <= live_max + 1e-9; t += 0.25) {
+    out << "<text class=\"tick\" x=\"" << x(t) << "\" y=\"" << y(0) + 16
+        << "\" text-anchor=\"middle\">" << t << "</text>\n";
+  }
+  const double step = error_max > 20 ? 5 : 2;
+  for (double e = 0; e <= error_max; e += step) {
+    out << "<text class=\"tick\" x=\"" << left - 6 << "\" y=\"" << y(e) + 4
+        << "\" text-anchor=\"end\">" << e << "</text>\n";
+  }
+  out << "<text x=\"" << left + plot_w / 2 << "\" y=\"" << height - 18
+      << "\" text-anchor=\"middle\">liveliness (output finger speed / captured; 1 = captured)</text>\n";
+  out << "<text x=\"18\" y=\"" << top + plot_h / 2 << "\" transform=\"rotate(-90 18 "
+      << top + plot_h / 2 << ")\" text-anchor=\"middle\">mean finger-joint error (degrees)</text>\n";
+
+  std::vector<std::pair<double, double>> coordinates;
+  for (const Point& p : points) coordinates.emplace_back(p.liveliness, p.error);
+  const std::vector<int> front = pareto_front(coordinates);
+  out << "<polyline class=\"front\" fill=\"none\" stroke=\"#1565c0\" stroke-dasharray=\"4 3\" "
+         "points=\"";
+  for (const int i : front) out << x(points[i].liveliness) << "," << y(points[i].error) << " ";
+  out << "\"/>\n";
+  for (const Point& p : points) {
+    const char* colour = p.kind == "setting"    ? "#90a4ae"
+                         : p.kind == "bound"    ? "#2e7d32"
+                         : p.kind == "baseline" ? "#c62828"
+                                                : "#ef6c00";
+    const double r = p.kind == "setting" ? 3 : 5;
+    out << "<circle class=\"" << p.kind << "\" cx=\"" << x(p.liveliness) << "\" cy=\"" << y(p.error)
+        << "\" r=\"" << r << "\" fill=\"" << colour << "\"><title>"
+        << svg_writer::escape(p.label) << ": error " << p.error << ", liveliness " << p.liveliness
+        << "</title></circle>\n";
+    if (p.kind != "setting") {
+      out << "<text class=\"label\" x=\"" << x(p.liveliness) + 7 << "\" y=\"" << y(p.error) + 4
+          << "\">" << svg_writer::escape(p.label) << "</text>\n";
+    }
+  }
+  if (mean_pose > 0) {
+    out << "<rect class=\"reference mean-pose\" x=\"" << x(0) - 5 << "\" y=\"" << y(mean_pose) - 5
+        << "\" width=\"10\" height=\"10\" fill=\"black\"><title>mean pose: error " << mean_pose
+        << ", liveliness 0</title></rect>\n";
+    out << "<text class=\"label\" x=\"" << x(0) + 8 << "\" y=\"" << y(mean_pose) - 8
+        << "\">mean pose</text>\n";
+  }
+  out << "<rect class=\"reference captured\" x=\"" << x(1) - 5 << "\" y=\"" << y(0) - 5
+      << "\" width=\"10\" height=\"10\" fill=\"black\"><title>captured: error 0, liveliness "
+         "1</title></rect>\n";
+  out << "<text class=\"label\" x=\"" << x(1) + 8 << "\" y=\"" << y(0) - 8 << "\">captured</text>\n";
+  // Legend.
+  const double lx = left + plot_w + 20;
+  const char* legend[][2] = {{"#ef6c00", "method"},
+                             {"#c62828", "baseline"},
+                             {"#2e7d32", "bound (uses the capture)"},
+                             {"#90a4ae", "synthesis setting (sweep)"}};
+  for (int i = 0; i < 4; ++i) {
+    out << "<circle cx=\"" << lx << "\" cy=\"" << top + 10 + 20 * i << "\" r=\"5\" fill=\""
+        << legend[i][0] << "\"/><text x=\"" << lx + 10 << "\" y=\"" << top + 14 + 20 * i << "\">"
+        << legend[i][1] << "</text>\n";
+  }
+  out << "<text x=\"" << lx << "\" y=\"" << top + 100
+      << "\">dashed: Pareto front</text>\n<text x=\"" << lx << "\" y=\"" << top + 120
+      << "\">green band: the target</text>\n";
+  svg_writer::close(out);
+  return out.str();
+}
+
+}  // namespace motiondb
