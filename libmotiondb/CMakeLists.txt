@@ -19,7 +19,12 @@ add_library(motiondb
   src/svg_writer.h
   src/hand_rig.cc
   src/generator.cc
+  src/generator_internal.h
+  src/generator_gestures.cc
+  src/generator_arm.cc
   src/store.cc
+  src/store_schema.cc
+  src/store_takes.cc
   src/store_segments.cc
   src/store_models.cc
   src/store_inspection.cc
@@ -46,6 +51,8 @@ add_library(motiondb
   src/model_selection.cc
   src/model.cc
   src/evaluation.cc
+  src/evaluation_data.cc
+  src/evaluation_configurations.cc
   src/evaluation_report.cc
   src/synthesis.cc
   src/finger_motion.cc

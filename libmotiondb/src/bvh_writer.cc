@@ -66,6 +66,28 @@ std::string joint_name_for_bvh(const Joint& joint, int index) {
   return name;
 }
 
+// The MOTION block: frame count, frame time and one line per frame of the channels in file order
+// (`columns`: matrix column and scale of each).
+void append_motion(const Motion& motion, const std::vector<std::pair<int, double>>& columns,
+                   std::string* text) {
+  std::string& out = *text;
+  out += "MOTION\nFrames: ";
+  out += std::to_string(motion.num_frames());
+  out += "\nFrame Time: ";
+  char buffer[64];
+  out.append(buffer, std::to_chars(buffer, buffer + sizeof(buffer), motion.frame_time).ptr);
+  out += '\n';
+  out.reserve(out.size() + static_cast<size_t>(motion.num_frames()) * columns.size() * 11);
+  for (int f = 0; f < motion.num_frames(); ++f) {
+    const double* row = motion.channels.row(f).data();
+    for (size_t c = 0; c < columns.size(); ++c) {
+      if (c > 0) out += ' ';
+      append_number(&out, row[columns[c].first] * columns[c].second);
+    }
+    out += '\n';
+  }
+}
+
 std::string write_text(const Motion& motion) {
   const Skeleton& skeleton = motion.skeleton;
   const int n = skeleton.num_joints();
@@ -152,21 +174,7 @@ std::string write_text(const Motion& motion) {
     }
   }
 
-  out += "MOTION\nFrames: ";
-  out += std::to_string(motion.num_frames());
-  out += "\nFrame Time: ";
-  char buffer[64];
-  out.append(buffer, std::to_chars(buffer, buffer + sizeof(buffer), motion.frame_time).ptr);
-  out += '\n';
-  out.reserve(out.size() + static_cast<size_t>(motion.num_frames()) * columns.size() * 11);
-  for (int f = 0; f < motion.num_frames(); ++f) {
-    const double* row = motion.channels.row(f).data();
-    for (size_t c = 0; c < columns.size(); ++c) {
-      if (c > 0) out += ' ';
-      append_number(&out, row[columns[c].first] * columns[c].second);
-    }
-    out += '\n';
-  }
+  append_motion(motion, columns, &out);
   return out;
 }
 

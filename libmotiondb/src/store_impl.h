@@ -98,6 +98,18 @@ class Savepoint {
   std::string name_;
 };
 
+namespace internal {
+
+// Identity checks on a freshly opened connection (application_id, user_version, no foreign
+// schema), then the missing migrations (unless options.read_only) and the check that the schema
+// is exactly the one of its version; sets impl.schema_version. store_schema.cc.
+Status prepare_schema(Store::Impl& impl, const StoreOptions& options);
+
+// "2026-12-17T10:11:12Z": the time stamps of the store's rows.
+std::string utc_now();
+
+}  // namespace internal
+
 }  // namespace motiondb
 
 #endif  // MOTIONDB_SRC_STORE_IMPL_H_
