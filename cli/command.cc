@@ -15,10 +15,13 @@ namespace po = boost::program_options;
 bool parse_command_line(const std::vector<std::string>& args, const std::string& usage,
                         const po::options_description& options,
                         const po::positional_options_description* positional, po::variables_map* vm,
-                        int* exit_code) {
+                        int* exit_code, const po::options_description* hidden) {
   try {
+    po::options_description all;
+    all.add(options);
+    if (hidden != nullptr) all.add(*hidden);
     po::command_line_parser parser(args);
-    parser.options(options);
+    parser.options(all);
     if (positional != nullptr) parser.positional(*positional);
     po::store(parser.run(), *vm);
     if (vm->count("help") != 0) {
@@ -28,11 +31,25 @@ bool parse_command_line(const std::vector<std::string>& args, const std::string&
     }
     po::notify(*vm);
   } catch (const po::error& e) {
-    std::cerr << "motiondb: " << e.what() << "\n\n" << usage << "\n\n" << options << "\n";
-    *exit_code = kExitUsage;
+    *exit_code = usage_error(e.what(), usage, options);
     return false;
   }
   return true;
+}
+
+int usage_error(const std::string& message, const std::string& usage,
+                const po::options_description& options) {
+  std::cerr << "motiondb: " << message << "\n\n" << usage << "\n\n" << options << "\n";
+  return kExitUsage;
+}
+
+int usage_error(const std::string& message) {
+  std::cerr << "motiondb: " << message << "\n";
+  return kExitUsage;
+}
+
+bool given(const po::variables_map& vm, const char* name) {
+  return vm.count(name) != 0 && !vm[name].defaulted();
 }
 
 int report(const Error& error) {

@@ -26,13 +26,25 @@ struct Command {
   std::function<int(const std::vector<std::string>&)> run;
 };
 
-// Parses args against options (and positional, if given) into vm. On --help prints usage (to
-// stdout) and returns kExitOk in *exit_code; on a usage error prints the message and usage to
-// stderr and returns kExitUsage. Returns true when the command should go on.
+// Parses args against options (and positional, if given; and hidden, if given: accepted but not
+// listed by --help) into vm. On --help prints usage (to stdout) and returns kExitOk in
+// *exit_code; on a usage error prints the message and usage to stderr and returns kExitUsage.
+// Returns true when the command should go on.
 bool parse_command_line(const std::vector<std::string>& args, const std::string& usage,
                         const boost::program_options::options_description& options,
                         const boost::program_options::positional_options_description* positional,
-                        boost::program_options::variables_map* vm, int* exit_code);
+                        boost::program_options::variables_map* vm, int* exit_code,
+                        const boost::program_options::options_description* hidden = nullptr);
+
+// Prints "motiondb: <message>", a blank line, the usage and the options to stderr; returns
+// kExitUsage.
+int usage_error(const std::string& message, const std::string& usage,
+                const boost::program_options::options_description& options);
+// Prints "motiondb: <message>" to stderr; returns kExitUsage.
+int usage_error(const std::string& message);
+
+// True when the option was given on the command line (not just filled in by its default).
+bool given(const boost::program_options::variables_map& vm, const char* name);
 
 // Prints "motiondb: <where: what>" to stderr and returns kExitFailure.
 int report(const Error& error);

@@ -8,6 +8,7 @@
 #include "importers/generate_command.h"
 #include "importers/import_command.h"
 #include "importers/info_command.h"
+#include "importers/plot_command.h"
 #include "importers/segment_command.h"
 #include "indexer/evaluate_command.h"
 #include "indexer/index_command.h"

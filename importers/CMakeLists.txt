@@ -9,6 +9,8 @@ add_library(motiondb_importers STATIC
   info_command.h
   segment_command.cc
   segment_command.h
+  plot_command.cc
+  plot_command.h
 )
 target_include_directories(motiondb_importers PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(motiondb_importers

@@ -40,8 +40,7 @@ int run_generate(const std::vector<std::string>& args) {
   if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code)) return exit_code;
   generator.seed = seed;
   if (const Status valid = validate_generator_options(generator); !valid.ok()) {
-    std::cerr << "motiondb: " << valid.error().to_string() << "\n\n" << kUsage << "\n";
-    return kExitUsage;
+    return usage_error(valid.error().to_string(), kUsage, options);
   }
 
   const auto start = std::chrono::steady_clock::now();

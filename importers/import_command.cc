@@ -56,11 +56,6 @@ std::string quoted_command_line(const std::vector<std::string>& args) {
   return line;
 }
 
-int usage_error(const std::string& message, const po::options_description& options) {
-  std::cerr << "motiondb: " << message << "\n\n" << kUsage << "\n\n" << options << "\n";
-  return kExitUsage;
-}
-
 std::string format_seconds(double seconds) {
   char text[32];
   std::snprintf(text, sizeof(text), "%.1f", seconds);
@@ -74,81 +69,123 @@ void print_line(std::ostream& out, bool terminal, const std::string& line) {
   out << line << "\n" << std::flush;
 }
 
+struct ImportFlags {
+  std::string db, labels_path, label_pattern, skeleton_path, overrides_path;
+  double amc_fps = 120.0;
+  bool replace = false, verbose = false, no_segment = false;
+  std::vector<std::string> files;
+};
+
+void add_import_options(po::options_description* options, ImportFlags* f) {
+  // clang-format off
+  options->add_options()
+      ("help,h", "print this help")
+      ("db", po::value<std::string>(&f->db)->required()->value_name("FILE"),
+       "the store (created if missing)")
+      ("labels", po::value<std::string>(&f->labels_path)->value_name("CSV"),
+       "gesture labels: rows of file,gesture")
+      ("label-pattern", po::value<std::string>(&f->label_pattern)->value_name("RE"),
+       "gesture label = the one capture group of RE matched against the file name")
+      ("skeleton", po::value<std::string>(&f->skeleton_path)->value_name("ASF"),
+       "the ASF skeleton of the .amc files")
+      ("amc-fps", po::value<double>(&f->amc_fps)->default_value(120.0)->value_name("FPS"),
+       "frame rate of the .amc files")
+      ("replace", po::bool_switch(&f->replace), "re-import files already in the store")
+      ("rig-overrides", po::value<std::string>(&f->overrides_path)->value_name("FILE"),
+       "joint-to-role assignments for skeletons the naming rules cannot map")
+      ("no-segment", po::bool_switch(&f->no_segment),
+       "do not segment the new takes (run `motiondb segment` later)")
+      ("verbose,v", po::bool_switch(&f->verbose), "print a line per file")
+      ("files", po::value<std::vector<std::string>>(&f->files)->value_name("FILES"),
+       "capture files (.bvh, .amc); the option name may be left out");
+  // clang-format on
+}
+
+// The import options the flags ask for, reading the label, skeleton and rig files they name.
+// Returns kExitOk, or the exit code of the error it printed.
+int make_import_options(const ImportFlags& f, const po::variables_map& vm,
+                        const po::options_description& options, ImportOptions* out) {
+  if (f.files.empty()) return usage_error("no files to import", kUsage, options);
+  if (vm.count("labels") != 0 && vm.count("label-pattern") != 0) {
+    return usage_error("--labels and --label-pattern exclude each other", kUsage, options);
+  }
+  if (!(f.amc_fps > 0.0) || f.amc_fps > 1e6) {
+    return usage_error("--amc-fps must be positive", kUsage, options);
+  }
+  out->replace = f.replace;
+  // Segments and features of each new take are written in the take's own transaction.
+  if (!f.no_segment) out->after_insert = segmenting_hook(SegmentationOptions());
+  out->amc_frame_time = 1.0 / f.amc_fps;
+  if (vm.count("label-pattern") != 0) {
+    Result<LabelPattern> pattern = LabelPattern::compile(f.label_pattern);
+    if (!pattern.ok()) return usage_error(pattern.error().to_string(), kUsage, options);
+    out->label_pattern = std::move(pattern).value();
+  }
+  if (vm.count("labels") != 0) {
+    Result<LabelTable> labels = read_label_csv(f.labels_path);
+    if (!labels.ok()) return report(labels.error());
+    out->labels = std::move(labels).value();
+  }
+  if (vm.count("skeleton") != 0) {
+    Result<AsfSkeleton> asf = read_asf(f.skeleton_path);
+    if (!asf.ok()) return report(asf.error());
+    out->asf = std::move(asf).value();
+    out->asf_path = f.skeleton_path;
+  }
+  if (vm.count("rig-overrides") != 0) {
+    Result<RigOverrides> overrides = read_rig_overrides(f.overrides_path);
+    if (!overrides.ok()) return report(overrides.error());
+    out->rig_overrides = std::move(overrides).value();
+  }
+  return kExitOk;
+}
+
+// One file's outcome: its error or warnings on stderr; skipped, replaced and (with --verbose)
+// imported takes on stdout.
+void print_outcome(const FileOutcome& outcome, bool verbose, bool terminal) {
+  if (outcome.error.has_value()) {
+    print_line(std::cerr, terminal, "motiondb: " + outcome.error->to_string());
+    return;
+  }
+  const ImportedTake& take = *outcome.take;
+  for (const std::string& warning : take.warnings) {
+    print_line(std::cerr, terminal, "motiondb: warning: " + warning);
+  }
+  const std::string path = outcome.path.string();
+  if (take.status == ImportStatus::kSkipped) {
+    print_line(std::cout, terminal,
+               path + ": already imported as take " + std::to_string(take.take_id) +
+                   " (--replace re-imports it)");
+  } else if (take.status == ImportStatus::kReplaced) {
+    print_line(std::cout, terminal,
+               path + ": replaced take " + std::to_string(take.replaced_take) + " with take " +
+                   std::to_string(take.take_id));
+  } else if (verbose) {
+    print_line(std::cout, terminal,
+               path + ": take " + std::to_string(take.take_id) + ", " +
+                   std::to_string(take.frames) + " frames, " + format_seconds(take.seconds) +
+                   " s, gesture " + take.gesture.value_or("(none)"));
+  }
+}
+
 }  // namespace
 
 int run_import(const std::vector<std::string>& args) {
+  ImportFlags flags;
   po::options_description options("import options");
-  std::string db;
-  std::string labels_path;
-  std::string label_pattern;
-  std::string skeleton_path;
-  std::string overrides_path;
-  double amc_fps = 120.0;
-  bool replace = false;
-  bool verbose = false;
-  bool no_segment = false;
-  std::vector<std::string> files;
-  options.add_options()("help,h", "print this help")(
-      "db", po::value<std::string>(&db)->required()->value_name("FILE"),
-      "the store (created if missing)")("labels",
-                                        po::value<std::string>(&labels_path)->value_name("CSV"),
-                                        "gesture labels: rows of file,gesture")(
-      "label-pattern", po::value<std::string>(&label_pattern)->value_name("RE"),
-      "gesture label = the one capture group of RE matched against the file name")(
-      "skeleton", po::value<std::string>(&skeleton_path)->value_name("ASF"),
-      "the ASF skeleton of the .amc files")(
-      "amc-fps", po::value<double>(&amc_fps)->default_value(120.0)->value_name("FPS"),
-      "frame rate of the .amc files")("replace", po::bool_switch(&replace),
-                                      "re-import files already in the store")(
-      "rig-overrides", po::value<std::string>(&overrides_path)->value_name("FILE"),
-      "joint-to-role assignments for skeletons the naming rules cannot map")(
-      "no-segment", po::bool_switch(&no_segment),
-      "do not segment the new takes (run `motiondb segment` later)")(
-      "verbose,v", po::bool_switch(&verbose), "print a line per file")(
-      "files", po::value<std::vector<std::string>>(&files)->value_name("FILES"),
-      "capture files (.bvh, .amc); the option name may be left out");
+  add_import_options(&options, &flags);
   po::positional_options_description positional;
   positional.add("files", -1);
   po::variables_map vm;
   int exit_code = kExitOk;
   if (!parse_command_line(args, kUsage, options, &positional, &vm, &exit_code)) return exit_code;
-  if (files.empty()) return usage_error("no files to import", options);
-  if (vm.count("labels") != 0 && vm.count("label-pattern") != 0) {
-    return usage_error("--labels and --label-pattern exclude each other", options);
-  }
-  if (!(amc_fps > 0.0) || amc_fps > 1e6) return usage_error("--amc-fps must be positive", options);
-
   ImportOptions import_options;
-  import_options.replace = replace;
-  // Segments and features of each new take are written in the take's own transaction.
-  if (!no_segment) import_options.after_insert = segmenting_hook(SegmentationOptions());
-  import_options.amc_frame_time = 1.0 / amc_fps;
-  if (vm.count("label-pattern") != 0) {
-    Result<LabelPattern> pattern = LabelPattern::compile(label_pattern);
-    if (!pattern.ok()) return usage_error(pattern.error().to_string(), options);
-    import_options.label_pattern = std::move(pattern).value();
-  }
-  if (vm.count("labels") != 0) {
-    Result<LabelTable> labels = read_label_csv(labels_path);
-    if (!labels.ok()) return report(labels.error());
-    import_options.labels = std::move(labels).value();
-  }
-  if (vm.count("skeleton") != 0) {
-    Result<AsfSkeleton> asf = read_asf(skeleton_path);
-    if (!asf.ok()) return report(asf.error());
-    import_options.asf = std::move(asf).value();
-    import_options.asf_path = skeleton_path;
-  }
-  if (vm.count("rig-overrides") != 0) {
-    Result<RigOverrides> overrides = read_rig_overrides(overrides_path);
-    if (!overrides.ok()) return report(overrides.error());
-    import_options.rig_overrides = std::move(overrides).value();
-  }
+  exit_code = make_import_options(flags, vm, options, &import_options);
+  if (exit_code != kExitOk) return exit_code;
 
-  Result<Store> store = Store::open(db);
+  Result<Store> store = Store::open(flags.db);
   if (!store.ok()) return report(store.error());
-
-  const std::vector<fs::path> paths(files.begin(), files.end());
+  const std::vector<fs::path> paths(flags.files.begin(), flags.files.end());
   ImportSession session;
   session.command_line = quoted_command_line(args);
   const bool terminal = isatty(STDERR_FILENO) == 1;
@@ -156,30 +193,7 @@ int run_import(const std::vector<std::string>& args) {
   const ImportReport result = import_files(
       store.value(), paths, import_options, &session,
       [&](std::size_t index, const FileOutcome& outcome) {
-        if (outcome.error.has_value()) {
-          print_line(std::cerr, terminal, "motiondb: " + outcome.error->to_string());
-        } else {
-          const ImportedTake& take = *outcome.take;
-          for (const std::string& warning : take.warnings) {
-            print_line(std::cerr, terminal, "motiondb: warning: " + warning);
-          }
-          const std::string path = outcome.path.string();
-          if (take.status == ImportStatus::kSkipped) {
-            print_line(std::cout, terminal,
-                       path + ": already imported as take " + std::to_string(take.take_id) +
-                           " (--replace re-imports it)");
-          } else if (take.status == ImportStatus::kReplaced) {
-            print_line(std::cout, terminal,
-                       path + ": replaced take " + std::to_string(take.replaced_take) +
-                           " with take " + std::to_string(take.take_id));
-          } else if (verbose) {
-            print_line(std::cout, terminal,
-                       path + ": take " + std::to_string(take.take_id) + ", " +
-                           std::to_string(take.frames) + " frames, " +
-                           format_seconds(take.seconds) + " s, gesture " +
-                           take.gesture.value_or("(none)"));
-          }
-        }
+        print_outcome(outcome, flags.verbose, terminal);
         progress.update(index + 1, outcome.path.filename().string());
       });
   progress.finish();

@@ -92,10 +92,7 @@ int run_info(const std::vector<std::string>& args) {
   int exit_code = kExitOk;
   if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code)) return exit_code;
 
-  StoreOptions store_options;
-  store_options.create_if_missing = false;
-  store_options.read_only = true;
-  Result<Store> store = Store::open(db, store_options);
+  Result<Store> store = Store::open(db, StoreOptions::existing_read_only());
   if (!store.ok()) return report(store.error());
   Result<StoreSummary> summary = store.value().summary();
   if (!summary.ok()) return report(summary.error());

@@ -1,6 +1,5 @@
 // `motiondb segment --db FILE [--set key=value ...]`: recomputes every take's segments and
-// features with new segmentation settings, atomically. `motiondb plot segments --db FILE --take ID
-// --hand left|right -o seg.svg`: the wrist speed and distance of one take with its phase bands.
+// features with new segmentation settings, atomically.
 #ifndef MOTIONDB_IMPORTERS_SEGMENT_COMMAND_H_
 #define MOTIONDB_IMPORTERS_SEGMENT_COMMAND_H_
 
@@ -10,7 +9,6 @@
 namespace motiondb::cli {
 
 int run_segment(const std::vector<std::string>& args);
-int run_plot(const std::vector<std::string>& args);
 
 }  // namespace motiondb::cli
 

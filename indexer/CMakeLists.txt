@@ -6,6 +6,8 @@ add_library(motiondb_indexer STATIC
   finger_evaluate_command.cc finger_evaluate_command.h
   index_command.cc
   index_command.h
+  model_spec_options.cc
+  model_spec_options.h
   verify_command.cc verify_command.h
 )
 target_include_directories(motiondb_indexer PUBLIC ${PROJECT_SOURCE_DIR})

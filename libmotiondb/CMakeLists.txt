@@ -54,6 +54,7 @@ add_library(motiondb
   src/evaluation_data.cc
   src/evaluation_configurations.cc
   src/evaluation_report.cc
+  src/evaluation_run.cc
   src/synthesis.cc
   src/finger_motion.cc
   src/finger_evaluation.cc

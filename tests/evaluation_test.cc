@@ -13,10 +13,12 @@
 #include <optional>
 #include <random>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "motiondb/analysis.h"
+#include "motiondb/evaluation_run.h"
 #include "motiondb/generator.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/import.h"
@@ -1024,6 +1026,98 @@ TEST_CASE("load_evaluation_data reads labelled segments and Jörg features from 
   const auto none = motiondb::load_evaluation_data(nothing, FeatureSet::kPaper69, Scheme::kFivePhase);
   REQUIRE_FALSE(none.ok());
   CHECK(none.error().code() == motiondb::ErrorCode::kNotFound);
+}
+
+TEST_CASE("evaluate_store: every configuration on its data set, the grid, estimates, rows",
+          "[evaluation]") {
+  const std::filesystem::path path = generated_store();
+  motiondb::Store store = motiondb::Store::open(path).value();
+  motiondb::EvaluationRequest request;
+  request.base = small_spec(true, false);
+  request.configurations = {{"paper", small_spec(true, false)},
+                            motiondb::standard_configuration("jorg2012", request.base).value(),
+                            motiondb::standard_configuration("euclidean", request.base).value()};
+  request.options.protocol = Protocol::kTakeFolds;
+  request.options.folds = 2;
+  request.options.threads = 2;
+  request.grid_axis = motiondb::GridAxis::kHidden;
+  request.grid_values = {8};
+  std::vector<std::string> started;
+  int results = 0;
+  int folds_done = 0;
+  motiondb::EvaluationCallbacks callbacks;
+  callbacks.on_start = [&](const motiondb::EvaluationStep& step) {
+    started.push_back(step.configuration + (step.grid_value ? " grid" : ""));
+    CHECK(step.folds == 2);
+  };
+  callbacks.on_fold = [&](int, int total) {
+    CHECK(total == 2);
+    ++folds_done;
+  };
+  callbacks.on_result = [&](const motiondb::EvaluationStep&, const ConfigurationResult&) {
+    ++results;
+  };
+  const auto run = motiondb::evaluate_store(store, request, callbacks);
+  INFO((run.ok() ? std::string() : run.error().to_string()));
+  REQUIRE(run.ok());
+  const motiondb::EvaluationReport& report = run.value().report;
+  CHECK(started == std::vector<std::string>{"paper", "jorg2012", "euclidean", "paper grid"});
+  CHECK(results == 4);
+  CHECK(folds_done == 8);
+  REQUIRE(report.configurations.size() == 3);
+  CHECK(report.configurations[1].name == "jorg2012");
+  CHECK(report.store == path.string());
+  CHECK(report.folds == 2);
+  REQUIRE(report.grid.has_value());
+  CHECK(report.grid->values == std::vector<double>{8});
+  REQUIRE(report.grid->results.size() == 1);
+  CHECK(report.grid->results[0].spec.rbm.hidden == 8);
+  // One data set per feature set and scheme: the 69 on five phases (paper and euclidean share
+  // it) and Jörg's wrist features on two phases.
+  REQUIRE(report.data.size() == 2);
+  CHECK(run.value().data_sets.size() == 2);
+  CHECK(run.value().data_of.at("paper") == run.value().data_of.at("euclidean"));
+
+  const std::string tsv = motiondb::run_estimates_tsv(run.value());
+  int rows = 1;
+  for (const ConfigurationResult& r : report.configurations) {
+    rows += static_cast<int>(r.estimated.size());
+  }
+  CHECK(static_cast<int>(std::count(tsv.begin(), tsv.end(), '\n')) == rows);
+
+  REQUIRE(motiondb::record_evaluation(store, report).ok());
+  const std::string dump = store.dump().value();
+  std::istringstream lines(dump.substr(dump.find("table evaluation\n")));
+  std::string line;
+  std::getline(lines, line);
+  int recorded = 0;
+  while (std::getline(lines, line) && line.rfind("  ", 0) == 0) ++recorded;
+  CHECK(recorded == 4);  // 3 configurations and 1 grid point
+}
+
+TEST_CASE("check_evaluation_request and fold_count", "[evaluation]") {
+  motiondb::EvaluationRequest request;
+  CHECK_FALSE(motiondb::check_evaluation_request(request).ok());  // no configurations
+  request.configurations = {{"euclidean", small_spec(false, false)}};
+  CHECK(motiondb::check_evaluation_request(request).ok());
+  request.grid_axis = motiondb::GridAxis::kHidden;
+  request.grid_values = {8};
+  const motiondb::Status no_rbm = motiondb::check_evaluation_request(request);
+  REQUIRE_FALSE(no_rbm.ok());
+  CHECK_THAT(no_rbm.error().what(), Contains("must use the RBM"));
+  request.configurations = {{"paper", small_spec(true, false)}};
+  CHECK(motiondb::check_evaluation_request(request).ok());
+  request.grid_values = {0};
+  CHECK_FALSE(motiondb::check_evaluation_request(request).ok());  // hidden 0
+
+  const EvaluationData data = synthetic(2, 3, 4, 3, 1.0, 5);
+  EvaluationOptions options;
+  CHECK(motiondb::fold_count(data, options).value() == 6);  // loto: one per take
+  options.protocol = Protocol::kTakeFolds;
+  options.folds = 3;
+  CHECK(motiondb::fold_count(data, options).value() == 3);
+  options.folds = 7;
+  CHECK_FALSE(motiondb::fold_count(data, options).ok());
 }
 
 TEST_CASE("Bandai gestures: Jörg's wrist features beat the majority class under loto",

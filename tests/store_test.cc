@@ -306,6 +306,27 @@ TEST_CASE("StoreOptions: create_if_missing and read_only", "[store]") {
   CHECK_THAT(session.error().to_string(), Contains(path.string() + ": table import_session"));
 }
 
+TEST_CASE("StoreOptions::existing and existing_read_only open only a store that is there",
+          "[store]") {
+  const fs::path dir = motiondb::test::temp_dir("store_options_existing");
+  CHECK_FALSE(StoreOptions::existing().create_if_missing);
+  CHECK_FALSE(StoreOptions::existing().read_only);
+  CHECK(StoreOptions::existing().busy_timeout_ms == StoreOptions().busy_timeout_ms);
+  CHECK(StoreOptions::existing_read_only().read_only);
+  for (const StoreOptions& options :
+       {StoreOptions::existing(), StoreOptions::existing_read_only()}) {
+    auto missing = Store::open(dir / "missing.db", options);
+    REQUIRE_FALSE(missing.ok());
+    CHECK(missing.error().code() == ErrorCode::kNotFound);
+  }
+  CHECK_FALSE(fs::exists(dir / "missing.db"));
+  const fs::path path = dir / "store.db";
+  { open_store(path); }
+  CHECK(open_store(path, StoreOptions::existing()).insert_import_session("writes").ok());
+  CHECK_FALSE(
+      open_store(path, StoreOptions::existing_read_only()).insert_import_session("no").ok());
+}
+
 TEST_CASE("insert_skeleton shares identical skeletons", "[store]") {
   Store store = open_store(motiondb::test::temp_dir("store_dedup") / "s.db");
   const Skeleton skeleton = motiondb::test::test_skeleton();

@@ -7,10 +7,9 @@
 // of checks, each its own function: the store's rows, its models, its indices.
 #include "motiondb/verify.h"
 
-#include <fstream>
 #include <map>
-#include <sstream>
 
+#include "motiondb/file_io.h"
 #include "motiondb/indexing.h"
 #include "motiondb/phase_index.h"
 #include "motiondb/sha256.h"
@@ -262,15 +261,13 @@ void check_index_files(const Store& s, const LoadedModels& models,
         std::string("index ") + phase_name(r.phase) + " (model " + std::to_string(r.model_id) + ")";
     std::filesystem::path header = r.header_path;
     if (options.index_dir) header = *options.index_dir / header.filename();
-    std::ifstream in(header, std::ios::binary);
-    if (!in) {
+    const Result<std::string> bytes = read_file(header);
+    if (!bytes.ok()) {
       out->push_back({subject, "files", false,
                       header.string() + ": missing; run `motiondb index --db " + where + "`"});
       continue;
     }
-    std::ostringstream bytes;
-    bytes << in.rdbuf();
-    const bool same_hash = to_hex(sha256(bytes.str())) == r.header_sha256;
+    const bool same_hash = to_hex(sha256(bytes.value())) == r.header_sha256;
 
     const ModelRecord& model = models.records.at(r.model_id);
     IndexIdentity identity;
@@ -328,10 +325,7 @@ Result<std::vector<VerifyCheck>> verify_store(const std::filesystem::path& db,
   std::vector<VerifyCheck> out;
   const std::string where = db.string();
 
-  StoreOptions store_options;
-  store_options.create_if_missing = false;
-  store_options.read_only = true;
-  Result<Store> store = Store::open(db, store_options);
+  Result<Store> store = Store::open(db, StoreOptions::existing_read_only());
   out.push_back(
       store.ok() ? VerifyCheck{"store", "opens", true,
                                "schema version " + std::to_string(store.value().schema_version())}

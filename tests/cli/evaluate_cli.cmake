@@ -31,3 +31,14 @@ motiondb_cli_test(evaluate_bad_k_grid "--k-grid values are whole numbers.*exit=2
 motiondb_cli_realdata_test(evaluate_groups_realdata bandai1_gestures
   "rm -f groups.db* && \"$0\" import --db groups.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$d\"/bandai1_gestures/*.bvh >/dev/null && \"$0\" evaluate --db groups.db --protocol groups --group-pattern '_([a-z-]+)_[0-9]+$' --configurations euclidean-extended,jorg2012 --format json --no-record"
   "\\{\"protocol\":\"groups\",\"configurations\":\\[\\{\"name\":\"euclidean-extended\".*\"folds\":10,.*\"group_pattern\":\"_\\(\\[a-z-\\]\\+\\)_\\[0-9\\]\\+\\$\".*\"name\":\"jorg2012\".*exit=0")
+
+# index and evaluate share their model-spec options (indexer/model_spec_options.h): --lr1 and
+# --lr2 are the older, unlisted spelling of --weight-lr and --bias-lr.
+motiondb_cli_test(evaluate_lr1_alias "--weight-lr and --bias-lr must be positive.*exit=2"
+                  evaluate --db usage.db --lr1 0)
+motiondb_cli_test(evaluate_lr1_with_weight_lr "--lr1 is --weight-lr: give one of them.*exit=2"
+                  evaluate --db usage.db --lr1 0.01 --weight-lr 0.01)
+motiondb_cli_test(index_bad_epochs "--epochs must be at least 1.*exit=2"
+                  index --db usage.db --epochs 0)
+motiondb_cli_test(index_lr2_alias "--weight-lr and --bias-lr must be positive.*exit=2"
+                  index --db usage.db --lr2 0)

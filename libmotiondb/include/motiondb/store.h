@@ -43,6 +43,18 @@ struct StoreOptions {
   bool create_if_missing = true;  // false: a missing file is kNotFound
   bool read_only = false;         // true: no writes; a store needing migration is refused (kStale)
   int busy_timeout_ms = 5000;     // how long a write waits for another process's lock
+
+  // An existing store (kNotFound if the file is missing), read-write or read-only.
+  static StoreOptions existing() {
+    StoreOptions options;
+    options.create_if_missing = false;
+    return options;
+  }
+  static StoreOptions existing_read_only() {
+    StoreOptions options = existing();
+    options.read_only = true;
+    return options;
+  }
 };
 
 // One row of `take`.
