@@ -25,6 +25,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(LZ4 REQUIRED IMPORTED_TARGET liblz4)
 find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3.11 REQUIRED)  # header-only; private to libmotiondb and the tests
 
 # Warning and sanitizer flags for our own targets only.
 add_library(motiondb_warnings INTERFACE)

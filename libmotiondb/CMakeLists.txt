@@ -93,7 +93,8 @@ target_compile_definitions(motiondb PRIVATE
   MOTIONDB_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(motiondb
   PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> $<BUILD_INTERFACE:Boost::headers> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
+  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> $<BUILD_INTERFACE:Boost::headers>
+          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
           Threads::Threads)
 set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -42,7 +42,7 @@ target_compile_definitions(motiondb_tests PRIVATE
   MOTIONDB_CLI_PATH="$<TARGET_FILE:motiondb_cli>")  # reliability_test runs the CLI
 add_dependencies(motiondb_tests motiondb_cli)
 target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain
-                      SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
+                      nlohmann_json::nlohmann_json SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
 
 # Unit tests: one CTest entry per TEST_CASE, real-data ones excluded. "-w NoTests": an entry whose
 # filter selects no TEST_CASE fails (Catch exits 2) instead of passing with "No tests ran"; the

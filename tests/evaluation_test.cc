@@ -10,6 +10,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <set>
@@ -38,148 +39,6 @@ using motiondb::ModelSpec;
 using motiondb::Phase;
 using motiondb::Protocol;
 using motiondb::Scheme;
-
-// ---- a tiny JSON reader, enough to check that the reports parse -----------------------------
-
-struct Json {
-  enum class Type { kNull, kBool, kNumber, kString, kArray, kObject } type = Type::kNull;
-  double number = 0;
-  bool boolean = false;
-  std::string text;
-  std::vector<Json> items;
-  std::vector<std::pair<std::string, Json>> members;
-
-  const Json* find(const std::string& key) const {
-    for (const auto& [name, value] : members) {
-      if (name == key) return &value;
-    }
-    return nullptr;
-  }
-};
-
-class JsonReader {
- public:
-  explicit JsonReader(const std::string& text) : text_(text) {}
-
-  // The document, or nullptr on any syntax error or trailing garbage.
-  std::unique_ptr<Json> parse() {
-    auto value = std::make_unique<Json>();
-    if (!read_value(*value)) return nullptr;
-    skip_space();
-    return pos_ == text_.size() ? std::move(value) : nullptr;
-  }
-
- private:
-  void skip_space() {
-    while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
-  }
-  bool literal(const char* word) {
-    const std::string w(word);
-    if (text_.compare(pos_, w.size(), w) != 0) return false;
-    pos_ += w.size();
-    return true;
-  }
-  bool read_string(std::string& out) {
-    if (pos_ >= text_.size() || text_[pos_] != '"') return false;
-    ++pos_;
-    while (pos_ < text_.size() && text_[pos_] != '"') {
-      const char c = text_[pos_++];
-      if (static_cast<unsigned char>(c) < 0x20) return false;
-      if (c != '\\') {
-        out += c;
-        continue;
-      }
-      if (pos_ >= text_.size()) return false;
-      const char e = text_[pos_++];
-      if (e == 'u') {
-        if (pos_ + 4 > text_.size()) return false;
-        for (int i = 0; i < 4; ++i) {
-          if (!std::isxdigit(static_cast<unsigned char>(text_[pos_ + i]))) return false;
-        }
-        out += static_cast<char>(std::stoi(text_.substr(pos_, 4), nullptr, 16));
-        pos_ += 4;
-      } else if (std::string("\"\\/bfnrt").find(e) != std::string::npos) {
-        out += e == 'n' ? '\n' : e == 't' ? '\t' : e == 'r' ? '\r' : e;
-      } else {
-        return false;
-      }
-    }
-    if (pos_ >= text_.size()) return false;
-    ++pos_;
-    return true;
-  }
-  bool read_number(double& out) {
-    const size_t start = pos_;
-    if (pos_ < text_.size() && text_[pos_] == '-') ++pos_;
-    if (pos_ >= text_.size() || !std::isdigit(static_cast<unsigned char>(text_[pos_]))) return false;
-    while (pos_ < text_.size() &&
-           (std::isdigit(static_cast<unsigned char>(text_[pos_])) ||
-            std::string(".eE+-").find(text_[pos_]) != std::string::npos)) {
-      ++pos_;
-    }
-    size_t used = 0;
-    out = std::stod(text_.substr(start, pos_ - start), &used);
-    return used == pos_ - start;
-  }
-  bool read_value(Json& out) {
-    skip_space();
-    if (pos_ >= text_.size()) return false;
-    const char c = text_[pos_];
-    if (c == '{') {
-      out.type = Json::Type::kObject;
-      ++pos_;
-      skip_space();
-      if (pos_ < text_.size() && text_[pos_] == '}') return ++pos_, true;
-      for (;;) {
-        skip_space();
-        std::string key;
-        if (!read_string(key)) return false;
-        skip_space();
-        if (pos_ >= text_.size() || text_[pos_++] != ':') return false;
-        Json value;
-        if (!read_value(value)) return false;
-        out.members.emplace_back(key, std::move(value));
-        skip_space();
-        if (pos_ >= text_.size()) return false;
-        if (text_[pos_] == ',') {
-          ++pos_;
-          continue;
-        }
-        return text_[pos_++] == '}';
-      }
-    }
-    if (c == '[') {
-      out.type = Json::Type::kArray;
-      ++pos_;
-      skip_space();
-      if (pos_ < text_.size() && text_[pos_] == ']') return ++pos_, true;
-      for (;;) {
-        Json value;
-        if (!read_value(value)) return false;
-        out.items.push_back(std::move(value));
-        skip_space();
-        if (pos_ >= text_.size()) return false;
-        if (text_[pos_] == ',') {
-          ++pos_;
-          continue;
-        }
-        return text_[pos_++] == ']';
-      }
-    }
-    if (c == '"') {
-      out.type = Json::Type::kString;
-      return read_string(out.text);
-    }
-    if (literal("true")) return out.type = Json::Type::kBool, out.boolean = true, true;
-    if (literal("false")) return out.type = Json::Type::kBool, true;
-    if (literal("null")) return out.type = Json::Type::kNull, true;
-    out.type = Json::Type::kNumber;
-    return read_number(out.number);
-  }
-
-  const std::string& text_;
-  size_t pos_ = 0;
-};
 
 // ---- synthetic data ----------------------------------------------------------------------------
 
@@ -907,32 +766,41 @@ TEST_CASE("reports: JSON parses and carries the numbers, text and SVG show them"
   report.data.push_back(motiondb::summarize(data));
   report.configurations = {a, b};
   const std::string json = motiondb::report_json(report);
-  const auto doc = JsonReader(json).parse();
   INFO(json);
-  REQUIRE(doc != nullptr);
-  REQUIRE(doc->find("protocol") != nullptr);
-  CHECK(doc->find("protocol")->text == "loto");
-  REQUIRE(doc->find("settings") != nullptr);
-  REQUIRE(doc->find("data") != nullptr);
-  CHECK(doc->find("data")->find("store")->text == "some/store.db");
-  const Json* configurations = doc->find("configurations");
-  REQUIRE(configurations != nullptr);
-  REQUIRE(configurations->items.size() == 2);
-  const Json& first = configurations->items[0];
-  CHECK(first.find("name")->text == "test");
-  CHECK(first.find("accuracy")->number == Approx(a.segments.accuracy()));
-  CHECK(first.find("take_vote_accuracy")->number == Approx(a.takes.accuracy()));
-  CHECK(first.find("per_gesture")->find("quote\"back\\slash") != nullptr);
-  CHECK(first.find("per_phase")->find("P1")->find("segments")->number ==
-        a.per_phase.at(Phase::kP1).count);
-  const Json* counts = first.find("confusion")->find("counts");
-  REQUIRE(counts->items.size() == 3);
-  CHECK(counts->items[1].items[1].number == a.confusion[1][1]);
+  REQUIRE(nlohmann::json::accept(json));
+  const nlohmann::ordered_json doc = nlohmann::ordered_json::parse(json);
+  REQUIRE(doc.contains("protocol"));
+  CHECK(doc["protocol"] == "loto");
+  CHECK(doc.begin().key() == "protocol");  // the layout's order, not sorted keys
+  REQUIRE(doc.contains("settings"));
+  REQUIRE(doc.contains("data"));
+  CHECK(doc["data"]["store"] == "some/store.db");
+  REQUIRE(doc.contains("configurations"));
+  const auto& configurations = doc["configurations"];
+  REQUIRE(configurations.size() == 2);
+  const auto& first = configurations[0];
+  CHECK(first["name"] == "test");
+  CHECK(first["accuracy"].get<double>() == Approx(a.segments.accuracy()));
+  CHECK(first["take_vote_accuracy"].get<double>() == Approx(a.takes.accuracy()));
+  CHECK(first["per_gesture"].contains("quote\"back\\slash"));
+  CHECK(first["per_phase"]["P1"]["segments"] == a.per_phase.at(Phase::kP1).count);
+  const auto& counts = first["confusion"]["counts"];
+  REQUIRE(counts.size() == 3);
+  CHECK(counts[1][1] == a.confusion[1][1]);
 
-  const auto single = JsonReader(motiondb::configuration_json(b)).parse();
-  REQUIRE(single != nullptr);
-  CHECK(single->find("name")->text == "euclidean");
-  CHECK(single->find("segments")->number == data.rows());
+  const nlohmann::json single = nlohmann::json::parse(motiondb::configuration_json(b));
+  CHECK(single["name"] == "euclidean");
+  CHECK(single["segments"] == data.rows());
+
+  // NaN and infinity are null; names with bytes outside UTF-8 still give valid JSON.
+  ConfigurationResult odd = b;
+  odd.wall_seconds = std::nan("");
+  odd.train_seconds_max = HUGE_VAL;
+  odd.name = "bad\xff";
+  const nlohmann::json parsed = nlohmann::json::parse(motiondb::configuration_json(odd));
+  CHECK(parsed["timing"]["wall_seconds"].is_null());
+  CHECK(parsed["timing"]["train_seconds_max"].is_null());
+  CHECK(parsed["name"] == "bad\xc3\xbf");
 
   const std::string text = motiondb::report_text(report);
   CHECK_THAT(text, Contains("confusion matrix of test (euclidean in parentheses)"));

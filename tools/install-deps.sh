@@ -8,7 +8,7 @@ set -eu
 sudo=""
 if [ "$(id -u)" -ne 0 ]; then sudo=sudo; fi
 packages="cmake ninja-build g++ pkg-config libsqlite3-dev sqlite3 libflann-dev liblz4-dev \
-libeigen3-dev libboost-program-options-dev catch2 libassimp-dev \
+libeigen3-dev libboost-program-options-dev nlohmann-json3-dev catch2 libassimp-dev \
 clang-14 libclang-rt-14-dev libomp-14-dev blender"
 if [ "${1:-}" = "--bench" ]; then packages="$packages libbenchmark-dev"; fi
 missing=""

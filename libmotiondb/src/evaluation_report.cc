@@ -7,6 +7,8 @@
 #include <locale>
 #include <sstream>
 
+#include <nlohmann/json.hpp>
+
 #include "motiondb/evaluation.h"
 #include "motiondb/json.h"
 #include "svg_writer.h"
@@ -16,76 +18,165 @@ namespace {
 
 // ---- JSON ----------------------------------------------------------------------------------
 
-std::string json_string(std::string_view text) { return json_quote(text); }
+// Insertion-ordered objects: the layout of doc/evaluation.md, key by key.
+using Json = nlohmann::ordered_json;
 
-// Shortest text of at most 12 significant digits; null for NaN and infinity (JSON has neither).
-std::string json_number(double value) {
-  if (!std::isfinite(value)) return "null";
-  std::ostringstream out;
-  out.imbue(std::locale::classic());
-  out << std::setprecision(12) << value;
-  return out.str();
+// Strings as valid UTF-8 (json_safe_utf8), so that dump() never meets an invalid byte.
+Json text(std::string_view value) { return json_safe_utf8(value); }
+
+Json text_array(const std::vector<std::string>& values) {
+  Json out = Json::array();
+  for (const std::string& value : values) out.push_back(text(value));
+  return out;
 }
 
-// Members of one JSON object, comma-separated in insertion order.
-class JsonObject {
- public:
-  JsonObject& raw(std::string_view key, const std::string& json) {
-    out_ += (first_ ? "" : ",") + json_string(key) + ":" + json;
-    first_ = false;
-    return *this;
-  }
-  JsonObject& text(std::string_view key, std::string_view value) {
-    return raw(key, json_string(value));
-  }
-  JsonObject& number(std::string_view key, double value) { return raw(key, json_number(value)); }
-  JsonObject& integer(std::string_view key, std::int64_t value) {
-    return raw(key, std::to_string(value));
-  }
-  std::string str() const { return out_ + "}"; }
-
- private:
-  std::string out_ = "{";
-  bool first_ = true;
-};
-
-template <class T, class F>
-std::string json_array(const std::vector<T>& items, F&& to_json) {
-  std::string out = "[";
-  for (size_t i = 0; i < items.size(); ++i) out += (i ? "," : "") + to_json(items[i]);
-  return out + "]";
+// Compact text; NaN and infinity come out as null (JSON has neither).
+std::string dump(const Json& json) {
+  return json.dump(-1, ' ', false, Json::error_handler_t::replace);
 }
 
-std::string tally_json(const Tally& tally) {
-  return JsonObject()
-      .integer("segments", tally.count)
-      .integer("correct", tally.correct)
-      .number("accuracy", tally.accuracy())
-      .str();
+Json tally_json(const Tally& tally) {
+  Json out;
+  out["segments"] = tally.count;
+  out["correct"] = tally.correct;
+  out["accuracy"] = tally.accuracy();
+  return out;
 }
 
-std::string spec_settings_json(const ModelSpec& spec) {
-  return JsonObject()
-      .text("spec", spec.to_string())
-      .integer("hidden", spec.rbm.hidden)
-      .integer("epochs", spec.rbm.epochs)
-      .integer("batch_size", spec.rbm.batch_size)
-      .integer("cd_k", spec.rbm.cd_k)
-      .number("lr1", spec.rbm.weight_learning_rate)
-      .number("lr2", spec.rbm.bias_learning_rate)
-      .number("momentum", spec.rbm.momentum)
-      .number("cost", spec.rbm.weight_cost)
-      .number("c", spec.metric.c)
-      .number("tolerance", spec.metric.tolerance)
-      .integer("max_iterations", spec.metric.max_iterations)
-      .integer("max_triplets", spec.triplets.max_triplets)
-      .integer("min_phase_segments", spec.min_phase_segments)
-      .text("feature_set", feature_set_name(spec.feature_set))
-      .text("triplet_rule", triplet_rule_name(spec.triplet_rule))
-      .text("prior", weight_prior_name(spec.prior))
-      .raw("rbm_inputs", spec.rbm_inputs ? "true" : "false")
-      .integer("inner_folds", spec.inner_folds)
-      .str();
+Json spec_settings_json(const ModelSpec& spec) {
+  Json out;
+  out["spec"] = text(spec.to_string());
+  out["hidden"] = spec.rbm.hidden;
+  out["epochs"] = spec.rbm.epochs;
+  out["batch_size"] = spec.rbm.batch_size;
+  out["cd_k"] = spec.rbm.cd_k;
+  out["lr1"] = spec.rbm.weight_learning_rate;
+  out["lr2"] = spec.rbm.bias_learning_rate;
+  out["momentum"] = spec.rbm.momentum;
+  out["cost"] = spec.rbm.weight_cost;
+  out["c"] = spec.metric.c;
+  out["tolerance"] = spec.metric.tolerance;
+  out["max_iterations"] = spec.metric.max_iterations;
+  out["max_triplets"] = spec.triplets.max_triplets;
+  out["min_phase_segments"] = spec.min_phase_segments;
+  out["feature_set"] = feature_set_name(spec.feature_set);
+  out["triplet_rule"] = triplet_rule_name(spec.triplet_rule);
+  out["prior"] = weight_prior_name(spec.prior);
+  out["rbm_inputs"] = spec.rbm_inputs;
+  out["inner_folds"] = spec.inner_folds;
+  return out;
+}
+
+Json per_gesture_json(const ConfigurationResult& result) {
+  Json out = Json::object();
+  for (size_t g = 0; g < result.label_names.size(); ++g) {
+    const Tally& segments = result.per_gesture[g];
+    const Tally& takes = result.per_gesture_takes[g];
+    Json& gesture = out[json_safe_utf8(result.label_names[g])];
+    gesture["segments"] = segments.count;
+    gesture["correct"] = segments.correct;
+    gesture["accuracy"] = segments.accuracy();
+    gesture["takes"] = takes.count;
+    gesture["takes_correct"] = takes.correct;
+    gesture["take_vote_accuracy"] = takes.accuracy();
+  }
+  return out;
+}
+
+Json confusion_json(const ConfigurationResult& result) {
+  std::vector<std::string> columns = result.label_names;
+  columns.push_back("(none)");
+  Json out;
+  out["labels"] = text_array(result.label_names);
+  out["columns"] = text_array(columns);
+  out["counts"] = Json::array();
+  for (const std::vector<std::int64_t>& row : result.confusion) out["counts"].push_back(row);
+  return out;
+}
+
+Json metric_choices_json(const ConfigurationResult& result) {
+  Json out = Json::array();
+  for (const ConfigurationResult::MetricChoice& choice : result.metric_choices) {
+    Json one;
+    one["fold"] = choice.fold;
+    one["phase"] = phase_name(choice.phase);
+    one["c"] = choice.c;
+    one["k"] = choice.targets;
+    out.push_back(std::move(one));
+  }
+  return out;
+}
+
+Json configuration_object(const ConfigurationResult& result) {
+  Json out;
+  out["name"] = text(result.name);
+  out["feature_set"] = feature_set_name(result.spec.feature_set);
+  out["scheme"] = scheme_name(result.spec.scheme);
+  out["use_rbm"] = result.spec.use_rbm;
+  out["learn_weights"] = result.spec.learn_weights;
+  out["spec"] = text(result.spec.to_string());
+  out["protocol"] = protocol_name(result.protocol);
+  out["folds"] = result.folds;
+  out["seed"] = result.seed;
+  out["match_hand"] = result.match_hand;
+  out["group_pattern"] = text(result.group_pattern);
+  out["metric_choices"] = metric_choices_json(result);
+  out["dataset_sha256"] = text(result.dataset_sha256);
+  out["segments"] = result.segments.count;
+  out["correct"] = result.segments.correct;
+  out["accuracy"] = result.segments.accuracy();
+  out["unestimated"] = result.unestimated;
+  out["takes"] = result.takes.count;
+  out["takes_correct"] = result.takes.correct;
+  out["take_vote_accuracy"] = result.takes.accuracy();
+  out["per_gesture"] = per_gesture_json(result);
+  out["per_phase"] = Json::object();
+  for (const auto& [phase, tally] : result.per_phase) {
+    out["per_phase"][phase_name(phase)] = tally_json(tally);
+  }
+  out["confusion"] = confusion_json(result);
+  Json& timing = out["timing"];
+  timing["wall_seconds"] = result.wall_seconds;
+  timing["train_seconds_sum"] = result.train_seconds_sum;
+  timing["train_seconds_max"] = result.train_seconds_max;
+  timing["train_cpu_seconds_sum"] = result.train_cpu_seconds_sum;
+  return out;
+}
+
+Json grid_json(const GridResult& grid) {
+  Json out;
+  out["axis"] = grid_axis_name(grid.axis);
+  out["configuration"] = text(grid.configuration);
+  out["points"] = Json::array();
+  for (size_t i = 0; i < grid.results.size(); ++i) {
+    const ConfigurationResult& r = grid.results[i];
+    Json point;
+    point["value"] = grid.values[i];
+    point["name"] = text(r.name);
+    point["accuracy"] = r.segments.accuracy();
+    point["take_vote_accuracy"] = r.takes.accuracy();
+    point["wall_seconds"] = r.wall_seconds;
+    out["points"].push_back(std::move(point));
+  }
+  return out;
+}
+
+Json data_json(const EvaluationReport& report) {
+  Json out;
+  out["store"] = text(report.store);
+  out["sets"] = Json::array();
+  for (const DataSummary& set : report.data) {
+    Json one;
+    one["name"] = text(set.name);
+    one["segments"] = set.segments;
+    one["takes"] = set.takes;
+    one["gestures"] = text_array(set.label_names);
+    one["per_phase"] = Json::object();
+    for (const auto& [phase, count] : set.per_phase) one["per_phase"][phase_name(phase)] = count;
+    one["sha256"] = text(set.sha256);
+    out["sets"].push_back(std::move(one));
+  }
+  return out;
 }
 
 std::string percent(double rate) {
@@ -133,130 +224,26 @@ std::string grid_value_text(double value) {
 }  // namespace
 
 std::string configuration_json(const ConfigurationResult& result) {
-  JsonObject per_gesture;
-  for (size_t g = 0; g < result.label_names.size(); ++g) {
-    const Tally& segments = result.per_gesture[g];
-    const Tally& takes = result.per_gesture_takes[g];
-    per_gesture.raw(result.label_names[g], JsonObject()
-                                               .integer("segments", segments.count)
-                                               .integer("correct", segments.correct)
-                                               .number("accuracy", segments.accuracy())
-                                               .integer("takes", takes.count)
-                                               .integer("takes_correct", takes.correct)
-                                               .number("take_vote_accuracy", takes.accuracy())
-                                               .str());
-  }
-  JsonObject per_phase;
-  for (const auto& [phase, tally] : result.per_phase)
-    per_phase.raw(phase_name(phase), tally_json(tally));
-  std::vector<std::string> columns = result.label_names;
-  columns.push_back("(none)");
-  const std::string confusion =
-      JsonObject()
-          .raw("labels", json_array(result.label_names, json_string))
-          .raw("columns", json_array(columns, json_string))
-          .raw("counts", json_array(result.confusion,
-                                    [](const std::vector<std::int64_t>& row) {
-                                      return json_array(row, [](std::int64_t count) {
-                                        return std::to_string(count);
-                                      });
-                                    }))
-          .str();
-  return JsonObject()
-      .text("name", result.name)
-      .text("feature_set", feature_set_name(result.spec.feature_set))
-      .text("scheme", scheme_name(result.spec.scheme))
-      .raw("use_rbm", result.spec.use_rbm ? "true" : "false")
-      .raw("learn_weights", result.spec.learn_weights ? "true" : "false")
-      .text("spec", result.spec.to_string())
-      .text("protocol", protocol_name(result.protocol))
-      .integer("folds", result.folds)
-      .raw("seed", std::to_string(result.seed))
-      .raw("match_hand", result.match_hand ? "true" : "false")
-      .text("group_pattern", result.group_pattern)
-      .raw("metric_choices",
-           json_array(result.metric_choices,
-                      [](const ConfigurationResult::MetricChoice& choice) {
-                        return JsonObject()
-                            .integer("fold", choice.fold)
-                            .text("phase", phase_name(choice.phase))
-                            .number("c", choice.c)
-                            .integer("k", choice.targets)
-                            .str();
-                      }))
-      .text("dataset_sha256", result.dataset_sha256)
-      .integer("segments", result.segments.count)
-      .integer("correct", result.segments.correct)
-      .number("accuracy", result.segments.accuracy())
-      .integer("unestimated", result.unestimated)
-      .integer("takes", result.takes.count)
-      .integer("takes_correct", result.takes.correct)
-      .number("take_vote_accuracy", result.takes.accuracy())
-      .raw("per_gesture", per_gesture.str())
-      .raw("per_phase", per_phase.str())
-      .raw("confusion", confusion)
-      .raw("timing", JsonObject()
-                         .number("wall_seconds", result.wall_seconds)
-                         .number("train_seconds_sum", result.train_seconds_sum)
-                         .number("train_seconds_max", result.train_seconds_max)
-                         .number("train_cpu_seconds_sum", result.train_cpu_seconds_sum)
-                         .str())
-      .str();
+  return dump(configuration_object(result));
 }
 
 std::string report_json(const EvaluationReport& report) {
-  JsonObject out;
-  out.text("protocol", protocol_name(report.protocol));
-  out.raw("configurations", json_array(report.configurations, configuration_json));
-  if (report.grid.has_value()) {
-    const GridResult& grid = *report.grid;
-    std::vector<size_t> points(grid.results.size());
-    for (size_t i = 0; i < points.size(); ++i) points[i] = i;
-    out.raw("grid", JsonObject()
-                        .text("axis", grid_axis_name(grid.axis))
-                        .text("configuration", grid.configuration)
-                        .raw("points", json_array(points,
-                                                  [&](size_t i) {
-                                                    const ConfigurationResult& r = grid.results[i];
-                                                    return JsonObject()
-                                                        .number("value", grid.values[i])
-                                                        .text("name", r.name)
-                                                        .number("accuracy", r.segments.accuracy())
-                                                        .number("take_vote_accuracy",
-                                                                r.takes.accuracy())
-                                                        .number("wall_seconds", r.wall_seconds)
-                                                        .str();
-                                                  }))
-                        .str());
+  Json out;
+  out["protocol"] = protocol_name(report.protocol);
+  out["configurations"] = Json::array();
+  for (const ConfigurationResult& r : report.configurations) {
+    out["configurations"].push_back(configuration_object(r));
   }
-  out.raw("settings", JsonObject()
-                          .text("protocol", protocol_name(report.protocol))
-                          .integer("folds", report.folds)
-                          .integer("threads", report.threads)
-                          .raw("seed", std::to_string(report.seed))
-                          .raw("match_hand", report.match_hand ? "true" : "false")
-                          .raw("training", spec_settings_json(report.base))
-                          .str());
-  out.raw("data", JsonObject()
-                      .text("store", report.store)
-                      .raw("sets", json_array(report.data,
-                                              [](const DataSummary& set) {
-                                                JsonObject phases;
-                                                for (const auto& [phase, count] : set.per_phase) {
-                                                  phases.integer(phase_name(phase), count);
-                                                }
-                                                return JsonObject()
-                                                    .text("name", set.name)
-                                                    .integer("segments", set.segments)
-                                                    .integer("takes", set.takes)
-                                                    .raw("gestures",
-                                                         json_array(set.label_names, json_string))
-                                                    .raw("per_phase", phases.str())
-                                                    .text("sha256", set.sha256)
-                                                    .str();
-                                              }))
-                      .str());
-  return out.str() + "\n";
+  if (report.grid.has_value()) out["grid"] = grid_json(*report.grid);
+  Json& settings = out["settings"];
+  settings["protocol"] = protocol_name(report.protocol);
+  settings["folds"] = report.folds;
+  settings["threads"] = report.threads;
+  settings["seed"] = report.seed;
+  settings["match_hand"] = report.match_hand;
+  settings["training"] = spec_settings_json(report.base);
+  out["data"] = data_json(report);
+  return dump(out) + "\n";
 }
 
 std::string confusion_text(const ConfigurationResult& primary,
