@@ -1,7 +1,6 @@
 #include "importers/segment_command.h"
 
 #include <cstdio>
-#include <iostream>
 
 #include "cli/command.h"
 #include "motiondb/analysis.h"
@@ -30,11 +29,8 @@ int run_segment(const std::vector<std::string>& args) {
   std::string joined;
   for (const std::string& s : settings) joined += s + ";";
   const Result<SegmentationOptions> parsed = SegmentationOptions::parse(joined);
-  if (!parsed.ok()) {
-    std::cerr << "motiondb: " << parsed.error().to_string() << "\n";
-    return kExitUsage;
-  }
-  Result<Store> store = Store::open(db, StoreOptions{false, false, 5000});
+  if (!parsed.ok()) return usage_error(parsed.error().to_string());
+  Result<Store> store = Store::open(db, StoreOptions::existing());
   if (!store.ok()) return report(store.error());
   const Result<std::vector<TakeRecord>> takes = store.value().list_takes();
   if (!takes.ok()) return report(takes.error());

@@ -22,7 +22,12 @@ add_library(motiondb
   src/hand_rig.cc
   src/finger_phalanges.cc
   src/generator.cc
+  src/generator_internal.h
+  src/generator_gestures.cc
+  src/generator_arm.cc
   src/store.cc
+  src/store_schema.cc
+  src/store_takes.cc
   src/store_segments.cc
   src/store_models.cc
   src/store_inspection.cc
@@ -49,7 +54,10 @@ add_library(motiondb
   src/model_selection.cc
   src/model.cc
   src/evaluation.cc
+  src/evaluation_data.cc
+  src/evaluation_configurations.cc
   src/evaluation_report.cc
+  src/evaluation_run.cc
   src/synthesis.cc
   src/finger_retarget.cc
   src/finger_motion.cc
@@ -90,7 +98,8 @@ target_compile_definitions(motiondb PRIVATE
   MOTIONDB_VERSION_STRING="${PROJECT_VERSION}")
 target_link_libraries(motiondb
   PUBLIC Eigen3::Eigen
-  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> $<BUILD_INTERFACE:Boost::headers> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
+  PRIVATE $<BUILD_INTERFACE:motiondb_warnings> $<BUILD_INTERFACE:Boost::headers>
+          $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
           Threads::Threads)
 set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
 

@@ -10,13 +10,16 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <set>
+#include <sstream>
 #include <string>
 #include <vector>
 
 #include "motiondb/analysis.h"
+#include "motiondb/evaluation_run.h"
 #include "motiondb/generator.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/import.h"
@@ -36,148 +39,6 @@ using motiondb::ModelSpec;
 using motiondb::Phase;
 using motiondb::Protocol;
 using motiondb::Scheme;
-
-// ---- a tiny JSON reader, enough to check that the reports parse -----------------------------
-
-struct Json {
-  enum class Type { kNull, kBool, kNumber, kString, kArray, kObject } type = Type::kNull;
-  double number = 0;
-  bool boolean = false;
-  std::string text;
-  std::vector<Json> items;
-  std::vector<std::pair<std::string, Json>> members;
-
-  const Json* find(const std::string& key) const {
-    for (const auto& [name, value] : members) {
-      if (name == key) return &value;
-    }
-    return nullptr;
-  }
-};
-
-class JsonReader {
- public:
-  explicit JsonReader(const std::string& text) : text_(text) {}
-
-  // The document, or nullptr on any syntax error or trailing garbage.
-  std::unique_ptr<Json> parse() {
-    auto value = std::make_unique<Json>();
-    if (!read_value(*value)) return nullptr;
-    skip_space();
-    return pos_ == text_.size() ? std::move(value) : nullptr;
-  }
-
- private:
-  void skip_space() {
-    while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) ++pos_;
-  }
-  bool literal(const char* word) {
-    const std::string w(word);
-    if (text_.compare(pos_, w.size(), w) != 0) return false;
-    pos_ += w.size();
-    return true;
-  }
-  bool read_string(std::string& out) {
-    if (pos_ >= text_.size() || text_[pos_] != '"') return false;
-    ++pos_;
-    while (pos_ < text_.size() && text_[pos_] != '"') {
-      const char c = text_[pos_++];
-      if (static_cast<unsigned char>(c) < 0x20) return false;
-      if (c != '\\') {
-        out += c;
-        continue;
-      }
-      if (pos_ >= text_.size()) return false;
-      const char e = text_[pos_++];
-      if (e == 'u') {
-        if (pos_ + 4 > text_.size()) return false;
-        for (int i = 0; i < 4; ++i) {
-          if (!std::isxdigit(static_cast<unsigned char>(text_[pos_ + i]))) return false;
-        }
-        out += static_cast<char>(std::stoi(text_.substr(pos_, 4), nullptr, 16));
-        pos_ += 4;
-      } else if (std::string("\"\\/bfnrt").find(e) != std::string::npos) {
-        out += e == 'n' ? '\n' : e == 't' ? '\t' : e == 'r' ? '\r' : e;
-      } else {
-        return false;
-      }
-    }
-    if (pos_ >= text_.size()) return false;
-    ++pos_;
-    return true;
-  }
-  bool read_number(double& out) {
-    const size_t start = pos_;
-    if (pos_ < text_.size() && text_[pos_] == '-') ++pos_;
-    if (pos_ >= text_.size() || !std::isdigit(static_cast<unsigned char>(text_[pos_]))) return false;
-    while (pos_ < text_.size() &&
-           (std::isdigit(static_cast<unsigned char>(text_[pos_])) ||
-            std::string(".eE+-").find(text_[pos_]) != std::string::npos)) {
-      ++pos_;
-    }
-    size_t used = 0;
-    out = std::stod(text_.substr(start, pos_ - start), &used);
-    return used == pos_ - start;
-  }
-  bool read_value(Json& out) {
-    skip_space();
-    if (pos_ >= text_.size()) return false;
-    const char c = text_[pos_];
-    if (c == '{') {
-      out.type = Json::Type::kObject;
-      ++pos_;
-      skip_space();
-      if (pos_ < text_.size() && text_[pos_] == '}') return ++pos_, true;
-      for (;;) {
-        skip_space();
-        std::string key;
-        if (!read_string(key)) return false;
-        skip_space();
-        if (pos_ >= text_.size() || text_[pos_++] != ':') return false;
-        Json value;
-        if (!read_value(value)) return false;
-        out.members.emplace_back(key, std::move(value));
-        skip_space();
-        if (pos_ >= text_.size()) return false;
-        if (text_[pos_] == ',') {
-          ++pos_;
-          continue;
-        }
-        return text_[pos_++] == '}';
-      }
-    }
-    if (c == '[') {
-      out.type = Json::Type::kArray;
-      ++pos_;
-      skip_space();
-      if (pos_ < text_.size() && text_[pos_] == ']') return ++pos_, true;
-      for (;;) {
-        Json value;
-        if (!read_value(value)) return false;
-        out.items.push_back(std::move(value));
-        skip_space();
-        if (pos_ >= text_.size()) return false;
-        if (text_[pos_] == ',') {
-          ++pos_;
-          continue;
-        }
-        return text_[pos_++] == ']';
-      }
-    }
-    if (c == '"') {
-      out.type = Json::Type::kString;
-      return read_string(out.text);
-    }
-    if (literal("true")) return out.type = Json::Type::kBool, out.boolean = true, true;
-    if (literal("false")) return out.type = Json::Type::kBool, true;
-    if (literal("null")) return out.type = Json::Type::kNull, true;
-    out.type = Json::Type::kNumber;
-    return read_number(out.number);
-  }
-
-  const std::string& text_;
-  size_t pos_ = 0;
-};
 
 // ---- synthetic data ----------------------------------------------------------------------------
 
@@ -905,32 +766,41 @@ TEST_CASE("reports: JSON parses and carries the numbers, text and SVG show them"
   report.data.push_back(motiondb::summarize(data));
   report.configurations = {a, b};
   const std::string json = motiondb::report_json(report);
-  const auto doc = JsonReader(json).parse();
   INFO(json);
-  REQUIRE(doc != nullptr);
-  REQUIRE(doc->find("protocol") != nullptr);
-  CHECK(doc->find("protocol")->text == "loto");
-  REQUIRE(doc->find("settings") != nullptr);
-  REQUIRE(doc->find("data") != nullptr);
-  CHECK(doc->find("data")->find("store")->text == "some/store.db");
-  const Json* configurations = doc->find("configurations");
-  REQUIRE(configurations != nullptr);
-  REQUIRE(configurations->items.size() == 2);
-  const Json& first = configurations->items[0];
-  CHECK(first.find("name")->text == "test");
-  CHECK(first.find("accuracy")->number == Approx(a.segments.accuracy()));
-  CHECK(first.find("take_vote_accuracy")->number == Approx(a.takes.accuracy()));
-  CHECK(first.find("per_gesture")->find("quote\"back\\slash") != nullptr);
-  CHECK(first.find("per_phase")->find("P1")->find("segments")->number ==
-        a.per_phase.at(Phase::kP1).count);
-  const Json* counts = first.find("confusion")->find("counts");
-  REQUIRE(counts->items.size() == 3);
-  CHECK(counts->items[1].items[1].number == a.confusion[1][1]);
+  REQUIRE(nlohmann::json::accept(json));
+  const nlohmann::ordered_json doc = nlohmann::ordered_json::parse(json);
+  REQUIRE(doc.contains("protocol"));
+  CHECK(doc["protocol"] == "loto");
+  CHECK(doc.begin().key() == "protocol");  // the layout's order, not sorted keys
+  REQUIRE(doc.contains("settings"));
+  REQUIRE(doc.contains("data"));
+  CHECK(doc["data"]["store"] == "some/store.db");
+  REQUIRE(doc.contains("configurations"));
+  const auto& configurations = doc["configurations"];
+  REQUIRE(configurations.size() == 2);
+  const auto& first = configurations[0];
+  CHECK(first["name"] == "test");
+  CHECK(first["accuracy"].get<double>() == Approx(a.segments.accuracy()));
+  CHECK(first["take_vote_accuracy"].get<double>() == Approx(a.takes.accuracy()));
+  CHECK(first["per_gesture"].contains("quote\"back\\slash"));
+  CHECK(first["per_phase"]["P1"]["segments"] == a.per_phase.at(Phase::kP1).count);
+  const auto& counts = first["confusion"]["counts"];
+  REQUIRE(counts.size() == 3);
+  CHECK(counts[1][1] == a.confusion[1][1]);
 
-  const auto single = JsonReader(motiondb::configuration_json(b)).parse();
-  REQUIRE(single != nullptr);
-  CHECK(single->find("name")->text == "euclidean");
-  CHECK(single->find("segments")->number == data.rows());
+  const nlohmann::json single = nlohmann::json::parse(motiondb::configuration_json(b));
+  CHECK(single["name"] == "euclidean");
+  CHECK(single["segments"] == data.rows());
+
+  // NaN and infinity are null; names with bytes outside UTF-8 still give valid JSON.
+  ConfigurationResult odd = b;
+  odd.wall_seconds = std::nan("");
+  odd.train_seconds_max = HUGE_VAL;
+  odd.name = "bad\xff";
+  const nlohmann::json parsed = nlohmann::json::parse(motiondb::configuration_json(odd));
+  CHECK(parsed["timing"]["wall_seconds"].is_null());
+  CHECK(parsed["timing"]["train_seconds_max"].is_null());
+  CHECK(parsed["name"] == "bad\xc3\xbf");
 
   const std::string text = motiondb::report_text(report);
   CHECK_THAT(text, Contains("confusion matrix of test (euclidean in parentheses)"));
@@ -1024,6 +894,98 @@ TEST_CASE("load_evaluation_data reads labelled segments and Jörg features from 
   const auto none = motiondb::load_evaluation_data(nothing, FeatureSet::kPaper69, Scheme::kFivePhase);
   REQUIRE_FALSE(none.ok());
   CHECK(none.error().code() == motiondb::ErrorCode::kNotFound);
+}
+
+TEST_CASE("evaluate_store: every configuration on its data set, the grid, estimates, rows",
+          "[evaluation]") {
+  const std::filesystem::path path = generated_store();
+  motiondb::Store store = motiondb::Store::open(path).value();
+  motiondb::EvaluationRequest request;
+  request.base = small_spec(true, false);
+  request.configurations = {{"paper", small_spec(true, false)},
+                            motiondb::standard_configuration("jorg2012", request.base).value(),
+                            motiondb::standard_configuration("euclidean", request.base).value()};
+  request.options.protocol = Protocol::kTakeFolds;
+  request.options.folds = 2;
+  request.options.threads = 2;
+  request.grid_axis = motiondb::GridAxis::kHidden;
+  request.grid_values = {8};
+  std::vector<std::string> started;
+  int results = 0;
+  int folds_done = 0;
+  motiondb::EvaluationCallbacks callbacks;
+  callbacks.on_start = [&](const motiondb::EvaluationStep& step) {
+    started.push_back(step.configuration + (step.grid_value ? " grid" : ""));
+    CHECK(step.folds == 2);
+  };
+  callbacks.on_fold = [&](int, int total) {
+    CHECK(total == 2);
+    ++folds_done;
+  };
+  callbacks.on_result = [&](const motiondb::EvaluationStep&, const ConfigurationResult&) {
+    ++results;
+  };
+  const auto run = motiondb::evaluate_store(store, request, callbacks);
+  INFO((run.ok() ? std::string() : run.error().to_string()));
+  REQUIRE(run.ok());
+  const motiondb::EvaluationReport& report = run.value().report;
+  CHECK(started == std::vector<std::string>{"paper", "jorg2012", "euclidean", "paper grid"});
+  CHECK(results == 4);
+  CHECK(folds_done == 8);
+  REQUIRE(report.configurations.size() == 3);
+  CHECK(report.configurations[1].name == "jorg2012");
+  CHECK(report.store == path.string());
+  CHECK(report.folds == 2);
+  REQUIRE(report.grid.has_value());
+  CHECK(report.grid->values == std::vector<double>{8});
+  REQUIRE(report.grid->results.size() == 1);
+  CHECK(report.grid->results[0].spec.rbm.hidden == 8);
+  // One data set per feature set and scheme: the 69 on five phases (paper and euclidean share
+  // it) and Jörg's wrist features on two phases.
+  REQUIRE(report.data.size() == 2);
+  CHECK(run.value().data_sets.size() == 2);
+  CHECK(run.value().data_of.at("paper") == run.value().data_of.at("euclidean"));
+
+  const std::string tsv = motiondb::run_estimates_tsv(run.value());
+  int rows = 1;
+  for (const ConfigurationResult& r : report.configurations) {
+    rows += static_cast<int>(r.estimated.size());
+  }
+  CHECK(static_cast<int>(std::count(tsv.begin(), tsv.end(), '\n')) == rows);
+
+  REQUIRE(motiondb::record_evaluation(store, report).ok());
+  const std::string dump = store.dump().value();
+  std::istringstream lines(dump.substr(dump.find("table evaluation\n")));
+  std::string line;
+  std::getline(lines, line);
+  int recorded = 0;
+  while (std::getline(lines, line) && line.rfind("  ", 0) == 0) ++recorded;
+  CHECK(recorded == 4);  // 3 configurations and 1 grid point
+}
+
+TEST_CASE("check_evaluation_request and fold_count", "[evaluation]") {
+  motiondb::EvaluationRequest request;
+  CHECK_FALSE(motiondb::check_evaluation_request(request).ok());  // no configurations
+  request.configurations = {{"euclidean", small_spec(false, false)}};
+  CHECK(motiondb::check_evaluation_request(request).ok());
+  request.grid_axis = motiondb::GridAxis::kHidden;
+  request.grid_values = {8};
+  const motiondb::Status no_rbm = motiondb::check_evaluation_request(request);
+  REQUIRE_FALSE(no_rbm.ok());
+  CHECK_THAT(no_rbm.error().what(), Contains("must use the RBM"));
+  request.configurations = {{"paper", small_spec(true, false)}};
+  CHECK(motiondb::check_evaluation_request(request).ok());
+  request.grid_values = {0};
+  CHECK_FALSE(motiondb::check_evaluation_request(request).ok());  // hidden 0
+
+  const EvaluationData data = synthetic(2, 3, 4, 3, 1.0, 5);
+  EvaluationOptions options;
+  CHECK(motiondb::fold_count(data, options).value() == 6);  // loto: one per take
+  options.protocol = Protocol::kTakeFolds;
+  options.folds = 3;
+  CHECK(motiondb::fold_count(data, options).value() == 3);
+  options.folds = 7;
+  CHECK_FALSE(motiondb::fold_count(data, options).ok());
 }
 
 TEST_CASE("Bandai gestures: Jörg's wrist features beat the majority class under loto",
