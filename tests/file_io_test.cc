@@ -4,6 +4,8 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "test_util.h"
 
@@ -85,6 +87,38 @@ TEST_CASE("write_file_atomically replaces the file and leaves no temporary file"
   CHECK(fs::file_size(dir / "empty") == 0);
   CHECK_FALSE(fs::exists(dir / "out.txt.tmp"));
   CHECK_FALSE(fs::exists(dir / "empty.tmp"));
+}
+
+TEST_CASE("write_file_atomically with a private temporary and without replacing", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_write_options");
+  const fs::path path = dir / "out.txt";
+  AtomicWriteOptions options;
+  options.private_temp = true;
+  options.no_replace = true;
+  REQUIRE(write_file_atomically(path, {"first"}, options).ok());
+  CHECK(test::read_file(path) == "first");
+  const Status again = write_file_atomically(path, {"second"}, options);
+  REQUIRE_FALSE(again.ok());
+  CHECK(again.error().code() == ErrorCode::kIoError);
+  CHECK_THAT(again.error().what(), Catch::Contains(path.string() + " already exists"));
+  CHECK(test::read_file(path) == "first");  // untouched
+  options.no_replace = false;
+  // Writers racing for one path: each uses its own temporary, the last rename wins whole.
+  std::vector<std::thread> writers;
+  for (int t = 0; t < 4; ++t) {
+    writers.emplace_back([&, t] {
+      for (int i = 0; i < 20; ++i) {
+        (void)write_file_atomically(path, {std::string(1000, static_cast<char>('a' + t))}, options);
+      }
+    });
+  }
+  for (std::thread& w : writers) w.join();
+  const std::string last = test::read_file(path);
+  REQUIRE(last.size() == 1000);
+  CHECK(last == std::string(1000, last[0]));
+  std::size_t files = 0;
+  for ([[maybe_unused]] const auto& entry : fs::directory_iterator(dir)) ++files;
+  CHECK(files == 1);  // no temporary left behind
 }
 
 TEST_CASE("write_file_atomically into a folder that cannot hold files fails cleanly", "[file_io]") {

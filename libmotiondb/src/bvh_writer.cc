@@ -179,7 +179,8 @@ std::string write_bvh(const Motion& motion) {
   return write_text(motion);
 }
 
-Status save_bvh(const Motion& motion, const std::filesystem::path& path) {
+Status save_bvh(const Motion& motion, const std::filesystem::path& path,
+                const AtomicWriteOptions& write) {
   const std::string where = path.string();
   if (!motion.channels.allFinite()) {
     return Error(ErrorCode::kInvalidInput, where, "motion has non-finite channel values");
@@ -200,7 +201,7 @@ Status save_bvh(const Motion& motion, const std::filesystem::path& path) {
   } catch (const std::bad_alloc&) {
     return Error(ErrorCode::kLimitExceeded, where, "out of memory while writing BVH");
   }
-  return write_file_atomically(path, text);
+  return write_file_atomically(path, {text}, write);
 }
 
 }  // namespace motiondb

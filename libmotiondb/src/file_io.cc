@@ -7,6 +7,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
@@ -154,7 +155,16 @@ Result<std::string> read_file(const fs::path& path, const ReadFileOptions& optio
 }
 
 Status write_file_atomically(const fs::path& path, std::initializer_list<std::string_view> chunks) {
-  const fs::path tmp = fs::path(path.string() + ".tmp");
+  return write_file_atomically(path, chunks, AtomicWriteOptions{});
+}
+
+Status write_file_atomically(const fs::path& path, std::initializer_list<std::string_view> chunks,
+                             const AtomicWriteOptions& options) {
+  static std::atomic<std::uint64_t> private_count{0};
+  const fs::path tmp = options.private_temp
+                           ? fs::path(path.string() + "." + std::to_string(::getpid()) + "-" +
+                                      std::to_string(private_count.fetch_add(1)) + ".tmp")
+                           : fs::path(path.string() + ".tmp");
   const auto fail = [&tmp](const std::string& what) {
     const std::string reason = errno_text();
     ::unlink(tmp.c_str());
@@ -163,7 +173,8 @@ Status write_file_atomically(const fs::path& path, std::initializer_list<std::st
   Sha256 hasher;
   std::uint64_t total = 0;
   {
-    Fd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644));
+    const int exclusive = options.private_temp ? O_EXCL : O_TRUNC;
+    Fd fd(::open(tmp.c_str(), O_WRONLY | O_CREAT | exclusive | O_CLOEXEC, 0644));
     if (fd.get() < 0) return fail("cannot create");
     for (std::string_view chunk : chunks) {
       if (!write_all(fd.get(), chunk.data(), chunk.size())) return fail("write failed");
@@ -181,7 +192,16 @@ Status write_file_atomically(const fs::path& path, std::initializer_list<std::st
       return fail("re-read size or content differs from what was written");
     }
   }
-  if (std::rename(tmp.c_str(), path.c_str()) != 0) return fail("cannot rename to " + path.string());
+  if (options.no_replace) {
+    if (::renameat2(AT_FDCWD, tmp.c_str(), AT_FDCWD, path.c_str(), RENAME_NOREPLACE) != 0) {
+      const bool exists = errno == EEXIST;
+      if (exists) errno = EEXIST;
+      return fail(exists ? "not renamed: " + path.string() + " already exists"
+                         : "cannot rename to " + path.string());
+    }
+  } else if (std::rename(tmp.c_str(), path.c_str()) != 0) {
+    return fail("cannot rename to " + path.string());
+  }
   if (!sync_folder(path.parent_path())) {
     return Error(
         ErrorCode::kIoError, path.parent_path().string(),

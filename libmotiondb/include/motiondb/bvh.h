@@ -38,6 +38,7 @@
 #include <string_view>
 
 #include "motiondb/error.h"
+#include "motiondb/file_io.h"
 #include "motiondb/motion.h"
 
 namespace motiondb {
@@ -71,8 +72,10 @@ Result<Motion> read_bvh(const std::filesystem::path& path, const BvhLimits& limi
 std::string write_bvh(const Motion& motion);
 // Checks the motion (valid skeleton, channel matrix width, finite values, positive frame time),
 // then writes write_bvh's text to path.tmp, fsyncs it and renames it over path; the temp file is
-// removed on failure. Errors name the path (kInvalidInput, kIoError).
-Status save_bvh(const Motion& motion, const std::filesystem::path& path);
+// removed on failure. Errors name the path (kInvalidInput, kIoError). `write` chooses the
+// temporary name and whether an existing file may be replaced (file_io.h).
+Status save_bvh(const Motion& motion, const std::filesystem::path& path,
+                const AtomicWriteOptions& write = {});
 
 }  // namespace motiondb
 

@@ -45,6 +45,20 @@ Status write_file_atomically(const std::filesystem::path& path,
                              std::initializer_list<std::string_view> chunks);
 Status write_file_atomically(const std::filesystem::path& path, std::string_view contents);
 
+struct AtomicWriteOptions {
+  // The temporary file is "<path>.<pid>-<n>.tmp" (n counts this process's writes), created
+  // exclusively: writers in several processes or threads may then race for the same `path`,
+  // and the last rename wins with a whole file. Default: "<path>.tmp", for one writer at a time.
+  bool private_temp = false;
+  // Refuse to replace an existing `path`: the rename is renameat2(RENAME_NOREPLACE), so a file
+  // that appears after any earlier check is still never overwritten. That failure is kIoError
+  // whose what() says "<path> already exists"; `path` is untouched, the temporary file removed.
+  bool no_replace = false;
+};
+Status write_file_atomically(const std::filesystem::path& path,
+                             std::initializer_list<std::string_view> chunks,
+                             const AtomicWriteOptions& options);
+
 }  // namespace motiondb
 
 #endif  // MOTIONDB_FILE_IO_H_
