@@ -23,6 +23,7 @@ add_library(motiondb
   src/store_segments.cc
   src/store_models.cc
   src/store_inspection.cc
+  src/store_index_state.cc
   src/store_impl.h
   src/sqlite_statement.h
   src/schema_migrations.h
@@ -30,7 +31,11 @@ add_library(motiondb
   src/crc32c.cc
   src/crc32c.h
   src/byte_codec.h
+  src/mapped_file.cc
+  src/mapped_file.h
   src/phase_index.cc
+  src/phase_index_check_record.cc
+  src/phase_index_check_record.h
   src/phase_index_build.cc
   src/phase_index_exact.cc
   src/phase_index_exact.h

@@ -23,6 +23,7 @@ add_executable(motiondb_tests
   sha256_test.cc
   byte_codec_test.cc
   phase_index_test.cc
+  phase_index_load_test.cc
   import_test.cc
   rbm_test.cc
   metric_test.cc

@@ -863,7 +863,10 @@ TEST_CASE("golden v1 index files load and answer a known query", "[index][golden
     Neighbour n;
     while (fields >> n.segment_id >> n.distance) expected.push_back(n);
     INFO(stem);
-    const auto loaded = PhaseIndex::load(golden_dir() / (stem + ".mdbidx"), golden_identity());
+    motiondb::IndexLoadOptions no_record;  // never write a check record into the source tree
+    no_record.record = false;
+    const auto loaded = PhaseIndex::load(golden_dir() / (stem + ".mdbidx"), golden_identity(),
+                                         "<store>", no_record);
     REQUIRE(loaded.ok());
     const PhaseIndex& index = loaded.value();
     CHECK(index.algorithm() ==

@@ -221,7 +221,7 @@ std::filesystem::path default_index_dir(const std::filesystem::path& store_path)
 
 Result<Sha256Digest> phase_segments_sha256(const Store& store, Phase phase) {
   MOTIONDB_TRY(const std::vector<std::int64_t> ids,
-               store.list_segment_ids(Scheme::kFivePhase, phase));
+               store.list_phase_segment_ids(Scheme::kFivePhase, phase));
   Sha256 hash;
   for (const std::int64_t id : ids) hash.update(&id, sizeof(id));
   return hash.finish();

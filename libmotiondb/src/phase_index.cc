@@ -3,8 +3,10 @@
 //   phase_index_exact.{h,cc}   the one exact distance and the exact scan
 //   phase_index_flann.{h,cc}   FLANN behind an opaque handle (the only file including FLANN)
 //   phase_index_build.cc       PhaseIndex::build and the measured choice of structure
-// Loading checks every byte of the header file and the payload here before FLANN sees any;
-// saving writes both through write_file_atomically (file_io.h), payload first, header last.
+// Loading maps both files (mapped_file.h) and checks them here before FLANN sees a byte: the header
+// every time, the content's SHA-256 unless the check record (phase_index_check_record.h) vouches
+// for the files; saving writes both through write_file_atomically (file_io.h), payload first,
+// header last.
 #include "motiondb/phase_index.h"
 
 #include <fcntl.h>
@@ -18,12 +20,13 @@
 #include <system_error>
 #include <utility>
 
+#include "mapped_file.h"
 #include "motiondb/file_io.h"
+#include "phase_index_check_record.h"
 #include "phase_index_exact.h"
 #include "phase_index_flann.h"
 #include "phase_index_format.h"
 #include "phase_index_impl.h"
-#include "posix_fd.h"
 
 #if !defined(__BYTE_ORDER__) || __BYTE_ORDER__ != __ORDER_LITTLE_ENDIAN__
 #error "phase_index.cc writes the id and point arrays as raw little-endian memory"
@@ -77,7 +80,8 @@ PhaseIndex::~PhaseIndex() = default;
 
 const IndexHeaderInfo& PhaseIndex::info() const { return impl_->info; }
 const std::vector<std::int64_t>& PhaseIndex::segment_ids() const { return impl_->ids; }
-const IndexMatrix& PhaseIndex::points() const { return impl_->points; }
+IndexMatrixView PhaseIndex::points() const { return impl_->points(); }
+bool PhaseIndex::content_hashed() const { return impl_->content_hashed; }
 const std::vector<IndexTuningTrial>& PhaseIndex::tuning_trials() const { return impl_->trials; }
 
 // ---------------------------------------------------------------------------------------------
@@ -89,22 +93,22 @@ Result<std::vector<std::vector<Neighbour>>> PhaseIndex::search_batch(
   if (k < 0) {
     return Error(ErrorCode::kInvalidInput, "search", "k must be >= 0, got " + std::to_string(k));
   }
-  if (queries.cols() != im.points.cols()) {
+  if (queries.cols() != static_cast<Eigen::Index>(im.info.feature_dim)) {
     return Error(ErrorCode::kInvalidInput, "search",
                  "query has " + std::to_string(queries.cols()) + " values, the index " +
-                     std::to_string(im.points.cols()));
+                     std::to_string(im.info.feature_dim));
   }
   if (!queries.allFinite()) {
     return Error(ErrorCode::kInvalidInput, "search", "query contains a NaN or infinite value");
   }
   const IndexMatrix q = queries;  // contiguous, as FLANN and the scanner want it
-  const auto n = static_cast<std::size_t>(im.points.rows());
+  const auto n = static_cast<std::size_t>(im.info.num_points);
   const std::size_t kk = std::min(static_cast<std::size_t>(k), n);
   std::vector<std::vector<Hit>> hits;
   if (im.flann == nullptr || kk == n || kk == 0) {
-    hits = im.exact.search(q, kk, im.ids);
+    hits = im.exact().search(q, kk, im.ids);
   } else {
-    MOTIONDB_TRY(hits, search_flann(*im.flann, im.points, q, kk,
+    MOTIONDB_TRY(hits, search_flann(*im.flann, im.points(), q, kk,
                                     static_cast<int>(im.info.search_checks), im.ids));
   }
   std::vector<std::vector<Neighbour>> out(hits.size());
@@ -127,20 +131,14 @@ Result<std::vector<Neighbour>> PhaseIndex::search(const Eigen::Ref<const Eigen::
 
 namespace {
 
-std::string errno_text() { return std::strerror(errno); }
-
-bool read_at(int fd, void* buffer, std::size_t size, std::uint64_t offset) {
-  auto* p = static_cast<char*>(buffer);
-  while (size > 0) {
-    const ssize_t got = ::pread(fd, p, size, static_cast<off_t>(offset));
-    if (got < 0 && errno == EINTR) continue;
-    if (got <= 0) return false;
-    p += got;
-    size -= static_cast<std::size_t>(got);
-    offset += static_cast<std::uint64_t>(got);
-  }
-  return true;
-}
+using phase_index_detail::check_record_path;
+using phase_index_detail::check_record_vouches;
+using phase_index_detail::CheckRecord;
+using phase_index_detail::file_identity;
+using phase_index_detail::files_were_stable;
+using phase_index_detail::read_check_record;
+using phase_index_detail::realtime_ns;
+using phase_index_detail::write_check_record;
 
 bool is_payload_of_stem(const std::string& name, std::string_view stem) {
   const std::size_t expected = stem.size() + 1 + 16 + std::strlen(kIndexPayloadExtension);
@@ -155,104 +153,131 @@ bool is_payload_of_stem(const std::string& name, std::string_view stem) {
                      [](char c) { return (c >= '0' && c <= '9') || (c >= 'a' && c <= 'f'); });
 }
 
-// Everything read and checked from a header file and its payload, before FLANN.
-struct LoadedFiles {
+// The header file and payload, mapped and checked, before FLANN.
+struct OpenedFiles {
   IndexHeaderInfo info;
-  std::vector<std::int64_t> ids;
-  IndexMatrix points;
-  std::string payload;
+  MappedFile header;
+  MappedFile payload;  // empty for kLinear
+  bool content_hashed = false;
+
+  const float* points() const {
+    return reinterpret_cast<const float*>(header.bytes().data() + info.header_size +
+                                          info.num_points * sizeof(std::int64_t));
+  }
+  const std::int64_t* ids() const {
+    return reinterpret_cast<const std::int64_t*>(header.bytes().data() + info.header_size);
+  }
 };
 
-Result<LoadedFiles> read_index_files(const fs::path& header_path,
-                                     const std::optional<IndexIdentity>& expected,
-                                     std::string_view store_name) {
-  const std::string where = path_string(header_path);
-  Fd fd(::open(header_path.c_str(), O_RDONLY | O_CLOEXEC));
-  if (fd.get() < 0) {
-    const bool missing = errno == ENOENT;
-    return Error(missing ? ErrorCode::kNotFound : ErrorCode::kIoError, where,
-                 missing ? "index header does not exist; run `motiondb index --db " +
-                               std::string(store_name) + "`"
-                         : "cannot open: " + errno_text());
-  }
-  struct stat st;
-  if (::fstat(fd.get(), &st) != 0 || !S_ISREG(st.st_mode)) {
-    return Error(ErrorCode::kIoError, where, "not a readable regular file");
-  }
-  const auto file_size = static_cast<std::uint64_t>(st.st_size);
-  std::string head(
-      static_cast<std::size_t>(std::min<std::uint64_t>(file_size, kMaxIndexHeaderSize)), '\0');
-  if (!read_at(fd.get(), head.data(), head.size(), 0)) {
-    return Error(ErrorCode::kIoError, where, "cannot read the header: " + errno_text());
-  }
-  LoadedFiles f;
-  MOTIONDB_TRY(f.info, read_index_header(head, where));
+Result<MappedFile> map_payload(const fs::path& payload_path, const std::string& where,
+                               std::string_view store_name) {
+  Result<MappedFile> mapped = MappedFile::open(payload_path, "payload");
+  if (mapped.ok()) return mapped;
+  const bool missing = mapped.error().code() == ErrorCode::kNotFound;
+  return Error(
+      mapped.error().code(), payload_path.string(),
+      (missing ? std::string("payload named by ") + where + " is missing" : mapped.error().what()) +
+          "; run `motiondb index --db " + std::string(store_name) + "`");
+}
+
+// The content checks of the header file the check record can stand in for: every byte of the ids
+// and the points against their SHA-256, finite points, distinct ids. (The payload's SHA-256 is
+// checked with its size, in open_index_files.)
+Status hash_content(const OpenedFiles& f, const std::string& where) {
   const IndexHeaderInfo& info = f.info;
-  if (file_size != info.file_size()) {
-    return corrupt(where, "file is " + uint_string(file_size) + " bytes, its header describes " +
+  const auto n = static_cast<std::size_t>(info.num_points);
+  f.header.advise_sequential();
+  if (digest_of(f.ids(), n * sizeof(std::int64_t)) != info.segment_ids_sha256) {
+    return corrupt(where, "segment ids do not match their SHA-256 in the header");
+  }
+  const IndexMatrixView points(f.points(), static_cast<Eigen::Index>(n),
+                               static_cast<Eigen::Index>(info.feature_dim));
+  if (points_digest(points) != info.points_sha256) {
+    return corrupt(where, "points do not match their SHA-256 in the header");
+  }
+  if (!points.allFinite()) return corrupt(where, "points contain a NaN or infinite value");
+  std::vector<std::int64_t> sorted(f.ids(), f.ids() + n);
+  std::sort(sorted.begin(), sorted.end());
+  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) {
+    return corrupt(where, "a segment id appears twice");
+  }
+  return {};
+}
+
+Result<OpenedFiles> open_index_files(const fs::path& header_path,
+                                     const std::optional<IndexIdentity>& expected,
+                                     std::string_view store_name, const IndexLoadOptions& options) {
+  const std::string where = path_string(header_path);
+  CheckRecord now;
+  now.stat_time_ns = realtime_ns();  // before either fstat: conservative for files_were_stable
+  OpenedFiles f;
+  {
+    Result<MappedFile> mapped = MappedFile::open(header_path, "index header");
+    if (!mapped.ok()) {
+      if (mapped.error().code() != ErrorCode::kNotFound) return mapped.error();
+      return Error(
+          ErrorCode::kNotFound, where,
+          "index header does not exist; run `motiondb index --db " + std::string(store_name) + "`");
+    }
+    f.header = std::move(mapped).value();
+  }
+  const std::string_view bytes = f.header.bytes();
+  MOTIONDB_TRY(
+      f.info,
+      read_index_header(bytes.substr(0, std::min<std::size_t>(bytes.size(), kMaxIndexHeaderSize)),
+                        where));
+  const IndexHeaderInfo& info = f.info;
+  if (bytes.size() != info.file_size()) {
+    return corrupt(where, "file is " + uint_string(bytes.size()) + " bytes, its header describes " +
                               uint_string(info.file_size()) + " (" + uint_string(info.header_size) +
                               " + " + uint_string(info.num_points) + " x (8 + 4 x " +
                               uint_string(info.feature_dim) + ")); truncated or overwritten");
   }
   if (expected) MOTIONDB_TRY_STATUS(check_index_identity(info, *expected, where, store_name));
 
-  const auto n = static_cast<std::size_t>(info.num_points);
-  f.ids.resize(n);
-  if (!read_at(fd.get(), f.ids.data(), n * sizeof(std::int64_t), info.header_size)) {
-    return Error(ErrorCode::kIoError, where, "cannot read the segment ids: " + errno_text());
+  const bool linear = info.algorithm == IndexAlgorithm::kLinear;
+  const fs::path payload_path = linear ? fs::path() : header_path.parent_path() / info.payload_name;
+  // Mapped now for its identity; a failure is reported where the checks reach the payload.
+  Result<MappedFile> payload =
+      linear ? Result<MappedFile>(MappedFile()) : map_payload(payload_path, where, store_name);
+  now.header_sha256 = digest_of(bytes.data(), info.header_size);
+  now.header_file = file_identity(f.header.stat());
+  now.has_payload = !linear;
+  if (!linear && payload.ok()) now.payload_file = file_identity(payload.value().stat());
+  const fs::path record_path = check_record_path(header_path);
+  std::optional<CheckRecord> recorded;
+  if (options.check == IndexLoadOptions::Check::kIfChanged && payload.ok()) {
+    recorded = read_check_record(record_path);
   }
-  if (ids_digest(f.ids) != info.segment_ids_sha256) {
-    return corrupt(where, "segment ids do not match their SHA-256 in the header");
-  }
-  f.points.resize(static_cast<Eigen::Index>(n), static_cast<Eigen::Index>(info.feature_dim));
-  if (!read_at(fd.get(), f.points.data(), static_cast<std::size_t>(f.points.size()) * sizeof(float),
-               info.header_size + n * sizeof(std::int64_t))) {
-    return Error(ErrorCode::kIoError, where, "cannot read the points: " + errno_text());
-  }
-  if (points_digest(f.points) != info.points_sha256) {
-    return corrupt(where, "points do not match their SHA-256 in the header");
-  }
-  if (!f.points.allFinite()) return corrupt(where, "points contain a NaN or infinite value");
-  std::vector<std::int64_t> sorted = f.ids;
-  std::sort(sorted.begin(), sorted.end());
-  if (std::adjacent_find(sorted.begin(), sorted.end()) != sorted.end()) {
-    return corrupt(where, "a segment id appears twice");
-  }
+  const bool vouched = recorded.has_value() && check_record_vouches(*recorded, now);
+  f.content_hashed = !vouched;
+  if (!vouched) MOTIONDB_TRY_STATUS(hash_content(f, where));
   if (derive_build_id(info.payload_sha256, info.points_sha256, info.segment_ids_sha256) !=
       info.build_id) {
     return corrupt(where, "build_id does not match the digests it is derived from");
   }
-  if (info.algorithm == IndexAlgorithm::kLinear) return f;
-
-  const fs::path payload_path = header_path.parent_path() / info.payload_name;
-  const std::string pwhere = path_string(payload_path);
-  Fd pfd(::open(payload_path.c_str(), O_RDONLY | O_CLOEXEC));
-  if (pfd.get() < 0) {
-    const bool missing = errno == ENOENT;
-    return Error(missing ? ErrorCode::kNotFound : ErrorCode::kIoError, pwhere,
-                 (missing ? std::string("payload named by ") + where + " is missing"
-                          : "cannot open: " + errno_text()) +
-                     "; run `motiondb index --db " + std::string(store_name) + "`");
+  if (!linear) {
+    if (!payload.ok()) return payload.error();
+    f.payload = std::move(payload).value();
+    const std::string pwhere = path_string(payload_path);
+    if (f.payload.bytes().size() != info.payload_size) {
+      return corrupt(pwhere, "payload is " + uint_string(f.payload.bytes().size()) + " bytes, " +
+                                 where + " records " + uint_string(info.payload_size) +
+                                 " (truncated, or from another build)");
+    }
+    if (!vouched) {
+      f.payload.advise_sequential();
+      if (digest_of(f.payload.bytes().data(), f.payload.bytes().size()) != info.payload_sha256) {
+        return corrupt(pwhere, "payload's SHA-256 differs from the one " + where +
+                                   " records (damaged, or from another build)");
+      }
+    }
+    MOTIONDB_TRY_STATUS(check_flann_header(f.payload.bytes(), info.algorithm, info.num_points,
+                                           info.feature_dim, pwhere));
   }
-  struct stat pst;
-  if (::fstat(pfd.get(), &pst) != 0 || !S_ISREG(pst.st_mode)) {
-    return Error(ErrorCode::kIoError, pwhere, "not a readable regular file");
+  if (!vouched && options.record && files_were_stable(now, options.stable_seconds)) {
+    write_check_record(record_path, now);
   }
-  if (static_cast<std::uint64_t>(pst.st_size) != info.payload_size) {
-    return corrupt(pwhere, "payload is " + uint_string(static_cast<std::uint64_t>(pst.st_size)) +
-                               " bytes, " + where + " records " + uint_string(info.payload_size) +
-                               " (truncated, or from another build)");
-  }
-  f.payload.resize(static_cast<std::size_t>(info.payload_size));
-  if (!read_at(pfd.get(), f.payload.data(), f.payload.size(), 0)) {
-    return Error(ErrorCode::kIoError, pwhere, "cannot read: " + errno_text());
-  }
-  if (digest_of(f.payload.data(), f.payload.size()) != info.payload_sha256) {
-    return corrupt(pwhere, "payload's SHA-256 differs from the one " + where +
-                               " records (damaged, or from another build)");
-  }
-  MOTIONDB_TRY_STATUS(
-      check_flann_header(f.payload, info.algorithm, info.num_points, info.feature_dim, pwhere));
   return f;
 }
 
@@ -262,7 +287,9 @@ Result<IndexHeaderInfo> verify_index_files(const fs::path& header_path,
                                            const std::optional<IndexIdentity>& expected,
                                            std::string_view store_name) {
   try {
-    MOTIONDB_TRY(auto files, read_index_files(header_path, expected, store_name));
+    IndexLoadOptions options;
+    options.check = IndexLoadOptions::Check::kFull;
+    MOTIONDB_TRY(auto files, open_index_files(header_path, expected, store_name, options));
     return files.info;
   } catch (const std::bad_alloc&) {
     return Error(ErrorCode::kLimitExceeded, path_string(header_path), "out of memory");
@@ -270,19 +297,22 @@ Result<IndexHeaderInfo> verify_index_files(const fs::path& header_path,
 }
 
 Result<PhaseIndex> PhaseIndex::load(const fs::path& header_path, const IndexIdentity& expected,
-                                    std::string_view store_name) {
+                                    std::string_view store_name, const IndexLoadOptions& options) {
   try {
-    MOTIONDB_TRY(auto files, read_index_files(header_path, expected, store_name));
+    MOTIONDB_TRY(auto files, open_index_files(header_path, expected, store_name, options));
     auto im = std::make_unique<Impl>();
     im->info = std::move(files.info);
-    im->ids = std::move(files.ids);
-    im->points = std::move(files.points);
-    im->payload = std::move(files.payload);
-    im->exact.init(&im->points);
+    im->ids.assign(files.ids(), files.ids() + im->info.num_points);
+    im->points_data = files.points();
+    im->content_hashed = files.content_hashed;
+    im->header_file = std::move(files.header);
+    im->payload_file = std::move(files.payload);
     if (im->info.algorithm != IndexAlgorithm::kLinear) {
+      // FLANN reaches rows by its tree, not in file order: no read-ahead around each row.
+      im->header_file.advise_random();
       const std::string pwhere = path_string(header_path.parent_path() / im->info.payload_name);
-      MOTIONDB_TRY(im->flann,
-                   deserialize_flann(&im->payload, im->points, im->flann_params(), pwhere));
+      MOTIONDB_TRY(im->flann, deserialize_flann(im->payload_bytes(), im->points(),
+                                                im->flann_params(), pwhere));
     }
     return PhaseIndex(std::move(im));
   } catch (const std::bad_alloc&) {
@@ -311,13 +341,13 @@ Status PhaseIndex::save(const fs::path& dir, std::string_view stem) const {
     if (has_payload) {
       info.payload_name = payload_file_name(stem, info.build_id);
       payload_existed = fs::exists(payload_path, ec);
-      MOTIONDB_TRY_STATUS(write_file_atomically(payload_path, {im.payload}));
+      MOTIONDB_TRY_STATUS(write_file_atomically(payload_path, {im.payload_bytes()}));
     }
     const std::string header = encode_header(info);
     const std::string_view ids(reinterpret_cast<const char*>(im.ids.data()),
                                im.ids.size() * sizeof(std::int64_t));
-    const std::string_view points(reinterpret_cast<const char*>(im.points.data()),
-                                  static_cast<std::size_t>(im.points.size()) * sizeof(float));
+    const std::string_view points(reinterpret_cast<const char*>(im.points_data),
+                                  static_cast<std::size_t>(im.points().size()) * sizeof(float));
     const fs::path header_path = dir / (std::string(stem) + kIndexHeaderExtension);
     const Status written = write_file_atomically(header_path, {header, ids, points});
     if (!written.ok()) {

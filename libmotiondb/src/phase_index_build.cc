@@ -25,6 +25,7 @@ using phase_index_detail::ids_digest;
 using phase_index_detail::points_digest;
 using phase_index_detail::search_flann;
 using phase_index_detail::serialize_flann;
+using phase_index_detail::view_of;
 
 constexpr int kTuningK = 10;
 
@@ -144,7 +145,7 @@ Result<Choice> choose_structure(const IndexMatrix& points, const std::vector<std
   }
   const HeldOut h = split_held_out(points, ids, s, o.seed);
   ExactScanner scanner;
-  scanner.init(&h.base);
+  scanner.init(view_of(h.base));
   const std::size_t k = std::min<std::size_t>(kTuningK, h.base.rows());
   std::vector<std::vector<Hit>> exact;
   const double exact_time =
@@ -164,7 +165,7 @@ Result<Choice> choose_structure(const IndexMatrix& points, const std::vector<std
       break;
     }
     const auto build_start = std::chrono::steady_clock::now();
-    MOTIONDB_TRY(auto index, build_flann(h.base, candidate, where));
+    MOTIONDB_TRY(auto index, build_flann(view_of(h.base), candidate, where));
     const double build_seconds = seconds_since(build_start);
     std::vector<int> ladder;
     if (candidate.checks > 0) {
@@ -176,7 +177,7 @@ Result<Choice> choose_structure(const IndexMatrix& points, const std::vector<std
       std::vector<std::vector<Hit>> found;
       Status failed;
       const double t = time_best_of_two([&] {
-        auto r = search_flann(*index, h.base, h.queries, k, checks, h.base_ids);
+        auto r = search_flann(*index, view_of(h.base), h.queries, k, checks, h.base_ids);
         if (r.ok()) {
           found = std::move(r).value();
         } else {
@@ -262,7 +263,8 @@ Result<PhaseIndex> PhaseIndex::build(const IndexMatrix& points,
   const std::string where = "phase " + std::to_string(identity.phase) + " index";
   try {
     auto im = std::make_unique<Impl>();
-    im->points = points;
+    im->owned_points = points;
+    im->points_data = im->owned_points.data();
     im->ids = std::move(segment_ids);
 
     const IndexAlgorithm requested = options.exact ? IndexAlgorithm::kLinear : options.algorithm;
@@ -270,20 +272,20 @@ Result<PhaseIndex> PhaseIndex::build(const IndexMatrix& points,
     FlannParams km{IndexAlgorithm::kKMeans, 0, options.kmeans_branching, options.kmeans_iterations,
                    options.search_checks};
     Choice choice;
-    if (requested == IndexAlgorithm::kAuto && im->points.rows() >= options.exact_below) {
+    if (requested == IndexAlgorithm::kAuto && points.rows() >= options.exact_below) {
       const std::vector<FlannParams> both = {kd, km};
-      MOTIONDB_TRY(choice,
-                   choose_structure(im->points, im->ids, both, true, options, &im->trials, where));
+      MOTIONDB_TRY(choice, choose_structure(im->owned_points, im->ids, both, true, options,
+                                            &im->trials, where));
     } else if (requested == IndexAlgorithm::kKdTree || requested == IndexAlgorithm::kKMeans) {
       const std::vector<FlannParams> one = {requested == IndexAlgorithm::kKdTree ? kd : km};
-      MOTIONDB_TRY(choice,
-                   choose_structure(im->points, im->ids, one, false, options, &im->trials, where));
+      MOTIONDB_TRY(choice, choose_structure(im->owned_points, im->ids, one, false, options,
+                                            &im->trials, where));
     }
 
     IndexHeaderInfo& info = im->info;
     info.identity = identity;
-    info.feature_dim = static_cast<std::uint32_t>(im->points.cols());
-    info.num_points = static_cast<std::uint64_t>(im->points.rows());
+    info.feature_dim = static_cast<std::uint32_t>(points.cols());
+    info.num_points = static_cast<std::uint64_t>(points.rows());
     info.algorithm = choice.params.algorithm;
     info.requested_algorithm = requested;
     if (info.algorithm == IndexAlgorithm::kKdTree) {
@@ -302,11 +304,10 @@ Result<PhaseIndex> PhaseIndex::build(const IndexMatrix& points,
     info.exact_seconds_per_query = choice.exact_seconds;
     info.approx_seconds_per_query = choice.approx_seconds;
     info.segment_ids_sha256 = ids_digest(im->ids);
-    info.points_sha256 = points_digest(im->points);
+    info.points_sha256 = points_digest(im->points());
 
-    im->exact.init(&im->points);
     if (info.algorithm != IndexAlgorithm::kLinear) {
-      MOTIONDB_TRY(im->flann, build_flann(im->points, im->flann_params(), where));
+      MOTIONDB_TRY(im->flann, build_flann(im->points(), im->flann_params(), where));
       MOTIONDB_TRY(im->payload, serialize_flann(*im->flann, where));
       info.payload_size = im->payload.size();
       info.payload_sha256 = digest_of(im->payload.data(), im->payload.size());

@@ -30,12 +30,14 @@ void rank_hits(std::vector<Hit>* hits, const std::vector<std::int64_t>& ids, std
 // k-th distance by at most eps, so keeping every row with estimate ≤ (T + 2·eps)·(1+2⁻¹⁸) keeps
 // every row the brute-force scan could rank in the top k, ties and the float rounding of the
 // square root included. The result is therefore identical to a full scan with exact_distance.
-void ExactScanner::init(const IndexMatrix* points) {
-  points_ = points;
-  const auto n = points->rows();
-  const auto d = points->cols();
+void ExactScanner::init(const IndexMatrixView& points) {
+  data_ = points.data();
+  rows_ = points.rows();
+  cols_ = points.cols();
+  const auto n = points.rows();
+  const auto d = points.cols();
   Eigen::RowVectorXd mean = Eigen::RowVectorXd::Zero(d);
-  for (Eigen::Index r = 0; r < n; ++r) mean += points->row(r).cast<double>();
+  for (Eigen::Index r = 0; r < n; ++r) mean += points.row(r).cast<double>();
   mean /= static_cast<double>(std::max<Eigen::Index>(n, 1));
   mean_ = mean.cast<float>();
   const Eigen::RowVectorXd mean_f = mean_.cast<double>();
@@ -44,7 +46,7 @@ void ExactScanner::init(const IndexMatrix* points) {
   max_norm_ = 0;
   max_length_ = 0;
   for (Eigen::Index r = 0; r < n; ++r) {
-    const Eigen::RowVectorXd x = points->row(r).cast<double>();
+    const Eigen::RowVectorXd x = points.row(r).cast<double>();
     norms_[r] = static_cast<float>((x - mean_f).squaredNorm());
     max_norm_ = std::max(max_norm_, double{norms_[r]});
     max_length_ = std::max(max_length_, x.norm());
@@ -53,7 +55,7 @@ void ExactScanner::init(const IndexMatrix* points) {
 
 std::vector<std::vector<Hit>> ExactScanner::search(const IndexMatrix& queries, std::size_t k,
                                                    const std::vector<std::int64_t>& ids) const {
-  const IndexMatrix& x = *points_;
+  const IndexMatrixView x(data_, rows_, cols_);
   const Eigen::Index n = x.rows();
   const int dim = static_cast<int>(x.cols());
   const Eigen::Index m = queries.rows();

@@ -23,6 +23,11 @@ inline float exact_distance(const float* x, const float* q, int dim) {
   return static_cast<float>(std::sqrt(sum));
 }
 
+// A view of all of `m`'s rows.
+inline IndexMatrixView view_of(const IndexMatrix& m) {
+  return IndexMatrixView(m.data(), m.rows(), m.cols());
+}
+
 struct Hit {
   float distance;
   std::uint32_t row;
@@ -32,17 +37,19 @@ struct Hit {
 void rank_hits(std::vector<Hit>* hits, const std::vector<std::int64_t>& ids, std::size_t k);
 
 // A full scan with exact_distance, computed faster (see phase_index_exact.cc for the bound that
-// makes it identical). `points` passed to init() must outlive the scanner.
+// makes it identical). The rows `points` passed to init() views must outlive the scanner.
 class ExactScanner {
  public:
-  void init(const IndexMatrix* points);
+  void init(const IndexMatrixView& points);
 
   // queries: m rows, contiguous row-major, dim columns. Returns, per query, the k best rows.
   std::vector<std::vector<Hit>> search(const IndexMatrix& queries, std::size_t k,
                                        const std::vector<std::int64_t>& ids) const;
 
  private:
-  const IndexMatrix* points_ = nullptr;
+  const float* data_ = nullptr;
+  Eigen::Index rows_ = 0;
+  Eigen::Index cols_ = 0;
   Eigen::RowVectorXf mean_;
   Eigen::VectorXf norms_;   // ‖x−μ‖² per row
   double max_norm_ = 0;     // max ‖x−μ‖²

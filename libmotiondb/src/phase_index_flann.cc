@@ -56,7 +56,8 @@ std::unique_ptr<FlannNNIndex> make_flann_index(const flann::Matrix<float>& datas
       flann::KMeansIndexParams(p.branching, p.iterations, flann::FLANN_CENTERS_RANDOM, 0.2f));
 }
 
-flann::Matrix<float> flann_view(const IndexMatrix& points) {
+template <class Rows>
+flann::Matrix<float> flann_view(const Rows& points) {
   return flann::Matrix<float>(const_cast<float*>(points.data()),
                               static_cast<std::size_t>(points.rows()),
                               static_cast<std::size_t>(points.cols()));
@@ -64,7 +65,7 @@ flann::Matrix<float> flann_view(const IndexMatrix& points) {
 
 }  // namespace
 
-Result<FlannIndexPtr> build_flann(const IndexMatrix& points, const FlannParams& p,
+Result<FlannIndexPtr> build_flann(const IndexMatrixView& points, const FlannParams& p,
                                   std::string_view where) {
   try {
     FlannIndexPtr index(new FlannIndex{make_flann_index(flann_view(points), p)});
@@ -132,9 +133,10 @@ Status check_flann_header(std::string_view payload, IndexAlgorithm algorithm, st
   return {};
 }
 
-Result<FlannIndexPtr> deserialize_flann(std::string* payload, const IndexMatrix& points,
+Result<FlannIndexPtr> deserialize_flann(std::string_view payload, const IndexMatrixView& points,
                                         const FlannParams& p, std::string_view where) {
-  FILE* stream = fmemopen(payload->data(), payload->size(), "rb");
+  // "rb": fmemopen only reads the buffer, which may be a read-only mapping.
+  FILE* stream = fmemopen(const_cast<char*>(payload.data()), payload.size(), "rb");
   if (stream == nullptr) {
     return Error(ErrorCode::kIoError, std::string(where), "fmemopen failed");
   }
@@ -158,7 +160,7 @@ Result<FlannIndexPtr> deserialize_flann(std::string* payload, const IndexMatrix&
 }
 
 Result<std::vector<std::vector<Hit>>> search_flann(const FlannIndex& index,
-                                                   const IndexMatrix& points,
+                                                   const IndexMatrixView& points,
                                                    const IndexMatrix& queries, std::size_t k,
                                                    int checks,
                                                    const std::vector<std::int64_t>& ids) {

@@ -23,7 +23,7 @@ struct FlannParams {
 };
 
 // A FLANN k-d forest or k-means tree over rows the caller owns (flann::Matrix does not own memory):
-// the IndexMatrix it was built or loaded over must outlive it.
+// the rows it was built or loaded over must outlive it.
 struct FlannIndex;
 struct FlannIndexDeleter {
   void operator()(FlannIndex* index) const;
@@ -31,7 +31,7 @@ struct FlannIndexDeleter {
 using FlannIndexPtr = std::unique_ptr<FlannIndex, FlannIndexDeleter>;
 
 // Builds `p.algorithm` (kKdTree or kKMeans) over `points`. kInternal if FLANN fails.
-Result<FlannIndexPtr> build_flann(const IndexMatrix& points, const FlannParams& p,
+Result<FlannIndexPtr> build_flann(const IndexMatrixView& points, const FlannParams& p,
                                   std::string_view where);
 
 // FLANN's own serialization of `index`, written to memory (FLANN ignores fclose errors).
@@ -42,14 +42,15 @@ Result<std::string> serialize_flann(const FlannIndex& index, std::string_view wh
 Status check_flann_header(std::string_view payload, IndexAlgorithm algorithm, std::uint64_t rows,
                           std::uint32_t cols, std::string_view where);
 
-// Parses `payload` from memory into an index over `points`. `payload` must already be validated
-// (SHA-256 against the header, check_flann_header): FLANN aborts on bytes that do not fit.
-Result<FlannIndexPtr> deserialize_flann(std::string* payload, const IndexMatrix& points,
+// Parses `payload` from memory (read only) into an index over `points`. `payload` must already be
+// validated (SHA-256 against the header, check_flann_header): FLANN aborts on bytes that do not
+// fit.
+Result<FlannIndexPtr> deserialize_flann(std::string_view payload, const IndexMatrixView& points,
                                         const FlannParams& p, std::string_view where);
 
 // FLANN's candidates for each query, re-ranked by exact_distance and sorted by (distance, id).
 Result<std::vector<std::vector<Hit>>> search_flann(const FlannIndex& index,
-                                                   const IndexMatrix& points,
+                                                   const IndexMatrixView& points,
                                                    const IndexMatrix& queries, std::size_t k,
                                                    int checks,
                                                    const std::vector<std::int64_t>& ids);

@@ -59,7 +59,7 @@ Sha256Digest ids_digest(const std::vector<std::int64_t>& ids) {
   return digest_of(ids.data(), ids.size() * sizeof(std::int64_t));
 }
 
-Sha256Digest points_digest(const IndexMatrix& points) {
+Sha256Digest points_digest(const IndexMatrixView& points) {
   return digest_of(points.data(), static_cast<std::size_t>(points.size()) * sizeof(float));
 }
 

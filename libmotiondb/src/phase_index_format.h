@@ -72,7 +72,7 @@ std::string hex16(std::uint64_t v);
 Sha256Digest digest_of(const void* data, std::size_t size);
 // Of the ids and of the points as they lie in memory (little-endian hosts only): the bytes on disk.
 Sha256Digest ids_digest(const std::vector<std::int64_t>& ids);
-Sha256Digest points_digest(const IndexMatrix& points);
+Sha256Digest points_digest(const IndexMatrixView& points);
 // build_id: the first 8 bytes (little-endian) of SHA-256(payload_sha256 ‖ points_sha256 ‖
 // segment_ids_sha256), so that a payload's name changes whenever its content or data does.
 std::uint64_t derive_build_id(const Sha256Digest& payload, const Sha256Digest& points,

@@ -43,6 +43,8 @@ inline constexpr char kIndexHeaderExtension[] = ".mdbidx";
 inline constexpr char kIndexPayloadExtension[] = ".flann";
 
 using IndexMatrix = Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+// Rows an index holds: its own matrix after build(), the mapped file after load().
+using IndexMatrixView = Eigen::Map<const IndexMatrix>;
 
 enum class IndexAlgorithm : std::uint32_t {
   kAuto = 0,    // build options only: exact below a size, else measured (IndexBuildOptions)
@@ -142,6 +144,22 @@ struct IndexHeaderInfo {
   std::uint64_t file_size() const;
 };
 
+// How load() checks the content (doc/index_format.md, "Loading"). The header — magic, version,
+// size, CRC-32C, every field's range, the file sizes, the identity against the store and the
+// build id — is checked on every load. The SHA-256 of the segment ids, the points and the
+// payload (and the finite-value and duplicate-id checks) run in full when `check` is kFull, or
+// with kIfChanged when the files' identity (device, inode, size, mtime, ctime, header SHA-256)
+// differs from what "<stem>.mdbidx.checked" recorded at their last full check.
+struct IndexLoadOptions {
+  enum class Check { kIfChanged, kFull };
+  Check check = Check::kIfChanged;
+  // After a full check that passed, write the record (best effort: a read-only folder is fine).
+  bool record = true;
+  // Written only for files unchanged for this long before the check: a change in the same
+  // timestamp tick as the check could otherwise keep the recorded ctime.
+  double stable_seconds = 2.0;
+};
+
 // One measurement build() made while choosing the structure (kept in memory only, for
 // `motiondb index --verbose` and benchmarks; a loaded index has none).
 struct IndexTuningTrial {
@@ -177,9 +195,14 @@ class PhaseIndex {
   // allocating), identity against `expected` (kStale, naming the field, both values and "run
   // `motiondb index --db <store_name>`"), the SHA-256 of the ids and points, then the payload's
   // existence, size, SHA-256 and FLANN header; only then FLANN parses it (from memory).
+  //
+  // The files are mapped (mmap), not read: ids and points are used in place, so a load costs
+  // the pages the searches touch. With IndexLoadOptions::kIfChanged (the default) the content
+  // hashes above are skipped when the check record vouches for the files (see IndexLoadOptions).
   static Result<PhaseIndex> load(const std::filesystem::path& header_path,
                                  const IndexIdentity& expected,
-                                 std::string_view store_name = "<store>");
+                                 std::string_view store_name = "<store>",
+                                 const IndexLoadOptions& options = {});
 
   // Writes <dir>/<stem>.mdbidx and, for approximate algorithms, <dir>/<stem>-<build_id>.flann:
   // each to "<name>.tmp", synced, size and SHA-256 re-read, renamed (payload first, header last),
@@ -210,9 +233,12 @@ class PhaseIndex {
   IndexAlgorithm algorithm() const { return info().algorithm; }
   std::int64_t size() const { return static_cast<std::int64_t>(info().num_points); }
   int feature_dim() const { return static_cast<int>(info().feature_dim); }
-  // Row i of points() is segment segment_ids()[i].
+  // Row i of points() is segment segment_ids()[i]. The view lives as long as the index.
   const std::vector<std::int64_t>& segment_ids() const;
-  const IndexMatrix& points() const;
+  IndexMatrixView points() const;
+  // Whether load() hashed the content (false: its check record vouched for the files). True for
+  // a built index.
+  bool content_hashed() const;
   // The measurements behind the choice (empty for exact-by-size builds and loaded indices).
   const std::vector<IndexTuningTrial>& tuning_trials() const;
 
@@ -236,7 +262,8 @@ Status check_index_identity(const IndexHeaderInfo& info, const IndexIdentity& ex
                             std::string_view where, std::string_view store_name = "<store>");
 
 // Everything load() checks except handing the payload to FLANN — for `motiondb verify`. With
-// `expected`, the identity too. Reads the whole header file and payload once.
+// `expected`, the identity too. Always hashes everything (IndexLoadOptions::kFull) and, when that
+// passes, writes the check record the next load can trust.
 Result<IndexHeaderInfo> verify_index_files(const std::filesystem::path& header_path,
                                            const std::optional<IndexIdentity>& expected,
                                            std::string_view store_name = "<store>");

@@ -291,6 +291,12 @@ class Store {
   // The ids list_segments(scheme, phase) would return, in the same order, without reading the
   // features: what ties an index to the store (phase_segments_sha256) at every query.
   Result<std::vector<std::int64_t>> list_segment_ids(Scheme scheme, Phase phase) const;
+  // The same ids from the (scheme, phase) index alone (store_index_state.cc): equal to
+  // list_segment_ids on every store whose segments all have their features (import writes both in
+  // one transaction; `motiondb verify` checks it), without touching a feature row. What ties an
+  // index to the store at every query (phase_segments_sha256): at a million segments the join
+  // read the whole feature table, 0.86 s of CPU per phase.
+  Result<std::vector<std::int64_t>> list_phase_segment_ids(Scheme scheme, Phase phase) const;
   // One segment with its features; kNotFound if there is none with that id.
   Result<SegmentRecord> get_segment(std::int64_t segment) const;
   // The settings (SegmentationOptions::to_string()) of the store's segments: the most used one,
