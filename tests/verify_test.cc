@@ -88,6 +88,37 @@ TEST_CASE("verify_store passes a store with its indices", "[verify]") {
   CHECK(index_checks >= 1);
 }
 
+TEST_CASE("verify_store passes a newest model without indices while an older one answers",
+          "[verify]") {
+  const auto db = make_store("train_only", true);
+  {
+    motiondb::Store store = motiondb::Store::open(db).value();
+    motiondb::TrainOptions train;  // as `motiondb index --train-only`: a model, no indices
+    train.spec.rbm.hidden = 8;
+    train.spec.rbm.epochs = 1;
+    train.spec.rbm.seed = 2;
+    train.spec.triplets.max_triplets = 100;
+    REQUIRE(motiondb::train_store_model(store, train).ok());
+  }
+  auto checks = motiondb::verify_store(db);
+  REQUIRE(checks.ok());
+  for (const VerifyCheck& c : checks.value()) {
+    INFO(c.subject << ": " << c.check << ": " << c.detail);
+    CHECK(c.passed);
+  }
+  const VerifyCheck& answering = find(checks.value(), "queries", "a model with indices answers");
+  CHECK_THAT(answering.detail, Catch::Contains("model 1, the newest with indices; model 2 (the "
+                                               "newest) has none (trained with --train-only"));
+
+  // Without any indices at all nothing answers: that fails.
+  execute(db, "DELETE FROM phase_index");
+  checks = motiondb::verify_store(db);
+  REQUIRE(checks.ok());
+  const VerifyCheck& none = find(checks.value(), "queries", "a model with indices answers");
+  CHECK_FALSE(none.passed);
+  CHECK_THAT(none.detail, Catch::Contains("no other model has any; run `motiondb index"));
+}
+
 TEST_CASE("verify_store names a take whose channel blob has the wrong size", "[verify]") {
   const auto db = make_store("channels", false);
   execute(db, "UPDATE take_channels SET data = substr(data, 1, 80) WHERE take_id = 2");

@@ -309,7 +309,10 @@ Result<std::vector<BuiltIndex>> build_store_indices(
   return built;
 }
 
-Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::int64_t> model_id) {
+namespace {
+
+Result<LoadedIndices> load_indices_once(const Store& store, std::optional<std::int64_t> model_id,
+                                        const std::function<void()>& between_rows_and_files) {
   std::string note;
   if (!model_id.has_value()) {
     MOTIONDB_TRY(const std::optional<std::int64_t> latest, store.latest_model());
@@ -334,6 +337,7 @@ Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::
         ErrorCode::kNotFound, store.path().string(),
         "model " + std::to_string(*model_id) + " has no indices; " + run_index_hint(store));
   }
+  if (between_rows_and_files) between_rows_and_files();
   std::map<Phase, PhaseIndex> indices;
   for (const PhaseIndexRecord& r : records) {
     MOTIONDB_TRY(const IndexIdentity identity, expected_identity(store, record, r.phase));
@@ -354,6 +358,21 @@ Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::
                      run_index_hint(store));
   }
   return LoadedIndices{*model_id, std::move(model), std::move(indices), std::move(note)};
+}
+
+}  // namespace
+
+Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::int64_t> model_id,
+                                         const std::function<void()>& between_rows_and_files) {
+  Result<LoadedIndices> first = load_indices_once(store, model_id, between_rows_and_files);
+  if (first.ok()) return first;
+  const ErrorCode code = first.error().code();
+  if (code != ErrorCode::kNotFound && code != ErrorCode::kStale) return first;
+  // A `motiondb index` that finished while this load ran records its new set in one write and
+  // then deletes the files of the old one (build_store_indices): rows read just before that write
+  // name files that are gone, or a model whose rows are gone. The new set is complete by then, so
+  // one more attempt loads it. Only once: a second failure is the store's real state.
+  return load_indices_once(store, model_id, {});
 }
 
 }  // namespace motiondb

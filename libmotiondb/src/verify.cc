@@ -205,6 +205,37 @@ LoadedModels check_models(const Store& s, const VerifyOptions& options,
   return models;
 }
 
+// Which model's indices answer queries: the newest model that has indices (load_store_indices).
+// A newer model without any (`motiondb index --train-only`, or a run killed before it recorded its
+// set) is not a failure while an older model's indices answer; it is said. No indices at all is.
+VerifyCheck check_answering_model(const Store& s, const std::string& where) {
+  const std::string subject = "queries";
+  const std::string check = "a model with indices answers";
+  const Result<std::optional<std::int64_t>> latest = s.latest_model();
+  const Result<std::vector<std::int64_t>> indexed = s.indexed_models();
+  if (!latest.ok()) return failed(subject, check, latest.error());
+  if (!indexed.ok()) return failed(subject, check, indexed.error());
+  if (!latest.value().has_value()) return {subject, check, true, "the store has no model yet"};
+  const std::int64_t newest = *latest.value();
+  if (indexed.value().empty()) {
+    return {subject, check, false,
+            "model " + std::to_string(newest) +
+                " (the newest) has no indices and no other model has any; run `motiondb index "
+                "--db " +
+                where + "`"};
+  }
+  const std::int64_t answering = indexed.value().front();
+  if (answering == newest) {
+    return {subject, check, true, "model " + std::to_string(newest) + " (the newest)"};
+  }
+  return {subject, check, true,
+          "model " + std::to_string(answering) + ", the newest with indices; model " +
+              std::to_string(newest) +
+              " (the newest) has none (trained with --train-only, or its `motiondb index` was "
+              "interrupted); `motiondb index --db " +
+              where + "` indexes a new model"};
+}
+
 // Phase index rows against their model and the store. Returns the rows.
 std::vector<PhaseIndexRecord> check_phase_index_rows(const Store& s, const LoadedModels& models,
                                                      const std::string& where,
@@ -240,16 +271,8 @@ std::vector<PhaseIndexRecord> check_phase_index_rows(const Store& s, const Loade
       }
     }
   }
-  const Result<std::optional<std::int64_t>> latest = s.latest_model();
-  if (latest.ok() && latest.value().has_value()) {
-    bool any = false;
-    for (const PhaseIndexRecord& r : rows) any = any || r.model_id == *latest.value();
-    if (!any) {
-      bad.add("model " + std::to_string(*latest.value()) +
-              " (the newest) has no indices; run `motiondb index --db " + where + "`");
-    }
-  }
   out->push_back(bad.result(std::to_string(rows.size()) + " rows"));
+  out->push_back(check_answering_model(s, where));
   return rows;
 }
 

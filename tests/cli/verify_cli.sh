@@ -1,8 +1,8 @@
 #!/bin/sh
 # verify_cli.sh MOTIONDB DIR SCENARIO: builds a small store with indices in DIR (8 generated
 # takes, tiny model), damages it as SCENARIO says (good | corrupt-index | stale-index |
-# missing-index | moved-index | reindexed) and runs `motiondb verify`, printing its output and
-# "exit=<code>".
+# missing-index | moved-index | train-only | reindexed) and runs `motiondb verify`, printing its
+# output and "exit=<code>".
 set -u
 motiondb=$1
 dir=$2
@@ -26,6 +26,10 @@ case "$scenario" in
     rm v.db.indices/model_1_phase_P4.mdbidx ;;
   moved-index)
     mv v.db.indices moved ;;
+  train-only)
+    # A newer model trained without indices: model 1's indices still answer queries.
+    "$motiondb" index --db v.db --epochs 2 --hidden 16 --max-triplets 200 --train-only --seed 2 \
+      > /dev/null || exit 99 ;;
   reindexed)
     # A second index run: its model's set replaces the first one's, rows and files.
     "$motiondb" index --db v.db --epochs 2 --hidden 16 --max-triplets 200 --exact --seed 2 \

@@ -95,9 +95,14 @@ struct LoadedIndices {
 };
 // Loads `model_id`, or else the newest model that has indices (noting it when a newer model has
 // none), and every recorded index, validating each against the store (identity, segments).
-// kNotFound/kStale name `motiondb index --db <store>`.
+// kNotFound/kStale name `motiondb index --db <store>`. A load that fails with kNotFound or kStale
+// is tried once more from the store's rows: a `motiondb index` finishing meanwhile replaces the
+// set (and deletes the old files) between this load's reads, and its new set then answers.
+// `between_rows_and_files`, if set, runs on the first attempt after the phase_index rows are read
+// and before any file is opened (tests finish an index run there).
 Result<LoadedIndices> load_store_indices(const Store& store,
-                                         std::optional<std::int64_t> model_id = std::nullopt);
+                                         std::optional<std::int64_t> model_id = std::nullopt,
+                                         const std::function<void()>& between_rows_and_files = {});
 
 }  // namespace motiondb
 
