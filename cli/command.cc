@@ -57,6 +57,10 @@ void Progress::update(std::size_t done, const std::string& item) {
   std::cerr << line.str() << std::flush;
 }
 
+void Progress::clear() {
+  if (enabled_ && !finished_) std::cerr << "\r\x1b[K" << std::flush;
+}
+
 void Progress::finish() {
   if (!enabled_ || finished_) return;
   finished_ = true;

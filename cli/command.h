@@ -52,6 +52,8 @@ class Progress {
   Progress(std::string label, std::size_t total);
   ~Progress();
   void update(std::size_t done, const std::string& item = "");
+  // Erases the bar (the next update draws it again): call before printing to the terminal.
+  void clear();
   void finish();
 
  private:

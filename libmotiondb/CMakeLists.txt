@@ -58,6 +58,7 @@ add_library(motiondb
   src/verify.cc
   src/indexing.cc
   src/query.cc
+  src/query_batch.cc
   src/learning_codec.h
   src/learning_random.h
 )

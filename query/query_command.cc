@@ -1,19 +1,20 @@
 #include "query/query_command.h"
 
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <map>
+#include <optional>
+#include <set>
 #include <sstream>
 
 #include "cli/command.h"
-#include "motiondb/asf_amc.h"
-#include "motiondb/bvh.h"
 #include "motiondb/json.h"
 #include "motiondb/query.h"
-#include "motiondb/synthesis.h"
 
 namespace motiondb::cli {
 
+namespace fs = std::filesystem;
 namespace po = boost::program_options;
 
 namespace {
@@ -24,10 +25,12 @@ std::string optional_json(const std::optional<std::string>& text) {
   return text.has_value() ? json_string(*text) : "null";
 }
 
-void print_json(const QueryResult& result, double frame_time) {
+// The members of a query's JSON object (without braces): what `--format json` prints for one
+// input and `--format jsonl` prints after "input" and "output" for each.
+std::string json_members(const QueryResult& result, double frame_time) {
   std::ostringstream out;
   out.precision(9);
-  out << "{\"frame_time\": " << frame_time << ", \"segments\": [";
+  out << "\"frame_time\": " << frame_time << ", \"segments\": [";
   for (size_t i = 0; i < result.segments.size(); ++i) {
     const QuerySegment& s = result.segments[i];
     out << (i ? ", " : "") << "{\"hand\": \"" << side_name(s.segment.hand) << "\", \"phase\": \""
@@ -46,8 +49,24 @@ void print_json(const QueryResult& result, double frame_time) {
     if (!s.note.empty()) out << ", \"note\": " << json_string(s.note);
     out << "}";
   }
-  out << "], \"gesture_vote\": " << optional_json(result.gesture_vote) << "}\n";
-  std::cout << out.str();
+  out << "], \"gesture_vote\": " << optional_json(result.gesture_vote);
+  return out.str();
+}
+
+void print_json(const QueryResult& result, double frame_time) {
+  std::cout << "{" << json_members(result, frame_time) << "}\n";
+}
+
+void print_jsonl(const BatchItem& item) {
+  std::string line = "{\"input\": " + json_string(item.path.string());
+  if (item.error) {
+    line += ", \"error\": " + json_string(item.error->to_string()) + "}\n";
+  } else {
+    line += ", \"output\": " +
+            (item.output.empty() ? std::string("null") : json_string(item.output.string())) + ", " +
+            json_members(item.result, item.frame_time) + "}\n";
+  }
+  std::cout << line << std::flush;
 }
 
 void print_tsv(const QueryResult& result) {
@@ -79,124 +98,155 @@ void print_table(const QueryResult& result, double frame_time) {
   std::printf("gesture vote: %s\n", result.gesture_vote.value_or("(no labels)").c_str());
 }
 
-Result<Motion> read_query_motion(const std::string& path, const std::string& skeleton) {
-  if (!skeleton.empty()) {
-    MOTIONDB_TRY(const AsfSkeleton asf, read_asf(skeleton));
-    return read_amc(path, asf);
+// What run_query prints, besides the request.
+struct QueryOutput {
+  std::string format = "table";
+  bool batch = false;  // several inputs, a folder or --out-dir: per-input headers and a summary
+};
+
+void print_item(const BatchItem& item, const QueryOutput& output) {
+  if (output.format == "jsonl") print_jsonl(item);
+  if (item.error) {
+    std::cerr << "motiondb: " << item.error->to_string() << "\n";
+    return;
   }
-  return read_bvh(path);
+  if (output.batch && output.format == "table") std::printf("== %s\n", item.path.c_str());
+  if (output.format == "json") print_json(item.result, item.frame_time);
+  if (output.format == "tsv") print_tsv(item.result);
+  if (output.format == "table") print_table(item.result, item.frame_time);
+  std::fflush(stdout);
+  if (!output.batch && !item.output.empty()) {
+    std::fprintf(stderr, "wrote %s: %d joints, %d frames, fingers from %zu matched takes\n",
+                 item.output.c_str(), item.output_joints, item.output_frames, item.source_takes);
+  }
 }
 
-}  // namespace
+std::string progress_text(const BatchProgress& p) {
+  const double rate = p.seconds > 0 ? static_cast<double>(p.segments) / p.seconds : 0;
+  const double eta =
+      p.done > 0 ? p.seconds * static_cast<double>(p.total - p.done) / static_cast<double>(p.done)
+                 : 0;
+  char text[96];
+  std::snprintf(text, sizeof text, "%.0f segments/s, ETA %d:%02d%s", rate,
+                static_cast<int>(eta) / 60, static_cast<int>(eta) % 60,
+                p.failed > 0 ? (", " + std::to_string(p.failed) + " failed").c_str() : "");
+  return text;
+}
 
-int run_query(const std::vector<std::string>& args) {
-  std::string db;
-  std::string body;
-  std::string skeleton;
-  std::string hand = "both";
-  std::string format = "table";
-  std::string synthesize;
-  std::string match = "model";
-  QueryOptions query_options;
+// Options -> request. Returns -1 to go on, or the exit code (help, usage error).
+int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest* request,
+                        QueryOutput* output) {
+  std::string db, skeleton, synthesize, out_dir, hand = "both", match = "model";
+  std::vector<std::string> bodies;
+  QueryOptions& query = request->query;
   po::options_description options("options");
   // clang-format off
   options.add_options()
       ("help,h", "show this help")
       ("db", po::value(&db)->required(), "the store (with indices: `motiondb index`)")
-      ("motion", po::value(&body)->required(), "body motion: a .bvh, or an .amc with --skeleton")
-      ("skeleton", po::value(&skeleton), "the ASF skeleton of an .amc query")
-      ("k,k", po::value(&query_options.k)->default_value(5), "matches per query segment")
+      ("motion", po::value(&bodies)->required(),
+       "body motion: .bvh files, .amc files with --skeleton, or folders of them")
+      ("skeleton", po::value(&skeleton), "the ASF skeleton of .amc queries")
+      ("k,k", po::value(&query.k)->default_value(5), "matches per query segment")
       ("hand", po::value(&hand)->default_value("both"), "left | right | both")
-      ("format", po::value(&format)->default_value("table"), "table | json | tsv")
-      ("exact", po::bool_switch(&query_options.exact), "rank by brute force (exact scan)")
+      ("format", po::value(&output->format)->default_value("table"),
+       "table | json | tsv | jsonl (one JSON object per input)")
+      ("exact", po::bool_switch(&query.exact), "rank by brute force (exact scan)")
       ("match", po::value(&match)->default_value("model"),
        "model | same-hand | any-hand: which store segments may match a query segment (model: "
        "same hand only when the model learned same-hand comparisons, the default)")
-      ("synthesize", po::value(&synthesize), "write the body motion with synthesized fingers here");
+      ("synthesize", po::value(&synthesize), "one input: write it with synthesized fingers here")
+      ("out-dir", po::value(&out_dir),
+       "write each input with synthesized fingers here, as <its name>.bvh")
+      ("force", po::bool_switch(&request->force), "replace existing outputs")
+      ("threads", po::value(&request->threads)->default_value(1),
+       "inputs queried in parallel (one shared index set)");
   // clang-format on
   po::positional_options_description positional;
-  positional.add("motion", 1);
+  positional.add("motion", -1);
   int exit_code = kExitOk;
   po::variables_map vm;
-  if (!parse_command_line(args, "usage: motiondb query --db FILE [options] BODY.bvh", options,
+  if (!parse_command_line(args, "usage: motiondb query --db FILE [options] BODY...", options,
                           &positional, &vm, &exit_code)) {
     return exit_code;
   }
-  if (hand == "left") {
-    query_options.hand = Side::kLeft;
-  } else if (hand == "right") {
-    query_options.hand = Side::kRight;
-  } else if (hand != "both") {
-    std::cerr << "motiondb: --hand must be left, right or both, not '" << hand << "'\n";
+  const auto usage = [](const std::string& message) {
+    std::cerr << "motiondb: " << message << "\n";
     return kExitUsage;
+  };
+  const std::map<std::string, std::optional<Side>> hands = {
+      {"left", Side::kLeft}, {"right", Side::kRight}, {"both", std::nullopt}};
+  const std::map<std::string, QueryOptions::HandMatch> matches = {
+      {"model", QueryOptions::HandMatch::kModel},
+      {"same-hand", QueryOptions::HandMatch::kSame},
+      {"any-hand", QueryOptions::HandMatch::kAny}};
+  const std::set<std::string> formats = {"table", "json", "tsv", "jsonl"};
+  if (hands.count(hand) == 0)
+    return usage("--hand must be left, right or both, not '" + hand + "'");
+  if (matches.count(match) == 0) {
+    return usage("--match must be model, same-hand or any-hand, not '" + match + "'");
   }
-  if (match == "model") {
-    query_options.hand_match = QueryOptions::HandMatch::kModel;
-  } else if (match == "same-hand") {
-    query_options.hand_match = QueryOptions::HandMatch::kSame;
-  } else if (match == "any-hand") {
-    query_options.hand_match = QueryOptions::HandMatch::kAny;
-  } else {
-    std::cerr << "motiondb: --match must be model, same-hand or any-hand, not '" << match << "'\n";
-    return kExitUsage;
+  if (formats.count(output->format) == 0) {
+    return usage("--format must be table, json, tsv or jsonl, not '" + output->format + "'");
   }
-  if (format != "table" && format != "json" && format != "tsv") {
-    std::cerr << "motiondb: --format must be table, json or tsv, not '" << format << "'\n";
-    return kExitUsage;
+  if (query.k < 1) return usage("-k must be at least 1");
+  if (request->threads < 1) return usage("--threads must be at least 1");
+  query.hand = hands.at(hand);
+  query.hand_match = matches.at(match);
+  request->db = db;
+  request->skeleton = skeleton;
+  const Result<std::vector<fs::path>> inputs =
+      collect_query_inputs(std::vector<fs::path>(bodies.begin(), bodies.end()));
+  if (!inputs.ok()) return report(inputs.error());
+  request->inputs = inputs.value();
+  output->batch = !out_dir.empty() || request->inputs.size() != bodies.size() || bodies.size() > 1;
+  if (output->batch && !synthesize.empty())
+    return usage("--synthesize takes one input; use --out-dir");
+  if (output->batch && (output->format == "json" || output->format == "tsv")) {
+    return usage("several inputs print --format table or jsonl");
   }
-  if (query_options.k < 1) {
-    std::cerr << "motiondb: -k must be at least 1\n";
-    return kExitUsage;
-  }
-
-  Result<Store> store = Store::open(db, StoreOptions{false, true, 5000});
-  if (!store.ok()) return report(store.error());
-  const Result<LoadedIndices> indices = load_store_indices(store.value());
-  if (!indices.ok()) return report(indices.error());
-  if (!indices.value().note.empty()) std::cerr << "motiondb: note: " << indices.value().note << "\n";
-  const Result<Motion> motion = read_query_motion(body, skeleton);
-  if (!motion.ok()) return report(motion.error());
-  const Result<HandRig> rig = find_hand_rig(motion.value().skeleton);
-  if (!rig.ok()) return report(rig.error());
-  if (!rig.value().arm(Side::kLeft).has_arm() && !rig.value().arm(Side::kRight).has_arm()) {
-    return report(
-        Error(ErrorCode::kInvalidInput, body,
-              "no arm (shoulder, elbow, wrist) found in the skeleton; see --rig-overrides "
-              "of motiondb import for the joint roles"));
-  }
-  const Result<QueryResult> result =
-      query_motion(store.value(), indices.value(), motion.value(), rig.value(), query_options);
-  if (!result.ok()) return report(result.error());
-  if (format == "json") {
-    print_json(result.value(), motion.value().frame_time);
-  } else if (format == "tsv") {
-    print_tsv(result.value());
-  } else {
-    print_table(result.value(), motion.value().frame_time);
-  }
-
   if (!synthesize.empty()) {
-    const std::array<std::vector<QuerySegmentMatches>, 2> matches =
-        finger_candidates(result.value());
-    std::map<std::int64_t, StoredTake> takes;
-    auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
-      auto it = takes.find(take_id);
-      if (it == takes.end()) {
-        MOTIONDB_TRY(StoredTake take, store.value().load_take(take_id));
-        it = takes.emplace(take_id, std::move(take)).first;
-      }
-      return FingerSource{&it->second.motion, &it->second.rig};
-    };
-    const Result<SynthesisResult> synthesized =
-        synthesize_fingers(motion.value(), rig.value(), matches, sources);
-    if (!synthesized.ok()) return report(synthesized.error());
-    const Status saved = save_bvh(synthesized.value().motion, synthesize);
-    if (!saved.ok()) return report(saved.error());
-    std::fprintf(stderr, "wrote %s: %d joints, %d frames, fingers from %zu matched takes\n",
-                 synthesize.c_str(), synthesized.value().motion.skeleton.num_joints(),
-                 synthesized.value().motion.num_frames(), takes.size());
+    std::error_code ec;
+    if (fs::equivalent(synthesize, request->inputs.front(), ec)) {
+      return usage("--synthesize would overwrite the input " + request->inputs.front().string());
+    }
+    request->outputs = {synthesize};
+    request->force = true;  // --synthesize names its one file: it replaces it, as it always did
   }
-  return kExitOk;
+  if (!out_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(out_dir, ec);
+    const Result<std::vector<fs::path>> outputs = batch_output_paths(request->inputs, out_dir);
+    if (!outputs.ok()) return report(outputs.error());
+    request->outputs = outputs.value();
+  }
+  return -1;
+}
+
+}  // namespace
+
+int run_query(const std::vector<std::string>& args) {
+  BatchQueryRequest request;
+  QueryOutput output;
+  if (const int code = parse_query_request(args, &request, &output); code >= 0) return code;
+  Progress progress("query", request.inputs.size());
+  const Result<BatchSummary> summary = query_batch(
+      request,
+      [&](const BatchItem& item) {
+        progress.clear();
+        print_item(item, output);
+      },
+      [&](const BatchProgress& p) { progress.update(p.done, progress_text(p)); });
+  progress.finish();
+  if (!summary.ok()) return report(summary.error());
+  const BatchSummary& s = summary.value();
+  if (!s.note.empty()) std::cerr << "motiondb: note: " << s.note << "\n";
+  if (output.batch) {
+    std::fprintf(stderr, "query: %zu of %zu inputs answered, %zu failed (%lld segments, %.2f s)\n",
+                 s.done - s.failed, s.done, s.failed, static_cast<long long>(s.segments),
+                 s.load_seconds + s.query_seconds);
+  }
+  return s.failed > 0 ? kExitFailure : kExitOk;
 }
 
 }  // namespace motiondb::cli

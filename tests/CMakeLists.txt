@@ -75,5 +75,6 @@ set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints
 include(cli/import_cli.cmake)
 include(cli/evaluate_cli.cmake)
 include(cli/verify_cli.cmake)
+include(cli/query_cli.cmake)
 include(cli/finger_evaluate_cli.cmake)
 add_subdirectory(consumers)

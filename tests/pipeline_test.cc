@@ -5,8 +5,10 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <fstream>
+#include <map>
 
 #include "motiondb/analysis.h"
+#include "motiondb/bvh.h"
 #include "motiondb/finger_motion.h"
 #include "motiondb/generator.h"
 #include "motiondb/indexing.h"
@@ -430,6 +432,182 @@ TEST_CASE("same-hand models match only segments of the query's hand, and --match
     }
   }
   CHECK(other_hand);  // the generated gestures move both hands alike: some cross over
+}
+
+// A generated store with one model's exact indices, and `count` of its takes written as BVH files
+// (the inputs of a batch) in <store folder>/in.
+struct BatchFixture {
+  GeneratedStore g;
+  std::vector<std::filesystem::path> inputs;
+};
+
+BatchFixture batch_fixture(std::size_t count) {
+  BatchFixture f{generated_store(1, true), {}};
+  TrainOptions train;
+  train.spec = small_spec();
+  train.spec.use_rbm = false;
+  const std::int64_t model = train_store_model(f.g.store, train).value();
+  IndexBuildOptions build;
+  build.exact = true;
+  REQUIRE(build_store_indices(f.g.store, model, default_index_dir(f.g.path), build).ok());
+  const std::filesystem::path in = f.g.path.parent_path() / "in";
+  std::filesystem::create_directories(in);
+  for (std::size_t i = 0; i < count; ++i) {
+    const GeneratedTake& take = f.g.takes[i];
+    f.inputs.push_back(in / (take.name + ".bvh"));
+    REQUIRE(save_bvh(take.motion, f.inputs.back()).ok());
+  }
+  return f;
+}
+
+// Runs a batch and returns its items by input position.
+std::map<std::size_t, BatchItem> run_batch(const BatchQueryRequest& request,
+                                           BatchSummary* summary) {
+  std::map<std::size_t, BatchItem> items;
+  std::vector<std::size_t> order;  // no Catch assertions on the workers: Catch is not thread-safe
+  const Result<BatchSummary> result = query_batch(request, [&](const BatchItem& item) {
+    order.push_back(item.input);
+    items.emplace(item.input, item);
+  });
+  REQUIRE(result.ok());
+  for (std::size_t i = 0; i < order.size(); ++i) CHECK(order[i] == i);  // in input order
+  *summary = result.value();
+  return items;
+}
+
+TEST_CASE("collect_query_inputs and batch_output_paths: folders, duplicates, collisions",
+          "[query][batch]") {
+  const std::filesystem::path dir = test::temp_dir("batch_inputs");
+  std::filesystem::create_directories(dir / "takes" / "sub");
+  for (const char* name : {"b.bvh", "a.BVH", "c.amc", "notes.txt", "sub/d.bvh"}) {
+    std::ofstream(dir / "takes" / name) << "x";
+  }
+  const auto inputs =
+      collect_query_inputs({dir / "takes", dir / "takes" / "b.bvh", dir / "gone.bvh"});
+  REQUIRE(inputs.ok());
+  CHECK(inputs.value() ==
+        std::vector<std::filesystem::path>{dir / "takes" / "a.BVH", dir / "takes" / "b.bvh",
+                                           dir / "takes" / "c.amc", dir / "gone.bvh"});
+  std::filesystem::create_directories(dir / "empty");
+  CHECK(collect_query_inputs({dir / "empty"}).error().code() == ErrorCode::kInvalidInput);
+
+  const auto outputs = batch_output_paths(inputs.value(), dir / "out");
+  REQUIRE(outputs.ok());
+  CHECK(outputs.value()[0] == dir / "out" / "a.bvh");
+  CHECK(outputs.value()[2] == dir / "out" / "c.bvh");
+  const auto collide = batch_output_paths({dir / "x" / "t.bvh", dir / "y" / "t.amc"}, dir / "out");
+  REQUIRE_FALSE(collide.ok());
+  CHECK_THAT(collide.error().what(), Catch::Contains("would write it"));
+  const auto onto_input = batch_output_paths({dir / "takes" / "b.bvh"}, dir / "takes");
+  REQUIRE_FALSE(onto_input.ok());
+  CHECK_THAT(onto_input.error().what(), Catch::Contains("would overwrite an input"));
+}
+
+TEST_CASE("query_batch answers every good input once, reports bad ones and keeps going",
+          "[query][batch]") {
+  BatchFixture f = batch_fixture(3);
+  const std::filesystem::path bad = f.g.path.parent_path() / "in" / "broken.bvh";
+  std::ofstream(bad) << "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n";
+  const std::filesystem::path out = f.g.path.parent_path() / "out";
+  std::filesystem::create_directories(out);
+  BatchQueryRequest request;
+  request.db = f.g.path;
+  request.inputs = {f.inputs[0], bad, f.inputs[1], f.inputs[2]};
+  request.outputs = batch_output_paths(request.inputs, out).value();
+  request.query.k = 3;
+  std::ofstream(request.outputs[2]) << "mine";  // an existing output
+  const auto threads = GENERATE(1, 3);
+  request.threads = threads;
+  INFO("threads " << threads);
+  BatchSummary summary;
+  std::map<std::size_t, BatchItem> items = run_batch(request, &summary);
+  REQUIRE(items.size() == 4);
+  CHECK(summary.done == 4);
+  CHECK(summary.failed == 2);
+  REQUIRE(items[1].error.has_value());
+  CHECK_THAT(items[1].error->to_string(), Catch::StartsWith(bad.string() + ":"));
+  REQUIRE(items[2].error.has_value());
+  CHECK_THAT(items[2].error->to_string(), Catch::Contains("already exists; --force replaces it"));
+  CHECK(test::read_file(request.outputs[2]) == "mine");
+  CHECK_FALSE(std::filesystem::exists(request.outputs[1]));
+  for (const std::size_t i : {std::size_t{0}, std::size_t{3}}) {
+    INFO("input " << i);
+    REQUIRE_FALSE(items[i].error.has_value());
+    CHECK(items[i].output == request.outputs[i]);
+    CHECK(read_bvh(items[i].output).ok());
+    CHECK(items[i].source_takes > 0);
+    // The same answer as one query_motion on the same store.
+    const LoadedIndices indices = load_store_indices(f.g.store).value();
+    const Motion motion = read_bvh(request.inputs[i]).value();
+    const QueryResult single = query_motion(f.g.store, indices, motion,
+                                            find_hand_rig(motion.skeleton).value(), request.query)
+                                   .value();
+    REQUIRE(single.segments.size() == items[i].result.segments.size());
+    for (std::size_t s = 0; s < single.segments.size(); ++s) {
+      REQUIRE(single.segments[s].matches.size() == items[i].result.segments[s].matches.size());
+      for (std::size_t m = 0; m < single.segments[s].matches.size(); ++m) {
+        CHECK(single.segments[s].matches[m].segment_id ==
+              items[i].result.segments[s].matches[m].segment_id);
+      }
+    }
+  }
+  // With force the existing output is replaced; the others are rewritten the same way.
+  request.force = true;
+  items = run_batch(request, &summary);
+  CHECK(summary.failed == 1);
+  CHECK_FALSE(items[2].error.has_value());
+  CHECK(read_bvh(request.outputs[2]).ok());
+  for (const auto& entry : std::filesystem::directory_iterator(out)) {
+    CHECK(entry.path().extension() == ".bvh");  // no temporary file left behind
+  }
+}
+
+TEST_CASE("list_phase_segment_ids gives list_segment_ids' ids without the feature rows",
+          "[indexing][store]") {
+  GeneratedStore g = generated_store(1, true);
+  for (const Phase phase : {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5}) {
+    INFO(phase_name(phase));
+    const std::vector<std::int64_t> ids =
+        g.store.list_phase_segment_ids(Scheme::kFivePhase, phase).value();
+    CHECK(ids == g.store.list_segment_ids(Scheme::kFivePhase, phase).value());
+    CHECK(std::is_sorted(ids.begin(), ids.end()));
+  }
+  CHECK(g.store.list_phase_segment_ids(Scheme::kTwoPhase, Phase::kP1).value().empty());
+}
+
+TEST_CASE("a load racing a finishing motiondb index retries once on the new set",
+          "[indexing][concurrency]") {
+  GeneratedStore g = generated_store(1, true);
+  TrainOptions train;
+  train.spec = small_spec();
+  train.spec.use_rbm = false;
+  IndexBuildOptions build;
+  build.exact = true;
+  const std::filesystem::path dir = default_index_dir(g.path);
+  const std::int64_t first = train_store_model(g.store, train).value();
+  REQUIRE(build_store_indices(g.store, first, dir, build).ok());
+  train.spec.triplets.seed = 2;
+  const std::int64_t second = train_store_model(g.store, train).value();
+  Store reader = Store::open(g.path, StoreOptions{false, true, 5000}).value();
+  int finished = 0;
+  // The rows name the first model's files; the second model's set replaces them (and deletes
+  // those files) before any is opened.
+  const Result<LoadedIndices> loaded = load_store_indices(reader, std::nullopt, [&] {
+    REQUIRE(build_store_indices(g.store, second, dir, build).ok());
+    ++finished;
+  });
+  REQUIRE(loaded.ok());
+  CHECK(finished == 1);
+  CHECK(loaded.value().model_id == second);
+  CHECK(loaded.value().note.empty());
+
+  // Only once: files that stay missing are the store's real state.
+  for (const PhaseIndexRecord& r : g.store.list_phase_indices(second).value()) {
+    std::filesystem::remove(r.header_path);
+  }
+  const Result<LoadedIndices> missing = load_store_indices(reader);
+  REQUIRE_FALSE(missing.ok());
+  CHECK(missing.error().code() == ErrorCode::kNotFound);
 }
 
 }  // namespace

@@ -2,7 +2,8 @@
 # The main job on the project's own default data: installs the packages, builds, generates the
 # labelled finger-gesture set, imports it, trains the model and builds the per-phase indices, then
 # queries a held-out take (a variation the store has never seen; its fingers are ignored) and
-# writes it back as BVH with synthesized fingers. Everything lands in out/.
+# writes it back as BVH with synthesized fingers, then fills in the whole held-out session (8 takes)
+# in one batch call. Everything lands in out/.
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/tools/install-deps.sh"
@@ -20,4 +21,6 @@ set -x
 "$motiondb" generate --out "$out/held_out" --seed 7 --variations 1
 "$motiondb" query --db "$out/default.db" -k 3 --synthesize "$out/ok_with_fingers.bvh" \
   "$out/held_out/ok_v1.bvh"
+"$motiondb" query --db "$out/default.db" -k 3 --format jsonl --out-dir "$out/held_out_with_fingers" \
+  "$out/held_out" > "$out/held_out_with_fingers.jsonl"
 "$motiondb" info --db "$out/default.db"

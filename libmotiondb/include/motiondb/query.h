@@ -5,7 +5,10 @@
 #define MOTIONDB_QUERY_H_
 
 #include <array>
+#include <cstddef>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -72,6 +75,76 @@ std::array<std::vector<QuerySegmentMatches>, 2> finger_candidates(const QueryRes
 // exact search must equal.
 std::vector<Neighbour> brute_force_search(const PhaseIndex& index,
                                           const Eigen::Ref<const Eigen::RowVectorXf>& query, int k);
+
+// ---------------------------------------------------------------------------------------------
+// Batches: many body-only takes against one store, the model and indices loaded once.
+
+// The takes named by `paths`: a file as given (a missing one too: reading it reports why), a
+// folder's .bvh and .amc files (not its subfolders; extensions in any case) in name order,
+// the same file named twice once. kInvalidInput for a folder without any, kIoError for one that
+// cannot be listed.
+Result<std::vector<std::filesystem::path>> collect_query_inputs(
+    const std::vector<std::filesystem::path>& paths);
+
+// Where a batch writes each input's synthesized BVH: `out_dir`/<input's stem>.bvh. kInvalidInput
+// if two inputs share a stem (their outputs would collide) or an output would be one of the
+// inputs (never overwritten, whatever `force` says elsewhere).
+Result<std::vector<std::filesystem::path>> batch_output_paths(
+    const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& out_dir);
+
+struct BatchQueryRequest {
+  std::filesystem::path db;                   // the store (opened read-only)
+  std::vector<std::filesystem::path> inputs;  // .bvh, or .amc read with `skeleton`
+  std::filesystem::path skeleton;             // the ASF of .amc inputs
+  QueryOptions query;
+  // Per input, where to write its body with synthesized fingers (empty: no file); empty vector:
+  // none at all. Written through a private temporary file and a rename (file_io.h).
+  std::vector<std::filesystem::path> outputs;
+  bool force = false;  // replace existing outputs (otherwise that input fails, untouched)
+  int threads = 1;     // inputs run in parallel on this many threads, one shared index set
+};
+
+struct BatchItem {
+  std::size_t input = 0;  // position in BatchQueryRequest::inputs
+  std::filesystem::path path;
+  std::optional<Error> error;    // why this input failed; the others still run
+  QueryResult result;            // when !error
+  double frame_time = 0;         // of the input motion
+  std::filesystem::path output;  // the BVH written (empty: none)
+  int output_joints = 0;         // of the written motion (fingers included)
+  int output_frames = 0;
+  std::size_t source_takes = 0;  // store takes the fingers came from
+};
+
+struct BatchProgress {
+  std::size_t done = 0;
+  std::size_t failed = 0;
+  std::size_t total = 0;
+  std::int64_t segments = 0;  // query segments answered so far
+  double seconds = 0;         // since the indices were loaded
+};
+
+struct BatchSummary {
+  std::int64_t model_id = 0;
+  std::string note;  // LoadedIndices::note: which model answers when the newest has no indices
+  std::size_t done = 0;
+  std::size_t failed = 0;
+  std::int64_t segments = 0;
+  double load_seconds = 0;   // opening the store and loading the model and indices
+  double query_seconds = 0;  // the inputs
+};
+
+// Opens the store read-only (one connection per thread), loads the model and its indices once
+// (load_store_indices), then for each input: reads it (BVH, or AMC with the skeleton), finds its
+// hand rig, queries it (query_motion) and, when it has an output, synthesizes its fingers
+// (synthesize_fingers) and writes the BVH. `on_item` is called once per input, in input order,
+// under a lock (from any worker thread; never two at once); `on_progress` after each input,
+// under the same lock. An input that fails (unreadable, no arm, an existing output without
+// `force`, ...) is reported in its BatchItem and the others go on. The Result fails only when
+// nothing can run: the store or its indices do not open, or the request is malformed.
+Result<BatchSummary> query_batch(const BatchQueryRequest& request,
+                                 const std::function<void(const BatchItem&)>& on_item,
+                                 const std::function<void(const BatchProgress&)>& on_progress = {});
 
 }  // namespace motiondb
 

@@ -1,0 +1,229 @@
+// query_batch (query.h): many body-only takes against one store. The model and indices are loaded
+// once and shared read-only by every worker thread (PhaseIndex and Model searches are const and
+// thread-safe; FLANN's const knnSearch keeps its state on the stack). SQLite connections are not
+// shared: each worker opens its own read-only Store, and keeps the source takes it loads for
+// synthesis (bounded) across its inputs.
+#include <algorithm>
+#include <atomic>
+#include <cctype>
+#include <chrono>
+#include <map>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include "motiondb/asf_amc.h"
+#include "motiondb/bvh.h"
+#include "motiondb/query.h"
+
+namespace motiondb {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::string lower(std::string text) {
+  std::transform(text.begin(), text.end(), text.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return text;
+}
+
+bool is_take_file(const fs::path& path) {
+  const std::string ext = lower(path.extension().string());
+  return ext == ".bvh" || ext == ".amc";
+}
+
+fs::path canonical_or_self(const fs::path& path) {
+  std::error_code ec;
+  const fs::path c = fs::weakly_canonical(path, ec);
+  return ec ? path : c;
+}
+
+double seconds_since(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// One worker's connection and the source takes it has loaded for synthesis.
+struct Worker {
+  Store store;
+  std::map<std::int64_t, StoredTake> takes;
+};
+constexpr std::size_t kMaxCachedTakes = 256;
+
+Result<Motion> read_input(const fs::path& path, const fs::path& skeleton) {
+  if (lower(path.extension().string()) != ".amc") return read_bvh(path);
+  if (skeleton.empty()) {
+    return Error(ErrorCode::kInvalidInput, path.string(),
+                 "an .amc take needs its ASF skeleton (--skeleton)");
+  }
+  MOTIONDB_TRY(const AsfSkeleton asf, read_asf(skeleton));
+  return read_amc(path, asf);
+}
+
+Status synthesize_to(Worker* worker, const Motion& motion, const HandRig& rig,
+                     const BatchQueryRequest& request, BatchItem* item, const fs::path& output) {
+  const std::array<std::vector<QuerySegmentMatches>, 2> matches = finger_candidates(item->result);
+  std::set<std::int64_t> used;
+  auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
+    used.insert(take_id);
+    auto it = worker->takes.find(take_id);
+    if (it == worker->takes.end()) {
+      MOTIONDB_TRY(StoredTake take, worker->store.load_take(take_id));
+      it = worker->takes.emplace(take_id, std::move(take)).first;
+    }
+    return FingerSource{&it->second.motion, &it->second.rig};
+  };
+  MOTIONDB_TRY(const SynthesisResult synthesized,
+               synthesize_fingers(motion, rig, matches, sources));
+  AtomicWriteOptions write;
+  write.private_temp = true;
+  write.no_replace = !request.force;
+  MOTIONDB_TRY_STATUS(save_bvh(synthesized.motion, output, write));
+  item->output = output;
+  item->output_joints = synthesized.motion.skeleton.num_joints();
+  item->output_frames = synthesized.motion.num_frames();
+  item->source_takes = used.size();
+  return {};
+}
+
+Status run_input(Worker* worker, const LoadedIndices& indices, const BatchQueryRequest& request,
+                 BatchItem* item) {
+  const fs::path output = request.outputs.empty() ? fs::path() : request.outputs[item->input];
+  std::error_code ec;
+  if (!output.empty() && !request.force && fs::exists(output, ec)) {
+    return Error(ErrorCode::kInvalidInput, output.string(), "already exists; --force replaces it");
+  }
+  MOTIONDB_TRY(const Motion motion, read_input(item->path, request.skeleton));
+  item->frame_time = motion.frame_time;
+  MOTIONDB_TRY(const HandRig rig, find_hand_rig(motion.skeleton));
+  if (!rig.arm(Side::kLeft).has_arm() && !rig.arm(Side::kRight).has_arm()) {
+    return Error(ErrorCode::kInvalidInput, item->path.string(),
+                 "no arm (shoulder, elbow, wrist) found in the skeleton; see --rig-overrides "
+                 "of motiondb import for the joint roles");
+  }
+  MOTIONDB_TRY(item->result, query_motion(worker->store, indices, motion, rig, request.query));
+  // Bounded, so that a store of many large takes never ends up wholly in memory; cleared only
+  // between inputs (the pointers synthesis holds stay valid during one input).
+  if (worker->takes.size() > kMaxCachedTakes) worker->takes.clear();
+  if (!output.empty())
+    MOTIONDB_TRY_STATUS(synthesize_to(worker, motion, rig, request, item, output));
+  return {};
+}
+
+}  // namespace
+
+Result<std::vector<fs::path>> collect_query_inputs(const std::vector<fs::path>& paths) {
+  std::vector<fs::path> out;
+  std::set<fs::path> seen;
+  const auto add = [&](const fs::path& path) {
+    if (seen.insert(canonical_or_self(path)).second) out.push_back(path);
+  };
+  for (const fs::path& path : paths) {
+    std::error_code ec;
+    const fs::file_status status = fs::status(path, ec);
+    if (!fs::is_directory(status)) {  // missing files fail as inputs, where the reader says why
+      add(path);
+      continue;
+    }
+    std::vector<fs::path> found;
+    for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
+      std::error_code file_ec;
+      if (is_take_file(it->path()) && it->is_regular_file(file_ec)) found.push_back(it->path());
+    }
+    if (ec) return Error(ErrorCode::kIoError, path.string(), "cannot list: " + ec.message());
+    if (found.empty()) {
+      return Error(ErrorCode::kInvalidInput, path.string(), "folder holds no .bvh or .amc file");
+    }
+    std::sort(found.begin(), found.end());
+    for (const fs::path& f : found) add(f);
+  }
+  return out;
+}
+
+Result<std::vector<fs::path>> batch_output_paths(const std::vector<fs::path>& inputs,
+                                                 const fs::path& out_dir) {
+  std::set<fs::path> input_set;
+  for (const fs::path& in : inputs) input_set.insert(canonical_or_self(in));
+  std::map<fs::path, fs::path> by_output;
+  std::vector<fs::path> out;
+  for (const fs::path& in : inputs) {
+    fs::path output = out_dir / in.stem();
+    output += ".bvh";
+    if (input_set.count(canonical_or_self(output)) > 0) {
+      return Error(ErrorCode::kInvalidInput, output.string(),
+                   "the output of " + in.string() + " would overwrite an input");
+    }
+    const auto [it, fresh] = by_output.emplace(canonical_or_self(output), in);
+    if (!fresh) {
+      return Error(ErrorCode::kInvalidInput, output.string(),
+                   "both " + it->second.string() + " and " + in.string() + " would write it");
+    }
+    out.push_back(std::move(output));
+  }
+  return out;
+}
+
+Result<BatchSummary> query_batch(const BatchQueryRequest& request,
+                                 const std::function<void(const BatchItem&)>& on_item,
+                                 const std::function<void(const BatchProgress&)>& on_progress) {
+  if (!request.outputs.empty() && request.outputs.size() != request.inputs.size()) {
+    return Error(ErrorCode::kInvalidInput, "query_batch", "outputs must match the inputs");
+  }
+  const auto start = std::chrono::steady_clock::now();
+  const StoreOptions read_only{false, true, 5000};
+  std::vector<Worker> workers;
+  MOTIONDB_TRY(Store first, Store::open(request.db, read_only));
+  workers.push_back({std::move(first), {}});
+  MOTIONDB_TRY(const LoadedIndices indices, load_store_indices(workers.front().store));
+  const std::size_t n = request.inputs.size();
+  const auto threads = static_cast<std::size_t>(std::clamp<std::size_t>(
+      static_cast<std::size_t>(std::max(request.threads, 1)), 1, std::max<std::size_t>(n, 1)));
+  for (std::size_t t = 1; t < threads; ++t) {
+    MOTIONDB_TRY(Store more, Store::open(request.db, read_only));
+    workers.push_back({std::move(more), {}});
+  }
+  BatchSummary summary;
+  summary.model_id = indices.model_id;
+  summary.note = indices.note;
+  summary.load_seconds = seconds_since(start);
+  const auto query_start = std::chrono::steady_clock::now();
+
+  std::mutex lock;
+  std::vector<std::optional<BatchItem>> finished(n);
+  std::size_t next_to_report = 0;
+  std::atomic<std::size_t> next_input{0};
+  const auto work = [&](Worker* worker) {
+    for (std::size_t i = next_input++; i < n; i = next_input++) {
+      BatchItem item;
+      item.input = i;
+      item.path = request.inputs[i];
+      try {
+        const Status status = run_input(worker, indices, request, &item);
+        if (!status.ok()) item.error = status.error();
+      } catch (const std::bad_alloc&) {
+        item.error = Error(ErrorCode::kLimitExceeded, item.path.string(), "out of memory");
+      }
+      const std::lock_guard<std::mutex> guard(lock);
+      if (item.error) ++summary.failed;
+      ++summary.done;
+      summary.segments += static_cast<std::int64_t>(item.result.segments.size());
+      finished[i] = std::move(item);
+      for (; next_to_report < n && finished[next_to_report]; ++next_to_report) {
+        if (on_item) on_item(*finished[next_to_report]);
+        finished[next_to_report].reset();
+      }
+      if (on_progress) {
+        on_progress(
+            {summary.done, summary.failed, n, summary.segments, seconds_since(query_start)});
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work, &workers[t]);
+  work(&workers.front());
+  for (std::thread& t : pool) t.join();
+  summary.query_seconds = seconds_since(query_start);
+  return summary;
+}
+
+}  // namespace motiondb
