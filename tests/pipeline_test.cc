@@ -575,6 +575,37 @@ TEST_CASE("list_phase_segment_ids gives list_segment_ids' ids without the featur
   CHECK(g.store.list_phase_segment_ids(Scheme::kTwoPhase, Phase::kP1).value().empty());
 }
 
+TEST_CASE("store_segmentation_options reads the store's settings once for many queries",
+          "[query][batch]") {
+  GeneratedStore g = generated_store(1, true);
+  SegmentationOptions changed;
+  changed.smoothing_seconds *= 2;
+  // A settings row no segment uses: the store's settings stay the ones its segments were made with.
+  REQUIRE(g.store.insert_segmentation_params(changed.to_string()).ok());
+  const SegmentationOptions read = store_segmentation_options(g.store).value();
+  CHECK(read.to_string() == SegmentationOptions().to_string());
+  TrainOptions train;
+  train.spec = small_spec();
+  train.spec.use_rbm = false;
+  const std::int64_t model = train_store_model(g.store, train).value();
+  IndexBuildOptions build;
+  build.exact = true;
+  REQUIRE(build_store_indices(g.store, model, default_index_dir(g.path), build).ok());
+  const LoadedIndices indices = load_store_indices(g.store).value();
+  const GeneratedTake& take = g.takes[2];
+  const HandRig rig = find_hand_rig(take.motion.skeleton).value();
+  const QueryResult once = query_motion(g.store, indices, take.motion, rig, {}).value();
+  const QueryResult given = query_motion(g.store, indices, take.motion, rig, {}, read).value();
+  CHECK(once.segmentation_settings == given.segmentation_settings);
+  REQUIRE(once.segments.size() == given.segments.size());
+  for (std::size_t i = 0; i < once.segments.size(); ++i) {
+    REQUIRE(once.segments[i].matches.size() == given.segments[i].matches.size());
+    for (std::size_t m = 0; m < once.segments[i].matches.size(); ++m) {
+      CHECK(once.segments[i].matches[m].segment_id == given.segments[i].matches[m].segment_id);
+    }
+  }
+}
+
 TEST_CASE("a load racing a finishing motiondb index retries once on the new set",
           "[indexing][concurrency]") {
   GeneratedStore g = generated_store(1, true);

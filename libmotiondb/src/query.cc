@@ -25,16 +25,28 @@ std::vector<Neighbour> brute_force_search(const PhaseIndex& index,
   return all;
 }
 
-Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
-                                 const Motion& query, const HandRig& rig,
-                                 const QueryOptions& options) {
-  if (options.k < 1) return Error(ErrorCode::kInvalidInput, "query", "k must be at least 1");
-  QueryResult result;
+Result<SegmentationOptions> store_segmentation_options(const Store& store) {
   MOTIONDB_TRY(const std::optional<std::string> settings, store.segmentation_settings());
   SegmentationOptions segmentation;
   if (settings.has_value()) {
     MOTIONDB_TRY(segmentation, SegmentationOptions::parse(*settings));
   }
+  return segmentation;
+}
+
+Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
+                                 const Motion& query, const HandRig& rig,
+                                 const QueryOptions& options) {
+  MOTIONDB_TRY(const SegmentationOptions segmentation, store_segmentation_options(store));
+  return query_motion(store, indices, query, rig, options, segmentation);
+}
+
+Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
+                                 const Motion& query, const HandRig& rig,
+                                 const QueryOptions& options,
+                                 const SegmentationOptions& segmentation) {
+  if (options.k < 1) return Error(ErrorCode::kInvalidInput, "query", "k must be at least 1");
+  QueryResult result;
   result.segmentation_settings = segmentation.to_string();
 
   MOTIONDB_TRY(const std::vector<DescribedSegment> described,

@@ -86,7 +86,8 @@ Status synthesize_to(Worker* worker, const Motion& motion, const HandRig& rig,
   return {};
 }
 
-Status run_input(Worker* worker, const LoadedIndices& indices, const BatchQueryRequest& request,
+Status run_input(Worker* worker, const LoadedIndices& indices,
+                 const SegmentationOptions& segmentation, const BatchQueryRequest& request,
                  BatchItem* item) {
   const fs::path output = request.outputs.empty() ? fs::path() : request.outputs[item->input];
   std::error_code ec;
@@ -101,7 +102,8 @@ Status run_input(Worker* worker, const LoadedIndices& indices, const BatchQueryR
                  "no arm (shoulder, elbow, wrist) found in the skeleton; see --rig-overrides "
                  "of motiondb import for the joint roles");
   }
-  MOTIONDB_TRY(item->result, query_motion(worker->store, indices, motion, rig, request.query));
+  MOTIONDB_TRY(item->result,
+               query_motion(worker->store, indices, motion, rig, request.query, segmentation));
   // Bounded, so that a store of many large takes never ends up wholly in memory; cleared only
   // between inputs (the pointers synthesis holds stay valid during one input).
   if (worker->takes.size() > kMaxCachedTakes) worker->takes.clear();
@@ -175,6 +177,8 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
   MOTIONDB_TRY(Store first, Store::open(request.db, read_only));
   workers.push_back({std::move(first), {}});
   MOTIONDB_TRY(const LoadedIndices indices, load_store_indices(workers.front().store));
+  MOTIONDB_TRY(const SegmentationOptions segmentation,
+               store_segmentation_options(workers.front().store));
   const std::size_t n = request.inputs.size();
   const auto threads = static_cast<std::size_t>(std::clamp<std::size_t>(
       static_cast<std::size_t>(std::max(request.threads, 1)), 1, std::max<std::size_t>(n, 1)));
@@ -198,7 +202,7 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
       item.input = i;
       item.path = request.inputs[i];
       try {
-        const Status status = run_input(worker, indices, request, &item);
+        const Status status = run_input(worker, indices, segmentation, request, &item);
         if (!status.ok()) item.error = status.error();
       } catch (const std::bad_alloc&) {
         item.error = Error(ErrorCode::kLimitExceeded, item.path.string(), "out of memory");

@@ -201,15 +201,31 @@ Result<SegmentRecord> read_segment_row(const sqlite::Statement& select, const St
 }  // namespace
 
 Result<SegmentRecord> Store::get_segment(std::int64_t segment) const {
-  MOTIONDB_TRY(sqlite::Statement select,
-               impl_->prepare(segment_select_sql("segment.id = ?1"), impl_->where("segment")));
-  MOTIONDB_TRY_STATUS(select.bind(1, segment));
-  MOTIONDB_TRY(const bool row, select.step());
-  if (!row) return Error(ErrorCode::kNotFound, impl_->where("segment", segment), "no such segment");
-  return read_segment_row(select, *impl_);
+  // Cached: a query reads hundreds of segments one by one, and compiling this join cost more than
+  // running it (a fifth of a batch query's time, doc/performance.md section 8).
+  static const std::string sql = segment_select_sql("segment.id = ?1");
+  MOTIONDB_TRY(sqlite::Statement* const select, impl_->cached(sql, "segment"));
+  MOTIONDB_TRY_STATUS(select->bind(1, segment));
+  MOTIONDB_TRY(const bool row, select->step());
+  Result<SegmentRecord> record =
+      row ? read_segment_row(*select, *impl_)
+          : Result<SegmentRecord>(
+                Error(ErrorCode::kNotFound, impl_->where("segment", segment), "no such segment"));
+  // Reset now: a cached statement left inside its result would hold the read snapshot open.
+  MOTIONDB_TRY_STATUS(select->reset());
+  return record;
 }
 
 Result<std::optional<std::string>> Store::segmentation_settings() const {
+  // Most stores have one settings row: every segment then uses it (params_id is a foreign key),
+  // and counting a million segments by params_id (a fifth of a query at 1M) is not needed.
+  MOTIONDB_TRY(
+      sqlite::Statement only,
+      impl_->prepare("SELECT settings FROM segmentation_params WHERE (SELECT count(*) FROM "
+                     "segmentation_params) = 1 AND EXISTS (SELECT 1 FROM segment)",
+                     impl_->where("segmentation_params")));
+  MOTIONDB_TRY(const bool single, only.step());
+  if (single) return std::optional<std::string>(only.column_text(0));
   MOTIONDB_TRY(sqlite::Statement select,
                impl_->prepare("SELECT settings FROM segmentation_params WHERE id = (SELECT "
                               "params_id FROM segment GROUP BY params_id ORDER BY count(*) DESC, "

@@ -66,6 +66,16 @@ struct QueryResult {
 Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
                                  const Motion& query, const HandRig& rig,
                                  const QueryOptions& options);
+// The same with the store's segmentation settings already read (store_segmentation_options): a
+// batch reads them once, not once per input (Store::segmentation_settings counts every segment).
+Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
+                                 const Motion& query, const HandRig& rig,
+                                 const QueryOptions& options,
+                                 const SegmentationOptions& segmentation);
+
+// The segmentation the store's segments were made with (its most used settings), which a query
+// must segment with; the defaults for a store without segments.
+Result<SegmentationOptions> store_segmentation_options(const Store& store);
 
 // The matches of a query as synthesize_fingers() takes them: per query hand (index = Side), every
 // segment that has matches, with its matches as candidates in rank order.
