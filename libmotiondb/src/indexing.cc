@@ -1,10 +1,12 @@
 #include "motiondb/indexing.h"
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <fstream>
 #include <set>
 #include <sstream>
+#include <thread>
 
 #include "motiondb/features.h"
 #include "motiondb/sha256.h"
@@ -311,6 +313,39 @@ Result<std::vector<BuiltIndex>> build_store_indices(
 
 namespace {
 
+// PhaseIndex::load of every record, on up to one thread per record (no more than the machine's
+// cores): most of a load at scale is FLANN rebuilding its trees from the payload (60 % of a 1M
+// query's CPU), one phase independent of the others. The store is not touched here (its
+// connection is not shared between threads). The first error in record order is returned.
+Result<std::vector<PhaseIndex>> load_phase_indices(const std::vector<PhaseIndexRecord>& records,
+                                                   const std::vector<IndexIdentity>& identities,
+                                                   const Store& store) {
+  const std::string store_name = store.path().string();
+  std::vector<std::optional<Result<PhaseIndex>>> results(records.size());
+  std::atomic<std::size_t> next{0};
+  const auto work = [&] {
+    for (std::size_t i = next++; i < records.size(); i = next++) {
+      try {
+        results[i] = PhaseIndex::load(records[i].header_path, identities[i], store_name);
+      } catch (const std::exception& e) {  // std::thread must not see one (a std::system_error)
+        results[i] = Error(ErrorCode::kInternal, records[i].header_path, e.what());
+      }
+    }
+  };
+  const std::size_t threads =
+      std::min<std::size_t>(records.size(), std::max(1u, std::thread::hardware_concurrency()));
+  std::vector<std::thread> pool;
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
+  for (std::thread& t : pool) t.join();
+  std::vector<PhaseIndex> out;
+  for (std::optional<Result<PhaseIndex>>& r : results) {
+    if (!r->ok()) return r->error();
+    out.push_back(std::move(*r).value());
+  }
+  return out;
+}
+
 Result<LoadedIndices> load_indices_once(const Store& store, std::optional<std::int64_t> model_id,
                                         const std::function<void()>& between_rows_and_files) {
   std::string note;
@@ -337,13 +372,16 @@ Result<LoadedIndices> load_indices_once(const Store& store, std::optional<std::i
         ErrorCode::kNotFound, store.path().string(),
         "model " + std::to_string(*model_id) + " has no indices; " + run_index_hint(store));
   }
-  if (between_rows_and_files) between_rows_and_files();
-  std::map<Phase, PhaseIndex> indices;
+  std::vector<IndexIdentity> identities;
   for (const PhaseIndexRecord& r : records) {
-    MOTIONDB_TRY(const IndexIdentity identity, expected_identity(store, record, r.phase));
-    MOTIONDB_TRY(PhaseIndex index,
-                 PhaseIndex::load(r.header_path, identity, store.path().string()));
-    indices.emplace(r.phase, std::move(index));
+    MOTIONDB_TRY(IndexIdentity identity, expected_identity(store, record, r.phase));
+    identities.push_back(identity);
+  }
+  if (between_rows_and_files) between_rows_and_files();
+  MOTIONDB_TRY(std::vector<PhaseIndex> loaded, load_phase_indices(records, identities, store));
+  std::map<Phase, PhaseIndex> indices;
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    indices.emplace(records[i].phase, std::move(loaded[i]));
   }
   // A `motiondb index` killed between two phases leaves the model with only some indices: refuse
   // it rather than answer with phases missing (build_store_indices skips only empty phases).
