@@ -22,7 +22,7 @@ target_compile_definitions(motiondb_bench_segment PRIVATE
 target_link_libraries(motiondb_bench_segment PRIVATE motiondb motiondb_warnings benchmark::benchmark)
 
 # The benches of issue 5 (doc/performance.md; tools/bench.sh builds and runs them all).
-foreach(name store query learn synth scale)
+foreach(name store query learn synth scale scale_index)
   add_executable(motiondb_bench_${name} ${name}_bench.cc)
   target_link_libraries(motiondb_bench_${name} PRIVATE motiondb motiondb_warnings
                         SQLite::SQLite3 Eigen3::Eigen)

@@ -8,6 +8,9 @@
 #   full:  also the 1M-point query run at 69 dimensions (peak RSS 1.9 GB; 3 min wall measured)
 #   scale: the scale runs (stores of 10k and 100k segments through import/index/query, each stage
 #          under /usr/bin/time -v); MOTIONDB_SCALE_SIZES overrides the sizes
+#   query-scale: issue 14's query targets (doc/performance.md, section 8): stores of
+#          MOTIONDB_SCALE_SIZES segments with bandai2's model and k-d forests, one take through
+#          OLD_MOTIONDB (if set) and this build, and at 100k a batch of 100 takes against 100 calls
 #
 # Environment: BUILD (default build/bench), MOTIONDB_DATA (default ../shared/data next to the
 # repository), WORK (default $BUILD/bench-work). Benches run under `nice -n 10` with one thread.
@@ -25,7 +28,7 @@ cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOTIONDB_BUIL
 nice -n 10 cmake --build "$build" -j 2 --target motiondb_cli motiondb_bench_import \
   motiondb_bench_segment motiondb_bench_store motiondb_bench_query motiondb_bench_learn \
   motiondb_bench_synth \
-  motiondb_bench_scale
+  motiondb_bench_scale motiondb_bench_scale_index
 motiondb="$build/cli/motiondb"
 bench="$build/bench"
 mkdir -p "$work"
@@ -44,6 +47,28 @@ if [ ! -f "$default" ]; then
   run "$motiondb" import --db "$default" --labels "$work/default/labels.csv" \
     "$work/default"/*.bvh > /dev/null
   run "$motiondb" index --db "$default" > /dev/null
+fi
+
+if [ "$mode" = query-scale ]; then
+  [ -n "$(sqlite3 "$bandai" 'SELECT id FROM model LIMIT 1' 2> /dev/null)" ] ||
+    run "$motiondb" index --db "$bandai" --inner-folds 0 --train-only > /dev/null
+  take=$(ls "$data"/bandai1_gestures/*.bvh | head -n 1)
+  for n in ${MOTIONDB_SCALE_SIZES:-"10000 100000 1000000"}; do
+    db="$work/qscale_$n.db"
+    if [ ! -d "$db.indices" ]; then
+      run "$bench/motiondb_bench_scale" --from "$bandai" --out "$db" --segments "$n"
+      run "$bench/motiondb_bench_scale_index" --db "$db" --model-from "$bandai" --algorithm kdtree \
+        --checks 128
+    fi
+    echo "== $n segments"
+    sh "$root/bench/query_scale_bench.sh" "$motiondb" ${OLD_MOTIONDB:-} --store "$db" --take "$take" \
+      --work "$work/qscale_$n"
+    if [ "$n" = 100000 ]; then
+      sh "$root/bench/query_scale_bench.sh" "$motiondb" --batch-store "$db" \
+        --batch-dir "$data/bandai2_gestures" --batch-count 100 --work "$work/qscale_batch"
+    fi
+  done
+  exit 0
 fi
 
 if [ "$mode" = scale ]; then
