@@ -25,6 +25,7 @@ add_executable(motiondb_tests
   sha256_test.cc
   byte_codec_test.cc
   phase_index_test.cc
+  phase_index_load_test.cc
   import_test.cc
   rbm_test.cc
   metric_test.cc
@@ -77,5 +78,6 @@ set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints
 include(cli/import_cli.cmake)
 include(cli/evaluate_cli.cmake)
 include(cli/verify_cli.cmake)
+include(cli/query_cli.cmake)
 include(cli/finger_evaluate_cli.cmake)
 add_subdirectory(consumers)
