@@ -41,9 +41,11 @@ constexpr const char* kUsage =
     "moving finger joints (mean, p50, p90, p99) and fingertip error, liveliness (output / "
     "captured\n"
     "mean finger angular speed) and the largest step at the seams against the captured largest.\n"
-    "Methods: finger-motion (default model of an unlabelled store), transfer (--model-from), and\n"
-    "euclidean; baselines: mean-pose, random-segment, jorg2012, frame-knn. "
-    "doc/finger_evaluation.md.";
+    "Methods: default (what motiondb query does: the finger-motion model, re-centred synthesis),\n"
+    "finger-neighbours, finger-motion (candidates as they are), transfer (--model-from),\n"
+    "euclidean; bounds: oracle-all, oracle-top-k; baselines: mean-pose, random-segment, jorg2012,\n"
+    "frame-knn. --sweep adds 42 re-centring settings; --tradeoff-svg draws error against\n"
+    "liveliness. doc/finger_evaluation.md.";
 
 int usage_error(const std::string& message, const po::options_description& options) {
   std::cerr << "motiondb: " << message << "\n\n" << kUsage << "\n\n" << options << "\n";
@@ -51,14 +53,6 @@ int usage_error(const std::string& message, const po::options_description& optio
 }
 
 }  // namespace
-
-bool wants_finger_protocol(const std::vector<std::string>& args) {
-  for (size_t i = 0; i < args.size(); ++i) {
-    if (args[i] == "--protocol=fingers") return true;
-    if (args[i] == "--protocol" && i + 1 < args.size() && args[i + 1] == "fingers") return true;
-  }
-  return false;
-}
 
 int run_finger_evaluate(const std::vector<std::string>& args) {
   std::string db, take_path, protocol, model_from, methods_text, format, tradeoff_svg;

@@ -16,9 +16,6 @@ namespace motiondb::cli {
 // args exclude the program and subcommand names (they include `--protocol fingers`).
 int run_finger_evaluate(const std::vector<std::string>& args);
 
-// True when args ask for `--protocol fingers` (or `--protocol=fingers`).
-bool wants_finger_protocol(const std::vector<std::string>& args);
-
 }  // namespace motiondb::cli
 
 #endif  // MOTIONDB_INDEXER_FINGER_EVALUATE_COMMAND_H_

@@ -130,12 +130,22 @@ std::string finger_tradeoff_svg(const FingerEvaluationReport& report) {
   out << "<text x=\"18\" y=\"" << top + plot_h / 2 << "\" transform=\"rotate(-90 18 "
       << top + plot_h / 2 << ")\" text-anchor=\"middle\">mean finger-joint error (degrees)</text>\n";
 
+  // The front of what can be had: the bounds choose with the captured fingers, so they are left
+  // out of it.
   std::vector<std::pair<double, double>> coordinates;
-  for (const Point& p : points) coordinates.emplace_back(p.liveliness, p.error);
+  std::vector<int> reachable;
+  for (size_t i = 0; i < points.size(); ++i) {
+    if (points[i].kind == "bound") continue;
+    coordinates.emplace_back(points[i].liveliness, points[i].error);
+    reachable.push_back(static_cast<int>(i));
+  }
   const std::vector<int> front = pareto_front(coordinates);
   out << "<polyline class=\"front\" fill=\"none\" stroke=\"#1565c0\" stroke-dasharray=\"4 3\" "
          "points=\"";
-  for (const int i : front) out << x(points[i].liveliness) << "," << y(points[i].error) << " ";
+  for (const int f : front) {
+    const Point& p = points[static_cast<size_t>(reachable[static_cast<size_t>(f)])];
+    out << x(p.liveliness) << "," << y(p.error) << " ";
+  }
   out << "\"/>\n";
   for (const Point& p : points) {
     const char* colour = p.kind == "setting"    ? "#90a4ae"
@@ -148,8 +158,14 @@ std::string finger_tradeoff_svg(const FingerEvaluationReport& report) {
         << svg_writer::escape(p.label) << ": error " << p.error << ", liveliness " << p.liveliness
         << "</title></circle>\n";
     if (p.kind != "setting") {
-      out << "<text class=\"label\" x=\"" << x(p.liveliness) + 7 << "\" y=\"" << y(p.error) + 4
-          << "\">" << svg_writer::escape(p.label) << "</text>\n";
+      // Right of the dot, or left of it near the right edge; a point beyond the axis says so.
+      const bool beyond = p.liveliness > live_max;
+      const bool flip = x(p.liveliness) > left + plot_w - 90;
+      char shown[32] = "";
+      if (beyond) std::snprintf(shown, sizeof(shown), " (%.2f)", p.liveliness);
+      out << "<text class=\"label\" x=\"" << x(p.liveliness) + (flip ? -7 : 7) << "\" y=\""
+          << y(p.error) + 4 << "\"" << (flip ? " text-anchor=\"end\"" : "") << ">"
+          << svg_writer::escape(p.label + shown) << "</text>\n";
     }
   }
   if (mean_pose > 0) {
@@ -175,7 +191,7 @@ std::string finger_tradeoff_svg(const FingerEvaluationReport& report) {
         << legend[i][1] << "</text>\n";
   }
   out << "<text x=\"" << lx << "\" y=\"" << top + 100
-      << "\">dashed: Pareto front</text>\n<text x=\"" << lx << "\" y=\"" << top + 120
+      << "\">dashed: Pareto front (no bounds)</text>\n<text x=\"" << lx << "\" y=\"" << top + 120
       << "\">green band: the target</text>\n";
   svg_writer::close(out);
   return out.str();

@@ -217,7 +217,8 @@ std::string finger_report_text(const FingerEvaluationReport& report);
 std::string finger_report_json(const FingerEvaluationReport& report);
 // Error against liveliness as an SVG: every result and sweep setting a dot (class = its kind, a
 // <title> with the numbers), the mean pose and the captured motion as black squares, the target
-// band (liveliness 0.8-1.25, error at most the mean pose's) shaded, and the Pareto front (points
+// band (liveliness 0.8-1.25, error at most the mean pose's) shaded, and the Pareto front of the
+// methods, baselines and settings (the bounds use the capture, so not them) (points
 // that no other point beats on both error and distance of liveliness from 1) as a dashed line.
 std::string finger_tradeoff_svg(const FingerEvaluationReport& report);
 // The indices of the Pareto front of (liveliness, error) points, by ascending liveliness: a point
