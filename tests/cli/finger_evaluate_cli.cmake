@@ -22,3 +22,9 @@ set_tests_properties(cli_evaluate_fingers_contaminated PROPERTIES PASS_REGULAR_E
 motiondb_cli_realdata_test(evaluate_fingers_realdata genea2023_twh/sample1.bvh
   "rm -f genea_fingers.db* && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$d\"/genea2023_twh/sample1.bvh --methods mean-pose,random-segment --format json && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$d\"/genea2023_twh/sample1.bvh --methods mean-pose"
   "\\{\"protocol\": \"fingers\", \"take\": \"sample1\".*\"split_frame\": 531.*\"method\": \"mean-pose\".*\"liveliness\": \\{\"ratio\": 0,.*\"method\": \"random-segment\".*store frames \\[0, 531\\), held out \\[531, 759\\).*mean-pose +baseline.*exit=0")
+
+# Issue 13: the sweep rows and the trade-off SVG (42 settings, one dot each; the mean pose and the
+# captured motion as squares).
+motiondb_cli_realdata_test(evaluate_fingers_sweep_realdata genea2023_twh/sample1.bvh
+  "rm -f genea_sweep.db* genea_tradeoff.svg && \"$0\" evaluate --protocol fingers --db genea_sweep.db --take \"$d\"/genea2023_twh/sample1.bvh --methods default,mean-pose --no-record --sweep --tradeoff-svg genea_tradeoff.svg && echo settings=$(grep -c '<circle class=\"setting\"' genea_tradeoff.svg) && grep -c 'class=\"reference' genea_tradeoff.svg"
+  "synthesis sweep.*anchor 0.6, match speed 1.0 .*anchor 1.0, match speed 1.2.*settings=42\n2\n.*exit=0")
