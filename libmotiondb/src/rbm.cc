@@ -9,6 +9,7 @@
 #include <numeric>
 #include <sstream>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -42,24 +43,148 @@ std::string str(double value) {
   return out.str();
 }
 
+// The logistic function of activation + bias (bias_j added to column j), in place. Column by
+// column: each is contiguous, so exp vectorizes (a row-broadcast expression does not, and falls
+// back to scalar exp).
+template <class Block, class Bias>
+void sigmoid_in_place(Block&& activation, const Bias& bias) {
+  using S = typename std::decay_t<Block>::Scalar;
+  for (Index j = 0; j < activation.cols(); ++j) {
+    auto column = activation.col(j).array();
+    column = ((-(column + bias(j))).exp() + S(1)).inverse();
+  }
+}
+
+// vk += b, bias_j added to column j.
+template <class Block, class Bias>
+void add_to_columns(Block&& values, const Bias& bias) {
+  for (Index j = 0; j < values.cols(); ++j) values.col(j).array() += bias(j);
+}
+
 MatrixXd sigmoid(const MatrixXd& activation) {
   return (1.0 + (-activation.array()).exp()).inverse().matrix();
 }
 
-// Bernoulli states of probabilities, one uniform draw per entry in storage (column-major) order.
-MatrixXd sample_bernoulli(const MatrixXd& probabilities, std::mt19937_64& rng) {
-  MatrixXd states(probabilities.rows(), probabilities.cols());
-  const double* p = probabilities.data();
-  double* s = states.data();
-  for (Index i = 0; i < probabilities.size(); ++i) {
-    s[i] = learning_random::uniform01(rng) < p[i] ? 1.0 : 0.0;
-  }
-  return states;
+// Bernoulli states of probabilities, one uniform draw per entry in column-major order. The draws
+// go to a buffer first, so that the comparison is one branch-free vector pass (a branch per
+// entry mispredicts about half the time at p near 1/2).
+template <class Probabilities, class States>
+void sample_bernoulli(const Probabilities& p, Eigen::ArrayXXd& uniforms, States& states,
+                      std::mt19937_64& rng) {
+  using S = typename States::Scalar;
+  uniforms.resize(p.rows(), p.cols());
+  double* u = uniforms.data();
+  for (Index i = 0; i < uniforms.size(); ++i) u[i] = learning_random::uniform01(rng);
+  states = (uniforms < p.array().template cast<double>()).template cast<S>().matrix();
 }
 
-void add_standard_normal(MatrixXd& values, std::mt19937_64& rng) {
-  double* v = values.data();
-  for (Index i = 0; i < values.size(); ++i) v[i] += learning_random::standard_normal(rng);
+template <class Values>
+void add_standard_normal(Values&& values, std::mt19937_64& rng) {
+  using S = typename std::decay_t<Values>::Scalar;
+  for (Index j = 0; j < values.cols(); ++j) {
+    for (Index i = 0; i < values.rows(); ++i) {
+      values(i, j) += static_cast<S>(learning_random::standard_normal(rng));
+    }
+  }
+}
+
+// CD training state in the precision S of the products (float in Rbm::train, double in the
+// exposed rbm_cd_update), and the buffers one update writes, allocated once per batch size.
+template <class S>
+struct CdWork {
+  using Matrix = Eigen::Matrix<S, Eigen::Dynamic, Eigen::Dynamic>;
+  using Vector = Eigen::Matrix<S, Eigen::Dynamic, 1>;
+  Matrix weights, weights_velocity;
+  Vector visible_bias, hidden_bias, visible_velocity, hidden_velocity;
+  // visible: rows [0, b) the batch v0, rows [b, 2b) the reconstruction vk (negated for the
+  // gradient); hidden: rows [0, b) P(h | v0), rows [b, 2b) P(h | vk). Stacked, the statistics
+  // of Eq. 9 are one product visible^T hidden with 2b terms instead of two with b.
+  Matrix visible, hidden, states, gradient;
+  Eigen::ArrayXXd uniforms;  // the draws of one sampling pass
+
+  void resize_batch(Index rows) {
+    if (visible.rows() == 2 * rows) return;
+    visible.resize(2 * rows, weights.rows());
+    hidden.resize(2 * rows, weights.cols());
+    states.resize(rows, weights.cols());
+    gradient.resize(weights.rows(), weights.cols());
+  }
+};
+
+template <class S>
+CdWork<S> make_work(const RbmTrainingState& state) {
+  CdWork<S> work;
+  work.weights = state.parameters.weights.cast<S>();
+  work.weights_velocity = state.velocity.weights.cast<S>();
+  work.visible_bias = state.parameters.visible_bias.cast<S>();
+  work.hidden_bias = state.parameters.hidden_bias.cast<S>();
+  work.visible_velocity = state.velocity.visible_bias.cast<S>();
+  work.hidden_velocity = state.velocity.hidden_bias.cast<S>();
+  return work;
+}
+
+template <class S>
+void store_work(const CdWork<S>& work, RbmTrainingState& state) {
+  state.parameters.weights = work.weights.template cast<double>();
+  state.velocity.weights = work.weights_velocity.template cast<double>();
+  state.parameters.visible_bias = work.visible_bias.template cast<double>();
+  state.parameters.hidden_bias = work.hidden_bias.template cast<double>();
+  state.velocity.visible_bias = work.visible_velocity.template cast<double>();
+  state.velocity.hidden_bias = work.hidden_velocity.template cast<double>();
+}
+
+// One CD-k update (doc/learning.md) of the batch in work.visible.topRows(rows), after
+// work.resize_batch(rows). Returns the summed squared error of the first reconstruction.
+template <class S>
+double cd_update(CdWork<S>& work, Index rows, const RbmOptions& options, std::mt19937_64& rng) {
+  const auto& w = work.weights;
+  auto v0 = work.visible.topRows(rows);
+  auto vk = work.visible.bottomRows(rows);
+  auto h0 = work.hidden.topRows(rows);
+  auto hk = work.hidden.bottomRows(rows);
+
+  // Positive phase: P(h | v0) (Eq. 4) on the data.
+  h0.noalias() = v0 * w;
+  sigmoid_in_place(h0, work.hidden_bias);
+  if (options.sample_hidden) sample_bernoulli(h0, work.uniforms, work.states, rng);
+  double error = 0.0;
+  for (int step = 1; step <= options.cd_k; ++step) {
+    // Gaussian visible units, unit variance: E[v | h] = W h + b. The chain's hidden states are
+    // the samples (or, mean-field, the probabilities of the step before).
+    if (options.sample_hidden) {
+      vk.noalias() = work.states * w.transpose();
+    } else if (step == 1) {
+      vk.noalias() = h0 * w.transpose();
+    } else {
+      vk.noalias() = hk * w.transpose();
+    }
+    add_to_columns(vk, work.visible_bias);
+    if (options.sample_visible) add_standard_normal(vk, rng);
+    if (step == 1) error = static_cast<double>((v0 - vk).squaredNorm());
+    hk.noalias() = vk * w;
+    sigmoid_in_place(hk, work.hidden_bias);
+    if (step < options.cd_k && options.sample_hidden) {
+      sample_bernoulli(hk, work.uniforms, work.states, rng);
+    }
+  }
+
+  // Eq. 9: <v h>_0 - <v h>_k, with probabilities for h in both statistics, plus weight decay.
+  const S scale = S(1) / static_cast<S>(rows);
+  const auto m = static_cast<S>(options.momentum);
+  const auto lr_w = static_cast<S>(options.weight_learning_rate);
+  const auto lr_b = static_cast<S>(options.bias_learning_rate);
+  work.visible_velocity =
+      m * work.visible_velocity + (lr_b * scale) * (v0 - vk).colwise().sum().transpose();
+  work.hidden_velocity = m * work.hidden_velocity +
+                         (lr_b * scale) * (h0.colwise().sum() - hk.colwise().sum()).transpose();
+  vk = -vk;
+  work.gradient.noalias() = work.visible.transpose() * work.hidden;
+  work.weights_velocity = m * work.weights_velocity + (lr_w * scale) * work.gradient -
+                          (lr_w * static_cast<S>(options.weight_cost)) * work.weights;
+  work.weights += work.weights_velocity;
+  work.visible_bias += work.visible_velocity;
+  work.hidden_bias += work.hidden_velocity;
+  return error;
 }
 
 bool finite_positive(double value) { return std::isfinite(value) && value > 0.0; }
@@ -118,43 +243,14 @@ RbmOptions paper_table2_options() {
 
 double rbm_cd_update(const Eigen::Ref<const MatrixXd>& batch, const RbmOptions& options,
                      RbmTrainingState& state, std::mt19937_64& rng) {
-  RbmParameters& p = state.parameters;
-  RbmParameters& velocity = state.velocity;
-  assert(batch.cols() == p.weights.rows());
-  assert(p.weights.cols() == p.hidden_bias.size());
+  assert(batch.cols() == state.parameters.weights.rows());
+  assert(state.parameters.weights.cols() == state.parameters.hidden_bias.size());
   assert(batch.rows() >= 1);
-  const double rows = static_cast<double>(batch.rows());
-
-  // Positive phase: P(h | v0) (Eq. 4) on the data.
-  const MatrixXd h0 = sigmoid((batch * p.weights).rowwise() + p.hidden_bias.transpose());
-  MatrixXd h = options.sample_hidden ? sample_bernoulli(h0, rng) : h0;
-  MatrixXd v;
-  MatrixXd hk;
-  double error = 0.0;
-  for (int step = 1; step <= options.cd_k; ++step) {
-    // Gaussian visible units, unit variance: E[v | h] = W h + b.
-    v = (h * p.weights.transpose()).rowwise() + p.visible_bias.transpose();
-    if (options.sample_visible) add_standard_normal(v, rng);
-    if (step == 1) error = (batch - v).squaredNorm();
-    hk = sigmoid((v * p.weights).rowwise() + p.hidden_bias.transpose());
-    if (step < options.cd_k) h = options.sample_hidden ? sample_bernoulli(hk, rng) : hk;
-  }
-
-  // Eq. 9: <v h>_0 - <v h>_k, with probabilities for h in both statistics, plus weight decay.
-  const MatrixXd weight_gradient =
-      (batch.transpose() * h0 - v.transpose() * hk) / rows - options.weight_cost * p.weights;
-  const VectorXd visible_gradient = (batch - v).colwise().sum().transpose() / rows;
-  const VectorXd hidden_gradient = (h0 - hk).colwise().sum().transpose() / rows;
-
-  velocity.weights =
-      options.momentum * velocity.weights + options.weight_learning_rate * weight_gradient;
-  velocity.visible_bias =
-      options.momentum * velocity.visible_bias + options.bias_learning_rate * visible_gradient;
-  velocity.hidden_bias =
-      options.momentum * velocity.hidden_bias + options.bias_learning_rate * hidden_gradient;
-  p.weights += velocity.weights;
-  p.visible_bias += velocity.visible_bias;
-  p.hidden_bias += velocity.hidden_bias;
+  CdWork<double> work = make_work<double>(state);
+  work.resize_batch(batch.rows());
+  work.visible.topRows(batch.rows()) = batch;
+  const double error = cd_update(work, batch.rows(), options, rng);
+  store_work(work, state);
   return error;
 }
 
@@ -191,8 +287,10 @@ Result<Rbm> Rbm::train(const MatrixXd& data, const RbmOptions& options,
   for (Index i = 0; i < visible; ++i) {
     if (!(rbm.stddev_(i) > 1e-12 * std::max(1.0, std::abs(rbm.mean_(i))))) rbm.stddev_(i) = 1.0;
   }
-  const MatrixXd standardized =
-      (centered.array().rowwise() / rbm.stddev_.transpose().array()).matrix();
+  // The products run in single precision (twice the SIMD width of double; doc/learning.md,
+  // "Cost"); statistics, the parameters' initial draw and the stored model stay double.
+  const Eigen::MatrixXf standardized =
+      (centered.array().rowwise() / rbm.stddev_.transpose().array()).matrix().cast<float>();
 
   std::mt19937_64 rng(options.seed);
   RbmTrainingState state;
@@ -206,11 +304,11 @@ Result<Rbm> Rbm::train(const MatrixXd& data, const RbmOptions& options,
   state.velocity.weights = MatrixXd::Zero(visible, options.hidden);
   state.velocity.visible_bias = VectorXd::Zero(visible);
   state.velocity.hidden_bias = VectorXd::Zero(options.hidden);
+  CdWork<float> work = make_work<float>(state);
 
   std::vector<Index> order(static_cast<std::size_t>(n));
   std::iota(order.begin(), order.end(), Index{0});
   const Index batch_size = std::min<Index>(options.batch_size, n);
-  MatrixXd batch(batch_size, visible);
   const double units = static_cast<double>(n) * static_cast<double>(visible);
   auto diverged = [&](int epoch, Index batch_number, double error) {
     return Error(ErrorCode::kInvalidInput, where,
@@ -227,11 +325,11 @@ Result<Rbm> Rbm::train(const MatrixXd& data, const RbmOptions& options,
     double squared_error = 0.0;
     for (Index first = 0; first < n; first += batch_size) {
       const Index rows = std::min(batch_size, n - first);
-      if (rows != batch.rows()) batch.resize(rows, visible);
+      work.resize_batch(rows);
       for (Index r = 0; r < rows; ++r) {
-        batch.row(r) = standardized.row(order[static_cast<std::size_t>(first + r)]);
+        work.visible.row(r) = standardized.row(order[static_cast<std::size_t>(first + r)]);
       }
-      const double batch_error = rbm_cd_update(batch, options, state, rng);
+      const double batch_error = cd_update(work, rows, options, rng);
       const double per_unit = batch_error / (static_cast<double>(rows) * visible);
       if (!std::isfinite(per_unit) || per_unit > options.divergence_threshold) {
         return diverged(epoch, first / batch_size + 1, per_unit);
@@ -239,10 +337,14 @@ Result<Rbm> Rbm::train(const MatrixXd& data, const RbmOptions& options,
       squared_error += batch_error;
     }
     const double error = squared_error / units;
-    if (!parameters_finite(state.parameters)) return diverged(epoch, 0, error);
+    if (!work.weights.allFinite() || !work.visible_bias.allFinite() ||
+        !work.hidden_bias.allFinite()) {
+      return diverged(epoch, 0, error);
+    }
     rbm.errors_.push_back(error);
     if (on_epoch) on_epoch(epoch, error);
   }
+  store_work(work, state);
   rbm.parameters_ = std::move(state.parameters);
   return rbm;
 }

@@ -72,8 +72,9 @@ struct RbmTrainingState {
 };
 
 // One CD-k update on one mini-batch of standardized rows (batch.cols() == visible), in place.
-// Exposed so that tests can check an update against a hand computation; Rbm::train calls it
-// once per batch. With options.sample_hidden == false and options.sample_visible == false it
+// Exposed so that tests can check an update against a hand computation: Rbm::train runs the same
+// code (one template) in single precision once per batch, this is it in double. With
+// options.sample_hidden == false and options.sample_visible == false it
 // draws nothing from rng and is deterministic. Returns the batch's summed squared reconstruction
 // error sum (v0 - v1)^2, v1 being the first reconstruction of the chain. Shapes must agree
 // (asserted: this is an internal step, Rbm::train validates its input).
@@ -88,9 +89,10 @@ class Rbm {
   // is called after every epoch with the 1-based epoch number and its reconstruction error.
   // Fails with kInvalidInput for bad data or options, kLimitExceeded beyond kMaxUnits units, and
   // kInvalidInput naming the epoch and batch if training diverges (see
-  // RbmOptions::divergence_threshold). Same data + options -> identical serialize() bytes for the
-  // same build and thread count: Eigen's matrix product blocks differently with one thread than
-  // with several, which changes the rounding.
+  // RbmOptions::divergence_threshold). The CD products run in single precision (doc/learning.md,
+  // "Cost"); the statistics and the stored model are double. Same data + options -> identical
+  // serialize() bytes for the same build and thread count: Eigen's matrix product blocks
+  // differently with one thread than with several, which changes the rounding.
   static Result<Rbm> train(const Eigen::MatrixXd& data, const RbmOptions& options,
                            const std::function<void(int epoch, double error)>& on_epoch = {});
 
