@@ -50,28 +50,46 @@ std::string str(double value) {
   return out.str();
 }
 
-// The triplets' delta vectors (Eq. 13), computed on demand from the transposed features, whose
-// columns are the segments (contiguous in memory).
-class DeltaSource {
- public:
-  DeltaSource(const MatrixXd& features, const std::vector<Triplet>& triplets)
-      : columns_(features.transpose()), triplets_(triplets) {}
+// The triplets' delta vectors (Eq. 13) in single precision: cached, one column per triplet,
+// when they fit in kDeltaCacheBytes (a C path then computes each once, and a pass streams them),
+// else computed on demand from the transposed features, whose columns are the segments.
+// Single precision halves the bytes a pass moves; the solver's sums stay double.
+constexpr std::size_t kDeltaCacheBytes = std::size_t{256} << 20;
 
-  Index dimension() const { return columns_.rows(); }
-  Index size() const { return static_cast<Index>(triplets_.size()); }
+class DeltaSource {
+  Eigen::MatrixXf columns_;
+  Eigen::MatrixXf cache_;  // dimension x triplets, or empty
+  const std::vector<Triplet>& triplets_;
 
   // (r - g)^2 - (r - f)^2 = (f - g) (2r - f - g), element-wise.
-  void delta(Index t, VectorXd& out) const {
+  auto expression(Index t) const {
     const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
     const auto r = columns_.col(triplet.r);
     const auto f = columns_.col(triplet.f);
     const auto g = columns_.col(triplet.g);
-    out = (f - g).cwiseProduct(2.0 * r - f - g);
+    return (f - g).cwiseProduct(2.0f * r - f - g);
   }
 
- private:
-  MatrixXd columns_;
-  const std::vector<Triplet>& triplets_;
+ public:
+  DeltaSource(const MatrixXd& features, const std::vector<Triplet>& triplets)
+      : columns_(features.transpose().cast<float>()), triplets_(triplets) {
+    const auto bytes = static_cast<std::size_t>(columns_.rows()) * triplets.size() * sizeof(float);
+    if (bytes > kDeltaCacheBytes || triplets.empty()) return;
+    cache_.resize(columns_.rows(), size());
+#pragma omp parallel for schedule(static) if (size() > kChunk)
+    for (Index t = 0; t < size(); ++t) cache_.col(t) = expression(t);
+  }
+
+  Index dimension() const { return columns_.rows(); }
+  Index size() const { return static_cast<Index>(triplets_.size()); }
+
+  void delta(Index t, VectorXd& out) const {
+    if (cache_.size() > 0) {
+      out = cache_.col(t).cast<double>();
+    } else {
+      out = expression(t).cast<double>();
+    }
+  }
 };
 
 // Calls body(t, delta_t) for every triplet t, in parallel over fixed chunks.
@@ -182,11 +200,20 @@ double coordinate_step(const VectorXd& w, const VectorXd& a, const VectorXd& del
       if (u < bound) breakpoints.emplace_back(u, i);
     }
   }
-  std::sort(breakpoints.begin(), breakpoints.end());
+  // Breakpoints are taken in ascending order from a min-heap: most steps end before the first
+  // few, so heapifying (linear) instead of sorting them all saves the O(m log m) sort while
+  // visiting exactly the order std::sort would give (the pairs are distinct).
+  const auto later = [](const std::pair<double, Index>& x, const std::pair<double, Index>& y) {
+    return y < x;
+  };
+  std::make_heap(breakpoints.begin(), breakpoints.end(), later);
   double u = 0.0;
   double g = std::abs(gradient);
-  for (const auto& [at, i] : breakpoints) {
+  for (auto end = breakpoints.end(); end != breakpoints.begin(); --end) {
+    const double at = breakpoints.front().first;
     if (h > 0.0 && u + g / h <= at) return sign * (u + g / h);
+    const Index i = breakpoints.front().second;
+    std::pop_heap(breakpoints.begin(), end, later);
     g -= h * (at - u);
     if (g <= 0.0) return sign * at;  // rounding: the root is at this breakpoint
     u = at;
@@ -524,8 +551,10 @@ MetricWeights solve(const DeltaSource& source, const MetricOptions& options,
       alpha_t += step;
       if (alpha_t < 0.0) alpha_t = 0.0;  // rounding; the step was clipped to [0, C]
       if (alpha_t > c) alpha_t = c;
-      w += step * delta;
-      a = w.cwiseMax(0.0);
+      for (Index i = 0; i < dim; ++i) {  // w += step delta, a = max(0, w), in one pass
+        w(i) += step * delta(i);
+        a(i) = std::max(w(i), 0.0);
+      }
     }
     w = prior + weighted_delta_sum(source, alpha);
     a = w.cwiseMax(0.0);
