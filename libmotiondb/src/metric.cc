@@ -50,46 +50,28 @@ std::string str(double value) {
   return out.str();
 }
 
-// The triplets' delta vectors (Eq. 13) in single precision: cached, one column per triplet,
-// when they fit in kDeltaCacheBytes (a C path then computes each once, and a pass streams them),
-// else computed on demand from the transposed features, whose columns are the segments.
-// Single precision halves the bytes a pass moves; the solver's sums stay double.
-constexpr std::size_t kDeltaCacheBytes = std::size_t{256} << 20;
-
+// The triplets' delta vectors (Eq. 13), computed on demand from the transposed features, whose
+// columns are the segments (contiguous in memory).
 class DeltaSource {
-  Eigen::MatrixXf columns_;
-  Eigen::MatrixXf cache_;  // dimension x triplets, or empty
-  const std::vector<Triplet>& triplets_;
-
-  // (r - g)^2 - (r - f)^2 = (f - g) (2r - f - g), element-wise.
-  auto expression(Index t) const {
-    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
-    const auto r = columns_.col(triplet.r);
-    const auto f = columns_.col(triplet.f);
-    const auto g = columns_.col(triplet.g);
-    return (f - g).cwiseProduct(2.0f * r - f - g);
-  }
-
  public:
   DeltaSource(const MatrixXd& features, const std::vector<Triplet>& triplets)
-      : columns_(features.transpose().cast<float>()), triplets_(triplets) {
-    const auto bytes = static_cast<std::size_t>(columns_.rows()) * triplets.size() * sizeof(float);
-    if (bytes > kDeltaCacheBytes || triplets.empty()) return;
-    cache_.resize(columns_.rows(), size());
-#pragma omp parallel for schedule(static) if (size() > kChunk)
-    for (Index t = 0; t < size(); ++t) cache_.col(t) = expression(t);
-  }
+      : columns_(features.transpose()), triplets_(triplets) {}
 
   Index dimension() const { return columns_.rows(); }
   Index size() const { return static_cast<Index>(triplets_.size()); }
 
+  // (r - g)^2 - (r - f)^2 = (f - g) (2r - f - g), element-wise.
   void delta(Index t, VectorXd& out) const {
-    if (cache_.size() > 0) {
-      out = cache_.col(t).cast<double>();
-    } else {
-      out = expression(t).cast<double>();
-    }
+    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
+    const auto r = columns_.col(triplet.r);
+    const auto f = columns_.col(triplet.f);
+    const auto g = columns_.col(triplet.g);
+    out = (f - g).cwiseProduct(2.0 * r - f - g);
   }
+
+ private:
+  MatrixXd columns_;
+  const std::vector<Triplet>& triplets_;
 };
 
 // Calls body(t, delta_t) for every triplet t, in parallel over fixed chunks.

@@ -123,9 +123,8 @@ struct MetricWeights {
 };
 
 // Solves Eq. 14 for the rows of features (rows = segments of one phase, cols = features) and the
-// given triplets. Memory: the features (copied once, transposed, in float) plus ~36 bytes per
-// triplet, plus the float delta vectors when they fit in 256 MB (else computed on the fly; see
-// doc/learning.md, "Memory"). An empty triplet list gives a = 0 (converged).
+// given triplets. Memory: the features (copied once, transposed) plus ~36 bytes per triplet; delta
+// vectors are computed on the fly, never stored. An empty triplet list gives a = 0 (converged).
 // Deterministic for the same inputs and options.seed, whatever the thread count. kInvalidInput
 // for non-finite features, a triplet index outside [0, rows), or bad options.
 Result<MetricWeights> learn_metric(const Eigen::MatrixXd& features,
