@@ -182,11 +182,20 @@ double coordinate_step(const VectorXd& w, const VectorXd& a, const VectorXd& del
       if (u < bound) breakpoints.emplace_back(u, i);
     }
   }
-  std::sort(breakpoints.begin(), breakpoints.end());
+  // Breakpoints are taken in ascending order from a min-heap: most steps end before the first
+  // few, so heapifying (linear) instead of sorting them all saves the O(m log m) sort while
+  // visiting exactly the order std::sort would give (the pairs are distinct).
+  const auto later = [](const std::pair<double, Index>& x, const std::pair<double, Index>& y) {
+    return y < x;
+  };
+  std::make_heap(breakpoints.begin(), breakpoints.end(), later);
   double u = 0.0;
   double g = std::abs(gradient);
-  for (const auto& [at, i] : breakpoints) {
+  for (auto end = breakpoints.end(); end != breakpoints.begin(); --end) {
+    const double at = breakpoints.front().first;
     if (h > 0.0 && u + g / h <= at) return sign * (u + g / h);
+    const Index i = breakpoints.front().second;
+    std::pop_heap(breakpoints.begin(), end, later);
     g -= h * (at - u);
     if (g <= 0.0) return sign * at;  // rounding: the root is at this breakpoint
     u = at;
@@ -524,8 +533,10 @@ MetricWeights solve(const DeltaSource& source, const MetricOptions& options,
       alpha_t += step;
       if (alpha_t < 0.0) alpha_t = 0.0;  // rounding; the step was clipped to [0, C]
       if (alpha_t > c) alpha_t = c;
-      w += step * delta;
-      a = w.cwiseMax(0.0);
+      for (Index i = 0; i < dim; ++i) {  // w += step delta, a = max(0, w), in one pass
+        w(i) += step * delta(i);
+        a(i) = std::max(w(i), 0.0);
+      }
     }
     w = prior + weighted_delta_sum(source, alpha);
     a = w.cwiseMax(0.0);
