@@ -41,19 +41,7 @@ Result<std::vector<Triplet>> phase_triplets(const PhaseRows& in, const std::vect
   const std::vector<int> labels = pick(in.labels, rows);
   const std::vector<int> partitions =
       settings.within_partitions ? pick(in.partitions, rows) : std::vector<int>{};
-  if (settings.rule == TripletRule::kFingerNeighbours) {
-    const Eigen::MatrixXd subset = in.rows(rows, Eigen::all);
-    const int ones = settings.metric.prior_ones;
-    const Eigen::MatrixXd space = ones > 0 ? Eigen::MatrixXd(subset.leftCols(ones)) : subset;
-    NeighbourTripletOptions options;
-    options.targets = targets;
-    options.impostors = settings.impostors;
-    options.max_references = settings.max_references;
-    options.seed = settings.uniform.seed;
-    return finger_neighbour_triplets(space, in.finger(rows, Eigen::all), pick(in.groups, rows),
-                                     partitions, options);
-  }
-  if (settings.rule == TripletRule::kNeighbours) {
+  if (settings.rule != TripletRule::kUniform) {
     const Eigen::MatrixXd subset = in.rows(rows, Eigen::all);
     // Neighbours are found in the prior's space: the coordinates of weight 1 (all of them under
     // the zero prior).
@@ -64,6 +52,10 @@ Result<std::vector<Triplet>> phase_triplets(const PhaseRows& in, const std::vect
     options.impostors = settings.impostors;
     options.max_references = settings.max_references;
     options.seed = settings.uniform.seed;
+    if (settings.rule == TripletRule::kFingerNeighbours) {
+      return finger_neighbour_triplets(space, in.finger(rows, Eigen::all), pick(in.groups, rows),
+                                       partitions, options);
+    }
     return neighbour_triplets(space, labels, pick(in.groups, rows), partitions, options);
   }
   if (partitions.empty()) return labelled_triplets(labels, settings.uniform);
