@@ -1028,24 +1028,32 @@ Pose source_mean_pose(const std::vector<std::unique_ptr<Sampler>>& samplers) {
 // segment containing it; frames in a gap, to the segment before; frames before the first segment,
 // to the first. Around each seam (centred between the last frame of one owner and the first of
 // the next) the two warps are cross-faded with a smoothstep weight over the blend window.
-std::vector<Pose> synthesize_hand(const std::vector<QuerySegmentMatches>& matches,
-                                  const HandSetup& setup, const std::vector<int>& chosen,
-                                  int num_frames, double frame_time,
-                                  const SynthesisOptions& options, const Pose& anchor) {
-  const size_t m = matches.size();
-  std::vector<Warp> warps(m);
-  std::vector<int> own_first(m), own_last(m);
-  for (size_t i = 0; i < m; ++i) {
+// The chosen candidate's warp per segment, re-centred when the options ask for it.
+std::vector<Warp> hand_warps(const std::vector<QuerySegmentMatches>& matches,
+                             const HandSetup& setup, const std::vector<int>& chosen,
+                             double frame_time, const SynthesisOptions& options,
+                             const Pose& anchor) {
+  std::vector<Warp> warps(matches.size());
+  for (size_t i = 0; i < matches.size(); ++i) {
     const int c = chosen[i];
     warps[i] = make_warp(*setup.samplers[i][c], matches[i].segment, matches[i].candidates[c],
                          frame_time, options.time_warp);
-    own_first[i] = i == 0 ? 0 : matches[i].segment.first_frame;
-    own_last[i] = i + 1 < m ? matches[i + 1].segment.first_frame - 1 : num_frames - 1;
   }
   if (recentres(options)) {
     recentre_warps(matches, setup, chosen, frame_time, options, anchor, &warps);
   }
-  const double blend_seconds = options.blend_seconds;
+  return warps;
+}
+
+std::vector<Pose> synthesize_hand(const std::vector<QuerySegmentMatches>& matches,
+                                  const std::vector<Warp>& warps, int num_frames,
+                                  double frame_time, double blend_seconds) {
+  const size_t m = matches.size();
+  std::vector<int> own_first(m), own_last(m);
+  for (size_t i = 0; i < m; ++i) {
+    own_first[i] = i == 0 ? 0 : matches[i].segment.first_frame;
+    own_last[i] = i + 1 < m ? matches[i + 1].segment.first_frame - 1 : num_frames - 1;
+  }
   // Seam i lies between owners i and i + 1.
   std::vector<double> centre(m > 0 ? m - 1 : 0), half(m > 0 ? m - 1 : 0);
   const double half_window = 0.5 * blend_seconds / frame_time;
@@ -1103,7 +1111,6 @@ struct CandidateRotations::State {
   double time_warp;
   std::map<std::tuple<std::int64_t, int, int>, std::unique_ptr<HandMap>> maps;
   std::map<std::tuple<std::int64_t, int, int>, std::vector<int>> joints;
-  std::array<std::vector<Slot>, 2> slots;
 
   State(const Motion& q, const HandRig& rig, std::function<Result<FingerSource>(std::int64_t)> f,
         double warp)
@@ -1112,9 +1119,7 @@ struct CandidateRotations::State {
         query(&q),
         query_rig(&rig),
         query_context(&q, &rig),
-        time_warp(warp) {
-    for (int s = 0; s < 2; ++s) slots[s] = hand_slots(rig, static_cast<Side>(s));
-  }
+        time_warp(warp) {}
 };
 
 CandidateRotations::CandidateRotations(
@@ -1131,7 +1136,9 @@ Result<std::vector<std::vector<Eigen::Quaterniond>>> CandidateRotations::rotatio
   const std::string where = std::string(kWhere) + ": " + side_name(segment.hand) +
                             " segment " + std::to_string(segment.first_frame) + ".." +
                             std::to_string(segment.last_frame);
-  if (st.slots[side].empty()) return invalid(where, "the query hand has no finger joints");
+  if (!st.query_rig->arm(segment.hand).has_fingers()) {
+    return invalid(where, "the query hand has no finger joints");
+  }
   if (segment.first_frame < 0 || segment.last_frame < segment.first_frame ||
       segment.last_frame >= st.query->num_frames()) {
     return invalid(where, "outside the query's " + std::to_string(st.query->num_frames()) +
@@ -1373,10 +1380,9 @@ Result<SynthesisResult> synthesize_fingers(
     result.report.seam_cost_scale[s] = chosen.seam_scale;
 
     Pose anchor;
-    SynthesisOptions hand_options = options;
+    std::vector<std::unique_ptr<Sampler>> whole_takes;
     if (recentres(options)) {
       std::set<std::pair<std::int64_t, int>> seen;
-      std::vector<std::unique_ptr<Sampler>> whole_takes;
       for (const QuerySegmentMatches& segment : matches[s]) {
         for (const FingerCandidate& candidate : segment.candidates) {
           if (!seen.insert({candidate.take_id, static_cast<int>(candidate.hand)}).second) continue;
@@ -1388,26 +1394,23 @@ Result<SynthesisResult> synthesize_fingers(
         }
       }
       anchor = source_mean_pose(whole_takes);
-      if (options.match_speed > 0) {
-        const double wanted = options.match_speed * source_speed(whole_takes);
-        hand_options.motion_gain = 0;
-        const double still = mean_speed(synthesize_hand(matches[s], setup, chosen.chosen,
-                                                        query.num_frames(), query.frame_time,
-                                                        hand_options, anchor),
-                                        query.frame_time);
-        hand_options.motion_gain = 1;
-        const double moving = mean_speed(synthesize_hand(matches[s], setup, chosen.chosen,
-                                                         query.num_frames(), query.frame_time,
-                                                         hand_options, anchor),
-                                         query.frame_time);
-        hand_options.motion_gain =
-            moving > still ? std::clamp((wanted - still) / (moving - still), 0.25, 4.0) : 1.0;
-      }
-      result.report.motion_gain[s] = hand_options.motion_gain;
     }
-    const std::vector<Pose> track =
-        synthesize_hand(matches[s], setup, chosen.chosen, query.num_frames(), query.frame_time,
-                        hand_options, anchor);
+    std::vector<Warp> warps =
+        hand_warps(matches[s], setup, chosen.chosen, query.frame_time, options, anchor);
+    const auto track_at_gain = [&](double gain) {
+      for (Warp& warp : warps) warp.gain = gain;
+      return synthesize_hand(matches[s], warps, query.num_frames(), query.frame_time,
+                             options.blend_seconds);
+    };
+    double gain = options.motion_gain;
+    if (recentres(options) && options.match_speed > 0) {
+      const double wanted = options.match_speed * source_speed(whole_takes);
+      const double still = mean_speed(track_at_gain(0), query.frame_time);
+      const double moving = mean_speed(track_at_gain(1), query.frame_time);
+      gain = moving > still ? std::clamp((wanted - still) / (moving - still), 0.25, 4.0) : 1.0;
+    }
+    if (recentres(options)) result.report.motion_gain[s] = gain;
+    const std::vector<Pose> track = track_at_gain(gain);
     std::vector<RotationWriter> writers;
     for (const Slot& slot : setup.slots) {
       writers.emplace_back(result.motion.skeleton.joints[slot.joint]);
