@@ -11,6 +11,7 @@
 
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
+#include "motiondb/finger_motion.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/kinematics.h"
 #include "motiondb/segmentation.h"
@@ -235,6 +236,88 @@ TEST_CASE("retarget_finger_joints pairs repeated carpal joints from the knuckle 
   CHECK(pairs.at("RightHandThumb1") == "RightHandThumb1");
   CHECK(pairs.at("RightHandThumb2") == "RightHandThumb2");
   CHECK(pairs.at("RightHandThumb4") == "RightHandThumb4");
+}
+
+TEST_CASE("finger_slots name each finger joint by finger, phalanx and occurrence",
+          "[finger_retarget]") {
+  const Motion two = hand_motion({numbered("RightHandThumb", 0, 4)}, "two_carpal.bvh", 1);
+  const HandRig rig = rig_of(two.skeleton);
+  const std::vector<FingerSlot> slots = finger_slots(two.skeleton, rig.arm(Side::kRight));
+  // carpal (nearer the wrist: occurrence 1), carpal (0), metacarpal, proximal, distal.
+  REQUIRE(slots.size() == 5);
+  CHECK(slots[0] == FingerSlot{Finger::kThumb, Phalanx::kCarpal, 1});
+  CHECK(slots[1] == FingerSlot{Finger::kThumb, Phalanx::kCarpal, 0});
+  CHECK(slots[2] == FingerSlot{Finger::kThumb, Phalanx::kMetacarpal, 0});
+  CHECK(slots[4] == FingerSlot{Finger::kThumb, Phalanx::kDistal, 0});
+  CHECK(std::is_sorted(slots.begin(), slots.end()));  // chain order is slot order
+  CHECK(finger_slots(two.skeleton, rig.arm(Side::kLeft)).empty());
+  CHECK_FALSE(slots[0] == slots[1]);
+  CHECK(slots[0] < slots[1]);
+  CHECK_FALSE(slots[1] < slots[0]);
+}
+
+TEST_CASE("finger_slot_union lays out the slots of several rigs once each, in chain order",
+          "[finger_retarget]") {
+  const Motion zeggs = hand_motion(zeggs_like(), "zeggs_like.bvh", 1);
+  const Motion genea = hand_motion(genea_like(), "genea_like.bvh", 1);
+  const std::vector<FingerSlot> z =
+      finger_slots(zeggs.skeleton, rig_of(zeggs.skeleton).arm(Side::kRight));
+  const std::vector<FingerSlot> g =
+      finger_slots(genea.skeleton, rig_of(genea.skeleton).arm(Side::kRight));
+  CHECK(finger_slot_union({z}) == z);  // one rig: its own slots and order
+  CHECK(finger_slot_union({z, z, {}}) == z);
+  const std::vector<FingerSlot> both = finger_slot_union({z, g});
+  CHECK(both == finger_slot_union({g, z}));
+  // GENEA adds the thumb's carpal, ZEGGS the zero-length tips: every slot of either, once.
+  CHECK(std::is_sorted(both.begin(), both.end()));
+  CHECK(std::adjacent_find(both.begin(), both.end()) == both.end());
+  for (const FingerSlot& slot : z) CHECK(std::count(both.begin(), both.end(), slot) == 1);
+  for (const FingerSlot& slot : g) CHECK(std::count(both.begin(), both.end(), slot) == 1);
+  CHECK(both.front() == FingerSlot{Finger::kThumb, Phalanx::kCarpal, 0});
+  CHECK(finger_slot_union({}).empty());
+}
+
+TEST_CASE("finger_descriptor with a slot layout compares two rigs by finger and phalanx",
+          "[finger_retarget]") {
+  Motion zeggs = hand_motion(zeggs_like(), "zeggs_like.bvh", 3);
+  Motion genea = hand_motion(genea_like(), "genea_like.bvh", 3);
+  const HandRig zeggs_rig = rig_of(zeggs.skeleton);
+  const HandRig genea_rig = rig_of(genea.skeleton);
+  // Bend both thumb knuckles (proximal) by the same 0.4 rad about their first channel's axis
+  // (channels hold radians once parsed).
+  auto bend = [](Motion& motion, const std::string& joint_name) {
+    for (const Joint& joint : motion.skeleton.joints) {
+      if (joint.name == joint_name) motion.channels.col(joint.first_channel).setConstant(0.4);
+    }
+  };
+  bend(zeggs, "RightHandThumb2");
+  bend(genea, "b_r_thumb2");
+  const std::vector<FingerSlot> layout = finger_slot_union(
+      {finger_slots(zeggs.skeleton, zeggs_rig.arm(Side::kRight)),
+       finger_slots(genea.skeleton, genea_rig.arm(Side::kRight))});
+  const Result<Eigen::VectorXd> dz =
+      finger_descriptor(zeggs, zeggs_rig, Side::kRight, 0, 2, 2, &layout);
+  const Result<Eigen::VectorXd> dg =
+      finger_descriptor(genea, genea_rig, Side::kRight, 0, 2, 2, &layout);
+  REQUIRE(dz.ok());
+  REQUIRE(dg.ok());
+  CHECK(dz.value().size() == 2 * 3 * static_cast<Eigen::Index>(layout.size()));
+  CHECK(dz.value().size() == dg.value().size());
+  CHECK(dz.value().norm() == Approx(std::sqrt(2.0) * 0.4).epsilon(1e-3));
+  // The thumb knuckle is the second joint of the ZEGGS chain and the third of GENEA's.
+  CHECK((dz.value() - dg.value()).norm() == Approx(0.0).margin(1e-9));
+  // Without a layout each rig keeps its own joints (and lengths differ).
+  const Result<Eigen::VectorXd> own = finger_descriptor(zeggs, zeggs_rig, Side::kRight, 0, 2, 2);
+  REQUIRE(own.ok());
+  CHECK(own.value().size() ==
+        2 * 3 * static_cast<Eigen::Index>(zeggs_rig.arm(Side::kRight).finger_joints().size()));
+  // With the one rig's own slots as the layout the descriptor is the same as without.
+  const std::vector<FingerSlot> own_layout =
+      finger_slots(zeggs.skeleton, zeggs_rig.arm(Side::kRight));
+  const Result<Eigen::VectorXd> same =
+      finger_descriptor(zeggs, zeggs_rig, Side::kRight, 0, 2, 2, &own_layout);
+  REQUIRE(same.ok());
+  CHECK(same.value() == own.value());
 }
 
 TEST_CASE("retarget_table writes one line per pair", "[finger_retarget]") {

@@ -21,8 +21,10 @@ Eigen::Vector3d rotation_vector(const Eigen::Quaterniond& q) {
 }  // namespace
 
 Result<Eigen::VectorXd> finger_descriptor(const Motion& motion, const HandRig& rig, Side side,
-                                          int first_frame, int last_frame, int samples) {
-  const std::vector<int> joints = rig.arm(side).finger_joints();
+                                          int first_frame, int last_frame, int samples,
+                                          const std::vector<FingerSlot>* layout) {
+  const ArmRig& arm = rig.arm(side);
+  const std::vector<int> joints = arm.finger_joints();
   if (joints.empty()) {
     return Error(ErrorCode::kNotFound, motion.skeleton.name,
                  std::string("no ") + side_name(side) + " finger joints");
@@ -32,16 +34,28 @@ Result<Eigen::VectorXd> finger_descriptor(const Motion& motion, const HandRig& r
     return Error(ErrorCode::kInvalidInput, motion.skeleton.name,
                  "finger descriptor frames out of range");
   }
-  Eigen::VectorXd out(static_cast<Eigen::Index>(samples) * 3 *
-                      static_cast<Eigen::Index>(joints.size()));
-  Eigen::Index k = 0;
+  // placed[i]: where joint i's three values go within a sample, or -1.
+  std::vector<Eigen::Index> placed(joints.size());
+  Eigen::Index width = 3 * static_cast<Eigen::Index>(joints.size());
+  if (layout == nullptr) {
+    for (size_t i = 0; i < joints.size(); ++i) placed[i] = 3 * static_cast<Eigen::Index>(i);
+  } else {
+    const std::vector<FingerSlot> slots = finger_slots(motion.skeleton, arm);
+    width = 3 * static_cast<Eigen::Index>(layout->size());
+    for (size_t i = 0; i < joints.size(); ++i) {
+      const auto at = std::find(layout->begin(), layout->end(), slots[i]);
+      placed[i] = at == layout->end() ? -1 : 3 * static_cast<Eigen::Index>(at - layout->begin());
+    }
+  }
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(static_cast<Eigen::Index>(samples) * width);
   for (int s = 0; s < samples; ++s) {
     const double u = samples == 1 ? 0.5 : static_cast<double>(s) / (samples - 1);
     const int frame = first_frame + static_cast<int>(std::lround(u * (last_frame - first_frame)));
     const double* row = motion.channels.row(frame).data();
-    for (int joint : joints) {
-      out.segment<3>(k) = rotation_vector(joint_rotation(motion.skeleton.joints[joint], row));
-      k += 3;
+    for (size_t i = 0; i < joints.size(); ++i) {
+      if (placed[i] < 0) continue;
+      out.segment<3>(s * width + placed[i]) =
+          rotation_vector(joint_rotation(motion.skeleton.joints[joints[i]], row));
     }
   }
   return out;

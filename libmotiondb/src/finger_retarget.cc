@@ -3,6 +3,8 @@
 // one next to the metacarpal pairs first.
 #include "motiondb/finger_retarget.h"
 
+#include <algorithm>
+
 namespace motiondb {
 
 namespace {
@@ -21,28 +23,54 @@ std::vector<int> occurrence(const std::vector<Phalanx>& roles) {
 
 }  // namespace
 
+bool FingerSlot::operator==(const FingerSlot& other) const {
+  return finger == other.finger && phalanx == other.phalanx && occurrence == other.occurrence;
+}
+
+// Chain order: finger, then phalanx from the wrist outwards; of two carpal joints the one nearer
+// the wrist (the higher occurrence) first.
+bool FingerSlot::operator<(const FingerSlot& other) const {
+  if (finger != other.finger) return finger < other.finger;
+  if (phalanx != other.phalanx) return phalanx < other.phalanx;
+  return occurrence > other.occurrence;
+}
+
+std::vector<FingerSlot> finger_slots(const Skeleton& skeleton, const ArmRig& arm) {
+  std::vector<FingerSlot> slots;
+  for (int f = 0; f < kNumFingers; ++f) {
+    const Finger finger = static_cast<Finger>(f);
+    const std::vector<Phalanx> roles = finger_phalanges(skeleton, arm, finger);
+    const std::vector<int> count = occurrence(roles);
+    for (size_t k = 0; k < roles.size(); ++k) slots.push_back({finger, roles[k], count[k]});
+  }
+  return slots;
+}
+
+std::vector<FingerSlot> finger_slot_union(const std::vector<std::vector<FingerSlot>>& arms) {
+  std::vector<FingerSlot> all;
+  for (const std::vector<FingerSlot>& arm : arms) all.insert(all.end(), arm.begin(), arm.end());
+  std::sort(all.begin(), all.end());
+  all.erase(std::unique(all.begin(), all.end()), all.end());
+  return all;
+}
+
 std::vector<FingerJointPair> retarget_finger_joints(const Skeleton& query, const ArmRig& query_arm,
                                                     const Skeleton& source,
                                                     const ArmRig& source_arm) {
+  const std::vector<FingerSlot> query_slots = finger_slots(query, query_arm);
+  const std::vector<FingerSlot> source_slots = finger_slots(source, source_arm);
+  const std::vector<int> query_joints = query_arm.finger_joints();
+  const std::vector<int> source_joints = source_arm.finger_joints();
   std::vector<FingerJointPair> pairs;
-  for (int f = 0; f < kNumFingers; ++f) {
-    const Finger finger = static_cast<Finger>(f);
-    const std::vector<Phalanx> query_roles = finger_phalanges(query, query_arm, finger);
-    const std::vector<Phalanx> source_roles = finger_phalanges(source, source_arm, finger);
-    const std::vector<int> query_count = occurrence(query_roles);
-    const std::vector<int> source_count = occurrence(source_roles);
-    for (size_t k = 0; k < query_roles.size(); ++k) {
-      FingerJointPair pair;
-      pair.query_joint = query_arm.fingers[f][k];
-      pair.finger = finger;
-      pair.phalanx = query_roles[k];
-      for (size_t s = 0; s < source_roles.size(); ++s) {
-        if (source_roles[s] == query_roles[k] && source_count[s] == query_count[k]) {
-          pair.source_joint = source_arm.fingers[f][s];
-        }
-      }
-      pairs.push_back(pair);
+  for (size_t k = 0; k < query_slots.size(); ++k) {
+    FingerJointPair pair;
+    pair.query_joint = query_joints[k];
+    pair.finger = query_slots[k].finger;
+    pair.phalanx = query_slots[k].phalanx;
+    for (size_t s = 0; s < source_slots.size(); ++s) {
+      if (source_slots[s] == query_slots[k]) pair.source_joint = source_joints[s];
     }
+    pairs.push_back(pair);
   }
   return pairs;
 }

@@ -44,7 +44,9 @@ Result<IndexIdentity> expected_identity(const Store& store, const ModelRecord& m
   return identity;
 }
 
-// Finger descriptors of the segments, loading each take once. `groups` (per segment) becomes the
+// Finger descriptors of the segments, loading each take once, in one slot layout for all the
+// store's rigs (finger_slot_union: a store of ZEGGS and GENEA takes compares by finger and
+// phalanx; one rig's descriptors are its own joints in their order). `groups` (per segment) becomes the
 // segment's time block: take and the kFingerGroupSeconds-long stretch of it where the segment
 // begins, so that finger neighbours and inner folds do not pair a segment with its own moment.
 constexpr double kFingerGroupSeconds = 10.0;
@@ -52,23 +54,31 @@ constexpr double kFingerGroupSeconds = 10.0;
 Result<std::vector<Eigen::VectorXd>> segment_finger_descriptors(
     const Store& store, const std::vector<SegmentRecord>& segments, std::vector<int>* groups) {
   std::map<TakeId, StoredTake> takes;
+  for (const SegmentRecord& s : segments) {
+    if (takes.count(s.take_id) != 0) continue;
+    MOTIONDB_TRY(StoredTake take, store.load_take(s.take_id));
+    takes.emplace(s.take_id, std::move(take));
+  }
+  // One layout for every rig of the store, so that descriptors compare by finger and phalanx.
+  std::vector<std::vector<FingerSlot>> arms;
+  for (const auto& [id, take] : takes) {
+    for (const ArmRig& arm : take.rig.arms) arms.push_back(finger_slots(take.motion.skeleton, arm));
+  }
+  const std::vector<FingerSlot> layout = finger_slot_union(arms);
   std::map<std::pair<TakeId, int>, int> block_ids;
   std::vector<Eigen::VectorXd> out;
   out.reserve(segments.size());
   groups->clear();
   for (const SegmentRecord& s : segments) {
-    auto it = takes.find(s.take_id);
-    if (it == takes.end()) {
-      MOTIONDB_TRY(StoredTake take, store.load_take(s.take_id));
-      it = takes.emplace(s.take_id, std::move(take)).first;
-    }
-    const double frame_time = it->second.motion.frame_time;
+    const StoredTake& take = takes.at(s.take_id);
+    const double frame_time = take.motion.frame_time;
     const int block = static_cast<int>(s.segment.first_frame * frame_time / kFingerGroupSeconds);
     const auto key = std::make_pair(s.take_id, block);
     const auto found = block_ids.emplace(key, static_cast<int>(block_ids.size())).first;
     groups->push_back(found->second);
-    Result<Eigen::VectorXd> d = finger_descriptor(it->second.motion, it->second.rig, s.segment.hand,
-                                                  s.segment.first_frame, s.segment.last_frame);
+    Result<Eigen::VectorXd> d = finger_descriptor(take.motion, take.rig, s.segment.hand,
+                                                  s.segment.first_frame, s.segment.last_frame,
+                                                  /*samples=*/5, &layout);
     out.push_back(d.ok() ? std::move(d).value() : Eigen::VectorXd());
   }
   return out;

@@ -12,6 +12,7 @@
 #include <Eigen/Core>
 
 #include "motiondb/error.h"
+#include "motiondb/finger_retarget.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/metric.h"
 #include "motiondb/motion.h"
@@ -20,9 +21,13 @@ namespace motiondb {
 
 // The hand's finger joints' local rotations, as rotation vectors (axis * angle, radians), at
 // `samples` evenly spaced times of frames [first, last] (time-normalized): samples * 3 * joints
-// values. kNotFound if the rig has no finger joints on that side.
+// values. With a `layout`, the values of each sample follow the layout's slots instead of the
+// rig's joints: a slot the rig lacks is at rest (zero), a joint whose slot is not in the layout is
+// left out, so that descriptors of different rigs compare by finger and phalanx (the pairing
+// synthesis uses). kNotFound if the rig has no finger joints on that side.
 Result<Eigen::VectorXd> finger_descriptor(const Motion& motion, const HandRig& rig, Side side,
-                                          int first_frame, int last_frame, int samples = 5);
+                                          int first_frame, int last_frame, int samples = 5,
+                                          const std::vector<FingerSlot>* layout = nullptr);
 
 struct FingerTripletOptions {
   int candidates_per_reference = 40;  // random other segments of the phase looked at per r

@@ -16,6 +16,26 @@
 
 namespace motiondb {
 
+// What a finger joint is, independent of the rig: finger, phalanx (finger_phalanges) and, for a
+// phalanx that occurs more than once in a chain (two carpal joints), its occurrence counted from
+// the knuckle outwards, as retarget_finger_joints pairs them. Ordered like a chain: finger by
+// finger, from the hand outwards.
+struct FingerSlot {
+  Finger finger = Finger::kThumb;
+  Phalanx phalanx = Phalanx::kProximal;
+  int occurrence = 0;
+
+  bool operator==(const FingerSlot& other) const;
+  bool operator<(const FingerSlot& other) const;
+};
+
+// The slot of each joint of arm.finger_joints(), in that order.
+std::vector<FingerSlot> finger_slots(const Skeleton& skeleton, const ArmRig& arm);
+
+// The slots of several arms (rigs) together, in chain order, each once: the descriptor layout of a
+// store that mixes rigs (an arm's slots in its own order when there is one rig).
+std::vector<FingerSlot> finger_slot_union(const std::vector<std::vector<FingerSlot>>& arms);
+
 struct FingerJointPair {
   int query_joint = -1;   // a finger joint of the query arm
   int source_joint = -1;  // the source arm's joint of the same finger and phalanx, or -1
@@ -24,9 +44,8 @@ struct FingerJointPair {
 };
 
 // One pair per finger joint of query_arm, in ArmRig::finger_joints() order (finger by finger, from
-// the hand outwards). Each arm is read on its own skeleton (finger_phalanges); a phalanx that
-// occurs twice in a chain (two carpal joints) pairs the same-numbered occurrences counted from the
-// knuckle outwards.
+// the hand outwards): the source joint of the same FingerSlot. Each arm is read on its own
+// skeleton (finger_phalanges).
 std::vector<FingerJointPair> retarget_finger_joints(const Skeleton& query, const ArmRig& query_arm,
                                                     const Skeleton& source,
                                                     const ArmRig& source_arm);
