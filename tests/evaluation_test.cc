@@ -670,7 +670,7 @@ TEST_CASE("standard configurations: the default, the paper's and the baselines",
   const ModelSpec& paper = configurations[1].spec;
   CHECK(paper.feature_set == FeatureSet::kPaper69);
   CHECK(paper.use_rbm);
-  CHECK_FALSE(paper.rbm_inputs);
+  CHECK(paper.rbm_inputs);
   CHECK(paper.learn_weights);
   CHECK(paper.triplet_rule == motiondb::TripletRule::kUniform);
   CHECK(paper.prior == motiondb::WeightPrior::kZero);
@@ -697,7 +697,7 @@ TEST_CASE("standard configurations: the default, the paper's and the baselines",
   for (int i : {0, 1, 2}) CHECK(clipped[static_cast<size_t>(i)].spec.feature_clip == 2.5);
   for (int i : {3, 4, 5}) CHECK(clipped[static_cast<size_t>(i)].spec.feature_clip == 0.0);
   const auto diagnostics = motiondb::diagnostic_configurations(base);
-  REQUIRE(diagnostics.size() == 3);
+  REQUIRE(diagnostics.size() == 4);
   CHECK(diagnostics[0].spec.feature_set == FeatureSet::kJorgWrist);
   CHECK(diagnostics[0].spec.scheme == Scheme::kFivePhase);
   CHECK(diagnostics[1].spec.feature_set == FeatureSet::kPaper69);
@@ -707,6 +707,12 @@ TEST_CASE("standard configurations: the default, the paper's and the baselines",
   CHECK_FALSE(diagnostics[2].spec.use_rbm);
   CHECK_FALSE(diagnostics[2].spec.learn_weights);
   CHECK(diagnostics[0].spec.feature_clip == 0.0);
+  // The paper's pipeline with the metric on the hidden units alone: all of paper but rbm_inputs.
+  CHECK(diagnostics[3].name == "paper-hidden-only");
+  ModelSpec hidden_only = clipped[1].spec;
+  hidden_only.rbm_inputs = false;
+  CHECK(diagnostics[3].spec.to_string() == hidden_only.to_string());
+  CHECK(motiondb::standard_configuration("paper-hidden-only", base).ok());
   CHECK(motiondb::standard_configuration("jorg-five-phase", base).ok());
   CHECK_FALSE(motiondb::standard_configuration("best", base).ok());
 }

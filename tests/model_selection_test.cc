@@ -342,7 +342,7 @@ TEST_CASE("model specs carry the new settings, and old specs parse as the paper'
   CHECK(paper.triplet_rule == motiondb::TripletRule::kUniform);
   CHECK(paper.prior == motiondb::WeightPrior::kZero);
   CHECK(paper.use_rbm);
-  CHECK_FALSE(paper.rbm_inputs);
+  CHECK(paper.rbm_inputs);
 
   for (const char* bad : {"c_grid=0.1,0.01", "k_grid=0", "inner_folds=1", "targets=0",
                           "prior=one", "triplet_rule=random", "k_grid=1.5",

@@ -20,6 +20,20 @@ Configuration make_configuration(const char* name, const ModelSpec& base, Featur
   return configuration;
 }
 
+// The base's RBM and solver settings with the paper's features, triplets, regularizer and C grid.
+Configuration paper_configuration(const char* name, const ModelSpec& base) {
+  Configuration paper{name, base};
+  const ModelSpec paper_spec = paper_model_spec();
+  paper.spec.feature_set = paper_spec.feature_set;
+  paper.spec.use_rbm = true;
+  paper.spec.learn_weights = true;
+  paper.spec.rbm_inputs = paper_spec.rbm_inputs;
+  paper.spec.triplet_rule = paper_spec.triplet_rule;
+  paper.spec.prior = paper_spec.prior;
+  paper.spec.c_grid = paper_spec.c_grid;
+  return paper;
+}
+
 }  // namespace
 
 std::vector<Configuration> diagnostic_configurations(const ModelSpec& base) {
@@ -34,6 +48,11 @@ std::vector<Configuration> diagnostic_configurations(const ModelSpec& base) {
         clipped.spec.feature_clip = base.feature_clip;
         return clipped;
       }(),
+      [&] {
+        Configuration hidden_only = paper_configuration("paper-hidden-only", base);
+        hidden_only.spec.rbm_inputs = false;
+        return hidden_only;
+      }(),
   };
 }
 
@@ -43,15 +62,7 @@ std::vector<Configuration> standard_configurations(const ModelSpec& base) {
   };
   // full: the base as given (default_model_spec() unless the caller changed it).
   Configuration full{"full", base};
-  Configuration paper{"paper", base};
-  const ModelSpec paper_spec = paper_model_spec();
-  paper.spec.feature_set = paper_spec.feature_set;
-  paper.spec.use_rbm = true;
-  paper.spec.learn_weights = true;
-  paper.spec.rbm_inputs = paper_spec.rbm_inputs;
-  paper.spec.triplet_rule = paper_spec.triplet_rule;
-  paper.spec.prior = paper_spec.prior;
-  paper.spec.c_grid = paper_spec.c_grid;
+  const Configuration paper = paper_configuration("paper", base);
   Configuration no_rbm{"no-rbm", base};
   no_rbm.spec.use_rbm = false;
   no_rbm.spec.rbm_inputs = false;
@@ -74,7 +85,7 @@ Result<Configuration> standard_configuration(std::string_view name, const ModelS
   return Error(ErrorCode::kInvalidInput, "evaluation",
                "unknown configuration '" + std::string(name) +
                    "' (full, paper, no-rbm, jorg2012, euclidean, euclidean-extended, jorg-five-phase, "
-                   "euclidean-two-phase, euclidean-clipped)");
+                   "euclidean-two-phase, euclidean-clipped, paper-hidden-only)");
 }
 
 const char* grid_axis_name(GridAxis axis) {

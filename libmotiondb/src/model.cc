@@ -322,7 +322,7 @@ ModelSpec paper_model_spec() {
   spec.use_rbm = true;
   spec.triplet_rule = TripletRule::kUniform;
   spec.prior = WeightPrior::kZero;
-  spec.rbm_inputs = false;
+  spec.rbm_inputs = true;
   spec.inner_folds = 3;
   spec.c_grid = {1e-6, 1e-5, 1e-4, 1e-3, 1e-2, 1e-1, 1.0};
   return spec;

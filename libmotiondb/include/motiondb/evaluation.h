@@ -228,10 +228,11 @@ struct Configuration {
 // default_model_spec() with the caller's training settings), the others `base` with the settings
 // of the header comment changed.
 std::vector<Configuration> standard_configurations(const ModelSpec& base);
-// Diagnostics that swap one ingredient of the comparison, equal weights, no RBM:
+// Diagnostics that swap one ingredient of the comparison (equal weights, no RBM, but the last):
 //   jorg-five-phase       Jörg's wrist features on the five-phase segments
 //   euclidean-two-phase   the 69 features on Jörg's two-phase segments
 //   euclidean-clipped     euclidean with base.feature_clip (the full method's feature scaling)
+//   paper-hidden-only     paper with the metric on the RBM's hidden units alone (rbm_inputs off)
 // The equal-weight configurations (jorg2012, euclidean and the first two diagnostics) use
 // feature_clip = 0: plainly standardized features.
 std::vector<Configuration> diagnostic_configurations(const ModelSpec& base);

@@ -127,8 +127,11 @@ struct ModelSpec {
   Status validate() const;
 };
 
-// The paper's configuration: 69 features, RBM (hidden units only), uniform label triplets, the
-// paper's regularizer 1/2 ||a||^2, C chosen by inner cross-validation.
+// The paper's configuration: 69 features, RBM, uniform label triplets, the paper's regularizer
+// 1/2 ||a||^2, C chosen by inner cross-validation. The metric sees the standardized 69 and the
+// RBM's hidden units side by side (the SVM weights choose among them, as in the default); with
+// rbm_inputs false (the hidden units alone, the literal reading of Sect. 4.1) it scores below
+// plain Euclidean distance on the Bandai gestures (doc/evaluation.md, "paper-hidden-only").
 ModelSpec paper_model_spec();
 // What `motiondb index` trains and `motiondb evaluate` calls "full": the 69, context and
 // wrist_pose features; the metric over the standardized inputs and the RBM's hidden units
