@@ -64,9 +64,18 @@ add_library(motiondb
   src/evaluation_report.cc
   src/evaluation_run.cc
   src/synthesis.cc
+  src/synthesis_align.cc
+  src/synthesis_attach.cc
+  src/synthesis_track.cc
+  src/synthesis_warp.cc
+  src/synthesis_internal.h
   src/finger_retarget.cc
   src/finger_motion.cc
   src/finger_evaluation.cc
+  src/finger_evaluation_metrics.cc
+  src/finger_evaluation_methods.cc
+  src/finger_evaluation_report.cc
+  src/finger_evaluation_internal.h
   src/finger_tradeoff.cc
   src/verify.cc
   src/indexing.cc

@@ -172,5 +172,23 @@ TEST_CASE("rotation_angle keeps its resolution near zero and reaches pi", "[kine
   CHECK(rotation_angle(scaled, base) == Approx(0.0).margin(1e-15));
 }
 
+TEST_CASE("mean_rotation: the chordal mean, signs aligned, weighted, identity when empty",
+          "[kinematics]") {
+  const Eigen::Vector3d axis = Eigen::Vector3d(1, 2, 3).normalized();
+  const Eigen::Quaterniond a(Eigen::AngleAxisd(0.2, axis));
+  const Eigen::Quaterniond b(Eigen::AngleAxisd(0.4, axis));
+  // The same rotation with its sign flipped counts as that rotation.
+  const Eigen::Quaterniond b_flipped(-b.w(), -b.x(), -b.y(), -b.z());
+  const Eigen::Quaterniond mean = mean_rotation({a, b_flipped});
+  CHECK(rotation_angle(mean, Eigen::Quaterniond(Eigen::AngleAxisd(0.3, axis))) < 1e-12);
+  // Weights pull the mean towards the heavier rotation; equal weights match the unweighted mean.
+  CHECK(rotation_angle(mean_rotation({a, b}, {1.0, 1.0}), mean) < 1e-12);
+  CHECK(rotation_angle(mean_rotation({a, b}, {0.0, 1.0}), b) < 1e-12);
+  CHECK(rotation_angle(mean_rotation({a, b}, {3.0, 1.0}), a) <
+        rotation_angle(mean_rotation({a, b}, {3.0, 1.0}), b));
+  CHECK(mean_rotation({}).coeffs() == Eigen::Quaterniond::Identity().coeffs());
+  CHECK(mean_rotation({a, b}, {0.0, 0.0}).coeffs() == Eigen::Quaterniond::Identity().coeffs());
+}
+
 }  // namespace
 }  // namespace motiondb

@@ -131,4 +131,21 @@ double rotation_angle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b) 
   return 2.0 * std::atan2(relative.vec().norm(), std::abs(relative.w()));
 }
 
+Eigen::Quaterniond mean_rotation(const std::vector<Eigen::Quaterniond>& rotations,
+                                 const std::vector<double>& weights) {
+  Eigen::Vector4d sum = Eigen::Vector4d::Zero();
+  for (size_t n = 0; n < rotations.size(); ++n) {
+    Eigen::Vector4d q = rotations[n].coeffs();
+    if (q.dot(rotations[0].coeffs()) < 0) q = -q;
+    sum += weights[n] * q;
+  }
+  if (sum.norm() < 1e-12) return Eigen::Quaterniond::Identity();
+  sum.normalize();
+  return Eigen::Quaterniond(sum[3], sum[0], sum[1], sum[2]);
+}
+
+Eigen::Quaterniond mean_rotation(const std::vector<Eigen::Quaterniond>& rotations) {
+  return mean_rotation(rotations, std::vector<double>(rotations.size(), 1.0));
+}
+
 }  // namespace motiondb

@@ -53,6 +53,14 @@ std::vector<Eigen::Vector3d> angular_velocity(const std::vector<Eigen::Quaternio
 // Geodesic angle between two orientations in [0, pi], accurate near 0 (relative error ~1e-15).
 double rotation_angle(const Eigen::Quaterniond& a, const Eigen::Quaterniond& b);
 
+// Weighted chordal mean of unit quaternions: their weighted sum, each sign-aligned with the first,
+// normalized; the identity when the sum (nearly) vanishes, e.g. for no rotations. Good for
+// clustered rotations (a finger joint over many frames). `weights` has one entry per rotation;
+// without it every rotation weighs 1.
+Eigen::Quaterniond mean_rotation(const std::vector<Eigen::Quaterniond>& rotations,
+                                 const std::vector<double>& weights);
+Eigen::Quaterniond mean_rotation(const std::vector<Eigen::Quaterniond>& rotations);
+
 }  // namespace motiondb
 
 #endif  // MOTIONDB_KINEMATICS_H_
