@@ -75,6 +75,7 @@ add_library(motiondb
   src/finger_evaluation_metrics.cc
   src/finger_evaluation_methods.cc
   src/finger_evaluation_report.cc
+  src/finger_evaluation_takes.cc
   src/finger_evaluation_internal.h
   src/finger_tradeoff.cc
   src/verify.cc

@@ -36,6 +36,7 @@ add_executable(motiondb_tests
   synthesis_test.cc
   finger_retarget_test.cc
   finger_evaluation_test.cc
+  finger_takes_test.cc
   verify_test.cc
   reliability_test.cc
   test_util.cc

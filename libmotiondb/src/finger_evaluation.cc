@@ -195,6 +195,42 @@ Status run_sweep(Context& ctx, FingerEvaluationReport* report) {
   return {};
 }
 
+// Segments the query (`captured` with its fingers zeroed) and runs every wanted method of the
+// table and the sweep on it against ctx.store.
+Status run_on_query(Context& ctx, const Motion& captured, const Store* labelled,
+                    FingerEvaluationReport* report) {
+  const FingerEvaluationOptions& options = *ctx.options;
+  MOTIONDB_TRY(report->store_segments, ctx.store->count_segments(Scheme::kFivePhase));
+  ctx.captured = captured;
+  ctx.query_body = without_finger_rotations(captured, ctx.rig);
+  MOTIONDB_TRY(ctx.query_described, describe_take(ctx.query_body, ctx.rig, ctx.segmentation));
+  for (const DescribedSegment& d : ctx.query_described) {
+    if (d.scheme == Scheme::kFivePhase) ctx.query_five.push_back(d.segment);
+  }
+  report->query_segments = static_cast<int>(ctx.query_five.size());
+
+  if (labelled != nullptr) {
+    MOTIONDB_TRY(ctx.labelled_model, labelled->latest_model());
+    report->labelled_store = labelled->path().string();
+  }
+  ctx.labelled = labelled;
+  ctx.notes = &report->notes;
+  for (const FingerMethod& method : finger_evaluation_internal::finger_method_table()) {
+    const bool wanted =
+        options.methods.empty() ||
+        std::find(options.methods.begin(), options.methods.end(), method.name) !=
+            options.methods.end();
+    if (!wanted) continue;
+    MOTIONDB_TRY(std::optional<FingerMethodResult> result,
+                 run_method(ctx, method, report->query_segments));
+    if (result) report->results.push_back(std::move(*result));
+  }
+  if (!options.sweep.empty()) {
+    MOTIONDB_TRY_STATUS(run_sweep(ctx, report));
+  }
+  return {};
+}
+
 }  // namespace
 
 Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take,
@@ -239,35 +275,47 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
   }
   MOTIONDB_TRY(const TakeRecord store_take, store.get_take(report.store_take_id));
   ctx.skeleton_id = store_take.skeleton_id;
-  MOTIONDB_TRY(report.store_segments, store.count_segments(Scheme::kFivePhase));
+  MOTIONDB_TRY_STATUS(run_on_query(ctx, split.held_out, labelled, &report));
+  return report;
+}
 
-  ctx.captured = split.held_out;
-  ctx.query_body = without_finger_rotations(split.held_out, rig);
-  MOTIONDB_TRY(ctx.query_described, describe_take(ctx.query_body, rig, ctx.segmentation));
-  for (const DescribedSegment& d : ctx.query_described) {
-    if (d.scheme == Scheme::kFivePhase) ctx.query_five.push_back(d.segment);
+Result<FingerEvaluationReport> evaluate_finger_take(Store& store, const Motion& take,
+                                                    const std::string& take_name,
+                                                    const std::string& source,
+                                                    const std::string& source_sha256,
+                                                    const FingerEvaluationOptions& options,
+                                                    const Store* labelled) {
+  MOTIONDB_TRY(const HandRig rig, check_request(take, take_name, source_sha256, options));
+  Context ctx;
+  ctx.store = &store;
+  ctx.options = &options;
+  ctx.rig = rig;
+  MOTIONDB_TRY(const std::optional<std::string> settings, store.segmentation_settings());
+  if (!settings) {
+    return Error(ErrorCode::kInvalidInput, store.path().string(),
+                 "the store has no segments to query " + take_name +
+                     " against; import finger takes first");
   }
-  report.query_segments = static_cast<int>(ctx.query_five.size());
+  MOTIONDB_TRY(ctx.segmentation, SegmentationOptions::parse(*settings));
 
-  if (labelled != nullptr) {
-    MOTIONDB_TRY(ctx.labelled_model, labelled->latest_model());
-    report.labelled_store = labelled->path().string();
+  FingerEvaluationReport report;
+  report.take = take_name;
+  report.source = source;
+  report.frames = take.num_frames();
+  report.frame_time = take.frame_time;
+  report.options = options;
+  report.dataset_sha256 = to_hex(sha256("motiondb finger take v1\n" + source_sha256 + "\n" +
+                                        ctx.segmentation.to_string()));
+  MOTIONDB_TRY(report.notes,
+               check_other_takes(store, report, source_sha256, options.allow_other_takes));
+  ctx.skeleton_id = 0;
+  const std::string structure = skeleton_sha256(take.skeleton, rig);
+  MOTIONDB_TRY(const std::vector<TakeRecord> takes, store.list_takes());
+  for (const TakeRecord& t : takes) {
+    MOTIONDB_TRY(const StoredSkeleton skeleton, store.load_skeleton(t.skeleton_id));
+    if (skeleton.sha256 == structure) ctx.skeleton_id = t.skeleton_id;
   }
-  ctx.labelled = labelled;
-  ctx.notes = &report.notes;
-  for (const FingerMethod& method : finger_evaluation_internal::finger_method_table()) {
-    const bool wanted =
-        options.methods.empty() ||
-        std::find(options.methods.begin(), options.methods.end(), method.name) !=
-            options.methods.end();
-    if (!wanted) continue;
-    MOTIONDB_TRY(std::optional<FingerMethodResult> result,
-                 run_method(ctx, method, report.query_segments));
-    if (result) report.results.push_back(std::move(*result));
-  }
-  if (!options.sweep.empty()) {
-    MOTIONDB_TRY_STATUS(run_sweep(ctx, &report));
-  }
+  MOTIONDB_TRY_STATUS(run_on_query(ctx, take, labelled, &report));
   return report;
 }
 

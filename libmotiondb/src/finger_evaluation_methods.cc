@@ -13,6 +13,7 @@
 #include "finger_evaluation_internal.h"
 #include "motiondb/analysis.h"
 #include "motiondb/features.h"
+#include "motiondb/finger_retarget.h"
 #include "motiondb/indexing.h"
 #include "motiondb/kinematics.h"
 #include "motiondb/query.h"
@@ -224,22 +225,51 @@ Result<Output> run_random_segment(Context& ctx) {
 
 // Store takes that can give fingers to the query rig frame by frame: same skeleton, moving
 // fingers.
-Result<std::vector<const StoredTake*>> same_skeleton_takes(Context& ctx) {
+// The store's finger takes on the query's skeleton; where it has none (a whole take queried
+// against takes of other rigs), all its finger takes.
+Result<std::vector<const StoredTake*>> finger_source_takes(Context& ctx) {
   MOTIONDB_TRY(const std::vector<TakeRecord> takes, ctx.store->list_takes());
-  std::vector<const StoredTake*> out;
+  std::vector<const StoredTake*> same, all;
   for (const TakeRecord& t : takes) {
-    if (t.skeleton_id != ctx.skeleton_id || !t.has_fingers) continue;
+    if (!t.has_fingers) continue;
     MOTIONDB_TRY(const StoredTake* take, ctx.take(t.id));
-    out.push_back(take);
+    all.push_back(take);
+    if (t.skeleton_id == ctx.skeleton_id) same.push_back(take);
+  }
+  return same.empty() ? all : same;
+}
+
+// A stored take's finger rotations in the query rig's layout: its own where it has the query's
+// skeleton, else carried joint by joint by finger and phalanx (retarget_finger_joints; a query
+// joint without a partner at rest), as synthesis carries them.
+std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const StoredTake& take) {
+  std::array<HandRotations, 2> own = finger_rotations(take.motion, take.rig);
+  if (take.record.skeleton_id == ctx.skeleton_id) return own;
+  std::array<HandRotations, 2> out;
+  for (int s = 0; s < 2; ++s) {
+    const std::vector<FingerJointPair> pairs = retarget_finger_joints(
+        ctx.query_body.skeleton, ctx.rig.arms[s], take.motion.skeleton, take.rig.arms[s]);
+    const std::vector<int> source_joints = take.rig.arms[s].finger_joints();
+    out[s].resize(own[s].size());
+    for (size_t f = 0; f < own[s].size(); ++f) {
+      out[s][f].assign(pairs.size(), Eigen::Quaterniond::Identity());
+      for (size_t k = 0; k < pairs.size(); ++k) {
+        const auto at =
+            std::find(source_joints.begin(), source_joints.end(), pairs[k].source_joint);
+        if (pairs[k].source_joint >= 0 && at != source_joints.end()) {
+          out[s][f][k] = own[s][f][static_cast<size_t>(at - source_joints.begin())];
+        }
+      }
+    }
   }
   return out;
 }
 
 Result<Output> run_mean_pose(Context& ctx) {
-  MOTIONDB_TRY(const std::vector<const StoredTake*> takes, same_skeleton_takes(ctx));
+  MOTIONDB_TRY(const std::vector<const StoredTake*> takes, finger_source_takes(ctx));
   std::vector<std::array<HandRotations, 2>> keep;
   keep.reserve(takes.size());
-  for (const StoredTake* take : takes) keep.push_back(finger_rotations(take->motion, take->rig));
+  for (const StoredTake* take : takes) keep.push_back(rotations_on_query_rig(ctx, *take));
   Output out;
   for (int s = 0; s < 2; ++s) {
     const size_t joints = ctx.rig.arms[s].finger_joints().size();
@@ -353,7 +383,7 @@ Eigen::MatrixXd frame_features(const HandTrack& track) {
 }
 
 Result<Output> run_frame_knn(Context& ctx) {
-  MOTIONDB_TRY(const std::vector<const StoredTake*> takes, same_skeleton_takes(ctx));
+  MOTIONDB_TRY(const std::vector<const StoredTake*> takes, finger_source_takes(ctx));
   const std::array<std::optional<HandTrack>, 2> query_tracks = hand_tracks(ctx.query_body, ctx.rig);
   const int frames = ctx.captured.num_frames();
   const int k_wanted = std::max(1, ctx.options->knn_k);
@@ -370,7 +400,7 @@ Result<Output> run_frame_knn(Context& ctx) {
       const std::array<std::optional<HandTrack>, 2> t = hand_tracks(take->motion, take->rig);
       if (!t[s]) continue;
       features.push_back(frame_features(*t[s]));
-      rotations.push_back(finger_rotations(take->motion, take->rig));
+      rotations.push_back(rotations_on_query_rig(ctx, *take));
     }
     Eigen::Index total = 0;
     for (const Eigen::MatrixXd& f : features) total += f.rows();

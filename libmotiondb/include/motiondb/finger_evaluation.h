@@ -21,6 +21,8 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <cstdint>
+#include <filesystem>
+#include <functional>
 #include <map>
 #include <optional>
 #include <string>
@@ -211,6 +213,48 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
                                                 const std::string& source_sha256,
                                                 const FingerEvaluationOptions& options,
                                                 const Store* labelled = nullptr);
+
+// The whole-take protocol (issue 13 item 5): `take` (a real finger take that is not in the store)
+// queried whole, with its body only, against the store as it is (other takes, of any rig); the
+// same methods, measures and report as evaluate_fingers, with split_frame and store_fraction 0
+// and no store part (store_take_id 0). Refused, before anything is read, like evaluate_fingers:
+// a store take with the bytes of `take`, or (unless options.allow_other_takes) one imported from
+// the same path; kInvalidInput for a store without segments. Writes nothing to the store.
+Result<FingerEvaluationReport> evaluate_finger_take(Store& store, const Motion& take,
+                                                    const std::string& take_name,
+                                                    const std::string& source,
+                                                    const std::string& source_sha256,
+                                                    const FingerEvaluationOptions& options,
+                                                    const Store* labelled = nullptr);
+
+// Several whole takes: one report per query take and, per method, the total over them.
+struct FingerTakesReport {
+  std::string protocol;  // "fingers-query-takes" or "fingers-loto"
+  std::vector<FingerEvaluationReport> takes;
+  std::vector<FingerMethodResult> total;  // finger_totals(takes)
+};
+
+// Per method (those every take reports, in the first take's order), the takes pooled: frames,
+// segments, seams and seconds summed; the mean angle and fingertip errors, Hellinger distances
+// and jerk ratio weighted by frames x moving joints; liveliness = pooled output speed / pooled
+// captured speed (each weighted by steps x moving joints); the largest steps the largest of any
+// take; per-phase errors weighted by frames. Percentiles do not pool: NaN (null in JSON).
+std::vector<FingerMethodResult> finger_totals(const std::vector<FingerEvaluationReport>& takes);
+
+// Leave one take out over a store of finger takes (`--protocol fingers-loto`): each take with
+// moving fingers in turn is queried whole (evaluate_finger_take) against a scratch store, in
+// `scratch_dir`, that holds the store's other takes (re-imported and segmented with the store's
+// settings; takes with the same bytes or source path as the held-out one are left out too) and
+// is deleted afterwards. `progress` (optional) hears "take i/n: name". The store is only read.
+// kInvalidInput when fewer than two takes have moving fingers.
+Result<FingerTakesReport> evaluate_fingers_loto(
+    const Store& store, const FingerEvaluationOptions& options,
+    const std::filesystem::path& scratch_dir, const Store* labelled = nullptr,
+    const std::function<void(const std::string&)>& progress = {});
+
+std::string finger_takes_text(const FingerTakesReport& report);
+// {"protocol": ..., "takes": [finger_report_json of each], "total": [finger_method_json of each]}
+std::string finger_takes_json(const FingerTakesReport& report);
 
 // Text tables (one row per method; per-phase errors) and JSON (doc/finger_evaluation.md).
 std::string finger_report_text(const FingerEvaluationReport& report);
