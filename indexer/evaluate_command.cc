@@ -22,7 +22,7 @@ namespace po = boost::program_options;
 constexpr const char* kUsage =
     "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold|groups] [--folds K]\n"
     "                         [--group-pattern RE] [--any-hand]\n"
-    "       motiondb evaluate --protocol fingers --db FILE --take TAKE.bvh ... (--help)\n"
+    "       motiondb evaluate --protocol fingers|fingers-loto --db FILE ... (--help)\n"
     "                         [--configurations full,paper,no-rbm,...] [--threads N]\n"
     "                         [--features SET] [--triplets neighbours|uniform]\n"
     "                         [--prior euclidean|zero] [--inner-folds N] [--c-grid LIST]\n"
@@ -96,8 +96,8 @@ void add_evaluate_options(po::options_description* options, EvaluateFlags* f) {
   // clang-format on
 }
 
-// True when args ask for `--protocol fingers`, read by program_options among options it does not
-// know (those of the finger protocol).
+// True when args ask for `--protocol fingers` or `fingers-loto`, read by program_options among
+// options it does not know (those of the finger protocols).
 bool asks_for_fingers(const std::vector<std::string>& args) {
   std::string protocol;
   std::vector<std::string> others;
@@ -117,7 +117,7 @@ bool asks_for_fingers(const std::vector<std::string>& args) {
   } catch (const po::error&) {
     return false;  // the full parse reports it
   }
-  return protocol == "fingers";
+  return protocol == "fingers" || protocol == "fingers-loto";
 }
 
 Result<Protocol> chosen_protocol(const EvaluateFlags& f, const po::variables_map& vm) {

@@ -2,8 +2,17 @@
 motiondb_cli_test(evaluate_fingers_help
                   "usage: motiondb evaluate --protocol fingers --db FILE --take TAKE.bvh.*--store-fraction.*--allow-other-takes.*exit=0"
                   evaluate --protocol fingers --help)
-motiondb_cli_test(evaluate_fingers_no_take "'--take' is required.*exit=2"
+motiondb_cli_test(evaluate_fingers_no_take "needs --take or --query-takes \\(one of them\\).*exit=2"
                   evaluate --protocol fingers --db fingers.db)
+motiondb_cli_test(evaluate_fingers_take_and_query_takes "needs --take or --query-takes.*exit=2"
+                  evaluate --protocol fingers --db fingers.db --take a.bvh --query-takes b.bvh)
+motiondb_cli_test(evaluate_fingers_loto_with_take "fingers-loto queries the store's own takes.*exit=2"
+                  evaluate --protocol fingers-loto --db fingers.db --take a.bvh)
+motiondb_cli_test(evaluate_fingers_loto_missing_store "nothere.db: no such store.*exit=1"
+                  evaluate --protocol fingers-loto --db nothere.db)
+motiondb_cli_test(evaluate_fingers_loto_help
+                  "--protocol fingers-loto --db FILE.*--query-takes.*exit=0"
+                  evaluate --protocol fingers-loto --help)
 motiondb_cli_test(evaluate_fingers_bad_fraction "--store-fraction must be inside \\(0, 1\\).*exit=2"
                   evaluate --protocol=fingers --db fingers.db --take a.bvh --store-fraction 1.5)
 motiondb_cli_test(evaluate_fingers_bad_method "unknown method 'best'.*exit=2"
@@ -28,3 +37,12 @@ motiondb_cli_realdata_test(evaluate_fingers_realdata genea2023_twh/sample1.bvh
 motiondb_cli_realdata_test(evaluate_fingers_sweep_realdata genea2023_twh/sample1.bvh
   "rm -f genea_sweep.db* genea_tradeoff.svg && \"$0\" evaluate --protocol fingers --db genea_sweep.db --take \"$d\"/genea2023_twh/sample1.bvh --methods default,mean-pose --no-record --sweep --tradeoff-svg genea_tradeoff.svg && echo settings=$(grep -c '<circle class=\"setting\"' genea_tradeoff.svg) && grep -c 'class=\"reference' genea_tradeoff.svg"
   "synthesis sweep.*anchor 0.6, match speed 1.0 .*anchor 1.0, match speed 1.2.*settings=42\n2\n.*exit=0")
+
+# Issue 13 item 5: whole takes. Leave one take out over two generated finger takes (the store keeps
+# its two takes and gains one evaluation row per take and method), then one take queried whole
+# against a store of the other; a query take the store holds is refused.
+add_test(NAME cli_evaluate_fingers_whole_takes
+         COMMAND sh -c "exec 2>&1; cd '${motiondb_cli_dir}' && rm -rf whole whole*.db* && \"$0\" generate --out whole --variations 2 >/dev/null && \"$0\" import --db whole.db whole/ok_v1.bvh whole/ok_v2.bvh >/dev/null && \"$0\" evaluate --protocol fingers-loto --db whole.db --methods mean-pose,random-segment --format json; echo \"exit=$?\"; \"$0\" info --db whole.db | grep takes; sqlite3 whole.db 'SELECT count(*) FROM evaluation'; \"$0\" import --db whole1.db whole/ok_v1.bvh >/dev/null && \"$0\" evaluate --protocol fingers --db whole1.db --query-takes whole/ok_v2.bvh --methods mean-pose --no-record; echo \"exit=$?\"; \"$0\" evaluate --protocol fingers --db whole1.db --query-takes whole/ok_v1.bvh --methods mean-pose; echo \"exit=$?\""
+                 $<TARGET_FILE:motiondb_cli>)
+set_tests_properties(cli_evaluate_fingers_whole_takes PROPERTIES PASS_REGULAR_EXPRESSION
+  "\\{\"protocol\": \"fingers-loto\", \"takes\": \\[\\{\"protocol\": \"fingers\", \"take\": \"ok_v1\".*\"take\": \"ok_v2\".*\"total\": \\[\\{\"method\": \"mean-pose\".*\"method\": \"random-segment\".*exit=0\ntakes: 2\n4\n.*fingers-query-takes, take 1 of 1.*total over 1 takes.*exit=0\n.*has the bytes of[^\n]*ok_v1.bvh.*exit=1")
