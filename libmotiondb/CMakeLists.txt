@@ -56,6 +56,7 @@ add_library(motiondb
   src/labels.cc
   src/rbm.cc
   src/metric.cc
+  src/metric_triplets.cc
   src/model_selection.cc
   src/model.cc
   src/evaluation.cc

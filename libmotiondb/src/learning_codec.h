@@ -1,7 +1,7 @@
 // Private helpers for the versioned little-endian blobs of rbm.cc and metric.cc: byte_codec's
 // writer and reader (fixed-width fields, explicit byte order, doubles as their IEEE-754 bit
-// patterns, so the blobs are identical on every host) and the SHA-256 trailer both formats end
-// with.
+// patterns, so the blobs are identical on every host), the SHA-256 trailer both formats end
+// with, and the checks both readers make.
 #ifndef MOTIONDB_SRC_LEARNING_CODEC_H_
 #define MOTIONDB_SRC_LEARNING_CODEC_H_
 
@@ -10,9 +10,12 @@
 #include <cstdint>
 #include <cstring>
 #include <string>
+#include <optional>
 #include <string_view>
+#include <utility>
 
 #include "byte_codec.h"
+#include "motiondb/error.h"
 #include "motiondb/sha256.h"
 
 namespace motiondb::learning_codec {
@@ -40,20 +43,65 @@ inline bool digest_matches(std::string_view blob) {
   return std::memcmp(digest.data(), blob.data() + body.size(), kDigestBytes) == 0;
 }
 
-// What is wrong with the start of a blob (`a_kind`: "a metric", "an RBM") that must begin with
-// magic and hold at least header_bytes plus the digest; empty if nothing is.
-inline std::string blob_prefix_problem(std::string_view blob, std::string_view magic,
-                                       std::size_t header_bytes, const std::string& a_kind) {
-  const std::size_t prefix = std::min(blob.size(), magic.size());
-  if (blob.substr(0, prefix) != magic.substr(0, prefix)) {
-    return "bad magic (not " + a_kind + " blob)";
+// The checks every blob reader (Rbm::deserialize, deserialize_metric) makes before it trusts the
+// header's counts, and the errors they give: kCorrupt "<kind> blob: <what>" at `where`, and
+// kUnsupported for a format version this library does not read.
+class BlobChecks {
+ public:
+  // kind: "metric", "RBM"; a_kind: the same with its article ("a metric", "an RBM").
+  BlobChecks(std::string_view blob, std::string_view where, std::string kind, std::string a_kind)
+      : blob_(blob), where_(where), kind_(std::move(kind)), a_kind_(std::move(a_kind)) {}
+
+  const std::string& where() const { return where_; }
+
+  Error corrupt(const std::string& what) const {
+    return Error(ErrorCode::kCorrupt, where_, kind_ + " blob: " + what);
   }
-  if (blob.size() < header_bytes + kDigestBytes) {
-    return "truncated: " + std::to_string(blob.size()) + " bytes, the header alone needs " +
-           std::to_string(header_bytes + kDigestBytes);
+
+  // The blob begins with `magic` and holds at least header_bytes plus the digest.
+  std::optional<Error> prefix(std::string_view magic, std::size_t header_bytes) const {
+    const std::size_t prefix = std::min(blob_.size(), magic.size());
+    if (blob_.substr(0, prefix) != magic.substr(0, prefix)) {
+      return corrupt("bad magic (not " + a_kind_ + " blob)");
+    }
+    if (blob_.size() < header_bytes + kDigestBytes) {
+      return corrupt("truncated: " + std::to_string(blob_.size()) +
+                     " bytes, the header alone needs " + std::to_string(header_bytes + kDigestBytes));
+    }
+    return std::nullopt;
   }
-  return {};
-}
+
+  // The error for a header that declares `version`, not `supported`: a damaged blob (digest
+  // mismatch) is corrupt; an intact one was written by another version of the library.
+  Error unsupported_version(std::uint32_t version, std::uint32_t supported) const {
+    if (!digest_matches(blob_)) return corrupt("digest mismatch");
+    return Error(ErrorCode::kUnsupported, where_,
+                 kind_ + " blob format version " + std::to_string(version) +
+                     ", this library reads " + std::to_string(supported) +
+                     "; retrain with `motiondb index`");
+  }
+
+  // The blob is exactly the `expected` bytes its header declares, digest included, and the
+  // digest matches.
+  std::optional<Error> declared_size(std::uint64_t expected) const {
+    if (blob_.size() < expected) {
+      return corrupt("truncated: " + std::to_string(blob_.size()) +
+                     " bytes, the header declares " + std::to_string(expected));
+    }
+    if (blob_.size() > expected) {
+      return corrupt(std::to_string(blob_.size() - expected) + " trailing bytes after " +
+                     std::to_string(expected));
+    }
+    if (!digest_matches(blob_)) return corrupt("digest mismatch");
+    return std::nullopt;
+  }
+
+ private:
+  std::string_view blob_;
+  std::string where_;
+  std::string kind_;
+  std::string a_kind_;
+};
 
 }  // namespace motiondb::learning_codec
 

@@ -399,13 +399,11 @@ std::string Rbm::serialize() const {
 }
 
 Result<Rbm> Rbm::deserialize(std::string_view bytes, std::string_view where_view) {
-  const std::string where(where_view);
-  auto corrupt = [&where](const std::string& what) {
-    return Error(ErrorCode::kCorrupt, where, "RBM blob: " + what);
-  };
-  const std::string prefix_problem = learning_codec::blob_prefix_problem(
-      bytes, std::string_view(kMagic, sizeof kMagic), kHeaderBytes, "an RBM");
-  if (!prefix_problem.empty()) return corrupt(prefix_problem);
+  const learning_codec::BlobChecks check(bytes, where_view, "RBM", "an RBM");
+  auto corrupt = [&check](const std::string& what) { return check.corrupt(what); };
+  if (auto problem = check.prefix(std::string_view(kMagic, sizeof kMagic), kHeaderBytes)) {
+    return *problem;
+  }
   ByteReader in(bytes);
   std::string_view magic;
   std::uint32_t version = 0, visible = 0, hidden = 0, epochs = 0, batch_size = 0, cd_k = 0;
@@ -419,12 +417,7 @@ Result<Rbm> Rbm::deserialize(std::string_view bytes, std::string_view where_view
          in.f64(&options.weight_learning_rate) && in.f64(&options.bias_learning_rate) &&
          in.f64(&options.momentum) && in.f64(&options.weight_cost) &&
          in.f64(&options.init_weight_stddev) && in.f64(&options.divergence_threshold));
-  if (version != kFormatVersion) {
-    if (!learning_codec::digest_matches(bytes)) return corrupt("digest mismatch");
-    return Error(ErrorCode::kUnsupported, where,
-                 "RBM blob format version " + std::to_string(version) + ", this library reads " +
-                     std::to_string(kFormatVersion) + "; retrain with `motiondb index`");
-  }
+  if (version != kFormatVersion) return check.unsupported_version(version, kFormatVersion);
   if (visible < 1 || visible > static_cast<std::uint32_t>(kMaxUnits) || hidden < 1 ||
       hidden > static_cast<std::uint32_t>(kMaxUnits)) {
     return corrupt("dimensions " + std::to_string(visible) + " x " + std::to_string(hidden) +
@@ -434,15 +427,7 @@ Result<Rbm> Rbm::deserialize(std::string_view bytes, std::string_view where_view
   const std::uint64_t values =
       3ull * visible + std::uint64_t{visible} * hidden + hidden + std::uint64_t{error_count};
   const std::uint64_t expected = kHeaderBytes + 8 * values + learning_codec::kDigestBytes;
-  if (bytes.size() < expected) {
-    return corrupt("truncated: " + std::to_string(bytes.size()) + " bytes, the header declares " +
-                   std::to_string(expected));
-  }
-  if (bytes.size() > expected) {
-    return corrupt(std::to_string(bytes.size() - expected) + " trailing bytes after " +
-                   std::to_string(expected));
-  }
-  if (!learning_codec::digest_matches(bytes)) return corrupt("digest mismatch");
+  if (auto problem = check.declared_size(expected)) return *problem;
 
   options.hidden = static_cast<int>(hidden);
   options.epochs = static_cast<int>(std::min<std::uint32_t>(epochs, INT32_MAX));
