@@ -54,7 +54,7 @@ int run_plot_segments(const std::vector<std::string>& args) {
     return kExitUsage;
   }
   const Side side = hand == "left" ? Side::kLeft : Side::kRight;
-  Result<Store> store = Store::open(db, StoreOptions{false, true, 5000});
+  Result<Store> store = Store::open(db, StoreOptions::existing_read_only());
   if (!store.ok()) return report(store.error());
   const Result<StoredTake> stored = store.value().load_take(take);
   if (!stored.ok()) return report(stored.error());

@@ -47,155 +47,172 @@ constexpr const char* kUsage =
     "frame-knn. --sweep adds 42 re-centring settings; --tradeoff-svg draws error against\n"
     "liveliness. doc/finger_evaluation.md.";
 
-int usage_error(const std::string& message, const po::options_description& options) {
-  std::cerr << "motiondb: " << message << "\n\n" << kUsage << "\n\n" << options << "\n";
-  return kExitUsage;
+// What the command line asks for.
+struct FingerEvaluateArgs {
+  std::string db, take_path, protocol, model_from, methods_text, format, tradeoff_svg;
+  bool sweep = false;
+  bool no_record = false;
+  unsigned long long seed = 1;
+  FingerEvaluationOptions evaluation;
+};
+
+void add_options(po::options_description* options, FingerEvaluateArgs* a) {
+  // clang-format off
+  options->add_options()
+      ("help,h", "print this help")
+      ("db", po::value(&a->db)->required()->value_name("FILE"),
+       "the store: the take's first part is imported into it (created if missing); results are "
+       "recorded in its evaluation table")
+      ("protocol", po::value(&a->protocol)->required()->value_name("P"), "fingers")
+      ("take", po::value(&a->take_path)->required()->value_name("BVH"),
+       "a real finger take, e.g. ../shared/data/zeggs/067_Speech_2_x_1_0.bvh")
+      ("store-fraction", po::value(&a->evaluation.store_fraction)->default_value(0.7)->value_name("F"),
+       "the first F of the take is the store, the rest is held out")
+      ("k,k", po::value(&a->evaluation.k)->default_value(5)->value_name("N"),
+       "candidates per query segment")
+      ("model-from", po::value(&a->model_from)->value_name("FILE"),
+       "a labelled store whose newest model the transfer variant uses")
+      ("methods", po::value(&a->methods_text)->value_name("LIST"),
+       "comma-separated subset of the methods (default: all that apply)")
+      ("transition-weight", po::value(&a->evaluation.synthesis.transition_weight)
+           ->default_value(a->evaluation.synthesis.transition_weight)->value_name("W"),
+       "weight of the seam cost against the match cost")
+      ("blend-seconds", po::value(&a->evaluation.synthesis.blend_seconds)
+           ->default_value(a->evaluation.synthesis.blend_seconds)->value_name("S"),
+       "cross-fade window at the seams")
+      ("time-warp", po::value(&a->evaluation.synthesis.time_warp)
+           ->default_value(a->evaluation.synthesis.time_warp)->value_name("X"),
+       "1: stretch each candidate onto its segment; 0: play it at its own speed")
+      ("anchor-weight", po::value(&a->evaluation.synthesis.anchor_weight)
+           ->default_value(a->evaluation.synthesis.anchor_weight)->value_name("B"),
+       "re-centring: pull each segment's mean pose toward the retrieval's mean pose, in [0, 1]")
+      ("anchor-confidence", po::value(&a->evaluation.synthesis.anchor_confidence)
+           ->default_value(a->evaluation.synthesis.anchor_confidence)->value_name("X"),
+       "re-centring: added to the pull per unit of match distance above the median")
+      ("pose-average", po::value(&a->evaluation.synthesis.pose_average)
+           ->default_value(a->evaluation.synthesis.pose_average)->value_name("M"),
+       "re-centring: mean pose of the best M candidates as each segment's centre")
+      ("motion-gain", po::value(&a->evaluation.synthesis.motion_gain)
+           ->default_value(a->evaluation.synthesis.motion_gain)->value_name("G"),
+       "re-centring: scale of each candidate's motion about its mean pose")
+      ("match-speed", po::value(&a->evaluation.synthesis.match_speed)
+           ->default_value(a->evaluation.synthesis.match_speed)->value_name("X"),
+       "re-centring: choose the motion gain so the output moves X times as fast as the store")
+      ("same-hand", po::bool_switch(&a->evaluation.same_hand),
+       "method variants: only candidates of the query segment's own hand")
+      ("knn", po::value(&a->evaluation.knn_k)->default_value(a->evaluation.knn_k)->value_name("K"),
+       "neighbours of the per-frame k-NN baseline")
+      ("epochs", po::value(&a->evaluation.spec.rbm.epochs)
+           ->default_value(a->evaluation.spec.rbm.epochs)->value_name("N"), "RBM epochs")
+      ("hidden", po::value(&a->evaluation.spec.rbm.hidden)
+           ->default_value(a->evaluation.spec.rbm.hidden)->value_name("N"), "RBM hidden units")
+      ("max-triplets", po::value(&a->evaluation.spec.triplets.max_triplets)
+           ->default_value(a->evaluation.spec.triplets.max_triplets)->value_name("N"),
+       "triplets per phase for the SVM")
+      ("seed", po::value(&a->seed)->default_value(1)->value_name("S"),
+       "seed of training and of the random-segment baseline")
+      ("format", po::value(&a->format)->default_value("table")->value_name("F"), "table or json")
+      ("no-record", po::bool_switch(&a->no_record), "do not write evaluation rows to the store")
+      ("sweep", po::bool_switch(&a->sweep),
+       "also synthesize the default model's candidates with a grid of re-centring settings "
+       "(42: anchor weight x motion gain or match speed), one row each")
+      ("tradeoff-svg", po::value(&a->tradeoff_svg)->value_name("SVG"),
+       "write error against liveliness of every row (and setting) as an SVG with the Pareto front")
+      ("allow-other-takes", po::bool_switch(&a->evaluation.allow_other_takes),
+       "the store's other takes imported from the take's path are other data (else refused: "
+       "they may hold the held-out frames); a take with the same bytes is refused always");
+  // clang-format on
+}
+
+// The usage errors of parsed arguments (exit code), or nothing; fills the methods, the seed and
+// the sweep into a->evaluation.
+std::optional<int> check_args(FingerEvaluateArgs* a, const po::options_description& options) {
+  const FingerEvaluationOptions& evaluation = a->evaluation;
+  auto usage = [&](const std::string& message) { return usage_error(message, kUsage, options); };
+  if (a->protocol != "fingers") return usage("this command runs --protocol fingers");
+  if (a->format != "table" && a->format != "json") return usage("--format is table or json");
+  if (!(evaluation.store_fraction > 0 && evaluation.store_fraction < 1)) {
+    return usage("--store-fraction must be inside (0, 1)");
+  }
+  if (evaluation.k < 1) return usage("-k must be at least 1");
+  if (evaluation.knn_k < 1) return usage("--knn must be at least 1");
+  if (evaluation.spec.rbm.epochs < 1 || evaluation.spec.rbm.hidden < 1 ||
+      evaluation.spec.triplets.max_triplets < 1) {
+    return usage("--epochs, --hidden and --max-triplets must be at least 1");
+  }
+  a->evaluation.methods = split_list(a->methods_text);
+  for (const std::string& name : a->evaluation.methods) {
+    const auto& known = finger_evaluation_methods();
+    if (std::find(known.begin(), known.end(), name) == known.end()) {
+      return usage("unknown method '" + name + "'");
+    }
+  }
+  a->evaluation.seed = a->seed;
+  if (a->sweep) a->evaluation.sweep = synthesis_sweep(a->evaluation.synthesis);
+  return std::nullopt;
+}
+
+// The path as `motiondb import` records it, so that a take imported from it is recognised.
+std::string recorded_source(const std::string& take_path) {
+  std::error_code ec;
+  std::filesystem::path source = std::filesystem::weakly_canonical(take_path, ec);
+  if (ec) source = std::filesystem::absolute(take_path, ec);
+  if (ec) source = take_path;
+  return source.string();
+}
+
+// The SVG (if asked for), the report on stdout and the evaluation rows (unless --no-record).
+int write_outputs(Store& store, const FingerEvaluationReport& result, const FingerEvaluateArgs& a) {
+  if (!a.tradeoff_svg.empty()) {
+    const Status written = write_file_atomically(a.tradeoff_svg, finger_tradeoff_svg(result));
+    if (!written.ok()) return report(written.error());
+  }
+  std::cout << (a.format == "json" ? finger_report_json(result) : finger_report_text(result))
+            << std::flush;
+  if (a.no_record) return kExitOk;
+  auto transaction = store.begin();
+  if (!transaction.ok()) return report(transaction.error());
+  for (const EvaluationRecord& record : finger_evaluation_records(result)) {
+    auto id = store.insert_evaluation(record);
+    if (!id.ok()) return report(id.error());
+  }
+  const Status committed = transaction.value().commit();
+  if (!committed.ok()) return report(committed.error());
+  return kExitOk;
 }
 
 }  // namespace
 
 int run_finger_evaluate(const std::vector<std::string>& args) {
-  std::string db, take_path, protocol, model_from, methods_text, format, tradeoff_svg;
-  bool sweep = false;
-  FingerEvaluationOptions evaluation;
-  unsigned long long seed = 1;
-  bool no_record = false;
+  FingerEvaluateArgs a;
   po::options_description options("evaluate --protocol fingers options");
-  // clang-format off
-  options.add_options()
-      ("help,h", "print this help")
-      ("db", po::value(&db)->required()->value_name("FILE"),
-       "the store: the take's first part is imported into it (created if missing); results are "
-       "recorded in its evaluation table")
-      ("protocol", po::value(&protocol)->required()->value_name("P"), "fingers")
-      ("take", po::value(&take_path)->required()->value_name("BVH"),
-       "a real finger take, e.g. ../shared/data/zeggs/067_Speech_2_x_1_0.bvh")
-      ("store-fraction", po::value(&evaluation.store_fraction)->default_value(0.7)->value_name("F"),
-       "the first F of the take is the store, the rest is held out")
-      ("k,k", po::value(&evaluation.k)->default_value(5)->value_name("N"),
-       "candidates per query segment")
-      ("model-from", po::value(&model_from)->value_name("FILE"),
-       "a labelled store whose newest model the transfer variant uses")
-      ("methods", po::value(&methods_text)->value_name("LIST"),
-       "comma-separated subset of the methods (default: all that apply)")
-      ("transition-weight", po::value(&evaluation.synthesis.transition_weight)
-           ->default_value(evaluation.synthesis.transition_weight)->value_name("W"),
-       "weight of the seam cost against the match cost")
-      ("blend-seconds", po::value(&evaluation.synthesis.blend_seconds)
-           ->default_value(evaluation.synthesis.blend_seconds)->value_name("S"),
-       "cross-fade window at the seams")
-      ("time-warp", po::value(&evaluation.synthesis.time_warp)
-           ->default_value(evaluation.synthesis.time_warp)->value_name("X"),
-       "1: stretch each candidate onto its segment; 0: play it at its own speed")
-      ("anchor-weight", po::value(&evaluation.synthesis.anchor_weight)
-           ->default_value(evaluation.synthesis.anchor_weight)->value_name("B"),
-       "re-centring: pull each segment's mean pose toward the retrieval's mean pose, in [0, 1]")
-      ("anchor-confidence", po::value(&evaluation.synthesis.anchor_confidence)
-           ->default_value(evaluation.synthesis.anchor_confidence)->value_name("X"),
-       "re-centring: added to the pull per unit of match distance above the median")
-      ("pose-average", po::value(&evaluation.synthesis.pose_average)
-           ->default_value(evaluation.synthesis.pose_average)->value_name("M"),
-       "re-centring: mean pose of the best M candidates as each segment's centre")
-      ("motion-gain", po::value(&evaluation.synthesis.motion_gain)
-           ->default_value(evaluation.synthesis.motion_gain)->value_name("G"),
-       "re-centring: scale of each candidate's motion about its mean pose")
-      ("match-speed", po::value(&evaluation.synthesis.match_speed)
-           ->default_value(evaluation.synthesis.match_speed)->value_name("X"),
-       "re-centring: choose the motion gain so the output moves X times as fast as the store")
-      ("same-hand", po::bool_switch(&evaluation.same_hand),
-       "method variants: only candidates of the query segment's own hand")
-      ("knn", po::value(&evaluation.knn_k)->default_value(evaluation.knn_k)->value_name("K"),
-       "neighbours of the per-frame k-NN baseline")
-      ("epochs", po::value(&evaluation.spec.rbm.epochs)
-           ->default_value(evaluation.spec.rbm.epochs)->value_name("N"), "RBM epochs")
-      ("hidden", po::value(&evaluation.spec.rbm.hidden)
-           ->default_value(evaluation.spec.rbm.hidden)->value_name("N"), "RBM hidden units")
-      ("max-triplets", po::value(&evaluation.spec.triplets.max_triplets)
-           ->default_value(evaluation.spec.triplets.max_triplets)->value_name("N"),
-       "triplets per phase for the SVM")
-      ("seed", po::value(&seed)->default_value(1)->value_name("S"),
-       "seed of training and of the random-segment baseline")
-      ("format", po::value(&format)->default_value("table")->value_name("F"), "table or json")
-      ("no-record", po::bool_switch(&no_record), "do not write evaluation rows to the store")
-      ("sweep", po::bool_switch(&sweep),
-       "also synthesize the default model's candidates with a grid of re-centring settings "
-       "(42: anchor weight x motion gain or match speed), one row each")
-      ("tradeoff-svg", po::value(&tradeoff_svg)->value_name("SVG"),
-       "write error against liveliness of every row (and setting) as an SVG with the Pareto front")
-      ("allow-other-takes", po::bool_switch(&evaluation.allow_other_takes),
-       "the store's other takes imported from the take's path are other data (else refused: "
-       "they may hold the held-out frames); a take with the same bytes is refused always");
-  // clang-format on
+  add_options(&options, &a);
   po::variables_map vm;
   int exit_code = kExitOk;
   if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code)) return exit_code;
-  if (protocol != "fingers") return usage_error("this command runs --protocol fingers", options);
-  if (format != "table" && format != "json") {
-    return usage_error("--format is table or json", options);
-  }
-  if (!(evaluation.store_fraction > 0 && evaluation.store_fraction < 1)) {
-    return usage_error("--store-fraction must be inside (0, 1)", options);
-  }
-  if (evaluation.k < 1) return usage_error("-k must be at least 1", options);
-  if (evaluation.knn_k < 1) return usage_error("--knn must be at least 1", options);
-  if (evaluation.spec.rbm.epochs < 1 || evaluation.spec.rbm.hidden < 1 ||
-      evaluation.spec.triplets.max_triplets < 1) {
-    return usage_error("--epochs, --hidden and --max-triplets must be at least 1", options);
-  }
-  evaluation.methods = split_list(methods_text);
-  for (const std::string& name : evaluation.methods) {
-    const auto& known = finger_evaluation_methods();
-    if (std::find(known.begin(), known.end(), name) == known.end()) {
-      return usage_error("unknown method '" + name + "'", options);
-    }
-  }
-  evaluation.seed = seed;
-  if (sweep) evaluation.sweep = synthesis_sweep(evaluation.synthesis);
+  if (const std::optional<int> error = check_args(&a, options)) return *error;
 
-  std::ifstream in(take_path, std::ios::binary);
-  if (!in) return report(Error(ErrorCode::kNotFound, take_path, "cannot open the take"));
+  std::ifstream in(a.take_path, std::ios::binary);
+  if (!in) return report(Error(ErrorCode::kNotFound, a.take_path, "cannot open the take"));
   const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  const Result<Motion> take = parse_bvh(bytes, take_path);
+  const Result<Motion> take = parse_bvh(bytes, a.take_path);
   if (!take.ok()) return report(take.error());
 
   std::optional<Store> labelled;
-  if (!model_from.empty()) {
-    Result<Store> opened = Store::open(model_from, StoreOptions{false, true, 5000});
+  if (!a.model_from.empty()) {
+    Result<Store> opened = Store::open(a.model_from, StoreOptions::existing_read_only());
     if (!opened.ok()) return report(opened.error());
     labelled = std::move(opened).value();
   }
-  Result<Store> store = Store::open(db, StoreOptions{true, false, 5000});
+  Result<Store> store = Store::open(a.db, StoreOptions{});
   if (!store.ok()) return report(store.error());
 
-  const std::string name = std::filesystem::path(take_path).stem().string();
-  // The path as `motiondb import` records it, so that a take imported from it is recognised.
-  std::error_code ec;
-  std::filesystem::path source = std::filesystem::weakly_canonical(take_path, ec);
-  if (ec) source = std::filesystem::absolute(take_path, ec);
-  if (ec) source = take_path;
+  const std::string name = std::filesystem::path(a.take_path).stem().string();
   const Result<FingerEvaluationReport> result =
-      evaluate_fingers(store.value(), take.value(), name, source.string(), to_hex(sha256(bytes)),
-                       evaluation, labelled ? &*labelled : nullptr);
+      evaluate_fingers(store.value(), take.value(), name, recorded_source(a.take_path),
+                       to_hex(sha256(bytes)), a.evaluation, labelled ? &*labelled : nullptr);
   if (!result.ok()) return report(result.error());
-  if (!tradeoff_svg.empty()) {
-    const Status written =
-        write_file_atomically(tradeoff_svg, finger_tradeoff_svg(result.value()));
-    if (!written.ok()) return report(written.error());
-  }
-  std::cout << (format == "json" ? finger_report_json(result.value())
-                                 : finger_report_text(result.value()))
-            << std::flush;
-  if (!no_record) {
-    auto transaction = store.value().begin();
-    if (!transaction.ok()) return report(transaction.error());
-    for (const EvaluationRecord& record : finger_evaluation_records(result.value())) {
-      auto id = store.value().insert_evaluation(record);
-      if (!id.ok()) return report(id.error());
-    }
-    const Status committed = transaction.value().commit();
-    if (!committed.ok()) return report(committed.error());
-  }
-  return kExitOk;
+  return write_outputs(store.value(), result.value(), a);
 }
 
 }  // namespace motiondb::cli

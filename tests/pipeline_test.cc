@@ -619,7 +619,7 @@ TEST_CASE("a load racing a finishing motiondb index retries once on the new set"
   REQUIRE(build_store_indices(g.store, first, dir, build).ok());
   train.spec.triplets.seed = 2;
   const std::int64_t second = train_store_model(g.store, train).value();
-  Store reader = Store::open(g.path, StoreOptions{false, true, 5000}).value();
+  Store reader = Store::open(g.path, StoreOptions::existing_read_only()).value();
   int finished = 0;
   // The rows name the first model's files; the second model's set replaces them (and deletes
   // those files) before any is opened.

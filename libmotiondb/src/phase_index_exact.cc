@@ -53,6 +53,28 @@ void ExactScanner::init(const IndexMatrixView& points) {
   }
 }
 
+namespace {
+
+// Every row of x for every query, ranked by exact_distance (k at least the number of rows).
+std::vector<std::vector<Hit>> rank_every_row(const IndexMatrixView& x, const IndexMatrix& queries,
+                                             std::size_t k, const std::vector<std::int64_t>& ids) {
+  const Eigen::Index n = x.rows();
+  const int dim = static_cast<int>(x.cols());
+  std::vector<std::vector<Hit>> out(static_cast<std::size_t>(queries.rows()));
+  for (Eigen::Index j = 0; j < queries.rows(); ++j) {
+    auto& hits = out[static_cast<std::size_t>(j)];
+    hits.reserve(static_cast<std::size_t>(n));
+    for (Eigen::Index r = 0; r < n; ++r) {
+      hits.push_back({exact_distance(x.row(r).data(), queries.row(j).data(), dim),
+                      static_cast<std::uint32_t>(r)});
+    }
+    rank_hits(&hits, ids, k);
+  }
+  return out;
+}
+
+}  // namespace
+
 std::vector<std::vector<Hit>> ExactScanner::search(const IndexMatrix& queries, std::size_t k,
                                                    const std::vector<std::int64_t>& ids) const {
   const IndexMatrixView x(data_, rows_, cols_);
@@ -61,18 +83,7 @@ std::vector<std::vector<Hit>> ExactScanner::search(const IndexMatrix& queries, s
   const Eigen::Index m = queries.rows();
   std::vector<std::vector<Hit>> out(static_cast<std::size_t>(m));
   if (k == 0 || n == 0) return out;
-  if (k >= static_cast<std::size_t>(n)) {
-    for (Eigen::Index j = 0; j < m; ++j) {
-      auto& hits = out[static_cast<std::size_t>(j)];
-      hits.reserve(static_cast<std::size_t>(n));
-      for (Eigen::Index r = 0; r < n; ++r) {
-        hits.push_back({exact_distance(x.row(r).data(), queries.row(j).data(), dim),
-                        static_cast<std::uint32_t>(r)});
-      }
-      rank_hits(&hits, ids, k);
-    }
-    return out;
-  }
+  if (k >= static_cast<std::size_t>(n)) return rank_every_row(x, queries, k, ids);
   // Small batches go one query at a time (a GEMV): a skinny GEMM repacks the whole matrix
   // for too little work (measured: 8 queries cost 2x more each than 1 or 64).
   const Eigen::Index kQueryBlock = m < 16 ? 1 : 64;
