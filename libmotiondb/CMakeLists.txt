@@ -82,8 +82,11 @@ add_library(motiondb
   src/indexing.cc
   src/query.cc
   src/query_batch.cc
+  src/query_json.cc
   src/learning_codec.h
   src/learning_random.h
+  src/json_writer.cc
+  src/json_writer.h
 )
 add_library(motiondb::motiondb ALIAS motiondb)
 

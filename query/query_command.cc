@@ -9,7 +9,6 @@
 #include <sstream>
 
 #include "cli/command.h"
-#include "motiondb/json.h"
 #include "motiondb/query.h"
 
 namespace motiondb::cli {
@@ -19,55 +18,11 @@ namespace po = boost::program_options;
 
 namespace {
 
-std::string json_string(std::string_view text) { return json_quote(text); }
-
-std::string optional_json(const std::optional<std::string>& text) {
-  return text.has_value() ? json_string(*text) : "null";
-}
-
-// The members of a query's JSON object (without braces): what `--format json` prints for one
-// input and `--format jsonl` prints after "input" and "output" for each.
-std::string json_members(const QueryResult& result, double frame_time) {
-  std::ostringstream out;
-  out.precision(9);
-  out << "\"frame_time\": " << frame_time << ", \"segments\": [";
-  for (size_t i = 0; i < result.segments.size(); ++i) {
-    const QuerySegment& s = result.segments[i];
-    out << (i ? ", " : "") << "{\"hand\": \"" << side_name(s.segment.hand) << "\", \"phase\": \""
-        << phase_name(s.segment.phase) << "\", \"first_frame\": " << s.segment.first_frame
-        << ", \"last_frame\": " << s.segment.last_frame << ", \"matches\": [";
-    for (size_t m = 0; m < s.matches.size(); ++m) {
-      const QueryMatch& q = s.matches[m];
-      out << (m ? ", " : "") << "{\"rank\": " << q.rank << ", \"distance\": " << q.distance
-          << ", \"segment_id\": " << q.segment_id << ", \"take\": " << json_string(q.take)
-          << ", \"take_id\": " << q.take_id << ", \"gesture\": " << optional_json(q.gesture)
-          << ", \"phase\": \"" << phase_name(q.phase) << "\", \"hand\": \"" << side_name(q.hand)
-          << "\", \"first_frame\": " << q.first_frame << ", \"last_frame\": " << q.last_frame
-          << "}";
-    }
-    out << "]";
-    if (!s.note.empty()) out << ", \"note\": " << json_string(s.note);
-    out << "}";
-  }
-  out << "], \"gesture_vote\": " << optional_json(result.gesture_vote);
-  return out.str();
-}
-
 void print_json(const QueryResult& result, double frame_time) {
-  std::cout << "{" << json_members(result, frame_time) << "}\n";
+  std::cout << query_result_json(result, frame_time) << "\n";
 }
 
-void print_jsonl(const BatchItem& item) {
-  std::string line = "{\"input\": " + json_string(item.path.string());
-  if (item.error) {
-    line += ", \"error\": " + json_string(item.error->to_string()) + "}\n";
-  } else {
-    line += ", \"output\": " +
-            (item.output.empty() ? std::string("null") : json_string(item.output.string())) + ", " +
-            json_members(item.result, item.frame_time) + "}\n";
-  }
-  std::cout << line << std::flush;
-}
+void print_jsonl(const BatchItem& item) { std::cout << batch_item_json(item) + "\n" << std::flush; }
 
 void print_tsv(const QueryResult& result) {
   std::cout << "hand\tphase\tfirst_frame\tlast_frame\trank\tdistance\tsegment_id\ttake\tgesture\t"

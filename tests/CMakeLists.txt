@@ -13,6 +13,7 @@ add_executable(motiondb_tests
   feature_families_test.cc
   analysis_test.cc
   json_test.cc
+  query_json_test.cc
   plot_test.cc
   plot_fingers_test.cc
   plot_hands_test.cc

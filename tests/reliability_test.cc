@@ -25,6 +25,7 @@
 #include <fstream>
 #include <functional>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <random>
 #include <set>
@@ -992,6 +993,38 @@ int corrupt_through_cli(const std::string& name, bool every) {
   CHECK(query_outcome(s, &output) == "refused");
   CHECK_THAT(output, Contains("has no index for phase") && Contains("interrupted"));
   return refused;
+}
+
+TEST_CASE("motiondb query --format json prints one document that nlohmann parses",
+          "[reliability][query]") {
+  const IndexedStore s = make_indexed_store("query_json");
+  const CliRun run = run_cli({"query", "--db", s.db.string(), "-k", "2", "--format", "json",
+                              s.motion.string()},
+                             s.dir / "query_json.out");
+  INFO(run.output);
+  REQUIRE(run.exit_code == 0);
+  REQUIRE(nlohmann::json::accept(run.output));
+  const nlohmann::ordered_json doc = nlohmann::ordered_json::parse(run.output);
+  CHECK(doc.begin().key() == "frame_time");
+  CHECK(doc["frame_time"].is_number());
+  REQUIRE(doc["segments"].is_array());
+  REQUIRE_FALSE(doc["segments"].empty());
+  std::size_t matches = 0;
+  for (const auto& segment : doc["segments"]) {
+    CHECK(segment["hand"].is_string());
+    CHECK(segment["phase"].is_string());
+    CHECK(segment["first_frame"].is_number_integer());
+    CHECK(segment["last_frame"].get<int>() >= segment["first_frame"].get<int>());
+    for (const auto& match : segment["matches"]) {
+      ++matches;
+      CHECK(match["rank"].is_number_integer());
+      CHECK(match["distance"].is_number());
+      CHECK(match["take"].is_string());
+      CHECK(match["segment_id"].is_number_integer());
+    }
+  }
+  CHECK(matches > 0);
+  CHECK((doc["gesture_vote"].is_string() || doc["gesture_vote"].is_null()));
 }
 
 TEST_CASE("motiondb query refuses a damaged index file with a specific message",

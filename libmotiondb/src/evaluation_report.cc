@@ -7,8 +7,8 @@
 #include <locale>
 #include <sstream>
 
-#include <nlohmann/json.hpp>
 
+#include "json_writer.h"
 #include "motiondb/evaluation.h"
 #include "motiondb/json.h"
 #include "svg_writer.h"
@@ -18,21 +18,15 @@ namespace {
 
 // ---- JSON ----------------------------------------------------------------------------------
 
-// Insertion-ordered objects: the layout of doc/evaluation.md, key by key.
-using Json = nlohmann::ordered_json;
-
-// Strings as valid UTF-8 (json_safe_utf8), so that dump() never meets an invalid byte.
-Json text(std::string_view value) { return json_safe_utf8(value); }
+// Insertion-ordered objects: the layout of doc/evaluation.md, key by key (json_writer.h).
+using json_writer::dump;
+using json_writer::Json;
+using json_writer::text;
 
 Json text_array(const std::vector<std::string>& values) {
   Json out = Json::array();
   for (const std::string& value : values) out.push_back(text(value));
   return out;
-}
-
-// Compact text; NaN and infinity come out as null (JSON has neither).
-std::string dump(const Json& json) {
-  return json.dump(-1, ' ', false, Json::error_handler_t::replace);
 }
 
 Json tally_json(const Tally& tally) {

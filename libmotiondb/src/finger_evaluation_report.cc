@@ -1,38 +1,18 @@
-// The finger-accuracy protocol's reports (doc/finger_evaluation.md, "Output"): the text tables,
-// the JSON and the evaluation table's rows.
+// The finger-accuracy protocol's reports (doc/finger_evaluation.md): the text tables, the JSON
+// (through nlohmann::json, json_writer.h) and the evaluation table's rows.
 #include <cmath>
 #include <cstdio>
 #include <sstream>
 
+#include "json_writer.h"
 #include "motiondb/finger_evaluation.h"
 
 namespace motiondb {
 
 namespace {
 
-std::string json_text(const std::string& text) {
-  std::string out = "\"";
-  for (unsigned char c : text) {
-    if (c == '"' || c == '\\') {
-      out += '\\';
-      out += static_cast<char>(c);
-    } else if (c < 0x20) {
-      char buffer[8];
-      std::snprintf(buffer, sizeof(buffer), "\\u%04x", c);
-      out += buffer;
-    } else {
-      out += static_cast<char>(c);
-    }
-  }
-  return out + "\"";
-}
-
-std::string number(double value) {
-  if (!std::isfinite(value)) return "null";
-  char buffer[32];
-  std::snprintf(buffer, sizeof(buffer), "%.6g", value);
-  return buffer;
-}
+using json_writer::Json;
+using json_writer::text;
 
 std::string verdict(const FingerMetrics& m, double mean_pose_error) {
   const bool accurate = mean_pose_error > 0 && m.error_mean_deg <= mean_pose_error;
@@ -45,81 +25,100 @@ std::string verdict(const FingerMetrics& m, double mean_pose_error) {
   return out;
 }
 
+Json method_json(const FingerMethodResult& r) {
+  const FingerMetrics& m = r.metrics;
+  Json out;
+  out["method"] = text(r.name);
+  out["kind"] = text(r.kind);
+  out["description"] = text(r.description);
+  out["spec"] = text(r.spec);
+  out["query_segments"] = r.query_segments;
+  out["frames"] = m.frames;
+  out["moving_joints"] = m.moving_joints;
+  Json& error = out["error_deg"];
+  error["mean"] = m.error_mean_deg;
+  error["p50"] = m.error_p50_deg;
+  error["p90"] = m.error_p90_deg;
+  error["p99"] = m.error_p99_deg;
+  Json& tip = out["tip_error_cm"];
+  tip["mean"] = m.tip_error_mean_cm;
+  tip["p90"] = m.tip_error_p90_cm;
+  Json& liveliness = out["liveliness"];
+  liveliness["ratio"] = m.liveliness;
+  liveliness["output_rad_s"] = m.output_speed_rad_s;
+  liveliness["captured_rad_s"] = m.captured_speed_rad_s;
+  Json& smoothness = out["smoothness"];
+  smoothness["seams"] = m.seams;
+  smoothness["seam_max_step_deg"] = m.seam_max_step_deg;
+  smoothness["output_max_step_deg"] = m.output_max_step_deg;
+  smoothness["captured_max_step_deg"] = m.captured_max_step_deg;
+  smoothness["seam_ratio"] = m.seam_ratio;
+  Json& distribution = out["distribution"];
+  distribution["speed_hellinger"] = m.speed_hellinger;
+  distribution["acceleration_hellinger"] = m.acceleration_hellinger;
+  distribution["jerk_ratio"] = m.jerk_ratio;
+  Json& per_phase = out["per_phase"] = Json::object();
+  for (const auto& [phase, p] : r.per_phase) {
+    Json& row = per_phase[phase_name(phase)];
+    row["segments"] = p.segments;
+    row["frames"] = p.frames;
+    row["error_mean_deg"] = p.error_mean_deg;
+  }
+  out["seconds"] = r.seconds;
+  return out;
+}
+
+Json settings_json(const FingerEvaluationOptions& o) {
+  Json out;
+  out["k"] = o.k;
+  out["transition_weight"] = o.synthesis.transition_weight;
+  out["blend_seconds"] = o.synthesis.blend_seconds;
+  out["time_warp"] = o.synthesis.time_warp;
+  out["anchor_weight"] = o.synthesis.anchor_weight;
+  out["anchor_confidence"] = o.synthesis.anchor_confidence;
+  out["pose_average"] = o.synthesis.pose_average;
+  out["motion_gain"] = o.synthesis.motion_gain;
+  out["match_speed"] = o.synthesis.match_speed;
+  out["same_hand"] = o.same_hand;
+  out["knn_k"] = o.knn_k;
+  out["seed"] = o.seed;
+  out["seam_radius_frames"] = o.metrics.seam_radius_frames;
+  out["moving_threshold_rad"] = o.metrics.moving_threshold;
+  return out;
+}
+
+Json methods_json(const std::vector<FingerMethodResult>& results) {
+  Json out = Json::array();
+  for (const FingerMethodResult& r : results) out.push_back(method_json(r));
+  return out;
+}
+
 }  // namespace
 
 std::string finger_method_json(const FingerMethodResult& r) {
-  const FingerMetrics& m = r.metrics;
-  std::ostringstream out;
-  out << "{\"method\": " << json_text(r.name) << ", \"kind\": " << json_text(r.kind)
-      << ", \"description\": " << json_text(r.description) << ", \"spec\": " << json_text(r.spec)
-      << ", \"query_segments\": " << r.query_segments << ", \"frames\": " << m.frames
-      << ", \"moving_joints\": " << m.moving_joints
-      << ", \"error_deg\": {\"mean\": " << number(m.error_mean_deg)
-      << ", \"p50\": " << number(m.error_p50_deg) << ", \"p90\": " << number(m.error_p90_deg)
-      << ", \"p99\": " << number(m.error_p99_deg)
-      << "}, \"tip_error_cm\": {\"mean\": " << number(m.tip_error_mean_cm)
-      << ", \"p90\": " << number(m.tip_error_p90_cm)
-      << "}, \"liveliness\": {\"ratio\": " << number(m.liveliness)
-      << ", \"output_rad_s\": " << number(m.output_speed_rad_s)
-      << ", \"captured_rad_s\": " << number(m.captured_speed_rad_s)
-      << "}, \"smoothness\": {\"seams\": " << m.seams
-      << ", \"seam_max_step_deg\": " << number(m.seam_max_step_deg)
-      << ", \"output_max_step_deg\": " << number(m.output_max_step_deg)
-      << ", \"captured_max_step_deg\": " << number(m.captured_max_step_deg)
-      << ", \"seam_ratio\": " << number(m.seam_ratio) << "}, \"distribution\": {"
-      << "\"speed_hellinger\": " << number(m.speed_hellinger)
-      << ", \"acceleration_hellinger\": " << number(m.acceleration_hellinger)
-      << ", \"jerk_ratio\": " << number(m.jerk_ratio) << "}, \"per_phase\": {";
-  bool first = true;
-  for (const auto& [phase, p] : r.per_phase) {
-    out << (first ? "" : ", ") << "\"" << phase_name(phase) << "\": {\"segments\": " << p.segments
-        << ", \"frames\": " << p.frames << ", \"error_mean_deg\": " << number(p.error_mean_deg)
-        << "}";
-    first = false;
-  }
-  out << "}, \"seconds\": " << number(r.seconds) << "}";
-  return out.str();
+  return json_writer::dump_spaced(method_json(r));
 }
 
 std::string finger_report_json(const FingerEvaluationReport& report) {
-  std::ostringstream out;
-  const FingerEvaluationOptions& o = report.options;
-  out << "{\"protocol\": \"fingers\", \"take\": " << json_text(report.take)
-      << ", \"source\": " << json_text(report.source) << ", \"frames\": " << report.frames
-      << ", \"split_frame\": " << report.split_frame
-      << ", \"store_fraction\": " << number(report.store_fraction)
-      << ", \"frame_time\": " << number(report.frame_time)
-      << ", \"store_take_id\": " << report.store_take_id
-      << ", \"store_segments\": " << report.store_segments
-      << ", \"query_segments\": " << report.query_segments
-      << ", \"dataset_sha256\": " << json_text(report.dataset_sha256) << ", \"labelled_store\": "
-      << (report.labelled_store ? json_text(*report.labelled_store) : std::string("null"))
-      << ", \"settings\": {\"k\": " << o.k
-      << ", \"transition_weight\": " << number(o.synthesis.transition_weight)
-      << ", \"blend_seconds\": " << number(o.synthesis.blend_seconds)
-      << ", \"time_warp\": " << number(o.synthesis.time_warp)
-      << ", \"anchor_weight\": " << number(o.synthesis.anchor_weight)
-      << ", \"anchor_confidence\": " << number(o.synthesis.anchor_confidence)
-      << ", \"pose_average\": " << o.synthesis.pose_average
-      << ", \"motion_gain\": " << number(o.synthesis.motion_gain)
-      << ", \"match_speed\": " << number(o.synthesis.match_speed)
-      << ", \"same_hand\": " << (o.same_hand ? "true" : "false") << ", \"knn_k\": " << o.knn_k
-      << ", \"seed\": " << o.seed << ", \"seam_radius_frames\": " << o.metrics.seam_radius_frames
-      << ", \"moving_threshold_rad\": " << number(o.metrics.moving_threshold)
-      << "}, \"results\": [";
-  for (size_t i = 0; i < report.results.size(); ++i) {
-    out << (i ? ", " : "") << finger_method_json(report.results[i]);
-  }
-  out << "], \"sweep\": [";
-  for (size_t i = 0; i < report.sweep.size(); ++i) {
-    out << (i ? ", " : "") << finger_method_json(report.sweep[i]);
-  }
-  out << "], \"notes\": [";
-  for (size_t i = 0; i < report.notes.size(); ++i) {
-    out << (i ? ", " : "") << json_text(report.notes[i]);
-  }
-  out << "]}\n";
-  return out.str();
+  Json out;
+  out["protocol"] = "fingers";
+  out["take"] = text(report.take);
+  out["source"] = text(report.source);
+  out["frames"] = report.frames;
+  out["split_frame"] = report.split_frame;
+  out["store_fraction"] = report.store_fraction;
+  out["frame_time"] = report.frame_time;
+  out["store_take_id"] = report.store_take_id;
+  out["store_segments"] = report.store_segments;
+  out["query_segments"] = report.query_segments;
+  out["dataset_sha256"] = text(report.dataset_sha256);
+  out["labelled_store"] = json_writer::optional_text(report.labelled_store);
+  out["settings"] = settings_json(report.options);
+  out["results"] = methods_json(report.results);
+  out["sweep"] = methods_json(report.sweep);
+  Json& notes = out["notes"] = Json::array();
+  for (const std::string& note : report.notes) notes.push_back(text(note));
+  return json_writer::dump_spaced(out) + "\n";
 }
 
 std::string finger_report_text(const FingerEvaluationReport& report) {

@@ -21,7 +21,7 @@ set_tests_properties(cli_evaluate_fingers_contaminated PROPERTIES PASS_REGULAR_E
 
 motiondb_cli_realdata_test(evaluate_fingers_realdata genea2023_twh/sample1.bvh
   "rm -f genea_fingers.db* && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$d\"/genea2023_twh/sample1.bvh --methods mean-pose,random-segment --format json && \"$0\" evaluate --protocol fingers --db genea_fingers.db --take \"$d\"/genea2023_twh/sample1.bvh --methods mean-pose"
-  "\\{\"protocol\": \"fingers\", \"take\": \"sample1\".*\"split_frame\": 531.*\"method\": \"mean-pose\".*\"liveliness\": \\{\"ratio\": 0,.*\"method\": \"random-segment\".*store frames \\[0, 531\\), held out \\[531, 759\\).*mean-pose +baseline.*exit=0")
+  "\\{\"protocol\": \"fingers\", \"take\": \"sample1\".*\"split_frame\": 531.*\"method\": \"mean-pose\".*\"liveliness\": \\{\"ratio\": 0\\.0,.*\"method\": \"random-segment\".*store frames \\[0, 531\\), held out \\[531, 759\\).*mean-pose +baseline.*exit=0")
 
 # Issue 13: the sweep rows and the trade-off SVG (42 settings, one dot each; the mean pose and the
 # captured motion as squares).

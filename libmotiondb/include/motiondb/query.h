@@ -156,6 +156,18 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
                                  const std::function<void(const BatchItem&)>& on_item,
                                  const std::function<void(const BatchProgress&)>& on_progress = {});
 
+// `motiondb query --format json`: one query's matches as one line of JSON, no newline:
+// {"frame_time", "segments": [{"hand", "phase", "first_frame", "last_frame", "matches": [{"rank",
+// "distance", "segment_id", "take", "take_id", "gesture", "phase", "hand", "first_frame",
+// "last_frame"}], and "note" where there is one}], "gesture_vote"}; frame_time is the query
+// motion's. Strings are valid UTF-8; numbers as doc/evaluation.md ("JSON") spells them.
+std::string query_result_json(const QueryResult& result, double frame_time);
+
+// `motiondb query --format jsonl`: one batch item as one line of JSON, no newline: {"input",
+// "error"} for an input that failed, else {"input", "output" (null: none written), then the
+// members of query_result_json}.
+std::string batch_item_json(const BatchItem& item);
+
 }  // namespace motiondb
 
 #endif  // MOTIONDB_QUERY_H_
