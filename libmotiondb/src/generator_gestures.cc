@@ -11,35 +11,24 @@ namespace motiondb::generator_internal {
 
 namespace {
 
-HandShape shape(std::array<double, kFingers> curl, double spread, double thumb_abduct,
-                double oppose_index = 0, double oppose_middle = 0) {
-  HandShape s;
-  s.curl = curl;
-  s.spread = spread;
-  s.thumb_abduct = thumb_abduct;
-  s.oppose_index = oppose_index;
-  s.oppose_middle = oppose_middle;
-  return s;
-}
-
 HandShape gesture_hand(int gesture) {
   switch (gesture) {
     case 0:  // attention: index raised, the others curled, thumb over the middle finger
-      return shape({0.50, 0.00, 0.90, 0.95, 0.95}, 0.00, -0.10, 0.0, 0.7);
+      return HandShape{{0.50, 0.00, 0.90, 0.95, 0.95}, 0.00, -0.10, 0.0, 0.7};
     case 1:  // big: spread fingers
-      return shape({0.00, 0.00, 0.02, 0.05, 0.05}, 0.35, 0.60);
+      return HandShape{{0.00, 0.00, 0.02, 0.05, 0.05}, 0.35, 0.60};
     case 2:  // doubt-shrug: palms up, relaxed and a little open
-      return shape({0.15, 0.15, 0.20, 0.25, 0.30}, 0.15, 0.30);
+      return HandShape{{0.15, 0.15, 0.20, 0.25, 0.30}, 0.15, 0.30};
     case 3:  // ok: thumb-index ring
-      return shape({0.40, 0.55, 0.15, 0.20, 0.25}, 0.12, 0.00, 1.0, 0.0);
+      return HandShape{{0.40, 0.55, 0.15, 0.20, 0.25}, 0.12, 0.00, 1.0, 0.0};
     case 4:  // palm-presentation: open flat hand
-      return shape({0.05, 0.03, 0.03, 0.05, 0.08}, 0.10, 0.35);
+      return HandShape{{0.05, 0.03, 0.03, 0.05, 0.08}, 0.10, 0.35};
     case 5:  // small: pinched fingers
-      return shape({0.40, 0.50, 0.55, 0.70, 0.80}, 0.00, 0.00, 0.6, 0.4);
+      return HandShape{{0.40, 0.50, 0.55, 0.70, 0.80}, 0.00, 0.00, 0.6, 0.4};
     case 6:  // turn: relaxed curl
-      return shape({0.30, 0.35, 0.45, 0.50, 0.55}, 0.08, 0.10);
+      return HandShape{{0.30, 0.35, 0.45, 0.50, 0.55}, 0.08, 0.10};
     default:  // wipe: flat hand, fingers together, thumb alongside
-      return shape({0.05, 0.02, 0.02, 0.02, 0.03}, -0.03, -0.40);
+      return HandShape{{0.05, 0.02, 0.02, 0.02, 0.03}, -0.03, -0.40};
   }
 }
 
@@ -93,7 +82,7 @@ ArmPose evaluate(const std::vector<Key>& keys, double t) {
 }
 
 // Hand shapes of the gesture types (curl: thumb, index, middle, ring, pinky).
-HandShape relaxed_hand() { return shape({0.30, 0.25, 0.32, 0.38, 0.45}, 0.05, 0.10); }
+HandShape relaxed_hand() { return HandShape{{0.30, 0.25, 0.32, 0.38, 0.45}, 0.05, 0.10}; }
 
 ArmPose rest_pose_of(const HandShape& hand) {
   ArmPose rest;
