@@ -29,7 +29,9 @@ find_package(nlohmann_json 3.11 REQUIRED)  # header-only; private to libmotiondb
 
 # Warning and sanitizer flags for our own targets only.
 add_library(motiondb_warnings INTERFACE)
+# -Wconversion with g++ only: clang's also takes in -Wsign-conversion.
 target_compile_options(motiondb_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
+                       $<$<CXX_COMPILER_ID:GNU>:-Wconversion>
                        $<$<BOOL:${MOTIONDB_WERROR}>:-Werror>)
 if(MOTIONDB_SANITIZE)
   add_compile_options(-fsanitize=${MOTIONDB_SANITIZE} -fno-sanitize-recover=undefined

@@ -583,7 +583,7 @@ TEST_CASE("every changed header byte is detected with a specific message", "[ind
   REQUIRE(load_it(s).ok());
   const std::size_t header_size = s.info.header_size;
   for (std::size_t i = 0; i < header_size; ++i) {
-    for (unsigned char mask : {0x01u, 0xFFu}) {
+    for (const unsigned char mask : {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
       std::string bytes = s.header_bytes;
       bytes[i] = char(bytes[i] ^ mask);
       write_bytes(s.header, bytes);

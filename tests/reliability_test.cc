@@ -961,7 +961,7 @@ int corrupt_through_cli(const std::string& name, bool every) {
     offsets = {3, 9, 13, 40, header_size - 1, header_size + 3, original.size() - 2};
   }
   for (const std::size_t i : offsets) {
-    for (const unsigned char mask : {0x01u, 0xFFu}) {
+    for (const unsigned char mask : {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
       if (!every && mask == 0xFF) continue;
       std::string bytes = original;
       bytes[i] = static_cast<char>(bytes[i] ^ mask);

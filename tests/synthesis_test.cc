@@ -1007,7 +1007,7 @@ Matches pick_candidates(const std::array<std::vector<Segment>, 2>& query_segment
       Candidates candidates;
       for (size_t k = 0; k < 3 && k < same.size(); ++k) {
         const Segment& c = *same[(i * 3 + k * 7) % same.size()];
-        candidates.push_back(candidate(take, c.hand, c.first_frame, c.last_frame, 1.0 + 0.5 * k));
+        candidates.push_back(candidate(take, c.hand, c.first_frame, c.last_frame, 1.0 + 0.5 * static_cast<double>(k)));
       }
       QuerySegmentMatches m;
       m.segment = q;

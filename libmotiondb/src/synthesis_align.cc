@@ -122,7 +122,7 @@ Eigen::Quaterniond mean_lowest_orientation(const Motion& motion, int joint) {
   const JointTrack track = root_relative_track(motion, joint);
   std::vector<int> frames(track.height.size());
   for (size_t f = 0; f < frames.size(); ++f) frames[f] = static_cast<int>(f);
-  const size_t keep = std::max<size_t>(1, static_cast<size_t>(kRestFraction * frames.size()));
+  const size_t keep = std::max<size_t>(1, static_cast<size_t>(kRestFraction * static_cast<double>(frames.size())));
   std::stable_sort(frames.begin(), frames.end(),
                    [&](int a, int b) { return track.height[a] < track.height[b]; });
   std::vector<Eigen::Quaterniond> lowest;

@@ -154,7 +154,7 @@ struct EvaluationOptions {
 struct Tally {
   std::int64_t count = 0;
   std::int64_t correct = 0;
-  double accuracy() const { return count == 0 ? 0.0 : static_cast<double>(correct) / count; }
+  double accuracy() const { return count == 0 ? 0.0 : static_cast<double>(correct) / static_cast<double>(count); }
 };
 
 // The outcome of one configuration under one protocol.
