@@ -1,5 +1,6 @@
 #!/bin/sh
-# The whole test suite: installs the packages, then
+# The whole test suite: installs the packages, checks the formatting of every C++ file
+# (clang-format-14 with .clang-format; a file it would change fails the run), then
 #   1. builds everything with g++ and warnings as errors and runs every CTest test (build/ci);
 #   2. builds the unit tests, the CLI and the fuzz targets with clang-14 and ASan + UBSan
 #      (build/ci-asan) and runs the unit tests and the CLI tests under the sanitizers, the
@@ -12,6 +13,10 @@ set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/tools/install-deps.sh"
 start=$(date +%s)
+
+(cd "$root" && find libmotiondb importers indexer query cli tests bench \( -name '*.cc' -o -name '*.h' \) \
+  -print | sort | xargs clang-format-14 --dry-run -Werror)
+echo "test.sh: formatting checked"
 
 build="$root/build/ci"
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DMOTIONDB_WERROR=ON > /dev/null
