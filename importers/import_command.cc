@@ -190,12 +190,12 @@ int run_import(const std::vector<std::string>& args) {
   session.command_line = quoted_command_line(args);
   const bool terminal = isatty(STDERR_FILENO) == 1;
   Progress progress("importing", paths.size());
-  const ImportReport result = import_files(
-      store.value(), paths, import_options, &session,
-      [&](std::size_t index, const FileOutcome& outcome) {
-        print_outcome(outcome, flags.verbose, terminal);
-        progress.update(index + 1, outcome.path.filename().string());
-      });
+  const ImportReport result =
+      import_files(store.value(), paths, import_options, &session,
+                   [&](std::size_t index, const FileOutcome& outcome) {
+                     print_outcome(outcome, flags.verbose, terminal);
+                     progress.update(index + 1, outcome.path.filename().string());
+                   });
   progress.finish();
   for (const std::string& warning : result.warnings) {
     std::cerr << "motiondb: warning: " << warning << "\n";

@@ -191,10 +191,10 @@ EvaluationCallbacks progress_callbacks(std::optional<GridAxis> axis,
                                        std::unique_ptr<Progress>* progress) {
   EvaluationCallbacks callbacks;
   callbacks.on_start = [axis, progress](const EvaluationStep& step) {
-    const std::string label = step.grid_value.has_value() && axis.has_value()
-                                  ? "grid " + std::string(grid_axis_name(*axis)) + " " +
-                                        std::to_string(*step.grid_value)
-                                  : "evaluating " + step.configuration;
+    const std::string label =
+        step.grid_value.has_value() && axis.has_value()
+            ? "grid " + std::string(grid_axis_name(*axis)) + " " + std::to_string(*step.grid_value)
+            : "evaluating " + step.configuration;
     *progress = std::make_unique<Progress>(label, static_cast<std::size_t>(step.folds));
   };
   callbacks.on_fold = [progress](int done, int) {
@@ -231,10 +231,10 @@ Status write_files(const EvaluateFlags& f, const EvaluationRun& run) {
     for (const ConfigurationResult& r : result.configurations) {
       references.emplace_back(r.name, r.segments.accuracy());
     }
-    const std::string title =
-        "Estimation rate against " + std::string(grid_axis_name(result.grid->axis)) + ", " +
-        protocol;
-    MOTIONDB_TRY_STATUS(write_file_atomically(f.grid_svg, grid_svg(*result.grid, references, title)));
+    const std::string title = "Estimation rate against " +
+                              std::string(grid_axis_name(result.grid->axis)) + ", " + protocol;
+    MOTIONDB_TRY_STATUS(
+        write_file_atomically(f.grid_svg, grid_svg(*result.grid, references, title)));
   }
   if (!f.estimates.empty()) {
     MOTIONDB_TRY_STATUS(write_file_atomically(f.estimates, run_estimates_tsv(run)));
@@ -259,13 +259,12 @@ int run_evaluate(const std::vector<std::string>& args) {
   const Result<EvaluationRequest> request = make_request(flags, vm);
   if (!request.ok()) return usage_error(request.error().what(), kUsage, options);
 
-  Result<Store> store = Store::open(flags.db, flags.no_record ? StoreOptions::existing_read_only()
-                                                              : StoreOptions::existing());
+  Result<Store> store = Store::open(
+      flags.db, flags.no_record ? StoreOptions::existing_read_only() : StoreOptions::existing());
   if (!store.ok()) return report(store.error());
   std::unique_ptr<Progress> progress;
-  const Result<EvaluationRun> run =
-      evaluate_store(store.value(), request.value(),
-                     progress_callbacks(request.value().grid_axis, &progress));
+  const Result<EvaluationRun> run = evaluate_store(
+      store.value(), request.value(), progress_callbacks(request.value().grid_axis, &progress));
   if (progress) progress->finish();
   if (!run.ok()) return report(run.error());
 

@@ -121,8 +121,8 @@ void print_model(const Model& model, const ModelRecord& record) {
         "weight error <= %.1f%%  %s after %d passes\n",
         phase_name(phase), static_cast<long long>(r.triplets), static_cast<long long>(r.violated),
         static_cast<long long>((metric.weights.array() > 0).count()),
-        static_cast<long long>(metric.weights.size()), r.duality_gap,
-        100.0 * r.weight_error_bound, r.converged ? "converged" : "iteration limit", r.iterations);
+        static_cast<long long>(metric.weights.size()), r.duality_gap, 100.0 * r.weight_error_bound,
+        r.converged ? "converged" : "iteration limit", r.iterations);
     if (!metric.selection.empty()) {
       std::printf("  %-6s %s\n", phase_name(phase), metric.selection.c_str());
     } else {

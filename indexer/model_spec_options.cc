@@ -125,8 +125,8 @@ Status apply_model_spec_flags(const ModelSpecFlags& flags, const po::variables_m
   if (given(vm, "batch-size")) spec->rbm.batch_size = v.rbm.batch_size;
   MOTIONDB_TRY_STATUS(apply_learning_rate(vm, "weight-lr", "lr1", v.rbm.weight_learning_rate,
                                           flags.lr1, &spec->rbm.weight_learning_rate));
-  MOTIONDB_TRY_STATUS(apply_learning_rate(vm, "bias-lr", "lr2", v.rbm.bias_learning_rate,
-                                          flags.lr2, &spec->rbm.bias_learning_rate));
+  MOTIONDB_TRY_STATUS(apply_learning_rate(vm, "bias-lr", "lr2", v.rbm.bias_learning_rate, flags.lr2,
+                                          &spec->rbm.bias_learning_rate));
   if (given(vm, "momentum")) spec->rbm.momentum = v.rbm.momentum;
   if (given(vm, "cost")) spec->rbm.weight_cost = v.rbm.weight_cost;
   if (given(vm, "rbm-max-rows")) spec->rbm_max_rows = v.rbm_max_rows;

@@ -113,8 +113,8 @@ TEST_CASE("segment_stored_take stores what describe_take computes", "[analysis]"
   }
   // Phase filter; list_segment_ids gives the same ids in the same order.
   std::size_t listed = 0;
-  for (const Phase phase : {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5,
-                            Phase::kMotion, Phase::kHold}) {
+  for (const Phase phase :
+       {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5, Phase::kMotion, Phase::kHold}) {
     const bool two_phase = phase == Phase::kMotion || phase == Phase::kHold;
     const Scheme scheme = two_phase ? Scheme::kTwoPhase : Scheme::kFivePhase;
     std::vector<std::int64_t> ids;

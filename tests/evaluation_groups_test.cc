@@ -129,9 +129,9 @@ TEST_CASE("no fold trains on a held-out row, under every protocol and configurat
     options.threads = 2;
     auto groups = motiondb::row_groups(data, kStylePattern);
     REQUIRE(groups.ok());
-    auto folds = motiondb::make_folds(data, protocol, options.folds,
-                                      protocol == Protocol::kGroups ? groups.value()
-                                                                    : std::vector<int>{});
+    auto folds =
+        motiondb::make_folds(data, protocol, options.folds,
+                             protocol == Protocol::kGroups ? groups.value() : std::vector<int>{});
     REQUIRE(folds.ok());
     std::mutex mutex;
     std::vector<std::vector<int>> seen(folds.value().size());

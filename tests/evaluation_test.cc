@@ -63,7 +63,8 @@ EvaluationData synthetic(int gestures, int takes_per_gesture, int segments_per_t
   std::int64_t take_id = 1;
   for (int g = 0; g < gestures; ++g) {
     for (int t = 0; t < takes_per_gesture; ++t, ++take_id) {
-      const int label = shuffle_labels ? static_cast<int>(rng() % static_cast<unsigned>(gestures)) : g;
+      const int label =
+          shuffle_labels ? static_cast<int>(rng() % static_cast<unsigned>(gestures)) : g;
       for (int s = 0; s < segments_per_take; ++s) {
         Eigen::VectorXd row = centres[static_cast<size_t>(g)];
         for (int d = 0; d < dims; ++d) row[d] += noise * normal(rng);
@@ -232,8 +233,8 @@ TEST_CASE("make_folds: every row once, and loto and kfold never split a take", "
 
 TEST_CASE("separable gestures are estimated perfectly by every configuration", "[evaluation]") {
   const EvaluationData data = synthetic(4, 4, 6, 6, 0.2, 3);
-  for (const auto& [rbm, weights] : {std::pair{false, false}, std::pair{false, true},
-                                     std::pair{true, true}}) {
+  for (const auto& [rbm, weights] :
+       {std::pair{false, false}, std::pair{false, true}, std::pair{true, true}}) {
     INFO("rbm " << rbm << " weights " << weights);
     const ConfigurationResult result =
         evaluate(data, small_spec(rbm, weights), Protocol::kLeaveOneTakeOut);
@@ -461,7 +462,8 @@ TEST_CASE("issue 16: no fold trains on a held-out row (standardization, RBM, tri
 TEST_CASE("results do not depend on the thread count", "[evaluation]") {
   const EvaluationData data = synthetic(3, 4, 5, 5, 2.0, 6);
   const ModelSpec spec = small_spec(true, true);
-  const ConfigurationResult one = without_timing(evaluate(data, spec, Protocol::kLeaveOneTakeOut, 1));
+  const ConfigurationResult one =
+      without_timing(evaluate(data, spec, Protocol::kLeaveOneTakeOut, 1));
   const ConfigurationResult three =
       without_timing(evaluate(data, spec, Protocol::kLeaveOneTakeOut, 3));
   CHECK(one.estimated == three.estimated);
@@ -478,7 +480,8 @@ TEST_CASE("results do not depend on the thread count", "[evaluation]") {
 
 TEST_CASE("the confusion matrix adds up to the per-gesture counts", "[evaluation]") {
   const EvaluationData data = synthetic(3, 4, 5, 4, 6.0, 7);
-  const ConfigurationResult result = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
+  const ConfigurationResult result =
+      evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
   REQUIRE(result.confusion.size() == 3);
   std::int64_t total = 0, diagonal = 0;
   for (size_t t = 0; t < 3; ++t) {
@@ -501,7 +504,8 @@ TEST_CASE("the confusion matrix adds up to the per-gesture counts", "[evaluation
 TEST_CASE("a phase without training segments leaves its rows unestimated", "[evaluation]") {
   EvaluationData data = synthetic(2, 3, 3, 3, 0.1, 8);
   data.phases[0] = Phase::kP5;  // the only P5 row: no training segment of its phase
-  const ConfigurationResult result = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
+  const ConfigurationResult result =
+      evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
   CHECK(result.estimated[0] == -1);
   CHECK(result.neighbour[0] == -1);
   CHECK(result.unestimated == 1);
@@ -544,7 +548,8 @@ TEST_CASE("match_hand searches only segments of the same hand", "[evaluation]") 
   const EvaluationData data =
       two_hand_takes(12, {"left-x", "left-y"}, [&](int label, motiondb::Side hand) {
         const bool is_x = (hand == motiondb::Side::kLeft) == (label == 0);
-        return Eigen::Vector3d((is_x ? x : y) + Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
+        return Eigen::Vector3d((is_x ? x : y) +
+                               Eigen::Vector3d(noise(rng), noise(rng), noise(rng)));
       });
   EvaluationOptions options;
   options.match_hand = true;
@@ -612,7 +617,8 @@ TEST_CASE("take vote: majority of a take's estimates, ties alphabetical", "[eval
 TEST_CASE("take vote accuracy beside segment accuracy", "[evaluation]") {
   // Noisy gestures: some segments are wrong, but most of each take's segments are right.
   const EvaluationData data = synthetic(3, 5, 9, 4, 5.0, 9);
-  const ConfigurationResult result = evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
+  const ConfigurationResult result =
+      evaluate(data, small_spec(false, false), Protocol::kLeaveOneTakeOut);
   // The vote counted here, without take_votes: per take, the most frequent estimate (ties to the
   // smaller label) against the take's own label (every row of a synthetic take has it).
   std::map<std::int64_t, std::map<int, int>> estimates_of_take;
@@ -655,8 +661,7 @@ TEST_CASE("evaluate_configuration rejects bad options and mismatched data", "[ev
   CHECK_FALSE(motiondb::evaluate_configuration(data, "x", small_spec(false, false), options).ok());
 }
 
-TEST_CASE("standard configurations: the default, the paper's and the baselines",
-          "[evaluation]") {
+TEST_CASE("standard configurations: the default, the paper's and the baselines", "[evaluation]") {
   ModelSpec base = motiondb::default_model_spec();
   base.rbm.hidden = 123;
   const auto configurations = motiondb::standard_configurations(base);
@@ -712,8 +717,9 @@ TEST_CASE("standard configurations: the default, the paper's and the baselines",
 }
 
 TEST_CASE("grid: one result per value, settings applied", "[evaluation]") {
-  CHECK(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kHidden, 50).value().rbm.hidden ==
-        50);
+  CHECK(
+      motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kHidden, 50).value().rbm.hidden ==
+      50);
   CHECK(motiondb::with_grid_value(ModelSpec{}, motiondb::GridAxis::kMomentum, 0.25)
             .value()
             .rbm.momentum == 0.25);
@@ -839,8 +845,7 @@ std::filesystem::path generated_store() {
   const motiondb::SessionId session = store.insert_import_session("test").value();
   for (const motiondb::GeneratedTake& take : motiondb::generate_gesture_set(options)) {
     const motiondb::HandRig rig = motiondb::find_hand_rig(take.motion.skeleton).value();
-    const motiondb::SkeletonId skeleton =
-        store.insert_skeleton(take.motion.skeleton, rig).value();
+    const motiondb::SkeletonId skeleton = store.insert_skeleton(take.motion.skeleton, rig).value();
     motiondb::NewTake row;
     row.source_path = "/generated/" + take.name + ".bvh";
     row.name = take.name;
@@ -867,7 +872,8 @@ TEST_CASE("load_evaluation_data reads labelled segments and Jörg features from 
   CHECK(five.value().takes() == 16);
   CHECK(five.value().label_names.size() == 8);
   CHECK(std::is_sorted(five.value().label_names.begin(), five.value().label_names.end()));
-  const auto jorg = motiondb::load_evaluation_data(store, FeatureSet::kJorgWrist, Scheme::kTwoPhase);
+  const auto jorg =
+      motiondb::load_evaluation_data(store, FeatureSet::kJorgWrist, Scheme::kTwoPhase);
   REQUIRE(jorg.ok());
   CHECK(jorg.value().rows() == store.count_segments(Scheme::kTwoPhase).value());
   CHECK(jorg.value().features.cols() == motiondb::kNumJorgFeatures);
@@ -875,9 +881,8 @@ TEST_CASE("load_evaluation_data reads labelled segments and Jörg features from 
 
   // Every configuration runs on it; the take vote of the generated gestures is well above chance.
   for (const auto& configuration : motiondb::standard_configurations(small_spec(true, true))) {
-    const EvaluationData& data = configuration.spec.feature_set == FeatureSet::kJorgWrist
-                                     ? jorg.value()
-                                     : five.value();
+    const EvaluationData& data =
+        configuration.spec.feature_set == FeatureSet::kJorgWrist ? jorg.value() : five.value();
     EvaluationOptions options;
     options.threads = 2;
     options.protocol = Protocol::kTakeFolds;
@@ -891,7 +896,8 @@ TEST_CASE("load_evaluation_data reads labelled segments and Jörg features from 
 
   const std::filesystem::path empty = motiondb::test::temp_dir("evaluation") / "empty.db";
   const motiondb::Store nothing = motiondb::Store::open(empty).value();
-  const auto none = motiondb::load_evaluation_data(nothing, FeatureSet::kPaper69, Scheme::kFivePhase);
+  const auto none =
+      motiondb::load_evaluation_data(nothing, FeatureSet::kPaper69, Scheme::kFivePhase);
   REQUIRE_FALSE(none.ok());
   CHECK(none.error().code() == motiondb::ErrorCode::kNotFound);
 }

@@ -754,8 +754,9 @@ TEST_CASE("import every real BVH and AMC capture", "[import][realdata]") {
   for (const auto& file : bvh_files) bytes += fs::file_size(file);
   for (const auto& file : amc_files) bytes += fs::file_size(file);
   std::cout << "realdata import: " << bvh_files.size() + amc_files.size() << " files, "
-            << static_cast<double>(bytes) / 1e6 << " MB, " << bvh_report.frames + amc_report.frames << " frames in "
-            << elapsed << " s (" << static_cast<double>(bytes) / 1e6 / elapsed << " MB/s)\n";
+            << static_cast<double>(bytes) / 1e6 << " MB, " << bvh_report.frames + amc_report.frames
+            << " frames in " << elapsed << " s (" << static_cast<double>(bytes) / 1e6 / elapsed
+            << " MB/s)\n";
 
   auto summary = store.summary();
   REQUIRE(summary.ok());

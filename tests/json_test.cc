@@ -26,11 +26,13 @@ TEST_CASE("json_quote writes bytes outside valid UTF-8 as u-escapes of their cod
 TEST_CASE("json_safe_utf8 keeps valid UTF-8 and reads other bytes as Latin-1", "[json]") {
   CHECK(json_safe_utf8("") == "");
   CHECK(json_safe_utf8("plain \"take\"\n") == "plain \"take\"\n");  // escaping is the writer's
-  CHECK(json_safe_utf8("gr\xc3\xbc\xc3\x9f \xf0\x9f\x91\x8b") == "gr\xc3\xbc\xc3\x9f \xf0\x9f\x91\x8b");
+  CHECK(json_safe_utf8("gr\xc3\xbc\xc3\x9f \xf0\x9f\x91\x8b") ==
+        "gr\xc3\xbc\xc3\x9f \xf0\x9f\x91\x8b");
   CHECK(json_safe_utf8("a\xff"
-                       "b") == "a\xc3\xbf"
-                               "b");                               // U+00FF
-  CHECK(json_safe_utf8("\xc3") == "\xc3\x83");                     // truncated sequence: U+00C3
+                       "b") ==
+        "a\xc3\xbf"
+        "b");                                   // U+00FF
+  CHECK(json_safe_utf8("\xc3") == "\xc3\x83");  // truncated sequence: U+00C3
   CHECK(json_safe_utf8("\xed\xa0\x80") == "\xc3\xad\xc2\xa0\xc2\x80");  // a surrogate, byte by byte
 }
 

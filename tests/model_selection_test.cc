@@ -194,7 +194,7 @@ TEST_CASE("group_folds deals whole groups round-robin", "[model]") {
   CHECK(folds[0] == std::vector<int>{2, 3, 4});
   CHECK(folds[1] == std::vector<int>{0, 1, 5});
   CHECK(motiondb::group_folds({3, 3, 3}, 3, 3).empty());  // one group: nothing to hold out
-  CHECK(motiondb::group_folds({}, 4, 3).size() == 3);      // every row its own group
+  CHECK(motiondb::group_folds({}, 4, 3).size() == 3);     // every row its own group
 }
 
 TEST_CASE("nearest_label_correct scores 1-NN under the weights, within partitions", "[model]") {
@@ -232,9 +232,9 @@ TEST_CASE("learn_phase_metric chooses C on held-out groups and beats the prior o
   REQUIRE(out.points.size() == 2 * 4);  // k x (prior + 3 C)
   const motiondb::SelectionPoint& prior = out.points.front();
   CHECK(prior.c == 0.0);
-  const auto best = std::max_element(
-      out.points.begin(), out.points.end(),
-      [](const auto& a, const auto& b) { return a.correct < b.correct; });
+  const auto best =
+      std::max_element(out.points.begin(), out.points.end(),
+                       [](const auto& a, const auto& b) { return a.correct < b.correct; });
   CHECK(best->correct > prior.correct);
   CHECK(out.metric.options.c == best->c);
   CHECK(out.metric.targets == best->targets);
@@ -344,9 +344,8 @@ TEST_CASE("model specs carry the new settings, and old specs parse as the paper'
   CHECK(paper.use_rbm);
   CHECK_FALSE(paper.rbm_inputs);
 
-  for (const char* bad : {"c_grid=0.1,0.01", "k_grid=0", "inner_folds=1", "targets=0",
-                          "prior=one", "triplet_rule=random", "k_grid=1.5",
-                          "feature_set=everything"}) {
+  for (const char* bad : {"c_grid=0.1,0.01", "k_grid=0", "inner_folds=1", "targets=0", "prior=one",
+                          "triplet_rule=random", "k_grid=1.5", "feature_set=everything"}) {
     INFO(bad);
     CHECK_FALSE(motiondb::ModelSpec::parse(bad).ok());
   }
@@ -403,13 +402,12 @@ TEST_CASE("a model with rbm_inputs weighs the standardized inputs next to the hi
   CHECK(model.value().prior_ones() == 5);
   auto transformed = model.value().transform(data.features.topRows(3));
   REQUIRE(transformed.ok());
-  const MatrixXd z = ((data.features.topRows(3).rowwise() - model.value().mean().transpose())
-                          .array()
-                          .rowwise() /
-                      model.value().stddev().transpose().array())
-                         .matrix()
-                         .cwiseMax(-spec.feature_clip)
-                         .cwiseMin(spec.feature_clip);
+  const MatrixXd z =
+      ((data.features.topRows(3).rowwise() - model.value().mean().transpose()).array().rowwise() /
+       model.value().stddev().transpose().array())
+          .matrix()
+          .cwiseMax(-spec.feature_clip)
+          .cwiseMin(spec.feature_clip);
   CHECK((transformed.value().leftCols(5) - z).norm() < 1e-12);
   REQUIRE(model.value().has_metric(motiondb::Phase::kP1));
   const motiondb::MetricWeights& metric = model.value().metrics().at(motiondb::Phase::kP1);
@@ -499,7 +497,8 @@ TEST_CASE("finger_neighbour_triplets: targets nearest in finger space, impostors
     CHECK(hands[t.r] == hands[t.f]);
     CHECK(hands[t.r] == hands[t.g]);
   }
-  CHECK_FALSE(motiondb::finger_neighbour_triplets(space, finger.topRows(4), groups, {}, options).ok());
+  CHECK_FALSE(
+      motiondb::finger_neighbour_triplets(space, finger.topRows(4), groups, {}, options).ok());
   options.targets = 0;
   CHECK_FALSE(motiondb::finger_neighbour_triplets(space, finger, groups, {}, options).ok());
 }
@@ -512,17 +511,17 @@ TEST_CASE("nearest_finger_loss is the finger distance of each row's nearest trai
   finger << 0, 5, 7;
   // Row 0 against rows 1 and 2: Euclidean picks row 2 (distance 9 < 101), finger loss 7; with
   // weight 0 on column 1, row 1 (1 < 9), loss 5.
-  auto [euclidean, count] = motiondb::nearest_finger_loss(rows, finger, {}, {1, 2}, {0},
-                                                          VectorXd::Ones(2), false);
+  auto [euclidean, count] =
+      motiondb::nearest_finger_loss(rows, finger, {}, {1, 2}, {0}, VectorXd::Ones(2), false);
   CHECK(count == 1);
   CHECK(euclidean == Approx(7.0));
-  auto [weighted, scored] = motiondb::nearest_finger_loss(rows, finger, {}, {1, 2}, {0},
-                                                          VectorXd::Unit(2, 0), false);
+  auto [weighted, scored] =
+      motiondb::nearest_finger_loss(rows, finger, {}, {1, 2}, {0}, VectorXd::Unit(2, 0), false);
   CHECK(scored == 1);
   CHECK(weighted == Approx(5.0));
   // Within partitions, only row 1 shares row 0's.
-  auto [own, one] = motiondb::nearest_finger_loss(rows, finger, {0, 0, 1}, {1, 2}, {0},
-                                                  VectorXd::Ones(2), true);
+  auto [own, one] =
+      motiondb::nearest_finger_loss(rows, finger, {0, 0, 1}, {1, 2}, {0}, VectorXd::Ones(2), true);
   CHECK(one == 1);
   CHECK(own == Approx(5.0));
 }
@@ -545,10 +544,9 @@ TEST_CASE("learn_phase_metric with finger-neighbour triplets lowers the held-out
   CHECK(prior.c == 0.0);
   CHECK(prior.count == 0);  // scored on fingers, not labels
   CHECK(prior.finger_count == 160);
-  const auto best = std::min_element(out.points.begin(), out.points.end(), [](const auto& a,
-                                                                               const auto& b) {
-    return a.mean_finger_loss() < b.mean_finger_loss();
-  });
+  const auto best = std::min_element(
+      out.points.begin(), out.points.end(),
+      [](const auto& a, const auto& b) { return a.mean_finger_loss() < b.mean_finger_loss(); });
   CHECK(best->mean_finger_loss() < 0.8 * prior.mean_finger_loss());
   CHECK(out.metric.options.c == best->c);
   CHECK_THAT(out.metric.selection, Contains("finger loss"));

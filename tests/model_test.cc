@@ -2,8 +2,8 @@
 // The end-to-end training and storage of models is in pipeline_test.cc.
 #include "motiondb/model.h"
 
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <cmath>
 
 namespace motiondb {
@@ -115,9 +115,8 @@ TEST_CASE("rbm_training_rows: every row up to rbm_max_rows, beyond it a seeded s
   CHECK(Model::rbm_training_rows(2000, spec) == sample);  // deterministic
   // Uniform: each quarter of the rows holds about a quarter of the sample (binomial sd 6.1).
   for (int quarter = 0; quarter < 4; ++quarter) {
-    const auto in_quarter = std::count_if(sample.begin(), sample.end(), [&](Eigen::Index r) {
-      return r / 500 == quarter;
-    });
+    const auto in_quarter = std::count_if(sample.begin(), sample.end(),
+                                          [&](Eigen::Index r) { return r / 500 == quarter; });
     CHECK(in_quarter > 25);
     CHECK(in_quarter < 75);
   }
@@ -179,7 +178,8 @@ TEST_CASE("Model::train's metric equals learn_metric on the whole transformed ph
     REQUIRE(expected.ok());
     REQUIRE(model.value().has_metric(phase));
     CHECK(model.value().metrics().at(phase).weights.isApprox(expected.value().weights, 1e-12));
-    CHECK(model.value().metrics().at(phase).report.iterations == expected.value().report.iterations);
+    CHECK(model.value().metrics().at(phase).report.iterations ==
+          expected.value().report.iterations);
   }
 }
 

@@ -418,8 +418,8 @@ TEST_CASE("kAuto at compare_structures_above measures both structures and keeps 
     tried_kdtree |= t.algorithm == IndexAlgorithm::kKdTree;
     tried_kmeans |= t.algorithm == IndexAlgorithm::kKMeans;
     if (t.recall >= options.target_recall) {
-      best_qualified_speedup = std::max(best_qualified_speedup,
-                                        t.exact_seconds_per_query / t.seconds_per_query);
+      best_qualified_speedup =
+          std::max(best_qualified_speedup, t.exact_seconds_per_query / t.seconds_per_query);
     }
   }
   CHECK(tried_kdtree);
@@ -583,7 +583,8 @@ TEST_CASE("every changed header byte is detected with a specific message", "[ind
   REQUIRE(load_it(s).ok());
   const std::size_t header_size = s.info.header_size;
   for (std::size_t i = 0; i < header_size; ++i) {
-    for (const unsigned char mask : {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
+    for (const unsigned char mask :
+         {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
       std::string bytes = s.header_bytes;
       bytes[i] = char(bytes[i] ^ mask);
       write_bytes(s.header, bytes);

@@ -233,11 +233,11 @@ TEST_CASE("index, load and query a store: exact equals brute force, stale after 
   for (int hand = 0; hand < 2; ++hand) {
     for (const QuerySegmentMatches& m : candidates[static_cast<size_t>(hand)]) {
       CHECK(static_cast<int>(m.segment.hand) == hand);
-      const auto same = std::find_if(
-          result.value().segments.begin(), result.value().segments.end(),
-          [&](const QuerySegment& s) {
-            return s.segment.hand == m.segment.hand && s.segment.first_frame == m.segment.first_frame;
-          });
+      const auto same = std::find_if(result.value().segments.begin(), result.value().segments.end(),
+                                     [&](const QuerySegment& s) {
+                                       return s.segment.hand == m.segment.hand &&
+                                              s.segment.first_frame == m.segment.first_frame;
+                                     });
       REQUIRE(same != result.value().segments.end());
       REQUIRE(m.candidates.size() == same->matches.size());
       for (size_t i = 0; i < m.candidates.size(); ++i) {
@@ -297,8 +297,8 @@ TEST_CASE("a new model's indices replace the old set only once complete", "[inde
   Result<LoadedIndices> loaded = load_store_indices(g.store);
   REQUIRE(loaded.ok());
   CHECK(loaded.value().model_id == first);
-  CHECK_THAT(loaded.value().note, Catch::Contains("model " + std::to_string(second) +
-                                                  ", the newest, has no indices"));
+  CHECK_THAT(loaded.value().note,
+             Catch::Contains("model " + std::to_string(second) + ", the newest, has no indices"));
   // Asking for the new model by id still refuses.
   CHECK_FALSE(load_store_indices(g.store, second).ok());
 

@@ -1,7 +1,7 @@
 #include "motiondb/plot.h"
 
-#include <catch2/catch.hpp>
 #include <algorithm>
+#include <catch2/catch.hpp>
 #include <regex>
 
 namespace motiondb {

@@ -38,7 +38,8 @@ QueryResult one_segment_result() {
   return result;
 }
 
-TEST_CASE("query_result_json: the members, valid UTF-8, NaN as null, spaced layout", "[query][json]") {
+TEST_CASE("query_result_json: the members, valid UTF-8, NaN as null, spaced layout",
+          "[query][json]") {
   const std::string json = query_result_json(one_segment_result(), 0.04);
   INFO(json);
   CHECK(json.rfind("{\"frame_time\": 0.04, \"segments\": [{\"hand\": \"left\", \"phase\": \"P2\", "
@@ -68,7 +69,8 @@ TEST_CASE("batch_item_json: input and error, or input, output and the query", "[
   failed.error = Error(ErrorCode::kInvalidInput, "broken.bvh:3", "bad line");
   const std::string error_json = batch_item_json(failed);
   INFO(error_json);
-  CHECK(error_json == "{\"input\": \"broken.bvh\", \"error\": \"" + failed.error->to_string() + "\"}");
+  CHECK(error_json ==
+        "{\"input\": \"broken.bvh\", \"error\": \"" + failed.error->to_string() + "\"}");
 
   BatchItem answered;
   answered.path = "g/a.bvh";
@@ -83,8 +85,8 @@ TEST_CASE("batch_item_json: input and error, or input, output and the query", "[
   CHECK(no_output.begin().key() == "input");
   answered.output = "out/a.bvh";
   const std::string json = batch_item_json(answered);
-  CHECK(json.rfind("{\"input\": \"g/a.bvh\", \"output\": \"out/a.bvh\", \"frame_time\": 0.5, ", 0) ==
-        0);
+  CHECK(json.rfind("{\"input\": \"g/a.bvh\", \"output\": \"out/a.bvh\", \"frame_time\": 0.5, ",
+                   0) == 0);
   CHECK(json.substr(json.size() - std::string(", \"gesture_vote\": \"wave\"}").size()) ==
         ", \"gesture_vote\": \"wave\"}");
 }

@@ -961,7 +961,8 @@ int corrupt_through_cli(const std::string& name, bool every) {
     offsets = {3, 9, 13, 40, header_size - 1, header_size + 3, original.size() - 2};
   }
   for (const std::size_t i : offsets) {
-    for (const unsigned char mask : {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
+    for (const unsigned char mask :
+         {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
       if (!every && mask == 0xFF) continue;
       std::string bytes = original;
       bytes[i] = static_cast<char>(bytes[i] ^ mask);
@@ -998,9 +999,9 @@ int corrupt_through_cli(const std::string& name, bool every) {
 TEST_CASE("motiondb query --format json prints one document that nlohmann parses",
           "[reliability][query]") {
   const IndexedStore s = make_indexed_store("query_json");
-  const CliRun run = run_cli({"query", "--db", s.db.string(), "-k", "2", "--format", "json",
-                              s.motion.string()},
-                             s.dir / "query_json.out");
+  const CliRun run =
+      run_cli({"query", "--db", s.db.string(), "-k", "2", "--format", "json", s.motion.string()},
+              s.dir / "query_json.out");
   INFO(run.output);
   REQUIRE(run.exit_code == 0);
   REQUIRE(nlohmann::json::accept(run.output));

@@ -186,9 +186,10 @@ void downgrade_to_schema_3(const fs::path& path) {
       test::read_file(test::source_dir() / ".." / "schemas" / "0003_models.sql");
   const std::size_t overview = models_sql.find("CREATE VIEW model_overview AS");
   REQUIRE(overview != std::string::npos);
-  exec_sql(path, "DROP VIEW model_overview; ALTER TABLE metric DROP COLUMN targets; "
-                 "ALTER TABLE metric DROP COLUMN selection; " +
-                     models_sql.substr(overview));
+  exec_sql(path,
+           "DROP VIEW model_overview; ALTER TABLE metric DROP COLUMN targets; "
+           "ALTER TABLE metric DROP COLUMN selection; " +
+               models_sql.substr(overview));
   exec_sql(path, "DROP VIEW segment_feature; DROP TABLE segment_extra_features; " +
                      segments_sql.substr(view) +
                      "\nDELETE FROM feature_def WHERE idx >= 69;"

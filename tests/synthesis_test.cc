@@ -452,8 +452,8 @@ TEST_CASE("re-centring: motion_gain scales the motion about the segment's own me
       synthesize_fingers(query, rig, matches, takes.callback(), options);
   REQUIRE(out.ok());
   // Segment mean 0.2 rad; out(j) = 0.2 + 2 (0.02 j - 0.2).
-  CHECK(largest_z_error(out.value().motion, rig,
-                        [](int j) { return 0.2 + 2 * (0.02 * j - 0.2); }) < 1e-9);
+  CHECK(largest_z_error(out.value().motion, rig, [](int j) { return 0.2 + 2 * (0.02 * j - 0.2); }) <
+        1e-9);
 
   // The defaults play the candidate as it is.
   const Result<SynthesisResult> plain = synthesize_fingers(query, rig, matches, takes.callback());
@@ -1007,7 +1007,8 @@ Matches pick_candidates(const std::array<std::vector<Segment>, 2>& query_segment
       Candidates candidates;
       for (size_t k = 0; k < 3 && k < same.size(); ++k) {
         const Segment& c = *same[(i * 3 + k * 7) % same.size()];
-        candidates.push_back(candidate(take, c.hand, c.first_frame, c.last_frame, 1.0 + 0.5 * static_cast<double>(k)));
+        candidates.push_back(candidate(take, c.hand, c.first_frame, c.last_frame,
+                                       1.0 + 0.5 * static_cast<double>(k)));
       }
       QuerySegmentMatches m;
       m.segment = q;

@@ -4,6 +4,8 @@
 // the report formats (JSON, text, SVG) in evaluation_report.cc.
 #include "motiondb/evaluation.h"
 
+#include <time.h>
+
 #include <Eigen/Core>
 #include <algorithm>
 #include <atomic>
@@ -20,8 +22,6 @@
 #include <system_error>
 #include <thread>
 #include <utility>
-
-#include <time.h>
 
 #include "motiondb/features.h"
 #include "motiondb/kinematics.h"
@@ -142,8 +142,8 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
     for (const auto& [phase, metric] : model.value().metrics()) {
       // No triplet: the weights are the prior's (C = 0 in the report).
       const bool prior_only = metric.report.triplets == 0 && metric.options.prior_ones > 0;
-      outcome.choices.push_back({fold + 1, phase, prior_only ? 0.0 : metric.options.c,
-                                 metric.targets});
+      outcome.choices.push_back(
+          {fold + 1, phase, prior_only ? 0.0 : metric.options.c, metric.targets});
     }
   }
 
@@ -175,8 +175,10 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
         weighted ? model.value().embed(train_raw, phase) : model.value().transform(train_raw);
     auto test_space =
         weighted ? model.value().embed(test_raw, phase) : model.value().transform(test_raw);
-    if (!train_space.ok()) return Error(train_space.error().code(), where, train_space.error().to_string());
-    if (!test_space.ok()) return Error(test_space.error().code(), where, test_space.error().to_string());
+    if (!train_space.ok())
+      return Error(train_space.error().code(), where, train_space.error().to_string());
+    if (!test_space.ok())
+      return Error(test_space.error().code(), where, test_space.error().to_string());
     std::vector<int> index;
     std::vector<double> distance;
     nearest(train_space.value(), test_space.value(), &index, &distance);
@@ -240,9 +242,8 @@ std::vector<std::optional<Result<FoldOutcome>>> run_folds(
     for (;;) {
       const int fold = next.fetch_add(1);
       if (fold >= total || failed.load()) return;
-      Result<FoldOutcome> outcome =
-          run_fold_guarded(data, folds[static_cast<size_t>(fold)], spec, fold, options, groups,
-                           on_train);
+      Result<FoldOutcome> outcome = run_fold_guarded(data, folds[static_cast<size_t>(fold)], spec,
+                                                     fold, options, groups, on_train);
       if (!outcome.ok()) failed.store(true);
       outcomes[static_cast<size_t>(fold)] = std::move(outcome);
       std::lock_guard<std::mutex> lock(progress_mutex);
@@ -287,7 +288,8 @@ void tally_results(const EvaluationData& data, ConfigurationResult* result) {
   }
   for (const TakeVote& take : take_votes(data, result->estimated)) {
     const bool correct = take.vote == take.label;
-    for (Tally* tally : {&result->takes, &result->per_gesture_takes[static_cast<size_t>(take.label)]}) {
+    for (Tally* tally :
+         {&result->takes, &result->per_gesture_takes[static_cast<size_t>(take.label)]}) {
       ++tally->count;
       tally->correct += correct ? 1 : 0;
     }
@@ -297,8 +299,7 @@ void tally_results(const EvaluationData& data, ConfigurationResult* result) {
 }  // namespace
 
 Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
-                                                   const std::string& name,
-                                                   const ModelSpec& spec,
+                                                   const std::string& name, const ModelSpec& spec,
                                                    const EvaluationOptions& options) {
   const auto start = std::chrono::steady_clock::now();
   if (options.threads < 1) {
@@ -307,8 +308,8 @@ Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
   if (spec.feature_set != data.feature_set || spec.scheme != data.scheme) {
     return Error(ErrorCode::kInvalidInput, "evaluation",
                  "configuration '" + name + "' needs " + scheme_name(spec.scheme) + "/" +
-                     feature_set_name(spec.feature_set) + " data, got " +
-                     scheme_name(data.scheme) + "/" + feature_set_name(data.feature_set));
+                     feature_set_name(spec.feature_set) + " data, got " + scheme_name(data.scheme) +
+                     "/" + feature_set_name(data.feature_set));
   }
   std::vector<int> groups;
   if (!options.group_pattern.empty()) {

@@ -221,7 +221,8 @@ std::vector<TakeVote> take_votes(const EvaluationData& data, const std::vector<i
     std::vector<int> truths, votes;
     for (int r : rows) {
       truths.push_back(data.labels[static_cast<size_t>(r)]);
-      if (static_cast<size_t>(r) < estimated.size()) votes.push_back(estimated[static_cast<size_t>(r)]);
+      if (static_cast<size_t>(r) < estimated.size())
+        votes.push_back(estimated[static_cast<size_t>(r)]);
     }
     out.push_back({take, majority(truths, labels), majority(votes, labels)});
   }
@@ -278,7 +279,8 @@ Result<std::vector<std::vector<int>>> make_folds(const EvaluationData& data, Pro
                      "the groups protocol needs one group per row (--group-pattern)");
       }
       std::map<int, std::vector<int>> rows_of_group;
-      for (int r = 0; r < data.rows(); ++r) rows_of_group[groups[static_cast<size_t>(r)]].push_back(r);
+      for (int r = 0; r < data.rows(); ++r)
+        rows_of_group[groups[static_cast<size_t>(r)]].push_back(r);
       if (rows_of_group.size() < 2) {
         return Error(ErrorCode::kInvalidInput, "evaluation",
                      "the groups protocol needs at least two groups, the pattern gives " +

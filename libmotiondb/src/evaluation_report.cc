@@ -7,7 +7,6 @@
 #include <locale>
 #include <sstream>
 
-
 #include "json_writer.h"
 #include "motiondb/evaluation.h"
 #include "motiondb/json.h"

@@ -1,10 +1,9 @@
 #include "motiondb/features.h"
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
 #include <optional>
-
-#include <Eigen/Eigenvalues>
 
 namespace motiondb {
 

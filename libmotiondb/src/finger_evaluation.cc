@@ -234,8 +234,7 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
   if (existing) {
     report.store_take_id = *existing;
   } else {
-    MOTIONDB_TRY_STATUS(
-        import_store_part(store, split, rig, ctx.segmentation, take_name, &report));
+    MOTIONDB_TRY_STATUS(import_store_part(store, split, rig, ctx.segmentation, take_name, &report));
   }
   MOTIONDB_TRY(const TakeRecord store_take, store.get_take(report.store_take_id));
   ctx.skeleton_id = store_take.skeleton_id;
@@ -256,10 +255,9 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
   ctx.labelled = labelled;
   ctx.notes = &report.notes;
   for (const FingerMethod& method : finger_evaluation_internal::finger_method_table()) {
-    const bool wanted =
-        options.methods.empty() ||
-        std::find(options.methods.begin(), options.methods.end(), method.name) !=
-            options.methods.end();
+    const bool wanted = options.methods.empty() ||
+                        std::find(options.methods.begin(), options.methods.end(), method.name) !=
+                            options.methods.end();
     if (!wanted) continue;
     MOTIONDB_TRY(std::optional<FingerMethodResult> result,
                  run_method(ctx, method, report.query_segments));

@@ -497,9 +497,9 @@ Result<std::optional<Output>> run_jorg_baseline(Context& ctx, FingerMethodResult
 }
 
 Result<std::optional<Output>> run_frame_knn_baseline(Context& ctx, FingerMethodResult* result) {
-  result->description = "per-frame k-NN regression from arm features (k = " +
-                        std::to_string(ctx.options->knn_k) +
-                        "), mean of the neighbours' fingers";
+  result->description =
+      "per-frame k-NN regression from arm features (k = " + std::to_string(ctx.options->knn_k) +
+      "), mean of the neighbours' fingers";
   return ran(run_frame_knn(ctx));
 }
 

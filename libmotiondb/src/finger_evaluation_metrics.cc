@@ -36,7 +36,6 @@ double mean_of(const std::vector<double>& values) {
   return std::accumulate(values.begin(), values.end(), 0.0) / static_cast<double>(values.size());
 }
 
-
 // Magnitudes of a joint's angular velocity (rad/s), acceleration (rad/s^2) and jerk (rad/s^3):
 // the velocity of step t is the rotation vector of q_t^-1 q_{t+1} over the frame time (local
 // frame), the others its finite differences.
@@ -135,7 +134,6 @@ Eigen::Vector3d tip_position(const Skeleton& skeleton, const TipChain& chain,
   return position + orientation * chain.tip_offset;
 }
 
-
 // Refuses outputs that do not fit the captured motion and the rig; fills the moving joints.
 Status check_output(const Motion& captured, const HandRig& rig,
                     const std::array<HandRotations, 2>& output,
@@ -186,8 +184,8 @@ struct Samples {
 // Adds one hand's samples (its moving joints `moving`); fills its per-frame error.
 void add_hand(const Motion& captured, const PoseTrack& world, const ArmRig& arm,
               const HandRotations& output, const HandRotations& truth,
-              const std::vector<int>& moving, const std::vector<int>& seams,
-              int seam_radius_frames, std::vector<double>* frame_error, Samples* samples) {
+              const std::vector<int>& moving, const std::vector<int>& seams, int seam_radius_frames,
+              std::vector<double>* frame_error, Samples* samples) {
   const int frames = captured.num_frames();
   const std::vector<TipChain> chains = tip_chains(captured.skeleton, arm, moving);
   std::vector<char> in_seam(static_cast<size_t>(frames), 0);
@@ -243,8 +241,7 @@ void summarize(const Samples& samples, double frame_time, FingerMetrics* m) {
   m->tip_error_p90_cm = quantile(samples.tips, 0.9);
   m->output_speed_rad_s = mean_of(samples.output_steps) / frame_time;
   m->captured_speed_rad_s = mean_of(samples.captured_steps) / frame_time;
-  m->liveliness =
-      m->captured_speed_rad_s > 0 ? m->output_speed_rad_s / m->captured_speed_rad_s : 0;
+  m->liveliness = m->captured_speed_rad_s > 0 ? m->output_speed_rad_s / m->captured_speed_rad_s : 0;
   m->seam_max_step_deg = samples.seam_max * kDeg;
   m->output_max_step_deg = max_of(samples.output_steps) * kDeg;
   m->captured_max_step_deg = max_of(samples.captured_steps) * kDeg;

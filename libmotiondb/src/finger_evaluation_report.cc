@@ -139,26 +139,27 @@ std::string finger_report_text(const FingerEvaluationReport& report) {
          "liveliness | speed H  jerk  | seam max  captured max  (ratio) | target\n";
   for (const FingerMethodResult& r : report.results) {
     const FingerMetrics& m = r.metrics;
-    std::snprintf(line, sizeof(line),
-                  "%-17s %-8s  %7.2f %6.2f %6.2f %6.2f  | %6.2f %6.2f     | %6.3f     | %6.3f %5.2f  "
-                  "| %7.2f  %9.2f   (%5.2f)  | %s\n",
-                  r.name.c_str(), r.kind.c_str(), m.error_mean_deg, m.error_p50_deg,
-                  m.error_p90_deg, m.error_p99_deg, m.tip_error_mean_cm, m.tip_error_p90_cm,
-                  m.liveliness, m.speed_hellinger, m.jerk_ratio, m.seam_max_step_deg, m.captured_max_step_deg, m.seam_ratio,
-                  r.kind == "bound" ? "(bound, not a method)"
-                  : mean_pose > 0   ? verdict(m, mean_pose).c_str()
-                                    : "-");
+    std::snprintf(
+        line, sizeof(line),
+        "%-17s %-8s  %7.2f %6.2f %6.2f %6.2f  | %6.2f %6.2f     | %6.3f     | %6.3f %5.2f  "
+        "| %7.2f  %9.2f   (%5.2f)  | %s\n",
+        r.name.c_str(), r.kind.c_str(), m.error_mean_deg, m.error_p50_deg, m.error_p90_deg,
+        m.error_p99_deg, m.tip_error_mean_cm, m.tip_error_p90_cm, m.liveliness, m.speed_hellinger,
+        m.jerk_ratio, m.seam_max_step_deg, m.captured_max_step_deg, m.seam_ratio,
+        r.kind == "bound" ? "(bound, not a method)"
+        : mean_pose > 0   ? verdict(m, mean_pose).c_str()
+                          : "-");
     out << line;
   }
   if (!report.sweep.empty()) {
     out << "\nsynthesis sweep (the default model's candidates; target as above):\n";
-    out << "setting                          err mean  liveliness  speed H  jerk  seam max | target\n";
+    out << "setting                          err mean  liveliness  speed H  jerk  seam max | "
+           "target\n";
     for (const FingerMethodResult& r : report.sweep) {
       const FingerMetrics& m = r.metrics;
       std::snprintf(line, sizeof(line), "%-32s %7.2f   %8.3f   %6.3f %5.2f  %7.2f | %s\n",
-                    r.name.c_str(), m.error_mean_deg, m.liveliness, m.speed_hellinger,
-                    m.jerk_ratio, m.seam_max_step_deg,
-                    mean_pose > 0 ? verdict(m, mean_pose).c_str() : "-");
+                    r.name.c_str(), m.error_mean_deg, m.liveliness, m.speed_hellinger, m.jerk_ratio,
+                    m.seam_max_step_deg, mean_pose > 0 ? verdict(m, mean_pose).c_str() : "-");
       out << line;
     }
   }

@@ -88,7 +88,6 @@ std::vector<Triplet> finger_triplets(const std::vector<Eigen::VectorXd>& descrip
   return triplets;
 }
 
-
 Result<std::vector<Triplet>> finger_neighbour_triplets(const Eigen::MatrixXd& space,
                                                        const Eigen::MatrixXd& finger,
                                                        const std::vector<int>& groups,
@@ -117,7 +116,9 @@ Result<std::vector<Triplet>> finger_neighbour_triplets(const Eigen::MatrixXd& sp
     references.resize(static_cast<std::size_t>(options.max_references));
     std::sort(references.begin(), references.end());
   }
-  const auto group_of = [&](int row) { return groups.empty() ? row : groups[static_cast<std::size_t>(row)]; };
+  const auto group_of = [&](int row) {
+    return groups.empty() ? row : groups[static_cast<std::size_t>(row)];
+  };
   const auto partition_of = [&](int row) {
     return partitions.empty() ? 0 : partitions[static_cast<std::size_t>(row)];
   };
@@ -132,8 +133,8 @@ Result<std::vector<Triplet>> finger_neighbour_triplets(const Eigen::MatrixXd& sp
     candidates.clear();
     for (const int c : described) {
       if (c == r || group_of(c) == group_of(r) || partition_of(c) != partition_of(r)) continue;
-      candidates.push_back({c, (space.row(c) - space.row(r)).squaredNorm(),
-                            (finger.row(c) - finger.row(r)).norm()});
+      candidates.push_back(
+          {c, (space.row(c) - space.row(r)).squaredNorm(), (finger.row(c) - finger.row(r)).norm()});
     }
     if (candidates.size() < 2) continue;
     const auto by_finger = [](const Candidate& a, const Candidate& b) {
@@ -143,12 +144,14 @@ Result<std::vector<Triplet>> finger_neighbour_triplets(const Eigen::MatrixXd& sp
       return a.arm < b.arm || (a.arm == b.arm && a.row < b.row);
     };
     std::vector<Candidate> targets = candidates;
-    const auto k = std::min<std::size_t>(static_cast<std::size_t>(options.targets), targets.size() - 1);
+    const auto k =
+        std::min<std::size_t>(static_cast<std::size_t>(options.targets), targets.size() - 1);
     std::partial_sort(targets.begin(), targets.begin() + static_cast<std::ptrdiff_t>(k),
                       targets.end(), by_finger);
     targets.resize(k);
     std::vector<Candidate> nearest = candidates;
-    const auto m = std::min<std::size_t>(static_cast<std::size_t>(options.impostors), nearest.size());
+    const auto m =
+        std::min<std::size_t>(static_cast<std::size_t>(options.impostors), nearest.size());
     std::partial_sort(nearest.begin(), nearest.begin() + static_cast<std::ptrdiff_t>(m),
                       nearest.end(), by_arm);
     nearest.resize(m);
@@ -167,13 +170,10 @@ Result<std::vector<Triplet>> finger_neighbour_triplets(const Eigen::MatrixXd& sp
   return out;
 }
 
-std::pair<double, std::int64_t> nearest_finger_loss(const Eigen::MatrixXd& rows,
-                                                    const Eigen::MatrixXd& finger,
-                                                    const std::vector<int>& partitions,
-                                                    const std::vector<int>& train,
-                                                    const std::vector<int>& test,
-                                                    const Eigen::VectorXd& weights,
-                                                    bool within_partitions) {
+std::pair<double, std::int64_t> nearest_finger_loss(
+    const Eigen::MatrixXd& rows, const Eigen::MatrixXd& finger, const std::vector<int>& partitions,
+    const std::vector<int>& train, const std::vector<int>& test, const Eigen::VectorXd& weights,
+    bool within_partitions) {
   const auto described = [&](int row) {
     return finger.cols() > 0 && std::isfinite(finger(row, 0));
   };

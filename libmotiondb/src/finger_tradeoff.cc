@@ -73,9 +73,8 @@ std::vector<int> pareto_front(const std::vector<std::pair<double, double>>& live
     }
     if (!dominated) front.push_back(static_cast<int>(i));
   }
-  std::sort(front.begin(), front.end(), [&](int a, int b) {
-    return liveliness_error[a].first < liveliness_error[b].first;
-  });
+  std::sort(front.begin(), front.end(),
+            [&](int a, int b) { return liveliness_error[a].first < liveliness_error[b].first; });
   return front;
 }
 
@@ -127,8 +126,8 @@ void draw_frame(std::ostream& out, const Axes& a, const std::string& take, doubl
       << svg_writer::escape("finger error against liveliness: " + take) << "</text>\n";
   // The target band: liveliness 0.8-1.25, error at most the mean pose's.
   if (mean_pose > 0) {
-    out << "<rect class=\"target\" x=\"" << a.x(0.8) << "\" y=\"" << a.y(mean_pose)
-        << "\" width=\"" << a.x(1.25) - a.x(0.8) << "\" height=\"" << a.y(0) - a.y(mean_pose)
+    out << "<rect class=\"target\" x=\"" << a.x(0.8) << "\" y=\"" << a.y(mean_pose) << "\" width=\""
+        << a.x(1.25) - a.x(0.8) << "\" height=\"" << a.y(0) - a.y(mean_pose)
         << "\" fill=\"#e8f5e9\"><title>target: liveliness 0.8-1.25, error at most the mean "
            "pose's</title></rect>\n";
   }
@@ -146,7 +145,8 @@ void draw_frame(std::ostream& out, const Axes& a, const std::string& take, doubl
         << "\" text-anchor=\"end\">" << e << "</text>\n";
   }
   out << "<text x=\"" << a.left + a.plot_w() / 2 << "\" y=\"" << a.height - 18
-      << "\" text-anchor=\"middle\">liveliness (output finger speed / captured; 1 = captured)</text>\n";
+      << "\" text-anchor=\"middle\">liveliness (output finger speed / captured; 1 = "
+         "captured)</text>\n";
   out << "<text x=\"18\" y=\"" << a.top + a.plot_h() / 2 << "\" transform=\"rotate(-90 18 "
       << a.top + a.plot_h() / 2
       << ")\" text-anchor=\"middle\">mean finger-joint error (degrees)</text>\n";

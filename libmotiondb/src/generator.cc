@@ -15,9 +15,9 @@
 #include <system_error>
 #include <utility>
 
+#include "generator_internal.h"
 #include "motiondb/bvh.h"
 #include "motiondb/file_io.h"
-#include "generator_internal.h"
 
 namespace motiondb {
 
@@ -187,8 +187,8 @@ struct ArmPlan {
   std::array<double, 6> boundaries{};
 };
 
-ArmPlan plan_arms(const GeneratorOptions& options, int gesture, const TakeParams& params,
-                  bool both, bool right, Rng& rng) {
+ArmPlan plan_arms(const GeneratorOptions& options, int gesture, const TakeParams& params, bool both,
+                  bool right, Rng& rng) {
   ArmPlan plan;
   for (int side : {kRight, kLeft}) {
     Rng arm_rng = rng.fork();
@@ -270,9 +270,9 @@ std::vector<GeneratedPhase> phase_labels(const std::array<double, 6>& boundaries
   const char* const names[5] = {"rest", "preparation", "stroke", "hold", "retraction"};
   int first = 0;
   for (int i = 0; i < 6 && first < frames; ++i) {
-    const int next = i == 5 ? frames
-                            : std::clamp(static_cast<int>(std::lround(boundaries[i] * fps)),
-                                         first + 1, frames);
+    const int next =
+        i == 5 ? frames
+               : std::clamp(static_cast<int>(std::lround(boundaries[i] * fps)), first + 1, frames);
     phases.push_back({names[i == 5 ? 0 : i], first, next - 1});
     first = next;
   }

@@ -9,8 +9,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
-#include <string>
 #include <optional>
+#include <string>
 #include <string_view>
 #include <utility>
 
@@ -66,7 +66,8 @@ class BlobChecks {
     }
     if (blob_.size() < header_bytes + kDigestBytes) {
       return corrupt("truncated: " + std::to_string(blob_.size()) +
-                     " bytes, the header alone needs " + std::to_string(header_bytes + kDigestBytes));
+                     " bytes, the header alone needs " +
+                     std::to_string(header_bytes + kDigestBytes));
     }
     return std::nullopt;
   }
@@ -85,8 +86,8 @@ class BlobChecks {
   // digest matches.
   std::optional<Error> declared_size(std::uint64_t expected) const {
     if (blob_.size() < expected) {
-      return corrupt("truncated: " + std::to_string(blob_.size()) +
-                     " bytes, the header declares " + std::to_string(expected));
+      return corrupt("truncated: " + std::to_string(blob_.size()) + " bytes, the header declares " +
+                     std::to_string(expected));
     }
     if (blob_.size() > expected) {
       return corrupt(std::to_string(blob_.size() - expected) + " trailing bytes after " +

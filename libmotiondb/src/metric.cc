@@ -271,7 +271,7 @@ MetricWeights solve(const DeltaSource& source, const MetricOptions& options,
   prior.head(options.prior_ones).setOnes();
 
   VectorXd w = prior + weighted_delta_sum(source, alpha);  // a0 + sum_t alpha_t delta_t
-  VectorXd a = w.cwiseMax(0.0);  // the primal weights for these alphas
+  VectorXd a = w.cwiseMax(0.0);                            // the primal weights for these alphas
   std::mt19937_64 rng(options.seed);
   VectorXd delta(dim);
   std::vector<std::pair<double, Index>> breakpoints;

@@ -140,13 +140,14 @@ Result<std::vector<Triplet>> labelled_triplets(const std::vector<int>& labels,
     // (not materialized: with a quota of a triplet or two per reference, a store of a million
     // segments would otherwise copy every group once per member).
     const std::vector<int>& group = groups[label];
-    const auto r_place = static_cast<std::int64_t>(
-        std::lower_bound(group.begin(), group.end(), r) - group.begin());
+    const auto r_place =
+        static_cast<std::int64_t>(std::lower_bound(group.begin(), group.end(), r) - group.begin());
     const auto g_count = static_cast<std::int64_t>(others.size());
     for (const std::int64_t k : sample_distinct(capacity[i], quota[i], rng)) {
       const std::int64_t f_place = k / g_count;
-      triplets.push_back({r, group[static_cast<std::size_t>(f_place < r_place ? f_place : f_place + 1)],
-                          others[static_cast<std::size_t>(k % g_count)]});
+      triplets.push_back(
+          {r, group[static_cast<std::size_t>(f_place < r_place ? f_place : f_place + 1)],
+           others[static_cast<std::size_t>(k % g_count)]});
     }
   }
   return triplets;
@@ -182,7 +183,8 @@ std::vector<int> nearest_of(const std::vector<std::pair<double, int>>& candidate
 
 }  // namespace
 
-Result<std::vector<Triplet>> neighbour_triplets(const MatrixXd& space, const std::vector<int>& labels,
+Result<std::vector<Triplet>> neighbour_triplets(const MatrixXd& space,
+                                                const std::vector<int>& labels,
                                                 const std::vector<int>& groups,
                                                 const std::vector<int>& partitions,
                                                 const NeighbourTripletOptions& options) {
@@ -225,9 +227,9 @@ Result<std::vector<Triplet>> neighbour_triplets(const MatrixXd& space, const std
   constexpr std::size_t kBlock = 256;
   std::vector<std::pair<double, int>> same, other;
   for (std::size_t begin = 0; begin < references.size(); begin += kBlock) {
-    const std::vector<int> block(
-        references.begin() + static_cast<std::ptrdiff_t>(begin),
-        references.begin() + static_cast<std::ptrdiff_t>(std::min(references.size(), begin + kBlock)));
+    const std::vector<int> block(references.begin() + static_cast<std::ptrdiff_t>(begin),
+                                 references.begin() + static_cast<std::ptrdiff_t>(std::min(
+                                                          references.size(), begin + kBlock)));
     const MatrixXd d = squared_distances(space, norms, block);
     for (std::size_t i = 0; i < block.size(); ++i) {
       const int r = block[i];

@@ -76,9 +76,12 @@ Result<Eigen::RowVectorXd> feature_row(FeatureSet set, const FeatureVector& feat
 
 const char* triplet_rule_name(TripletRule rule) {
   switch (rule) {
-    case TripletRule::kUniform: return "uniform";
-    case TripletRule::kNeighbours: return "neighbours";
-    case TripletRule::kFingerNeighbours: return "finger-neighbours";
+    case TripletRule::kUniform:
+      return "uniform";
+    case TripletRule::kNeighbours:
+      return "neighbours";
+    case TripletRule::kFingerNeighbours:
+      return "finger-neighbours";
   }
   return "neighbours";
 }
@@ -206,7 +209,8 @@ const std::vector<SpecField>& spec_fields() {
       MOTIONDB_SPEC_NUMBER("triplet_seed", triplets.seed, std::uint64_t),
       MOTIONDB_SPEC_NUMBER("min_phase_segments", min_phase_segments, int),
       MOTIONDB_SPEC_NUMBER("rbm_max_rows", rbm_max_rows, std::int64_t),
-      {"triplet_rule", [](const ModelSpec& s) { return std::string(triplet_rule_name(s.triplet_rule)); },
+      {"triplet_rule",
+       [](const ModelSpec& s) { return std::string(triplet_rule_name(s.triplet_rule)); },
        [](ModelSpec& s, const std::string& text) -> Status {
          MOTIONDB_TRY(s.triplet_rule, parse_triplet_rule(text));
          return {};
@@ -266,8 +270,8 @@ std::string ModelSpec::to_string() const {
 
 Result<ModelSpec> ModelSpec::parse(std::string_view text) {
   ModelSpec spec;
-  spec.feature_clip = 0.0;  // specs written before the setting existed did not clip
-  spec.rbm_max_rows = 0;    // ... and trained the RBM on every row
+  spec.feature_clip = 0.0;   // specs written before the setting existed did not clip
+  spec.rbm_max_rows = 0;     // ... and trained the RBM on every row
   spec.metric_max_rows = 0;  // ... and the metric on every row of a phase
   while (!text.empty()) {
     const size_t end = std::min(text.find(';'), text.size());
@@ -401,7 +405,8 @@ std::vector<Eigen::Index> selection_sample(Eigen::Index count, Eigen::Index want
   std::mt19937_64 rng(seed);
   for (Eigen::Index i = 0; i < count && static_cast<Eigen::Index>(chosen.size()) < wanted; ++i) {
     const auto left = static_cast<std::uint64_t>(count - i);
-    const auto still = static_cast<std::uint64_t>(wanted - static_cast<Eigen::Index>(chosen.size()));
+    const auto still =
+        static_cast<std::uint64_t>(wanted - static_cast<Eigen::Index>(chosen.size()));
     if (learning_random::uniform_below(rng, left) < still) chosen.push_back(i);
   }
   return chosen;
@@ -461,8 +466,8 @@ Result<MetricWeights> Model::learn_phase(const TrainingSet& data, Phase phase,
   MetricOptions metric_options = spec.metric;
   metric_options.prior_ones = prior_ones();
   const auto given = data.triplets.find(phase);
-  const bool old_uniform = spec.triplet_rule == TripletRule::kUniform && spec.inner_folds == 0 &&
-                           !spec.same_hand;
+  const bool old_uniform =
+      spec.triplet_rule == TripletRule::kUniform && spec.inner_folds == 0 && !spec.same_hand;
   if (given != data.triplets.end() || old_uniform) {
     std::vector<Triplet> triplets;
     if (given != data.triplets.end()) {
@@ -552,10 +557,9 @@ Result<Model> Model::train(const TrainingSet& data, const ModelSpec& spec,
   if (spec.use_rbm) {
     RbmOptions options = spec.rbm;
     const std::vector<Eigen::Index> rows = rbm_training_rows(data.features.rows(), spec);
-    const Eigen::MatrixXd sample =
-        static_cast<Eigen::Index>(rows.size()) == data.features.rows()
-            ? data.features
-            : Eigen::MatrixXd(data.features(rows, Eigen::all));
+    const Eigen::MatrixXd sample = static_cast<Eigen::Index>(rows.size()) == data.features.rows()
+                                       ? data.features
+                                       : Eigen::MatrixXd(data.features(rows, Eigen::all));
     const Eigen::MatrixXd input = spec.feature_clip > 0.0 ? model.standardize(sample) : sample;
     MOTIONDB_TRY(Rbm rbm, Rbm::train(input, options, [&](int epoch, double error) {
                    if (on_progress) on_progress({"rbm", epoch, options.epochs, error});

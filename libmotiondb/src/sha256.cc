@@ -45,8 +45,9 @@ void compress_portable(std::array<std::uint32_t, 8>& state, const std::uint8_t* 
 // The 64 rounds with the SHA extensions: sha256rnds2 does two rounds on the state held as ABEF
 // and CDGH halves; sha256msg1/msg2 extend the message schedule four words at a time (Intel's
 // "SHA Extensions" white paper, 2013, describes the instructions).
-__attribute__((target("sha,sse4.1"))) void compress_extensions(
-    std::array<std::uint32_t, 8>& state, const std::uint8_t* blocks, std::size_t count) {
+__attribute__((target("sha,sse4.1"))) void compress_extensions(std::array<std::uint32_t, 8>& state,
+                                                               const std::uint8_t* blocks,
+                                                               std::size_t count) {
   const __m128i byte_swap = _mm_set_epi64x(0x0c0d0e0f08090a0bLL, 0x0405060700010203LL);
   __m128i abcd = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&state[0]));
   __m128i efgh = _mm_loadu_si128(reinterpret_cast<const __m128i*>(&state[4]));
@@ -61,8 +62,8 @@ __attribute__((target("sha,sse4.1"))) void compress_extensions(
     __m128i w[4];  // the schedule, four words per group, group g in w[g % 4]
     for (int g = 0; g < 16; ++g) {
       if (g < 4) {
-        w[g] = _mm_shuffle_epi8(
-            _mm_loadu_si128(reinterpret_cast<const __m128i*>(blocks + 16 * g)), byte_swap);
+        w[g] = _mm_shuffle_epi8(_mm_loadu_si128(reinterpret_cast<const __m128i*>(blocks + 16 * g)),
+                                byte_swap);
       }
       __m128i words = _mm_add_epi32(
           w[g % 4], _mm_loadu_si128(reinterpret_cast<const __m128i*>(&kRoundConstants[4 * g])));

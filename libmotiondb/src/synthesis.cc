@@ -131,8 +131,8 @@ Status check_options(const SynthesisOptions& options) {
                                std::to_string(options.blend_seconds));
   }
   if (!(options.anchor_weight >= 0 && options.anchor_weight <= 1)) {
-    return invalid(kWhere, "anchor_weight must be in [0, 1], got " +
-                               std::to_string(options.anchor_weight));
+    return invalid(kWhere,
+                   "anchor_weight must be in [0, 1], got " + std::to_string(options.anchor_weight));
   }
   if (!std::isfinite(options.anchor_confidence) || options.anchor_confidence < 0) {
     return invalid(kWhere, "anchor_confidence must be finite and >= 0, got " +
@@ -143,12 +143,12 @@ Status check_options(const SynthesisOptions& options) {
                    "pose_average must be at least 1, got " + std::to_string(options.pose_average));
   }
   if (!std::isfinite(options.match_speed) || options.match_speed < 0) {
-    return invalid(kWhere, "match_speed must be finite and >= 0, got " +
-                               std::to_string(options.match_speed));
+    return invalid(
+        kWhere, "match_speed must be finite and >= 0, got " + std::to_string(options.match_speed));
   }
   if (!(options.motion_gain >= 0 && options.motion_gain <= 4)) {
-    return invalid(kWhere, "motion_gain must be in [0, 4], got " +
-                               std::to_string(options.motion_gain));
+    return invalid(kWhere,
+                   "motion_gain must be in [0, 4], got " + std::to_string(options.motion_gain));
   }
   return {};
 }
@@ -288,9 +288,8 @@ Result<HandSetup> hand_setup(const std::vector<QuerySegmentMatches>& matches, Si
       std::vector<int>& joints =
           (*paired)[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))];
       if (joints.empty()) {
-        joints = synthesis_internal::source_joints_for(result.motion.skeleton,
-                                                       result.rig.arm(side), *take,
-                                                       candidate.hand);
+        joints = synthesis_internal::source_joints_for(result.motion.skeleton, result.rig.arm(side),
+                                                       *take, candidate.hand);
       }
       setup.samplers[i].push_back(std::make_unique<Sampler>(*take, joints, map));
     }
@@ -301,8 +300,8 @@ Result<HandSetup> hand_setup(const std::vector<QuerySegmentMatches>& matches, Si
 // One sampler per take and hand the hand's candidates come from (the whole take, for the anchor
 // and the source speed of re-centring).
 Result<std::vector<std::unique_ptr<Sampler>>> whole_take_samplers(
-    const std::vector<QuerySegmentMatches>& matches, Side side, SourceCache* cache,
-    HandMaps* maps, PairedJoints* paired) {
+    const std::vector<QuerySegmentMatches>& matches, Side side, SourceCache* cache, HandMaps* maps,
+    PairedJoints* paired) {
   std::vector<std::unique_ptr<Sampler>> whole_takes;
   std::set<std::pair<std::int64_t, int>> seen;
   for (const QuerySegmentMatches& segment : matches) {
@@ -325,8 +324,7 @@ Status synthesize_side(const Motion& query, const std::vector<QuerySegmentMatche
   const int s = static_cast<int>(side);
   PairedJoints paired;
   MOTIONDB_TRY(const HandSetup setup, hand_setup(matches, side, *result, cache, maps, &paired));
-  MOTIONDB_TRY(const HandResult chosen,
-               choose_for_hand(matches, setup, query.frame_time, options));
+  MOTIONDB_TRY(const HandResult chosen, choose_for_hand(matches, setup, query.frame_time, options));
   result->report.chosen[s] = chosen.chosen;
   result->report.total_cost += chosen.cost;
   result->report.match_cost_scale[s] = chosen.match_scale;

@@ -122,7 +122,8 @@ Eigen::Quaterniond mean_lowest_orientation(const Motion& motion, int joint) {
   const JointTrack track = root_relative_track(motion, joint);
   std::vector<int> frames(track.height.size());
   for (size_t f = 0; f < frames.size(); ++f) frames[f] = static_cast<int>(f);
-  const size_t keep = std::max<size_t>(1, static_cast<size_t>(kRestFraction * static_cast<double>(frames.size())));
+  const size_t keep =
+      std::max<size_t>(1, static_cast<size_t>(kRestFraction * static_cast<double>(frames.size())));
   std::stable_sort(frames.begin(), frames.end(),
                    [&](int a, int b) { return track.height[a] < track.height[b]; });
   std::vector<Eigen::Quaterniond> lowest;
@@ -207,8 +208,8 @@ HandMap make_hand_map(TakeContext* source, Side source_side, TakeContext* query,
 
 const HandMap& HandMaps::get(std::int64_t take_id, TakeContext* take, Side source_side,
                              Side query_side) {
-  std::unique_ptr<HandMap>& map = maps_[std::make_tuple(take_id, static_cast<int>(source_side),
-                                                        static_cast<int>(query_side))];
+  std::unique_ptr<HandMap>& map =
+      maps_[std::make_tuple(take_id, static_cast<int>(source_side), static_cast<int>(query_side))];
   if (!map) map = std::make_unique<HandMap>(make_hand_map(take, source_side, &query_, query_side));
   return *map;
 }

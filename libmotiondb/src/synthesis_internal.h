@@ -284,8 +284,8 @@ Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& match
 // to the first. Around each seam (centred between the last frame of one owner and the first of
 // the next) the two warps are cross-faded with a smoothstep weight over the blend window.
 std::vector<Pose> synthesize_hand(const std::vector<QuerySegmentMatches>& matches,
-                                  const std::vector<Warp>& warps, int num_frames,
-                                  double frame_time, double blend_seconds);
+                                  const std::vector<Warp>& warps, int num_frames, double frame_time,
+                                  double blend_seconds);
 
 // Where one joint's rotation channels live and how to fill them.
 class RotationWriter {

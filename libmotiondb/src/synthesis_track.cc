@@ -133,8 +133,8 @@ Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& match
 }
 
 std::vector<Pose> synthesize_hand(const std::vector<QuerySegmentMatches>& matches,
-                                  const std::vector<Warp>& warps, int num_frames,
-                                  double frame_time, double blend_seconds) {
+                                  const std::vector<Warp>& warps, int num_frames, double frame_time,
+                                  double blend_seconds) {
   const size_t m = matches.size();
   std::vector<int> own_first(m), own_last(m);
   for (size_t i = 0; i < m; ++i) {
@@ -186,14 +186,17 @@ Result<CandidatePath> choose_candidates(const std::vector<std::vector<double>>& 
     return synthesis_internal::invalid(where, "transition weight must be finite and >= 0");
   }
   if (seam_costs.size() != m - 1) {
-    return synthesis_internal::invalid(where, std::to_string(m) + " steps need " + std::to_string(m - 1) +
-                              " seam matrices, got " + std::to_string(seam_costs.size()));
+    return synthesis_internal::invalid(where, std::to_string(m) + " steps need " +
+                                                  std::to_string(m - 1) + " seam matrices, got " +
+                                                  std::to_string(seam_costs.size()));
   }
   for (size_t i = 0; i < m; ++i) {
-    if (match_costs[i].empty()) return synthesis_internal::invalid(where, "step " + std::to_string(i) + " is empty");
+    if (match_costs[i].empty())
+      return synthesis_internal::invalid(where, "step " + std::to_string(i) + " is empty");
     for (double cost : match_costs[i]) {
       if (!std::isfinite(cost)) {
-        return synthesis_internal::invalid(where, "step " + std::to_string(i) + " has a non-finite match cost");
+        return synthesis_internal::invalid(
+            where, "step " + std::to_string(i) + " has a non-finite match cost");
       }
     }
     if (i + 1 < m) {
@@ -201,12 +204,14 @@ Result<CandidatePath> choose_candidates(const std::vector<std::vector<double>>& 
       if (seam.rows() != static_cast<Eigen::Index>(match_costs[i].size()) ||
           seam.cols() != static_cast<Eigen::Index>(match_costs[i + 1].size())) {
         return synthesis_internal::invalid(where, "seam matrix " + std::to_string(i) + " is " +
-                                  std::to_string(seam.rows()) + "x" + std::to_string(seam.cols()) +
-                                  ", expected " + std::to_string(match_costs[i].size()) + "x" +
-                                  std::to_string(match_costs[i + 1].size()));
+                                                      std::to_string(seam.rows()) + "x" +
+                                                      std::to_string(seam.cols()) + ", expected " +
+                                                      std::to_string(match_costs[i].size()) + "x" +
+                                                      std::to_string(match_costs[i + 1].size()));
       }
       if (!seam.allFinite()) {
-        return synthesis_internal::invalid(where, "seam matrix " + std::to_string(i) + " has non-finite values");
+        return synthesis_internal::invalid(
+            where, "seam matrix " + std::to_string(i) + " has non-finite values");
       }
     }
   }

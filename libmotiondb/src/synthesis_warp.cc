@@ -73,8 +73,9 @@ Pose segment_mean_pose(const Warp& warp, const Segment& segment) {
   const int samples = span == 0 ? 1 : 9;
   std::vector<Pose> poses(static_cast<size_t>(samples));
   for (int n = 0; n < samples; ++n) {
-    const double x = samples == 1 ? segment.first_frame
-                                  : segment.first_frame + span * static_cast<double>(n) / (samples - 1);
+    const double x = samples == 1
+                         ? segment.first_frame
+                         : segment.first_frame + span * static_cast<double>(n) / (samples - 1);
     warp.sampler->sample(warp.u0 + warp.slope * (x - warp.anchor), &poses[n]);
   }
   return mean_pose(poses, std::vector<double>(poses.size(), 1.0));
@@ -119,8 +120,7 @@ namespace {
 // Fills each chosen warp's target and mean_inverse (SynthesisOptions, "Re-centring").
 void recentre_warps(const std::vector<QuerySegmentMatches>& matches, const HandSetup& setup,
                     const std::vector<int>& chosen, double frame_time,
-                    const SynthesisOptions& options, const Pose& anchor,
-                    std::vector<Warp>* warps) {
+                    const SynthesisOptions& options, const Pose& anchor, std::vector<Warp>* warps) {
   const size_t m = matches.size();
   std::vector<std::vector<Pose>> means(m);
   std::vector<double> distances;
@@ -137,8 +137,8 @@ void recentre_warps(const std::vector<QuerySegmentMatches>& matches, const HandS
     const int c = chosen[i];
     std::vector<Pose> poses{means[i][c]};
     std::vector<double> weights{1.0 / (0.1 + matches[i].candidates[c].distance / scale)};
-    for (size_t o = 0; o < matches[i].candidates.size() &&
-                       static_cast<int>(poses.size()) < options.pose_average;
+    for (size_t o = 0;
+         o < matches[i].candidates.size() && static_cast<int>(poses.size()) < options.pose_average;
          ++o) {
       if (static_cast<int>(o) == c) continue;
       poses.push_back(means[i][o]);
@@ -219,7 +219,11 @@ struct CandidateRotations::State {
 
   State(const Motion& q, const HandRig& rig, std::function<Result<FingerSource>(std::int64_t)> f,
         double warp)
-      : fetch(std::move(f)), cache(fetch), query(&q), query_rig(&rig), maps(q, rig),
+      : fetch(std::move(f)),
+        cache(fetch),
+        query(&q),
+        query_rig(&rig),
+        maps(q, rig),
         time_warp(warp) {}
 };
 
@@ -234,16 +238,16 @@ Result<std::vector<std::vector<Eigen::Quaterniond>>> CandidateRotations::rotatio
     const Segment& segment, const FingerCandidate& candidate) {
   State& st = *state_;
   const int side = static_cast<int>(segment.hand);
-  const std::string where = std::string(kWhere) + ": " + side_name(segment.hand) +
-                            " segment " + std::to_string(segment.first_frame) + ".." +
+  const std::string where = std::string(kWhere) + ": " + side_name(segment.hand) + " segment " +
+                            std::to_string(segment.first_frame) + ".." +
                             std::to_string(segment.last_frame);
   if (!st.query_rig->arm(segment.hand).has_fingers()) {
     return invalid(where, "the query hand has no finger joints");
   }
   if (segment.first_frame < 0 || segment.last_frame < segment.first_frame ||
       segment.last_frame >= st.query->num_frames()) {
-    return invalid(where, "outside the query's " + std::to_string(st.query->num_frames()) +
-                              " frames");
+    return invalid(where,
+                   "outside the query's " + std::to_string(st.query->num_frames()) + " frames");
   }
   MOTIONDB_TRY(TakeContext * take, st.cache.get(candidate.take_id, where));
   if (candidate.first_frame < 0 || candidate.last_frame < candidate.first_frame ||

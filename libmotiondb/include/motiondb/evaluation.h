@@ -53,7 +53,7 @@ Result<Protocol> parse_protocol(std::string_view name);
 struct EvaluationData {
   FeatureSet feature_set = FeatureSet::kPaper69;
   Scheme scheme = Scheme::kFivePhase;
-  Eigen::MatrixXd features;              // rows = segments
+  Eigen::MatrixXd features;               // rows = segments
   std::vector<std::int64_t> segment_ids;  // per row, increasing
   std::vector<std::int64_t> take_ids;     // per row
   std::vector<std::string> take_names;    // per row (may be empty: no group patterns then)
@@ -68,8 +68,8 @@ struct EvaluationData {
   // kInvalidInput naming the problem if the vectors disagree in size, a label is out of range, a
   // feature is not finite or the segment ids are not strictly increasing.
   Status validate() const;
-  // SHA-256 (hex) over the feature set, scheme and every row (id, take, phase, hand, label, features)
-  // and the label names: identifies the data an evaluation ran on.
+  // SHA-256 (hex) over the feature set, scheme and every row (id, take, phase, hand, label,
+  // features) and the label names: identifies the data an evaluation ran on.
   std::string sha256() const;
 };
 
@@ -154,7 +154,9 @@ struct EvaluationOptions {
 struct Tally {
   std::int64_t count = 0;
   std::int64_t correct = 0;
-  double accuracy() const { return count == 0 ? 0.0 : static_cast<double>(correct) / static_cast<double>(count); }
+  double accuracy() const {
+    return count == 0 ? 0.0 : static_cast<double>(correct) / static_cast<double>(count);
+  }
 };
 
 // The outcome of one configuration under one protocol.
@@ -175,11 +177,11 @@ struct ConfigurationResult {
   std::vector<std::int64_t> neighbour;
   std::vector<double> distance;
 
-  Tally segments;                          // segment level, every row
-  Tally takes;                             // take vote (see evaluate_configuration)
-  std::vector<Tally> per_gesture;          // segment level, by true label
-  std::vector<Tally> per_gesture_takes;    // take vote, by true label of the take
-  std::map<Phase, Tally> per_phase;        // segment level
+  Tally segments;                        // segment level, every row
+  Tally takes;                           // take vote (see evaluate_configuration)
+  std::vector<Tally> per_gesture;        // segment level, by true label
+  std::vector<Tally> per_gesture_takes;  // take vote, by true label of the take
+  std::map<Phase, Tally> per_phase;      // segment level
   // confusion[true][estimated] counts segments; column label_names.size() counts unestimated.
   std::vector<std::vector<std::int64_t>> confusion;
   std::int64_t unestimated = 0;
@@ -194,9 +196,9 @@ struct ConfigurationResult {
   };
   std::vector<MetricChoice> metric_choices;
 
-  double wall_seconds = 0;        // the whole configuration
-  double train_seconds_sum = 0;   // Model::train summed over folds
-  double train_seconds_max = 0;   // slowest fold's Model::train
+  double wall_seconds = 0;       // the whole configuration
+  double train_seconds_sum = 0;  // Model::train summed over folds
+  double train_seconds_max = 0;  // slowest fold's Model::train
   // CPU time of the training threads in Model::train, summed over folds: unlike the wall times it
   // does not grow when other processes share the cores.
   double train_cpu_seconds_sum = 0;
@@ -215,8 +217,7 @@ struct ConfigurationResult {
 // kInvalidInput for invalid data or options; errors of Model::train are passed on, naming the
 // fold.
 Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
-                                                   const std::string& name,
-                                                   const ModelSpec& spec,
+                                                   const std::string& name, const ModelSpec& spec,
                                                    const EvaluationOptions& options);
 
 // A named configuration of the comparison.
@@ -273,11 +274,11 @@ DataSummary summarize(const EvaluationData& data);
 struct EvaluationReport {
   std::string store;  // path
   Protocol protocol = Protocol::kLeaveOneTakeOut;
-  int folds = 0;      // kTakeFolds: K; otherwise 0
+  int folds = 0;  // kTakeFolds: K; otherwise 0
   int threads = 1;
   std::uint64_t seed = 1;
   bool match_hand = false;
-  ModelSpec base;     // the training settings of every configuration
+  ModelSpec base;  // the training settings of every configuration
   std::vector<DataSummary> data;
   std::vector<ConfigurationResult> configurations;
   std::optional<GridResult> grid;

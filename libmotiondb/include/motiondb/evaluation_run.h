@@ -38,9 +38,9 @@ struct EvaluationRequest {
 
 // One configuration or grid point about to run, or just finished.
 struct EvaluationStep {
-  std::string configuration;          // its name (for a grid point, the swept configuration's)
-  std::optional<double> grid_value;   // set for a grid point
-  int folds = 0;                      // folds it runs
+  std::string configuration;         // its name (for a grid point, the swept configuration's)
+  std::optional<double> grid_value;  // set for a grid point
+  int folds = 0;                     // folds it runs
 };
 
 // All optional; called from the calling thread, except on_fold (see EvaluationOptions::on_fold).

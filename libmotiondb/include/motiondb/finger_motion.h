@@ -5,11 +5,10 @@
 #ifndef MOTIONDB_FINGER_MOTION_H_
 #define MOTIONDB_FINGER_MOTION_H_
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <utility>
 #include <vector>
-
-#include <Eigen/Core>
 
 #include "motiondb/error.h"
 #include "motiondb/hand_rig.h"
@@ -59,13 +58,10 @@ Result<std::vector<Triplet>> finger_neighbour_triplets(const Eigen::MatrixXd& sp
 // row of `train` in the space of `rows` scaled by sqrt(weights) (same partition when
 // `within_partitions`; candidates with descriptors only): the retrieval's finger error, lower is
 // better. Returns the sum and the number of rows scored.
-std::pair<double, std::int64_t> nearest_finger_loss(const Eigen::MatrixXd& rows,
-                                                    const Eigen::MatrixXd& finger,
-                                                    const std::vector<int>& partitions,
-                                                    const std::vector<int>& train,
-                                                    const std::vector<int>& test,
-                                                    const Eigen::VectorXd& weights,
-                                                    bool within_partitions);
+std::pair<double, std::int64_t> nearest_finger_loss(
+    const Eigen::MatrixXd& rows, const Eigen::MatrixXd& finger, const std::vector<int>& partitions,
+    const std::vector<int>& train, const std::vector<int>& test, const Eigen::VectorXd& weights,
+    bool within_partitions);
 
 }  // namespace motiondb
 

@@ -98,8 +98,8 @@ struct MetricReport {
   double objective = 0.0;  // primal P(a) = 1/2 ||a - a0||^2 + C sum_t max(0, 1 - a^T delta_t)
   // D(alpha) = sum_t alpha_t - 1/2 ||a||^2 + 1/2 ||a0||^2; D <= optimum <= P
   double dual_objective = 0.0;
-  double duality_gap = 0.0;     // P - D, >= 0
-  int iterations = 0;           // passes run
+  double duality_gap = 0.0;  // P - D, >= 0
+  int iterations = 0;        // passes run
   std::int64_t triplets = 0;
   std::int64_t violated = 0;    // triplets with a^T delta < 1 - 1e-6 (margin not met, slack > 0)
   std::int64_t misordered = 0;  // triplets with a^T delta <= 0 (g at least as near as f)

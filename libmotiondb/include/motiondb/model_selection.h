@@ -63,7 +63,9 @@ struct SelectionPoint {
   // kFingerNeighbours: summed finger distance of the held-out rows' nearest rows, and their count
   double finger_loss = 0;
   std::int64_t finger_count = 0;
-  double accuracy() const { return count == 0 ? 0.0 : static_cast<double>(correct) / static_cast<double>(count); }
+  double accuracy() const {
+    return count == 0 ? 0.0 : static_cast<double>(correct) / static_cast<double>(count);
+  }
   double mean_finger_loss() const {
     return finger_count == 0 ? 0.0 : finger_loss / static_cast<double>(finger_count);
   }

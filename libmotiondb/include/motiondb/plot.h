@@ -73,8 +73,8 @@ Result<std::string> finger_flexion_svg(const PlotTake& captured, const PlotTake&
 // = +Y, left = from the right shoulder to the left one made horizontal): the front view looks at
 // the body from the front (the character's right hand on the left), the side view from its right
 // side (forward to the right). Each hand is centred on its bounding box in the view; one scale
-// (metres) for all cells, so hands of different takes compare. Fails with kInvalidInput, naming the take, for a
-// frame outside a take, no frames, no takes, or a take with no arm on either side.
+// (metres) for all cells, so hands of different takes compare. Fails with kInvalidInput, naming the
+// take, for a frame outside a take, no frames, no takes, or a take with no arm on either side.
 Result<std::string> hands_svg(const std::vector<PlotTake>& takes, const std::vector<int>& frames);
 
 }  // namespace motiondb

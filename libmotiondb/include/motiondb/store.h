@@ -26,8 +26,8 @@
 
 #include "motiondb/error.h"
 #include "motiondb/features.h"
-#include "motiondb/model.h"
 #include "motiondb/hand_rig.h"
+#include "motiondb/model.h"
 #include "motiondb/motion.h"
 
 namespace motiondb {

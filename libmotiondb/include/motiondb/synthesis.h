@@ -66,9 +66,10 @@ struct SynthesisOptions {
   // candidate). T = slerp(C, A, beta): C is the weighted mean pose of the chosen candidate and the
   // best-ranked others, `pose_average` in all (weights 1 / (0.1 + d / median d)); A, the anchor,
   // is the mean finger pose over every frame of the takes (and hands) the candidates come from,
-  // carried to the query hand (with one store take, the store's mean pose); beta = clamp(anchor_weight + anchor_confidence * (d / median d -
-  // 1), 0, 1) with d the chosen candidate's match distance: a poor match leans on the anchor.
-  // The defaults (0, 0, 1, 1) play each candidate as it is.
+  // carried to the query hand (with one store take, the store's mean pose); beta =
+  // clamp(anchor_weight + anchor_confidence * (d / median d - 1), 0, 1) with d the chosen
+  // candidate's match distance: a poor match leans on the anchor. The defaults (0, 0, 1, 1) play
+  // each candidate as it is.
   double anchor_weight = 0.0;
   double anchor_confidence = 0.0;
   int pose_average = 1;
@@ -97,7 +98,8 @@ struct SynthesisReport {
   std::array<double, 2> match_cost_scale{1.0, 1.0};
   std::array<double, 2> seam_cost_scale{1.0, 1.0};
   std::array<bool, 2> attached{false, false};
-  // Per hand: the motion gain applied (SynthesisOptions::motion_gain, or the one match_speed chose).
+  // Per hand: the motion gain applied (SynthesisOptions::motion_gain, or the one match_speed
+  // chose).
   std::array<double, 2> motion_gain{1.0, 1.0};
 };
 
