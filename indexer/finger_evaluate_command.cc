@@ -1,5 +1,7 @@
 #include "indexer/finger_evaluate_command.h"
 
+#include <unistd.h>
+
 #include <algorithm>
 #include <filesystem>
 #include <fstream>
@@ -8,7 +10,6 @@
 #include <optional>
 #include <sstream>
 #include <system_error>
-#include <unistd.h>
 #include <vector>
 
 #include "cli/command.h"
@@ -146,7 +147,8 @@ std::optional<int> check_args(FingerEvaluateArgs* a, const po::options_descripti
     return usage("--protocol fingers needs --take or --query-takes (one of them)");
   }
   if (a->protocol == "fingers-loto" && inputs != 0) {
-    return usage("--protocol fingers-loto queries the store's own takes: no --take or --query-takes");
+    return usage(
+        "--protocol fingers-loto queries the store's own takes: no --take or --query-takes");
   }
   if (!a->query_takes.empty() || a->protocol == "fingers-loto") {
     if (!a->tradeoff_svg.empty()) return usage("--tradeoff-svg draws one take (--take)");
@@ -243,8 +245,8 @@ int run_whole_takes(Store& store, const Store* labelled, const FingerEvaluateArg
       const Result<TakeFile> take = read_take(path);
       if (!take.ok()) return report(take.error());
       const TakeFile& t = take.value();
-      Result<FingerEvaluationReport> one = evaluate_finger_take(
-          store, t.motion, t.name, t.source, t.sha256, a.evaluation, labelled);
+      Result<FingerEvaluationReport> one =
+          evaluate_finger_take(store, t.motion, t.name, t.source, t.sha256, a.evaluation, labelled);
       if (!one.ok()) return report(one.error());
       takes.takes.push_back(std::move(one).value());
     }

@@ -292,9 +292,9 @@ TEST_CASE("finger_descriptor with a slot layout compares two rigs by finger and 
   };
   bend(zeggs, "RightHandThumb2");
   bend(genea, "b_r_thumb2");
-  const std::vector<FingerSlot> layout = finger_slot_union(
-      {finger_slots(zeggs.skeleton, zeggs_rig.arm(Side::kRight)),
-       finger_slots(genea.skeleton, genea_rig.arm(Side::kRight))});
+  const std::vector<FingerSlot> layout =
+      finger_slot_union({finger_slots(zeggs.skeleton, zeggs_rig.arm(Side::kRight)),
+                         finger_slots(genea.skeleton, genea_rig.arm(Side::kRight))});
   const Result<Eigen::VectorXd> dz =
       finger_descriptor(zeggs, zeggs_rig, Side::kRight, 0, 2, 2, &layout);
   const Result<Eigen::VectorXd> dg =

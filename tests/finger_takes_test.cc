@@ -167,8 +167,8 @@ TEST_CASE("evaluate_finger_take queries a whole take against the store's other t
                                                    sha_of("/data/first.bvh"), options);
   REQUIRE_FALSE(same_bytes.ok());
   CHECK_THAT(same_bytes.error().what(), Catch::Contains("has the bytes of"));
-  auto same_path = motiondb::evaluate_finger_take(store.value(), query, "first",
-                                                  "/data/first.bvh", sha_of("x"), options);
+  auto same_path = motiondb::evaluate_finger_take(store.value(), query, "first", "/data/first.bvh",
+                                                  sha_of("x"), options);
   REQUIRE_FALSE(same_path.ok());
   CHECK_THAT(same_path.error().what(), Catch::Contains("--allow-other-takes"));
 
@@ -198,9 +198,9 @@ TEST_CASE("evaluate_fingers_loto holds out each finger take and leaves no scratc
   import_take(store.value(), second, "/data/second.bvh");
 
   std::vector<std::string> heard;
-  auto report = motiondb::evaluate_fingers_loto(
-      store.value(), options, scratch, nullptr,
-      [&](const std::string& line) { heard.push_back(line); });
+  auto report =
+      motiondb::evaluate_fingers_loto(store.value(), options, scratch, nullptr,
+                                      [&](const std::string& line) { heard.push_back(line); });
   REQUIRE(report.ok());
   const motiondb::FingerTakesReport& r = report.value();
   CHECK(r.protocol == "fingers-loto");
@@ -216,9 +216,8 @@ TEST_CASE("evaluate_fingers_loto holds out each finger take and leaves no scratc
   auto only_second = motiondb::Store::open(dir / "only_second.db");
   REQUIRE(only_second.ok());
   import_take(only_second.value(), second, "/data/second.bvh");
-  auto direct = motiondb::evaluate_finger_take(only_second.value(), first, "first",
-                                               "/data/first.bvh", sha_of("/data/first.bvh"),
-                                               options);
+  auto direct = motiondb::evaluate_finger_take(
+      only_second.value(), first, "first", "/data/first.bvh", sha_of("/data/first.bvh"), options);
   REQUIRE(direct.ok());
   CHECK(method(r.takes[0], "mean-pose").metrics.error_mean_deg ==
         Approx(method(direct.value(), "mean-pose").metrics.error_mean_deg));

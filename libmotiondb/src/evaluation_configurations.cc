@@ -38,8 +38,8 @@ Configuration paper_configuration(const char* name, const ModelSpec& base) {
 
 std::vector<Configuration> diagnostic_configurations(const ModelSpec& base) {
   return {
-      make_configuration("jorg-five-phase", base, FeatureSet::kJorgWrist, Scheme::kFivePhase,
-                         false, false),
+      make_configuration("jorg-five-phase", base, FeatureSet::kJorgWrist, Scheme::kFivePhase, false,
+                         false),
       make_configuration("euclidean-two-phase", base, FeatureSet::kPaper69, Scheme::kTwoPhase,
                          false, false),
       [&] {
@@ -82,10 +82,11 @@ Result<Configuration> standard_configuration(std::string_view name, const ModelS
       if (configuration.name == name) return configuration;
     }
   }
-  return Error(ErrorCode::kInvalidInput, "evaluation",
-               "unknown configuration '" + std::string(name) +
-                   "' (full, paper, no-rbm, jorg2012, euclidean, euclidean-extended, jorg-five-phase, "
-                   "euclidean-two-phase, euclidean-clipped, paper-hidden-only)");
+  return Error(
+      ErrorCode::kInvalidInput, "evaluation",
+      "unknown configuration '" + std::string(name) +
+          "' (full, paper, no-rbm, jorg2012, euclidean, euclidean-extended, jorg-five-phase, "
+          "euclidean-two-phase, euclidean-clipped, paper-hidden-only)");
 }
 
 const char* grid_axis_name(GridAxis axis) {
@@ -167,9 +168,9 @@ Result<GridResult> run_grid(const EvaluationData& data, const Configuration& con
                             GridAxis axis, const std::vector<double>& values,
                             const EvaluationOptions& options) {
   if (!configuration.spec.use_rbm) {
-    return Error(ErrorCode::kInvalidInput, "evaluation",
-                 "the grid sweeps RBM settings; configuration '" + configuration.name +
-                     "' has no RBM");
+    return Error(
+        ErrorCode::kInvalidInput, "evaluation",
+        "the grid sweeps RBM settings; configuration '" + configuration.name + "' has no RBM");
   }
   if (values.empty()) return Error(ErrorCode::kInvalidInput, "evaluation", "no grid values");
   GridResult grid;

@@ -216,10 +216,9 @@ Status run_on_query(Context& ctx, const Motion& captured, const Store* labelled,
   ctx.labelled = labelled;
   ctx.notes = &report->notes;
   for (const FingerMethod& method : finger_evaluation_internal::finger_method_table()) {
-    const bool wanted =
-        options.methods.empty() ||
-        std::find(options.methods.begin(), options.methods.end(), method.name) !=
-            options.methods.end();
+    const bool wanted = options.methods.empty() ||
+                        std::find(options.methods.begin(), options.methods.end(), method.name) !=
+                            options.methods.end();
     if (!wanted) continue;
     MOTIONDB_TRY(std::optional<FingerMethodResult> result,
                  run_method(ctx, method, report->query_segments));
@@ -270,8 +269,7 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
   if (existing) {
     report.store_take_id = *existing;
   } else {
-    MOTIONDB_TRY_STATUS(
-        import_store_part(store, split, rig, ctx.segmentation, take_name, &report));
+    MOTIONDB_TRY_STATUS(import_store_part(store, split, rig, ctx.segmentation, take_name, &report));
   }
   MOTIONDB_TRY(const TakeRecord store_take, store.get_take(report.store_take_id));
   ctx.skeleton_id = store_take.skeleton_id;
@@ -292,9 +290,9 @@ Result<FingerEvaluationReport> evaluate_finger_take(Store& store, const Motion& 
   ctx.rig = rig;
   MOTIONDB_TRY(const std::optional<std::string> settings, store.segmentation_settings());
   if (!settings) {
-    return Error(ErrorCode::kInvalidInput, store.path().string(),
-                 "the store has no segments to query " + take_name +
-                     " against; import finger takes first");
+    return Error(
+        ErrorCode::kInvalidInput, store.path().string(),
+        "the store has no segments to query " + take_name + " against; import finger takes first");
   }
   MOTIONDB_TRY(ctx.segmentation, SegmentationOptions::parse(*settings));
 
@@ -304,8 +302,8 @@ Result<FingerEvaluationReport> evaluate_finger_take(Store& store, const Motion& 
   report.frames = take.num_frames();
   report.frame_time = take.frame_time;
   report.options = options;
-  report.dataset_sha256 = to_hex(sha256("motiondb finger take v1\n" + source_sha256 + "\n" +
-                                        ctx.segmentation.to_string()));
+  report.dataset_sha256 = to_hex(
+      sha256("motiondb finger take v1\n" + source_sha256 + "\n" + ctx.segmentation.to_string()));
   MOTIONDB_TRY(report.notes,
                check_other_takes(store, report, source_sha256, options.allow_other_takes));
   ctx.skeleton_id = 0;

@@ -1,11 +1,12 @@
 // The whole-take finger protocols (doc/finger_evaluation.md, "Whole takes"): totals over several
 // query takes, and leave one take out over a store of finger takes through scratch stores.
+#include <unistd.h>
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
 #include <map>
 #include <system_error>
-#include <unistd.h>
 
 #include "motiondb/analysis.h"
 #include "motiondb/finger_evaluation.h"
@@ -19,8 +20,8 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 // Weighted sums of one method's measures over takes.
 struct Pool {
   FingerMethodResult total;
-  double weight = 0;         // frames x moving joints
-  double step_weight = 0;    // steps x moving joints
+  double weight = 0;       // frames x moving joints
+  double step_weight = 0;  // steps x moving joints
   double error = 0, tip = 0, speed_h = 0, acceleration_h = 0, jerk = 0;
   double output_speed = 0, captured_speed = 0;
   std::map<Phase, std::pair<double, int>> phase_error;  // error x frames, frames
@@ -117,15 +118,16 @@ Status copy_other_takes(const Store& store, const std::vector<TakeRecord>& takes
                         Store& scratch) {
   MOTIONDB_TRY(Transaction transaction, scratch.begin());
   MOTIONDB_TRY(const SessionId session,
-               scratch.insert_import_session("motiondb evaluate --protocol fingers-loto: " +
-                                             store.path().string() + " without take " +
-                                             std::to_string(held.id) + " '" + held.name + "'"));
+               scratch.insert_import_session(
+                   "motiondb evaluate --protocol fingers-loto: " + store.path().string() +
+                   " without take " + std::to_string(held.id) + " '" + held.name + "'"));
   for (const TakeRecord& t : takes) {
     if (t.id == held.id || t.sha256 == held.sha256 || same_path(t.source_path, held.source_path)) {
       continue;
     }
     MOTIONDB_TRY(const StoredTake take, store.load_take(t.id));
-    MOTIONDB_TRY(const SkeletonId skeleton, scratch.insert_skeleton(take.motion.skeleton, take.rig));
+    MOTIONDB_TRY(const SkeletonId skeleton,
+                 scratch.insert_skeleton(take.motion.skeleton, take.rig));
     NewTake row;
     row.source_path = t.source_path;
     row.name = t.name;
@@ -148,8 +150,9 @@ std::vector<FingerMethodResult> finger_totals(const std::vector<FingerEvaluation
   for (const FingerMethodResult& first : takes.front().results) {
     Pool pool;
     for (const FingerEvaluationReport& take : takes) {
-      const auto it = std::find_if(take.results.begin(), take.results.end(),
-                                   [&](const FingerMethodResult& r) { return r.name == first.name; });
+      const auto it =
+          std::find_if(take.results.begin(), take.results.end(),
+                       [&](const FingerMethodResult& r) { return r.name == first.name; });
       if (it != take.results.end()) add(*it, &pool);
     }
     if (pool.takes == static_cast<int>(takes.size())) out.push_back(finish(std::move(pool)));
