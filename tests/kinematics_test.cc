@@ -1,5 +1,6 @@
 #include "motiondb/kinematics.h"
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
 
@@ -112,6 +113,63 @@ TEST_CASE("root_relative removes root position and heading", "[kinematics][prope
   for (int f = 0; f < a.num_frames; ++f) {
     CHECK(std::hypot(a.position(f, 0).x(), a.position(f, 0).z()) < 1e-9);
     CHECK(std::abs(root_heading(a.orientation(f, 0))) < 1e-9);
+  }
+}
+
+TEST_CASE("joint_closure adds the ancestors and the root", "[kinematics]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const int leaf = skeleton.num_joints() - 1;
+  const std::vector<char> mask = joint_closure(skeleton, {leaf, -1, skeleton.num_joints()});
+  REQUIRE(mask.size() == static_cast<size_t>(skeleton.num_joints()));
+  std::vector<char> expected(mask.size(), 0);
+  expected[0] = 1;
+  for (int j = leaf; j >= 0; j = skeleton.joints[j].parent) expected[j] = 1;
+  CHECK(mask == expected);
+  CHECK(std::count(mask.begin(), mask.end(), 1) < skeleton.num_joints());
+  const std::vector<char> root_only = joint_closure(skeleton, {});
+  CHECK(std::count(root_only.begin(), root_only.end(), 1) == 1);
+  CHECK(root_only[0] == 1);
+}
+
+TEST_CASE("FK and root_relative of some joints are the full pass's bits at those joints",
+          "[kinematics][property]") {
+  const std::uint32_t seed = GENERATE(range(1u, 9u));
+  INFO("seed " << seed);
+  const Skeleton skeleton = test::test_skeleton();
+  const Motion clip = test::random_motion(skeleton, 40, seed);
+  const PoseTrack world = forward_kinematics(clip);
+  const PoseTrack relative = root_relative(world);
+  const int leaf = skeleton.num_joints() - 1;
+  const int other = static_cast<int>(seed) % skeleton.num_joints();
+  const std::vector<char> wanted = joint_closure(skeleton, {leaf, other});
+  PoseTrack some = forward_kinematics(clip, wanted);
+  REQUIRE(some.num_frames == world.num_frames);
+  REQUIRE(some.num_joints == world.num_joints);
+  for (int f = 0; f < clip.num_frames(); ++f) {
+    for (int j = 0; j < skeleton.num_joints(); ++j) {
+      if (wanted[j] != 0) {
+        REQUIRE(some.position(f, j) == world.position(f, j));  // exact, not approximate
+        REQUIRE(some.orientation(f, j).coeffs() == world.orientation(f, j).coeffs());
+      } else {
+        REQUIRE(some.position(f, j) == Eigen::Vector3d::Zero());
+        REQUIRE(some.orientation(f, j).coeffs() == Eigen::Quaterniond::Identity().coeffs());
+      }
+    }
+  }
+  root_relative_in_place(&some, wanted);
+  for (int f = 0; f < clip.num_frames(); ++f) {
+    for (int j = 0; j < skeleton.num_joints(); ++j) {
+      if (wanted[j] == 0) continue;
+      REQUIRE(some.position(f, j) == relative.position(f, j));
+      REQUIRE(some.orientation(f, j).coeffs() == relative.orientation(f, j).coeffs());
+    }
+  }
+  // Every joint wanted: the in-place pass is root_relative() itself.
+  PoseTrack all = world;
+  root_relative_in_place(&all, std::vector<char>(static_cast<size_t>(skeleton.num_joints()), 1));
+  CHECK(all.positions == relative.positions);
+  for (size_t i = 0; i < all.orientations.size(); ++i) {
+    REQUIRE(all.orientations[i].coeffs() == relative.orientations[i].coeffs());
   }
 }
 

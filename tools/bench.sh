@@ -25,10 +25,13 @@ run() { echo "+ $*" >&2; nice -n 10 "$@"; }
 
 cmake -S "$root" -B "$build" -G Ninja -DCMAKE_BUILD_TYPE=Release -DMOTIONDB_BUILD_BENCH=ON \
   -DMOTIONDB_BUILD_TESTS=OFF -DMOTIONDB_TEST_DATA_DIR="$data" > /dev/null
-nice -n 10 cmake --build "$build" -j 2 --target motiondb_cli motiondb_bench_import \
+nice -n 10 cmake --build "$build" -j 2 --target motiondb_cli \
   motiondb_bench_segment motiondb_bench_store motiondb_bench_query motiondb_bench_learn \
   motiondb_bench_synth \
   motiondb_bench_scale motiondb_bench_scale_index
+# The two benches against assimp exist only where CMake found assimp (bench/CMakeLists.txt).
+nice -n 10 cmake --build "$build" -j 2 --target motiondb_bench_import motiondb_bench_import_store \
+  > /dev/null 2>&1 || echo "assimp not found: skipping the import benches against assimp" >&2
 motiondb="$build/cli/motiondb"
 bench="$build/bench"
 mkdir -p "$work"
@@ -99,7 +102,11 @@ if [ "$mode" = scale ]; then
   exit 0
 fi
 
-run "$bench/motiondb_bench_import" "$data" --benchmark_min_time=1 2>/dev/null | sed -n '/^BVH import/,$p'
+if [ -x "$bench/motiondb_bench_import" ]; then
+  run "$bench/motiondb_bench_import" "$data" --benchmark_min_time=1 2>/dev/null | sed -n '/^BVH import/,$p'
+  run "$bench/motiondb_bench_import_store" --data "$data/bandai2_gestures" --work "$work" --reps 3 \
+    --label-pattern '^dataset-\d+_(.+?)_[^_]+_\d+\.bvh$'
+fi
 run "$bench/motiondb_bench_segment" "$data"
 run "$bench/motiondb_bench_store" --store "$bandai" --dir "$work" --per-take 25 --txn 1000 --reps 5
 run "$bench/motiondb_bench_learn" --store "$bandai" --rows 20000 --reps 3

@@ -422,7 +422,16 @@ Result<std::vector<DescribedSegment>> describe_take(const Motion& motion, const 
                                                     const SegmentationOptions& options) {
   std::vector<DescribedSegment> out;
   if (motion.num_frames() == 0) return out;
-  const PoseTrack poses = root_relative(forward_kinematics(motion));
+  // Only the arms' joints (and their chains to the root) are posed: the hand tracks read nothing
+  // else, and the poses of those joints are the same bits as a full pass's.
+  std::vector<int> arm_joints;
+  for (Side side : {Side::kLeft, Side::kRight}) {
+    const ArmRig& arm = rig.arm(side);
+    if (arm.has_arm()) arm_joints.insert(arm_joints.end(), {arm.shoulder, arm.elbow, arm.wrist});
+  }
+  const std::vector<char> wanted = joint_closure(motion.skeleton, arm_joints);
+  PoseTrack poses = forward_kinematics(motion, wanted);
+  root_relative_in_place(&poses, wanted);
   std::array<std::optional<HandTrack>, 2> tracks;
   for (Side side : {Side::kLeft, Side::kRight}) {
     if (!rig.arm(side).has_arm()) continue;

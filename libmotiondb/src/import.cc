@@ -1,9 +1,14 @@
 #include "motiondb/import.h"
 
+#if defined(__GLIBC__)
+#include <malloc.h>
+#endif
+
 #include <algorithm>
 #include <cctype>
 #include <cstring>
 #include <limits>
+#include <mutex>
 #include <sstream>
 #include <system_error>
 #include <vector>
@@ -72,6 +77,23 @@ Result<std::string> take_format(const fs::path& path, const ImportOptions& optio
   }
   return Error(ErrorCode::kInvalidInput, path.string(),
                "unsupported file type '" + path.extension().string() + "' (expected .bvh or .amc)");
+}
+
+// Every take allocates and frees a few buffers of its own size (the file's bytes, the channel
+// matrix, SQLite's record of the channel blob, the poses): with glibc's defaults a freed block at
+// the top of the heap is given back to the system and the next take faults it in again, page by
+// page (perf on the import of bandai2: a third of the process's CPU in the kernel, mostly page
+// faults and brk). Raising the trim and mmap thresholds to 64 MiB keeps that memory for the next
+// take; it changes what the process keeps mapped, never what it peaks at. Once per process.
+void keep_freed_memory() {
+#if defined(__GLIBC__)
+  static std::once_flag once;
+  std::call_once(once, [] {
+    constexpr int kBytes = 64 << 20;
+    mallopt(M_MMAP_THRESHOLD, kBytes);
+    mallopt(M_TRIM_THRESHOLD, kBytes);
+  });
+#endif
 }
 
 }  // namespace
@@ -214,6 +236,7 @@ Result<ImportedTake> import_file(Store& store, const std::filesystem::path& path
 ImportReport import_files(Store& store, const std::vector<std::filesystem::path>& paths,
                           const ImportOptions& options, ImportSession* session,
                           const std::function<void(std::size_t, const FileOutcome&)>& on_file) {
+  keep_freed_memory();
   ImportReport report;
   if (options.labels.has_value()) report.warnings = unused_label_rows(*options.labels, paths);
   for (std::size_t i = 0; i < paths.size(); ++i) {

@@ -8,8 +8,9 @@ namespace motiondb {
 namespace {
 
 void pose_frame(const Skeleton& skeleton, const double* channels, Eigen::Vector3d* positions,
-                Eigen::Quaterniond* orientations) {
+                Eigen::Quaterniond* orientations, const char* wanted = nullptr) {
   for (int j = 0; j < skeleton.num_joints(); ++j) {
+    if (wanted != nullptr && wanted[j] == 0) continue;
     const Joint& joint = skeleton.joints[j];
     const Eigen::Vector3d translation =
         channels != nullptr ? joint_translation(joint, channels) : joint.offset;
@@ -47,6 +48,42 @@ PoseTrack forward_kinematics(const Motion& motion) {
   return track;
 }
 
+PoseTrack forward_kinematics(const Motion& motion, const std::vector<char>& wanted) {
+  const int joints = motion.skeleton.num_joints();
+  // The closure of `wanted` under parents: a joint's pose reads its parent's.
+  std::vector<char> needed(static_cast<size_t>(joints), 0);
+  for (int j = joints - 1; j >= 0; --j) {
+    if (static_cast<size_t>(j) < wanted.size() && wanted[static_cast<size_t>(j)] != 0) {
+      for (int k = j; k >= 0 && needed[static_cast<size_t>(k)] == 0;
+           k = motion.skeleton.joints[static_cast<size_t>(k)].parent) {
+        needed[static_cast<size_t>(k)] = 1;
+      }
+    }
+  }
+  PoseTrack track = empty_track(motion.num_frames(), joints);
+  std::fill(track.positions.begin(), track.positions.end(), Eigen::Vector3d::Zero());
+  std::fill(track.orientations.begin(), track.orientations.end(), Eigen::Quaterniond::Identity());
+  for (int f = 0; f < motion.num_frames(); ++f) {
+    const size_t base = static_cast<size_t>(f) * joints;
+    pose_frame(motion.skeleton, motion.channels.row(f).data(), &track.positions[base],
+               &track.orientations[base], needed.data());
+  }
+  return track;
+}
+
+std::vector<char> joint_closure(const Skeleton& skeleton, const std::vector<int>& joints) {
+  std::vector<char> mask(static_cast<size_t>(skeleton.num_joints()), 0);
+  if (mask.empty()) return mask;
+  mask[0] = 1;
+  for (const int joint : joints) {
+    for (int k = joint; k >= 0 && k < skeleton.num_joints() && mask[static_cast<size_t>(k)] == 0;
+         k = skeleton.joints[static_cast<size_t>(k)].parent) {
+      mask[static_cast<size_t>(k)] = 1;
+    }
+  }
+  return mask;
+}
+
 PoseTrack rest_pose(const Skeleton& skeleton) {
   PoseTrack track = empty_track(1, skeleton.num_joints());
   pose_frame(skeleton, nullptr, track.positions.data(), track.orientations.data());
@@ -62,19 +99,40 @@ double root_heading(const Eigen::Quaterniond& root_orientation) {
   return std::atan2(forward.x(), forward.z());
 }
 
+namespace {
+
+// Root-relative poses of frame `base`'s joints (all, or those `wanted`), read from `in` and
+// written to `out` (which may be `in`: each joint is read before it is written, and the root,
+// joint 0, whose pose defines the frame, is read before any joint is written).
+void root_relative_frame(const PoseTrack& in, PoseTrack* out, size_t base, const char* wanted) {
+  const Eigen::Vector3d origin(in.positions[base].x(), 0.0, in.positions[base].z());
+  const Eigen::Quaterniond unturn(
+      Eigen::AngleAxisd(-root_heading(in.orientations[base]), Eigen::Vector3d::UnitY()));
+  for (int j = 0; j < in.num_joints; ++j) {
+    if (wanted != nullptr && wanted[j] == 0) continue;
+    out->positions[base + j] = unturn * (in.positions[base + j] - origin);
+    out->orientations[base + j] = (unturn * in.orientations[base + j]).normalized();
+  }
+}
+
+}  // namespace
+
 PoseTrack root_relative(const PoseTrack& world) {
   PoseTrack out = world;
   for (int f = 0; f < world.num_frames; ++f) {
-    const size_t base = static_cast<size_t>(f) * world.num_joints;
-    const Eigen::Vector3d origin(world.positions[base].x(), 0.0, world.positions[base].z());
-    const Eigen::Quaterniond unturn(
-        Eigen::AngleAxisd(-root_heading(world.orientations[base]), Eigen::Vector3d::UnitY()));
-    for (int j = 0; j < world.num_joints; ++j) {
-      out.positions[base + j] = unturn * (world.positions[base + j] - origin);
-      out.orientations[base + j] = (unturn * world.orientations[base + j]).normalized();
-    }
+    root_relative_frame(world, &out, static_cast<size_t>(f) * world.num_joints, nullptr);
   }
   return out;
+}
+
+void root_relative_in_place(PoseTrack* poses, const std::vector<char>& wanted) {
+  if (poses->num_joints == 0) return;
+  std::vector<char> mask(static_cast<size_t>(poses->num_joints), 0);
+  std::copy_n(wanted.begin(), std::min(wanted.size(), mask.size()), mask.begin());
+  mask[0] = 1;  // the frame is the root's
+  for (int f = 0; f < poses->num_frames; ++f) {
+    root_relative_frame(*poses, poses, static_cast<size_t>(f) * poses->num_joints, mask.data());
+  }
 }
 
 namespace {

@@ -59,6 +59,20 @@ struct Store::Impl {
   int savepoint_depth = 0;      // nesting of internal savepoints
 };
 
+// Resets a cached statement (Impl::cached) when the scope ends, clearing its bindings: a SELECT
+// left on a row would keep the connection's read snapshot open, and a blob bound without a copy
+// must not stay bound to memory that goes away.
+class ResetAfterUse {
+ public:
+  explicit ResetAfterUse(sqlite::Statement* statement) : statement_(statement) {}
+  ~ResetAfterUse() { (void)statement_->reset(); }
+  ResetAfterUse(const ResetAfterUse&) = delete;
+  ResetAfterUse& operator=(const ResetAfterUse&) = delete;
+
+ private:
+  sqlite::Statement* statement_;
+};
+
 // An internal SAVEPOINT making one multi-statement write atomic, inside or outside a Transaction.
 // Rolled back to (and released) by the destructor unless release() was called.
 class Savepoint {

@@ -64,12 +64,16 @@ Status Store::ensure_feature_defs() {
 }
 
 Result<std::int64_t> Store::insert_segmentation_params(std::string_view settings) {
-  MOTIONDB_TRY(sqlite::Statement find,
-               impl_->prepare("SELECT id FROM segmentation_params WHERE settings = ?",
-                              impl_->where("segmentation_params")));
-  MOTIONDB_TRY_STATUS(find.bind(1, settings));
-  MOTIONDB_TRY(const bool found, find.step());
-  if (found) return find.column_int64(0);
+  {
+    // Cached: import asks once per take.
+    MOTIONDB_TRY(sqlite::Statement* const find,
+                 impl_->cached("SELECT id FROM segmentation_params WHERE settings = ?",
+                               "segmentation_params"));
+    const ResetAfterUse reset(find);
+    MOTIONDB_TRY_STATUS(find->bind(1, settings));
+    MOTIONDB_TRY(const bool found, find->step());
+    if (found) return find->column_int64(0);
+  }
   MOTIONDB_TRY(sqlite::Statement insert,
                impl_->prepare("INSERT INTO segmentation_params (settings, created_at) "
                               "VALUES (?, strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))",

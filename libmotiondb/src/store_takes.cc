@@ -6,6 +6,7 @@
 #include <cctype>
 #include <cmath>
 #include <cstdlib>
+#include <limits>
 #include <optional>
 
 #include "byte_codec.h"
@@ -81,14 +82,22 @@ std::string skeleton_hash(const Skeleton& skeleton, const std::vector<std::strin
   return to_hex(sha256(bytes.data()));
 }
 
+// The channel blob: frame by frame, each value as the 8 little-endian bytes of its IEEE-754 bits.
 std::string encode_channels(const ChannelMatrix& channels) {
-  byte_codec::ByteWriter bytes;
-  bytes.reserve(static_cast<std::size_t>(channels.size()) * 8);
+  std::string bytes(static_cast<std::size_t>(channels.size()) * 8, '\0');
+  std::size_t at = 0;
   for (Eigen::Index r = 0; r < channels.rows(); ++r) {
-    for (Eigen::Index c = 0; c < channels.cols(); ++c) bytes.f64(channels(r, c));
+    for (Eigen::Index c = 0; c < channels.cols(); ++c, at += 8) {
+      byte_codec::put_f64_at(&bytes, at, channels(r, c));
+    }
   }
-  return bytes.take();
+  return bytes;
 }
+
+// On a little-endian host a row-major matrix of doubles already is that blob, byte for byte.
+constexpr bool kChannelsAreTheirBlob =
+    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ && ChannelMatrix::IsRowMajor &&
+    sizeof(double) == 8 && std::numeric_limits<double>::is_iec559;
 
 void decode_channels(std::string_view bytes, ChannelMatrix* channels) {
   std::size_t at = 0;
@@ -228,23 +237,32 @@ Result<TakeId> Store::insert_take(SessionId session, const NewTake& take, Skelet
   }
 
   MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
-  MOTIONDB_TRY(Statement insert,
-               impl_->prepare("INSERT INTO take (session_id, source_path, name, sha256, format, "
-                              "skeleton_source, frame_time, frame_count, gesture, has_fingers, "
-                              "skeleton_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                              where));
-  MOTIONDB_TRY_STATUS(insert.bind_all(
-      session, take.source_path, take.name, take.sha256, take.format, take.skeleton_source,
-      motion.frame_time, motion.num_frames(), take.gesture, take.has_fingers, skeleton));
-  MOTIONDB_TRY_STATUS(insert.run());
+  MOTIONDB_TRY(Statement* const insert,
+               impl_->cached("INSERT INTO take (session_id, source_path, name, sha256, format, "
+                             "skeleton_source, frame_time, frame_count, gesture, has_fingers, "
+                             "skeleton_id) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                             "take"));
+  {
+    const ResetAfterUse reset(insert);
+    MOTIONDB_TRY_STATUS(insert->bind_all(
+        session, take.source_path, take.name, take.sha256, take.format, take.skeleton_source,
+        motion.frame_time, motion.num_frames(), take.gesture, take.has_fingers, skeleton));
+    MOTIONDB_TRY_STATUS(insert->run());
+  }
   const TakeId id = sqlite3_last_insert_rowid(impl_->db);
 
-  const std::string data = encode_channels(motion.channels);
+  // Bound without a copy: `data` (or the matrix itself) outlives the statement.
+  const std::string data = kChannelsAreTheirBlob ? std::string() : encode_channels(motion.channels);
   MOTIONDB_TRY(Statement channels,
                impl_->prepare("INSERT INTO take_channels (take_id, data) VALUES (?, ?)",
                               impl_->where("take_channels", id, "take_id")));
   MOTIONDB_TRY_STATUS(channels.bind(1, id));
-  MOTIONDB_TRY_STATUS(channels.bind_blob(2, data.data(), data.size()));
+  if (kChannelsAreTheirBlob) {
+    MOTIONDB_TRY_STATUS(channels.bind_blob_static(
+        2, motion.channels.data(), static_cast<std::size_t>(motion.channels.size()) * 8));
+  } else {
+    MOTIONDB_TRY_STATUS(channels.bind_blob_static(2, data.data(), data.size()));
+  }
   MOTIONDB_TRY_STATUS(channels.run());
   MOTIONDB_TRY_STATUS(savepoint.release());
   return id;
@@ -271,12 +289,13 @@ Status Store::delete_take(TakeId take) {
 }
 
 Result<std::optional<TakeId>> Store::find_take_by_sha256(std::string_view sha256_hex) const {
-  MOTIONDB_TRY(Statement find,
-               impl_->prepare("SELECT id FROM take WHERE sha256 = ?", impl_->where("take")));
-  MOTIONDB_TRY_STATUS(find.bind(1, lower(sha256_hex)));
-  MOTIONDB_TRY(const bool found, find.step());
+  // Cached: import asks twice per file (doc/performance.md, section 1).
+  MOTIONDB_TRY(Statement* const find, impl_->cached("SELECT id FROM take WHERE sha256 = ?", "take"));
+  const ResetAfterUse reset(find);
+  MOTIONDB_TRY_STATUS(find->bind(1, lower(sha256_hex)));
+  MOTIONDB_TRY(const bool found, find->step());
   if (!found) return std::optional<TakeId>();
-  return std::optional<TakeId>(find.column_int64(0));
+  return std::optional<TakeId>(find->column_int64(0));
 }
 
 Result<TakeRecord> Store::get_take(TakeId take) const {

@@ -99,6 +99,9 @@ struct ImportReport {
 
 // Imports every file in order, going on after a failed one. on_file (optional) is called after
 // each file with its index and outcome. Warns about label rows that name none of the files.
+// With glibc, the first call raises the process's malloc trim and mmap thresholds to 64 MiB
+// (mallopt), so that memory freed by one take is reused by the next instead of being returned to
+// the system and faulted in again (doc/performance.md, section 1).
 ImportReport import_files(Store& store, const std::vector<std::filesystem::path>& paths,
                           const ImportOptions& options, ImportSession* session,
                           const std::function<void(std::size_t, const FileOutcome&)>& on_file = {});

@@ -32,6 +32,14 @@ struct PoseTrack {
 
 // World-space pose of every joint in every frame (lengths in skeleton units).
 PoseTrack forward_kinematics(const Motion& motion);
+// forward_kinematics() of only the joints whose `wanted` entry is non-zero and of their ancestors
+// (`wanted` has one entry per joint; joint_closure() makes one). The poses of those joints are
+// bit-identical to forward_kinematics()'s; every other joint is left at the origin with the
+// identity orientation. Import reads six joints of a 27-joint skeleton this way.
+PoseTrack forward_kinematics(const Motion& motion, const std::vector<char>& wanted);
+// The mask of `joints`, their ancestors and the root (joint 0): what root_relative() of those
+// joints reads. Out-of-range indices are ignored.
+std::vector<char> joint_closure(const Skeleton& skeleton, const std::vector<int>& joints);
 // World-space pose of every joint at rest (all channels zero, offsets only): one frame.
 PoseTrack rest_pose(const Skeleton& skeleton);
 
@@ -41,6 +49,10 @@ double root_heading(const Eigen::Quaterniond& root_orientation);
 
 // Expresses every pose of `world` in its frame's root-relative frame (see above).
 PoseTrack root_relative(const PoseTrack& world);
+// root_relative() in place, of the joints whose `wanted` entry is non-zero (root_relative() of
+// forward_kinematics(motion, wanted), bit-identical at those joints; `wanted` must include the
+// root, as joint_closure() does). The others keep their values.
+void root_relative_in_place(PoseTrack* poses, const std::vector<char>& wanted);
 
 // Central differences inside, one-sided (second order) at the two ends; dt in seconds. A signal of
 // one sample has derivative zero.
