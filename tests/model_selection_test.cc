@@ -262,6 +262,59 @@ TEST_CASE("learn_phase_metric chooses C on held-out groups and beats the prior o
   CHECK_FALSE(motiondb::learn_phase_metric(in, settings).ok());
 }
 
+TEST_CASE("learn_phase_metric reuses an identical selection, full's columns and no-rbm's alike",
+          "[model]") {
+  const motiondb::PhaseRows in = noisy_classes(120, 5, 3.0, 33);
+  motiondb::PhaseMetricSettings settings;
+  settings.metric.prior_ones = 6;
+  settings.inner_folds = 3;
+  settings.c_grid = {1e-4, 1e-2, 1.0};
+  settings.k_grid = {1, 3};
+  motiondb::clear_selection_cache();
+  const auto first = motiondb::learn_phase_metric(in, settings);
+  REQUIRE(first.ok());
+  CHECK(motiondb::selection_cache_stats().misses == 1);
+  CHECK(motiondb::selection_cache_stats().hits == 0);
+  CHECK(motiondb::selection_cache_stats().entries == 1);
+
+  // `full`: the same rows followed by more columns (hidden units) of prior weight 0, selected on
+  // the first six: the same selection, from the cache.
+  motiondb::PhaseRows wide = in;
+  wide.rows.resize(in.rows.rows(), in.rows.cols() + 4);
+  wide.rows << in.rows, motiondb::test::normal_matrix(static_cast<int>(in.rows.rows()), 4, 5);
+  motiondb::PhaseMetricSettings wide_settings = settings;
+  wide_settings.selection_columns = 6;
+  const auto with_hidden = motiondb::learn_phase_metric(wide, wide_settings);
+  REQUIRE(with_hidden.ok());
+  CHECK(motiondb::selection_cache_stats().hits == 1);
+  REQUIRE(with_hidden.value().points.size() == first.value().points.size());
+  for (std::size_t i = 0; i < first.value().points.size(); ++i) {
+    CHECK(with_hidden.value().points[i].c == first.value().points[i].c);
+    CHECK(with_hidden.value().points[i].targets == first.value().points[i].targets);
+    CHECK(with_hidden.value().points[i].correct == first.value().points[i].correct);
+  }
+  CHECK(with_hidden.value().metric.weights.size() == 10);
+
+  // The cached scores are the computed ones: recomputed after clearing, the same metric.
+  motiondb::clear_selection_cache();
+  CHECK(motiondb::selection_cache_stats().entries == 0);
+  const auto recomputed = motiondb::learn_phase_metric(wide, wide_settings);
+  REQUIRE(recomputed.ok());
+  CHECK(motiondb::selection_cache_stats().misses == 1);
+  CHECK(recomputed.value().metric.weights == with_hidden.value().metric.weights);
+  CHECK(recomputed.value().metric.selection == with_hidden.value().metric.selection);
+
+  // Any difference in what the selection reads is another key: one changed label, another seed.
+  motiondb::PhaseRows relabelled = in;
+  relabelled.labels[7] = 1 - relabelled.labels[7];
+  REQUIRE(motiondb::learn_phase_metric(relabelled, settings).ok());
+  motiondb::PhaseMetricSettings reseeded = settings;
+  reseeded.metric.seed = 9;
+  REQUIRE(motiondb::learn_phase_metric(in, reseeded).ok());
+  CHECK(motiondb::selection_cache_stats().misses == 3);
+  CHECK(motiondb::selection_cache_stats().hits == 0);
+}
+
 TEST_CASE("learn_phase_metric keeps the prior where learning does not help", "[model]") {
   // Labels carried equally by every column: the Euclidean prior is already right, and ties go
   // to the prior.

@@ -10,6 +10,7 @@
 
 #include "motiondb/features.h"
 #include "motiondb/sha256.h"
+#include "single_thread_scope.h"
 
 namespace motiondb {
 
@@ -235,6 +236,7 @@ Result<std::int64_t> train_store_model(
     resolved.triplets = TripletSource::kFingerMotion;
     MOTIONDB_TRY(training, store_training_set(store, resolved));
   }
+  const SingleThreadScope single_thread;  // see single_thread_scope.h
   MOTIONDB_TRY(const Model model, Model::train(training.data, resolved.spec, on_progress));
   ModelProvenance provenance;
   provenance.source = training.source;

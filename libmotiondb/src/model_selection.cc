@@ -4,12 +4,16 @@
 #include <algorithm>
 #include <cstdio>
 #include <limits>
+#include <list>
 #include <map>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <utility>
 
 #include "motiondb/finger_motion.h"
+#include "motiondb/sha256.h"
+#include "single_thread_scope.h"
 
 namespace motiondb {
 namespace {
@@ -203,9 +207,118 @@ Result<std::vector<SelectionPoint>> score_candidates(const PhaseRows& in,
   return points;
 }
 
+// --- The selection cache ------------------------------------------------------------------
+// score_candidates is a deterministic function of the rows it scores on, their labels, groups,
+// partitions and finger rows, and the settings it reads. `motiondb evaluate` runs the identical
+// selection twice per outer fold and phase: `full` scores on its first 133 columns, which are
+// `no-rbm`'s rows (the same standardized inputs of the same training rows), with the same
+// triplets, seeds and grid. The digest of all of that names a result; equal digests reuse it.
+
+template <class T>
+void hash_value(Sha256* hash, const T& value) {
+  hash->update(&value, sizeof value);
+}
+
+void hash_ints(Sha256* hash, const std::vector<int>& values) {
+  hash_value(hash, values.size());
+  if (!values.empty()) hash->update(values.data(), values.size() * sizeof(int));
+}
+
+void hash_matrix(Sha256* hash, const Eigen::MatrixXd& m) {
+  hash_value(hash, m.rows());
+  hash_value(hash, m.cols());
+  if (m.size() > 0) hash->update(m.data(), static_cast<std::size_t>(m.size()) * sizeof(double));
+}
+
+Sha256Digest selection_key(const PhaseRows& in, const PhaseMetricSettings& s) {
+  Sha256 hash;
+  hash.update(std::string_view("motiondb selection v1"));
+  hash_matrix(&hash, in.rows);
+  hash_ints(&hash, in.labels);
+  hash_ints(&hash, in.groups);
+  hash_ints(&hash, in.partitions);
+  hash_matrix(&hash, in.finger);
+  hash_value(&hash, static_cast<int>(s.rule));
+  hash_value(&hash, s.targets);
+  hash_value(&hash, s.impostors);
+  hash_value(&hash, s.uniform.max_triplets);
+  hash_value(&hash, s.uniform.seed);
+  hash_value(&hash, s.max_references);
+  hash_value(&hash, static_cast<int>(s.within_partitions));
+  hash_value(&hash, s.metric.c);
+  hash_value(&hash, s.metric.prior_ones);
+  hash_value(&hash, s.metric.tolerance);
+  hash_value(&hash, s.metric.max_iterations);
+  hash_value(&hash, s.metric.seed);
+  hash_value(&hash, s.inner_folds);
+  hash_value(&hash, s.c_grid.size());
+  for (const double c : s.c_grid) hash_value(&hash, c);
+  hash_ints(&hash, s.k_grid);
+  return hash.finish();
+}
+
+// The most recent kSelectionCacheEntries results, newest first; shared by every thread.
+constexpr std::size_t kSelectionCacheEntries = 64;
+
+struct SelectionCache {
+  std::mutex mutex;
+  std::list<std::pair<Sha256Digest, std::vector<SelectionPoint>>> entries;
+  SelectionCacheStats stats;
+};
+
+SelectionCache& selection_cache() {
+  static SelectionCache cache;
+  return cache;
+}
+
+// score_candidates through the cache. Two threads asking for the same key at once both compute
+// it (the result is the same); only one copy is kept.
+Result<std::vector<SelectionPoint>> cached_scores(const PhaseRows& in,
+                                                  const std::vector<std::vector<int>>& folds,
+                                                  const PhaseMetricSettings& settings) {
+  const Sha256Digest key = selection_key(in, settings);
+  SelectionCache& cache = selection_cache();
+  {
+    std::lock_guard<std::mutex> lock(cache.mutex);
+    for (auto it = cache.entries.begin(); it != cache.entries.end(); ++it) {
+      if (it->first != key) continue;
+      ++cache.stats.hits;
+      cache.entries.splice(cache.entries.begin(), cache.entries, it);
+      return cache.entries.front().second;
+    }
+    ++cache.stats.misses;
+  }
+  MOTIONDB_TRY(std::vector<SelectionPoint> points, score_candidates(in, folds, settings));
+  std::lock_guard<std::mutex> lock(cache.mutex);
+  for (const auto& entry : cache.entries) {
+    if (entry.first == key) return points;
+  }
+  cache.entries.emplace_front(key, points);
+  if (cache.entries.size() > kSelectionCacheEntries) cache.entries.pop_back();
+  return points;
+}
+
 }  // namespace
 
+SelectionCacheStats selection_cache_stats() {
+  SelectionCache& cache = selection_cache();
+  std::lock_guard<std::mutex> lock(cache.mutex);
+  SelectionCacheStats stats = cache.stats;
+  stats.entries = static_cast<std::int64_t>(cache.entries.size());
+  return stats;
+}
+
+void clear_selection_cache() {
+  SelectionCache& cache = selection_cache();
+  std::lock_guard<std::mutex> lock(cache.mutex);
+  cache.entries.clear();
+  cache.stats = SelectionCacheStats();
+}
+
 Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSettings& settings) {
+  // The solver's passes are small parallel regions; `motiondb evaluate` already runs its folds on
+  // threads of their own (single_thread_scope.h). The results do not depend on the count.
+  const SingleThreadScope single_thread;
   const auto n = static_cast<std::size_t>(in.rows.rows());
   if (in.labels.size() != n || (!in.groups.empty() && in.groups.size() != n) ||
       (!in.partitions.empty() && in.partitions.size() != n)) {
@@ -239,9 +352,9 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
       PhaseMetricSettings narrow_settings = settings;
       narrow_settings.metric.prior_ones =
           std::min(settings.metric.prior_ones, static_cast<int>(columns));
-      MOTIONDB_TRY(out.points, score_candidates(narrow, folds, narrow_settings));
+      MOTIONDB_TRY(out.points, cached_scores(narrow, folds, narrow_settings));
     } else {
-      MOTIONDB_TRY(out.points, score_candidates(in, folds, settings));
+      MOTIONDB_TRY(out.points, cached_scores(in, folds, settings));
     }
     // Best held-out count; ties go to the earlier candidate: the smaller k, then the smaller C
     // (the prior itself first), the choice closest to no learning.

@@ -60,6 +60,8 @@ ModelSpec finger_model_spec(const ModelSpec& spec);
 
 // Trains and stores a model; returns its id. Finger-motion triplets (asked for, or chosen by
 // kAuto for a store without two labelled gestures) train with finger_motion_spec(options.spec).
+// Trains on the calling thread alone (its OpenMP thread count set to 1, restored on return):
+// faster on a shared machine, and the model is the same bits whatever the core count.
 Result<std::int64_t> train_store_model(
     Store& store, const TrainOptions& options,
     const std::function<void(const TrainingProgress&)>& on_progress = {});

@@ -91,9 +91,23 @@ std::int64_t nearest_label_correct(const PhaseRows& in, const std::vector<int>& 
                                    const std::vector<int>& test, const Eigen::VectorXd& weights,
                                    bool within_partitions);
 
+// learn_phase_metric keeps the candidates' scores of its last 64 selections, shared by all threads
+// and keyed by a SHA-256 of everything the selection reads (the rows it scores on, labels,
+// groups, partitions, finger rows and the settings), and reuses them for an equal key: `motiondb
+// evaluate` selects identically for `full` (on its first, input, columns) and `no-rbm` in every
+// fold. The result is the same as recomputing. The counters are for tests and benches.
+struct SelectionCacheStats {
+  std::int64_t hits = 0;
+  std::int64_t misses = 0;
+  std::int64_t entries = 0;
+};
+SelectionCacheStats selection_cache_stats();
+// Empties the cache and zeroes the counters.
+void clear_selection_cache();
+
 // Selects (when settings.inner_folds > 0 and the rows have at least two groups with labels) and
 // learns the phase's metric on every row. Deterministic. Errors of the triplet rule or the solver
-// are passed on.
+// are passed on. Runs on the calling thread alone (its OpenMP thread count is 1 meanwhile).
 Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSettings& settings);
 
 }  // namespace motiondb
