@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "../libmotiondb/src/learning_random.h"
 #include "motiondb/sha256.h"
 
 namespace {
@@ -466,4 +467,27 @@ TEST_CASE("Rbm::deserialize refuses damaged blobs with kCorrupt", "[rbm]") {
   REQUIRE_FALSE(v2.ok());
   CHECK(v2.error().code() == ErrorCode::kUnsupported);
   CHECK_THAT(v2.error().what(), Contains("version 2"));
+}
+
+TEST_CASE("Mt19937_64Blocks draws std::mt19937_64's sequence, block after block", "[rbm]") {
+  for (const std::uint64_t seed : {std::uint64_t{1}, std::uint64_t{5489}, std::uint64_t{0},
+                                   ~std::uint64_t{0}, std::uint64_t{0x9e3779b97f4a7c15}}) {
+    INFO("seed " << seed);
+    std::mt19937_64 reference(seed);
+    motiondb::learning_random::Mt19937_64Blocks blocks(seed);
+    for (int i = 0; i < 5000; ++i) REQUIRE(blocks() == reference());
+    // The helpers draw the same values through either generator.
+    std::vector<int> a(50), b(50);
+    for (int i = 0; i < 50; ++i) a[i] = b[i] = i;
+    motiondb::learning_random::shuffle(a, reference);
+    motiondb::learning_random::shuffle(b, blocks);
+    CHECK(a == b);
+    CHECK(motiondb::learning_random::standard_normal(blocks) ==
+          motiondb::learning_random::standard_normal(reference));
+    CHECK(blocks() == reference());
+  }
+  // The standard's check value: the 10000th draw of a default-seeded engine.
+  motiondb::learning_random::Mt19937_64Blocks standard(5489);
+  for (int i = 1; i < 10000; ++i) (void)standard();
+  CHECK(standard() == 9981545732273789042ULL);
 }

@@ -65,21 +65,24 @@ MatrixXd sigmoid(const MatrixXd& activation) {
   return (1.0 + (-activation.array()).exp()).inverse().matrix();
 }
 
-// Bernoulli states of probabilities, one uniform draw per entry in column-major order. The draws
-// go to a buffer first, so that the comparison is one branch-free vector pass (a branch per
-// entry mispredicts about half the time at p near 1/2).
-template <class Probabilities, class States>
-void sample_bernoulli(const Probabilities& p, Eigen::ArrayXXd& uniforms, States& states,
-                      std::mt19937_64& rng) {
+// Bernoulli states of probabilities, one draw per entry in column-major order: state 1 where
+// uniform01(draw) < p. uniform01 is (draw >> 11) 2^-53, so the test is (draw >> 11) < p 2^53, the
+// same comparison scaled by a power of two (exact in double): the same states as drawing the
+// uniforms first, in one pass, without converting each draw to a uniform.
+template <class Probabilities, class States, class Rng>
+void sample_bernoulli(const Probabilities& p, States& states, Rng& rng) {
   using S = typename States::Scalar;
-  uniforms.resize(p.rows(), p.cols());
-  double* u = uniforms.data();
-  for (Index i = 0; i < uniforms.size(); ++i) u[i] = learning_random::uniform01(rng);
-  states = (uniforms < p.array().template cast<double>()).template cast<S>().matrix();
+  constexpr double kScale = 9007199254740992.0;  // 2^53
+  for (Index j = 0; j < p.cols(); ++j) {
+    for (Index i = 0; i < p.rows(); ++i) {
+      const double threshold = static_cast<double>(p(i, j)) * kScale;
+      states(i, j) = static_cast<S>(static_cast<double>(rng() >> 11) < threshold);
+    }
+  }
 }
 
-template <class Values>
-void add_standard_normal(Values&& values, std::mt19937_64& rng) {
+template <class Values, class Rng>
+void add_standard_normal(Values&& values, Rng& rng) {
   using S = typename std::decay_t<Values>::Scalar;
   for (Index j = 0; j < values.cols(); ++j) {
     for (Index i = 0; i < values.rows(); ++i) {
@@ -100,7 +103,6 @@ struct CdWork {
   // gradient); hidden: rows [0, b) P(h | v0), rows [b, 2b) P(h | vk). Stacked, the statistics
   // of Eq. 9 are one product visible^T hidden with 2b terms instead of two with b.
   Matrix visible, hidden, states, gradient;
-  Eigen::ArrayXXd uniforms;  // the draws of one sampling pass
 
   void resize_batch(Index rows) {
     if (visible.rows() == 2 * rows) return;
@@ -135,8 +137,8 @@ void store_work(const CdWork<S>& work, RbmTrainingState& state) {
 
 // One CD-k update (doc/learning.md) of the batch in work.visible.topRows(rows), after
 // work.resize_batch(rows). Returns the summed squared error of the first reconstruction.
-template <class S>
-double cd_update(CdWork<S>& work, Index rows, const RbmOptions& options, std::mt19937_64& rng) {
+template <class S, class Rng>
+double cd_update(CdWork<S>& work, Index rows, const RbmOptions& options, Rng& rng) {
   const auto& w = work.weights;
   auto v0 = work.visible.topRows(rows);
   auto vk = work.visible.bottomRows(rows);
@@ -146,7 +148,7 @@ double cd_update(CdWork<S>& work, Index rows, const RbmOptions& options, std::mt
   // Positive phase: P(h | v0) (Eq. 4) on the data.
   h0.noalias() = v0 * w;
   sigmoid_in_place(h0, work.hidden_bias);
-  if (options.sample_hidden) sample_bernoulli(h0, work.uniforms, work.states, rng);
+  if (options.sample_hidden) sample_bernoulli(h0, work.states, rng);
   double error = 0.0;
   for (int step = 1; step <= options.cd_k; ++step) {
     // Gaussian visible units, unit variance: E[v | h] = W h + b. The chain's hidden states are
@@ -164,7 +166,7 @@ double cd_update(CdWork<S>& work, Index rows, const RbmOptions& options, std::mt
     hk.noalias() = vk * w;
     sigmoid_in_place(hk, work.hidden_bias);
     if (step < options.cd_k && options.sample_hidden) {
-      sample_bernoulli(hk, work.uniforms, work.states, rng);
+      sample_bernoulli(hk, work.states, rng);
     }
   }
 
@@ -289,10 +291,12 @@ Result<Rbm> Rbm::train(const MatrixXd& data, const RbmOptions& options,
   }
   // The products run in single precision (twice the SIMD width of double; doc/learning.md,
   // "Cost"); statistics, the parameters' initial draw and the stored model stay double.
-  const Eigen::MatrixXf standardized =
+  // Row-major: each batch gathers whole rows in shuffled order.
+  const Eigen::Matrix<float, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> standardized =
       (centered.array().rowwise() / rbm.stddev_.transpose().array()).matrix().cast<float>();
 
-  std::mt19937_64 rng(options.seed);
+  // std::mt19937_64's draws for the seed, a block at a time (learning_random.h).
+  learning_random::Mt19937_64Blocks rng(options.seed);
   RbmTrainingState state;
   state.parameters.weights.resize(visible, options.hidden);
   double* w = state.parameters.weights.data();
