@@ -257,8 +257,10 @@ Sha256Digest selection_key(const PhaseRows& in, const PhaseMetricSettings& s) {
   return hash.finish();
 }
 
-// The most recent kSelectionCacheEntries results, newest first; shared by every thread.
-constexpr std::size_t kSelectionCacheEntries = 64;
+// The most recent kSelectionCacheEntries results, newest first; shared by every thread. An entry
+// is a few kB; `motiondb evaluate` of all configurations stores one per configuration, fold and
+// phase (105 on bandai2, 7 folds), and no-rbm comes after full and paper.
+constexpr std::size_t kSelectionCacheEntries = 1024;
 
 struct SelectionCache {
   std::mutex mutex;
