@@ -146,7 +146,6 @@ void bm_from_chars_floor(benchmark::State& state, const DataSet* data) {
   set_counters(state, *data);
 }
 
-
 }  // namespace
 
 int main(int argc, char** argv) {

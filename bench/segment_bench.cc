@@ -162,7 +162,6 @@ void bm_describe_take(benchmark::State& state, const DataSet* data) {
   }
 }
 
-
 }  // namespace
 
 int main(int argc, char** argv) {

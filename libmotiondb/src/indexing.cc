@@ -47,8 +47,8 @@ Result<IndexIdentity> expected_identity(const Store& store, const ModelRecord& m
 
 // Finger descriptors of the segments, loading each take once, in one slot layout for all the
 // store's rigs (finger_slot_union: a store of ZEGGS and GENEA takes compares by finger and
-// phalanx; one rig's descriptors are its own joints in their order). `groups` (per segment) becomes the
-// segment's time block: take and the kFingerGroupSeconds-long stretch of it where the segment
+// phalanx; one rig's descriptors are its own joints in their order). `groups` (per segment) becomes
+// the segment's time block: take and the kFingerGroupSeconds-long stretch of it where the segment
 // begins, so that finger neighbours and inner folds do not pair a segment with its own moment.
 constexpr double kFingerGroupSeconds = 10.0;
 
@@ -238,7 +238,8 @@ Result<std::int64_t> train_store_model(
     Store& store, const TrainOptions& options,
     const std::function<void(const TrainingProgress&)>& on_progress) {
   TrainOptions resolved = options;
-  if (options.triplets == TripletSource::kFingerMotion) resolved.spec = finger_motion_spec(options.spec);
+  if (options.triplets == TripletSource::kFingerMotion)
+    resolved.spec = finger_motion_spec(options.spec);
   MOTIONDB_TRY(StoreTrainingSet training, store_training_set(store, resolved));
   if (training.source == "finger_motion" && options.triplets != TripletSource::kFingerMotion) {
     // kAuto chose finger motion: read the store again with the finger-motion spec's features.

@@ -344,9 +344,8 @@ Result<PhaseMetric> learn_phase_metric(const PhaseRows& in, const PhaseMetricSet
   const std::vector<std::vector<int>> folds =
       settings.inner_folds > 0 ? group_folds(in.groups, static_cast<int>(n), settings.inner_folds)
                                : std::vector<std::vector<int>>{};
-  const bool can_select =
-      !folds.empty() && !settings.c_grid.empty() &&
-      (settings.rule == TripletRule::kUniform || !settings.k_grid.empty());
+  const bool can_select = !folds.empty() && !settings.c_grid.empty() &&
+                          (settings.rule == TripletRule::kUniform || !settings.k_grid.empty());
   if (can_select) {
     const auto columns = static_cast<Eigen::Index>(settings.selection_columns);
     if (columns > 0 && columns < in.rows.cols()) {

@@ -121,9 +121,8 @@ class Statement {
   // is finalized or the parameter rebound (a take's channel matrix, bound where it lies).
   Status bind_blob_static(int index, const void* data, std::size_t size) {
     static const char kEmpty = 0;
-    return check(
-        sqlite3_bind_blob64(stmt_, index, size == 0 ? &kEmpty : data, size, SQLITE_STATIC),
-        "binding a blob");
+    return check(sqlite3_bind_blob64(stmt_, index, size == 0 ? &kEmpty : data, size, SQLITE_STATIC),
+                 "binding a blob");
   }
   Status bind_null(int index) {
     return check(sqlite3_bind_null(stmt_, index), "binding a parameter");

@@ -95,9 +95,9 @@ std::string encode_channels(const ChannelMatrix& channels) {
 }
 
 // On a little-endian host a row-major matrix of doubles already is that blob, byte for byte.
-constexpr bool kChannelsAreTheirBlob =
-    __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ && ChannelMatrix::IsRowMajor &&
-    sizeof(double) == 8 && std::numeric_limits<double>::is_iec559;
+constexpr bool kChannelsAreTheirBlob = __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__ &&
+                                       ChannelMatrix::IsRowMajor && sizeof(double) == 8 &&
+                                       std::numeric_limits<double>::is_iec559;
 
 void decode_channels(std::string_view bytes, ChannelMatrix* channels) {
   std::size_t at = 0;
@@ -290,7 +290,8 @@ Status Store::delete_take(TakeId take) {
 
 Result<std::optional<TakeId>> Store::find_take_by_sha256(std::string_view sha256_hex) const {
   // Cached: import asks twice per file (doc/performance.md, section 1).
-  MOTIONDB_TRY(Statement* const find, impl_->cached("SELECT id FROM take WHERE sha256 = ?", "take"));
+  MOTIONDB_TRY(Statement* const find,
+               impl_->cached("SELECT id FROM take WHERE sha256 = ?", "take"));
   const ResetAfterUse reset(find);
   MOTIONDB_TRY_STATUS(find->bind(1, lower(sha256_hex)));
   MOTIONDB_TRY(const bool found, find->step());

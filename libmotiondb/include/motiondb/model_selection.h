@@ -93,8 +93,8 @@ std::int64_t nearest_label_correct(const PhaseRows& in, const std::vector<int>& 
                                    const std::vector<int>& test, const Eigen::VectorXd& weights,
                                    bool within_partitions);
 
-// learn_phase_metric keeps the candidates' scores of its last 1024 selections, shared by all threads
-// and keyed by a SHA-256 of everything the selection reads (the rows it scores on, labels,
+// learn_phase_metric keeps the candidates' scores of its last 1024 selections, shared by all
+// threads and keyed by a SHA-256 of everything the selection reads (the rows it scores on, labels,
 // groups, partitions, finger rows and the settings), and reuses them for an equal key: `motiondb
 // evaluate` selects identically for `full` (on its first, input, columns) and `no-rbm` in every
 // fold. The result is the same as recomputing. The counters are for tests and benches.
