@@ -121,9 +121,6 @@ target_link_libraries(motiondb
   PRIVATE $<BUILD_INTERFACE:motiondb_warnings> $<BUILD_INTERFACE:Boost::headers>
           $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
           Threads::Threads)
-# rbm.cc is being changed elsewhere (the speed work); its -Wconversion warning (rbm.cc:333) is left
-# to that change, so there it warns without failing the build.
-set_source_files_properties(src/rbm.cc PROPERTIES COMPILE_OPTIONS -Wno-error=conversion)
 set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # Installation and the exported CMake package: find_package(motiondb) + motiondb::motiondb.

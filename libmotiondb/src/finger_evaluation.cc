@@ -195,6 +195,28 @@ Status run_sweep(Context& ctx, FingerEvaluationReport* report) {
   return {};
 }
 
+// What every method reads, before the query is described.
+Context new_context(Store& store, const FingerEvaluationOptions& options, const HandRig& rig) {
+  Context ctx;
+  ctx.store = &store;
+  ctx.options = &options;
+  ctx.rig = rig;
+  return ctx;
+}
+
+// The report's fields that name the take and the settings.
+FingerEvaluationReport new_report(const Motion& take, const std::string& take_name,
+                                  const std::string& source,
+                                  const FingerEvaluationOptions& options) {
+  FingerEvaluationReport report;
+  report.take = take_name;
+  report.source = source;
+  report.frames = take.num_frames();
+  report.frame_time = take.frame_time;
+  report.options = options;
+  return report;
+}
+
 // Segments the query (`captured` with its fingers zeroed) and runs every wanted method of the
 // table and the sweep on it against ctx.store.
 Status run_on_query(Context& ctx, const Motion& captured, const Store* labelled,
@@ -241,23 +263,15 @@ Result<FingerEvaluationReport> evaluate_fingers(Store& store, const Motion& take
   MOTIONDB_TRY(const HandRig rig, check_request(take, take_name, source_sha256, options));
   MOTIONDB_TRY(TakeSplit split, split_take(take, options.store_fraction));
 
-  Context ctx;
-  ctx.store = &store;
-  ctx.options = &options;
-  ctx.rig = rig;
+  Context ctx = new_context(store, options, rig);
   MOTIONDB_TRY(const std::optional<std::string> settings, store.segmentation_settings());
   if (settings) {
     MOTIONDB_TRY(ctx.segmentation, SegmentationOptions::parse(*settings));
   }
 
-  FingerEvaluationReport report;
-  report.take = take_name;
-  report.source = source;
-  report.frames = take.num_frames();
+  FingerEvaluationReport report = new_report(take, take_name, source, options);
   report.split_frame = split.split_frame;
   report.store_fraction = options.store_fraction;
-  report.frame_time = take.frame_time;
-  report.options = options;
   report.dataset_sha256 = split_sha256(source_sha256, take.num_frames(), split.split_frame,
                                        ctx.segmentation.to_string());
 
@@ -284,10 +298,7 @@ Result<FingerEvaluationReport> evaluate_finger_take(Store& store, const Motion& 
                                                     const FingerEvaluationOptions& options,
                                                     const Store* labelled) {
   MOTIONDB_TRY(const HandRig rig, check_request(take, take_name, source_sha256, options));
-  Context ctx;
-  ctx.store = &store;
-  ctx.options = &options;
-  ctx.rig = rig;
+  Context ctx = new_context(store, options, rig);
   MOTIONDB_TRY(const std::optional<std::string> settings, store.segmentation_settings());
   if (!settings) {
     return Error(
@@ -296,12 +307,7 @@ Result<FingerEvaluationReport> evaluate_finger_take(Store& store, const Motion& 
   }
   MOTIONDB_TRY(ctx.segmentation, SegmentationOptions::parse(*settings));
 
-  FingerEvaluationReport report;
-  report.take = take_name;
-  report.source = source;
-  report.frames = take.num_frames();
-  report.frame_time = take.frame_time;
-  report.options = options;
+  FingerEvaluationReport report = new_report(take, take_name, source, options);
   report.dataset_sha256 = to_hex(
       sha256("motiondb finger take v1\n" + source_sha256 + "\n" + ctx.segmentation.to_string()));
   MOTIONDB_TRY(report.notes,

@@ -124,12 +124,20 @@ std::string finger_report_json(const FingerEvaluationReport& report) {
 std::string finger_report_text(const FingerEvaluationReport& report) {
   std::ostringstream out;
   char line[512];
-  std::snprintf(line, sizeof(line),
-                "finger accuracy: %s, store frames [0, %d), held out [%d, %d) (%.1f s), %lld store "
-                "segments, %d query segments\n",
-                report.take.c_str(), report.split_frame, report.split_frame, report.frames,
-                (report.frames - report.split_frame) * report.frame_time,
-                static_cast<long long>(report.store_segments), report.query_segments);
+  if (report.split_frame == 0) {  // a whole take (evaluate_finger_take) or a total over takes
+    std::snprintf(line, sizeof(line),
+                  "finger accuracy: %s, queried whole: %d frames (%.1f s), %lld store segments, "
+                  "%d query segments\n",
+                  report.take.c_str(), report.frames, report.frames * report.frame_time,
+                  static_cast<long long>(report.store_segments), report.query_segments);
+  } else {
+    std::snprintf(line, sizeof(line),
+                  "finger accuracy: %s, store frames [0, %d), held out [%d, %d) (%.1f s), %lld "
+                  "store segments, %d query segments\n",
+                  report.take.c_str(), report.split_frame, report.split_frame, report.frames,
+                  (report.frames - report.split_frame) * report.frame_time,
+                  static_cast<long long>(report.store_segments), report.query_segments);
+  }
   out << line;
   double mean_pose = 0;
   for (const FingerMethodResult& r : report.results) {

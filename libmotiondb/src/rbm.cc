@@ -334,7 +334,8 @@ Result<Rbm> Rbm::train(const MatrixXd& data, const RbmOptions& options,
         work.visible.row(r) = standardized.row(order[static_cast<std::size_t>(first + r)]);
       }
       const double batch_error = cd_update(work, rows, options, rng);
-      const double per_unit = batch_error / (static_cast<double>(rows) * visible);
+      const double per_unit =
+          batch_error / (static_cast<double>(rows) * static_cast<double>(visible));
       if (!std::isfinite(per_unit) || per_unit > options.divergence_threshold) {
         return diverged(epoch, first / batch_size + 1, per_unit);
       }
