@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "finger_test_util.h"
 #include "motiondb/analysis.h"
 #include "motiondb/bvh.h"
 #include "motiondb/generator.h"
@@ -190,34 +191,9 @@ namespace {
 
 // Four generated takes at 30 fps (variation `variation`), one after the other, make one take
 // with finger motion.
-Motion joined_take(int variation = 1) {
-  motiondb::GeneratorOptions generator;
-  generator.fps = 30;
-  Motion take;
-  for (int g = 0; g < 4; ++g) {
-    auto one = motiondb::generate_take(generator, g, variation);
-    REQUIRE(one.ok());
-    if (g == 0) {
-      take = one.value().motion;
-    } else {
-      motiondb::ChannelMatrix joined(take.num_frames() + one.value().motion.num_frames(),
-                                     take.channels.cols());
-      joined << take.channels, one.value().motion.channels;
-      take.channels = joined;
-    }
-  }
-  return take;
-}
+Motion joined_take(int variation = 1) { return motiondb::test::joined_finger_take(variation); }
 
-motiondb::FingerEvaluationOptions small_options() {
-  motiondb::FingerEvaluationOptions options;
-  options.k = 3;
-  options.spec.rbm.hidden = 16;
-  options.spec.rbm.epochs = 2;
-  options.spec.triplets.max_triplets = 200;
-  options.finger.triplets_per_reference = 5;
-  return options;
-}
+motiondb::FingerEvaluationOptions small_options() { return motiondb::test::small_finger_options(); }
 
 }  // namespace
 

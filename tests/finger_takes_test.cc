@@ -8,9 +8,9 @@
 #include <string>
 #include <vector>
 
+#include "finger_test_util.h"
 #include "motiondb/analysis.h"
 #include "motiondb/finger_evaluation.h"
-#include "motiondb/generator.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/sha256.h"
 #include "test_util.h"
@@ -20,26 +20,6 @@ namespace {
 using motiondb::FingerEvaluationReport;
 using motiondb::FingerMethodResult;
 using motiondb::Motion;
-
-// Four generated gestures one after another (30 fps), fingers moving.
-Motion joined_take(int variation) {
-  motiondb::GeneratorOptions generator;
-  generator.fps = 30;
-  Motion take;
-  for (int g = 0; g < 4; ++g) {
-    auto one = motiondb::generate_take(generator, g, variation);
-    REQUIRE(one.ok());
-    if (g == 0) {
-      take = one.value().motion;
-    } else {
-      motiondb::ChannelMatrix joined(take.num_frames() + one.value().motion.num_frames(),
-                                     take.channels.cols());
-      joined << take.channels, one.value().motion.channels;
-      take.channels = joined;
-    }
-  }
-  return take;
-}
 
 std::string sha_of(const std::string& name) {
   return motiondb::to_hex(motiondb::sha256("finger takes test " + name));
@@ -67,12 +47,7 @@ void import_take(motiondb::Store& store, const Motion& take, const std::string& 
 }
 
 motiondb::FingerEvaluationOptions small_options() {
-  motiondb::FingerEvaluationOptions options;
-  options.k = 3;
-  options.spec.rbm.hidden = 16;
-  options.spec.rbm.epochs = 2;
-  options.spec.triplets.max_triplets = 200;
-  options.finger.triplets_per_reference = 5;
+  motiondb::FingerEvaluationOptions options = motiondb::test::small_finger_options();
   options.methods = {"default", "mean-pose"};
   return options;
 }
@@ -144,8 +119,8 @@ TEST_CASE("evaluate_finger_take queries a whole take against the store's other t
   const auto dir = motiondb::test::temp_dir("finger_take");
   auto store = motiondb::Store::open(dir / "takes.db");
   REQUIRE(store.ok());
-  import_take(store.value(), joined_take(1), "/data/first.bvh");
-  const Motion query = joined_take(2);
+  import_take(store.value(), motiondb::test::joined_finger_take(1), "/data/first.bvh");
+  const Motion query = motiondb::test::joined_finger_take(2);
   const motiondb::FingerEvaluationOptions options = small_options();
 
   auto report = motiondb::evaluate_finger_take(store.value(), query, "second", "/data/second.bvh",
@@ -188,8 +163,8 @@ TEST_CASE("evaluate_fingers_loto holds out each finger take and leaves no scratc
   std::filesystem::create_directories(scratch);
   auto store = motiondb::Store::open(dir / "loto.db");
   REQUIRE(store.ok());
-  const Motion first = joined_take(1);
-  const Motion second = joined_take(2);
+  const Motion first = motiondb::test::joined_finger_take(1);
+  const Motion second = motiondb::test::joined_finger_take(2);
   import_take(store.value(), first, "/data/first.bvh");
   const motiondb::FingerEvaluationOptions options = small_options();
   auto one_take = motiondb::evaluate_fingers_loto(store.value(), options, scratch);
