@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <set>
 
 #include "finger_evaluation_internal.h"
 #include "motiondb/analysis.h"
@@ -15,6 +16,14 @@
 
 namespace motiondb {
 
+namespace finger_evaluation_internal {
+
+bool same_path(const std::string& a, const std::string& b) {
+  return std::filesystem::path(a).lexically_normal() == std::filesystem::path(b).lexically_normal();
+}
+
+}  // namespace finger_evaluation_internal
+
 namespace {
 
 using finger_evaluation_internal::Context;
@@ -22,10 +31,7 @@ using finger_evaluation_internal::FingerMethod;
 using finger_evaluation_internal::HandMatches;
 using finger_evaluation_internal::invalid;
 using finger_evaluation_internal::Output;
-
-bool same_path(const std::string& a, const std::string& b) {
-  return std::filesystem::path(a).lexically_normal() == std::filesystem::path(b).lexically_normal();
-}
+using finger_evaluation_internal::same_path;
 
 // "take 3 'a', take 4 'b'", the first five of them and "and N more".
 std::string name_takes(const std::vector<std::string>& named) {
@@ -315,7 +321,9 @@ Result<FingerEvaluationReport> evaluate_finger_take(Store& store, const Motion& 
   ctx.skeleton_id = 0;
   const std::string structure = skeleton_sha256(take.skeleton, rig);
   MOTIONDB_TRY(const std::vector<TakeRecord> takes, store.list_takes());
+  std::set<SkeletonId> seen;
   for (const TakeRecord& t : takes) {
+    if (!seen.insert(t.skeleton_id).second) continue;
     MOTIONDB_TRY(const StoredSkeleton skeleton, store.load_skeleton(t.skeleton_id));
     if (skeleton.sha256 == structure) ctx.skeleton_id = t.skeleton_id;
   }

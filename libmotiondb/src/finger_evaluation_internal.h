@@ -24,6 +24,9 @@ inline Error invalid(const std::string& what) {
   return Error(ErrorCode::kInvalidInput, kWhere, what);
 }
 
+// Whether two paths name the same file once normalized ("a/./b" and "a/b").
+bool same_path(const std::string& a, const std::string& b);
+
 // Joints of one hand's finger chains whose rotation channels span more than `threshold` in the
 // motion; returned as positions k in rig.arm(side).finger_joints().
 std::vector<int> moving_slots(const Motion& motion, const HandRig& rig, Side side,

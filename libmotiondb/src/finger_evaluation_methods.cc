@@ -240,8 +240,9 @@ Result<std::vector<const StoredTake*>> finger_source_takes(Context& ctx) {
 }
 
 // A stored take's finger rotations in the query rig's layout: its own where it has the query's
-// skeleton, else carried joint by joint by finger and phalanx (retarget_finger_joints; a query
-// joint without a partner at rest), as synthesis carries them.
+// skeleton, else each query joint takes the local rotation of its partner by finger and phalanx
+// (retarget_finger_joints; a query joint without a partner at rest). Unlike synthesis, which also
+// aligns the two wrist frames (doc/synthesis.md), the local rotations are copied as they are.
 std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const StoredTake& take) {
   std::array<HandRotations, 2> own = finger_rotations(take.motion, take.rig);
   if (take.record.skeleton_id == ctx.skeleton_id) return own;
@@ -250,15 +251,19 @@ std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const St
     const std::vector<FingerJointPair> pairs = retarget_finger_joints(
         ctx.query_body.skeleton, ctx.rig.arms[s], take.motion.skeleton, take.rig.arms[s]);
     const std::vector<int> source_joints = take.rig.arms[s].finger_joints();
+    // partner[k]: the position of query joint k's partner in the source's layout, or -1.
+    std::vector<std::ptrdiff_t> partner(pairs.size(), -1);
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      const auto at = std::find(source_joints.begin(), source_joints.end(), pairs[k].source_joint);
+      if (pairs[k].source_joint >= 0 && at != source_joints.end()) {
+        partner[k] = at - source_joints.begin();
+      }
+    }
     out[s].resize(own[s].size());
     for (size_t f = 0; f < own[s].size(); ++f) {
       out[s][f].assign(pairs.size(), Eigen::Quaterniond::Identity());
       for (size_t k = 0; k < pairs.size(); ++k) {
-        const auto at =
-            std::find(source_joints.begin(), source_joints.end(), pairs[k].source_joint);
-        if (pairs[k].source_joint >= 0 && at != source_joints.end()) {
-          out[s][f][k] = own[s][f][static_cast<size_t>(at - source_joints.begin())];
-        }
+        if (partner[k] >= 0) out[s][f][k] = own[s][f][static_cast<size_t>(partner[k])];
       }
     }
   }

@@ -8,12 +8,15 @@
 #include <map>
 #include <system_error>
 
+#include "finger_evaluation_internal.h"
 #include "motiondb/analysis.h"
 #include "motiondb/finger_evaluation.h"
 
 namespace motiondb {
 
 namespace {
+
+using finger_evaluation_internal::same_path;
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
@@ -24,7 +27,7 @@ struct Pool {
   double step_weight = 0;  // steps x moving joints
   double error = 0, tip = 0, speed_h = 0, acceleration_h = 0, jerk = 0;
   double output_speed = 0, captured_speed = 0;
-  std::map<Phase, std::pair<double, int>> phase_error;  // error x frames, frames
+  std::map<Phase, double> phase_error;  // error x frames; the frames are in total.per_phase
   int takes = 0;
 };
 
@@ -58,9 +61,7 @@ void add(const FingerMethodResult& r, Pool* pool) {
   pool->total.query_segments += r.query_segments;
   pool->total.seconds += r.seconds;
   for (const auto& [phase, p] : r.per_phase) {
-    auto& [sum, frames] = pool->phase_error[phase];
-    sum += p.error_mean_deg * p.frames;
-    frames += p.frames;
+    pool->phase_error[phase] += p.error_mean_deg * p.frames;
     pool->total.per_phase[phase].segments += p.segments;
     pool->total.per_phase[phase].frames += p.frames;
   }
@@ -82,14 +83,9 @@ FingerMethodResult finish(Pool pool) {
   t.liveliness = t.captured_speed_rad_s > 0 ? t.output_speed_rad_s / t.captured_speed_rad_s : 0;
   t.seam_ratio = t.captured_max_step_deg > 0 ? t.seam_max_step_deg / t.captured_max_step_deg : 0;
   for (auto& [phase, p] : out.per_phase) {
-    const auto& [sum, frames] = pool.phase_error[phase];
-    p.error_mean_deg = frames > 0 ? sum / frames : kNaN;
+    p.error_mean_deg = p.frames > 0 ? pool.phase_error[phase] / p.frames : kNaN;
   }
   return out;
-}
-
-bool same_path(const std::string& a, const std::string& b) {
-  return std::filesystem::path(a).lexically_normal() == std::filesystem::path(b).lexically_normal();
 }
 
 // Removes a scratch store's files when it goes out of scope, whatever happened.
