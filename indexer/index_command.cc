@@ -50,7 +50,7 @@ void add_index_options(po::options_description* options, IndexFlags* f) {
        "(auto: target-neighbour label triplets where two gestures are labelled, else finger "
        "motion; uniform: the paper's)")
       ("paper", po::bool_switch(&f->paper),
-       "the paper's pipeline: 69 features, RBM hidden units only, uniform triplets, the "
+       "the paper's pipeline: 69 features beside the RBM's hidden units, uniform triplets, the "
        "regularizer 1/2 |a|^2, matches of either hand (C still by inner cross-validation)")
       ("any-hand", po::bool_switch(&f->any_hand),
        "learn from triplets of mixed hands and let queries match either hand")

@@ -42,6 +42,9 @@ constexpr Index kChunk = 2048;
 constexpr double kMarginSlack = 1e-6;
 // A duality gap below kGapFloor * max(1, P) is rounding: the solver counts it as converged.
 constexpr double kGapFloor = 1e-12;
+// A round of the solver sweeps its unsettled triplets again while a sweep raises the dual
+// objective by at least this share of the round's starting duality gap.
+constexpr double kSweepGain = 0.001;
 
 std::string str(double value) {
   std::ostringstream out;
@@ -69,23 +72,40 @@ class DeltaSource {
     out = (f - g).cwiseProduct(2.0 * r - f - g);
   }
 
+  // weights^T delta_t, the same sums as weights.dot(delta(t)) without storing delta_t.
+  double dot(Index t, const VectorXd& weights) const {
+    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
+    const auto r = columns_.col(triplet.r);
+    const auto f = columns_.col(triplet.f);
+    const auto g = columns_.col(triplet.g);
+    return weights.dot((f - g).cwiseProduct(2.0 * r - f - g));
+  }
+
+  // sum += scale * delta_t, element by element as with a stored delta_t.
+  template <class Out>
+  void add_scaled(Index t, double scale, Out&& sum) const {
+    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
+    const auto r = columns_.col(triplet.r);
+    const auto f = columns_.col(triplet.f);
+    const auto g = columns_.col(triplet.g);
+    sum += scale * (f - g).cwiseProduct(2.0 * r - f - g);
+  }
+
  private:
   MatrixXd columns_;
   const std::vector<Triplet>& triplets_;
 };
 
-// Calls body(t, delta_t) for every triplet t, in parallel over fixed chunks.
-template <class Body>
-void for_each_delta(const DeltaSource& source, const Body& body) {
+// margin[t] = a^T delta_t for every triplet t, in parallel over fixed chunks.
+void compute_margins(const DeltaSource& source, const VectorXd& a, std::vector<double>& margin) {
   const Index count = source.size();
+  margin.resize(static_cast<std::size_t>(count));
   const Index chunks = (count + kChunk - 1) / kChunk;
 #pragma omp parallel for schedule(dynamic, 1) if (chunks > 1)
   for (Index chunk = 0; chunk < chunks; ++chunk) {
-    VectorXd delta(source.dimension());
     const Index end = std::min(count, (chunk + 1) * kChunk);
     for (Index t = chunk * kChunk; t < end; ++t) {
-      source.delta(t, delta);
-      body(t, delta);
+      margin[static_cast<std::size_t>(t)] = source.dot(t, a);
     }
   }
 }
@@ -98,13 +118,11 @@ VectorXd weighted_delta_sum(const DeltaSource& source, const std::vector<double>
   MatrixXd partial = MatrixXd::Zero(source.dimension(), chunks);
 #pragma omp parallel for schedule(dynamic, 1) if (chunks > 1)
   for (Index chunk = 0; chunk < chunks; ++chunk) {
-    VectorXd delta(source.dimension());
     const Index end = std::min(count, (chunk + 1) * kChunk);
     for (Index t = chunk * kChunk; t < end; ++t) {
       const double a = alpha[static_cast<std::size_t>(t)];
       if (a == 0.0) continue;
-      source.delta(t, delta);
-      partial.col(chunk) += a * delta;
+      source.add_scaled(t, a, partial.col(chunk));
     }
   }
   VectorXd sum = VectorXd::Zero(source.dimension());
@@ -120,10 +138,7 @@ struct Evaluation {
 // The primal objective of a and its triplet counts; margin[t] = a^T delta_t.
 Evaluation evaluate_primal(const DeltaSource& source, const VectorXd& a, const VectorXd& prior,
                            double c, std::vector<double>& margin) {
-  margin.resize(static_cast<std::size_t>(source.size()));
-  for_each_delta(source, [&](Index t, const VectorXd& delta) {
-    margin[static_cast<std::size_t>(t)] = a.dot(delta);
-  });
+  compute_margins(source, a, margin);
   Evaluation out;
   double hinge = 0.0;
   for (const double m : margin) {
@@ -293,19 +308,39 @@ MetricWeights solve(const DeltaSource& source, const MetricOptions& options,
           (alpha[i] == 0.0 && margin[i] > 1.0) || (alpha[i] == c && margin[i] < 1.0);
       if (!settled) active.push_back(t);
     }
-    learning_random::shuffle(active, rng);
-    for (const Index t : active) {
-      source.delta(t, delta);
-      double& alpha_t = alpha[static_cast<std::size_t>(t)];
-      const double step = coordinate_step(w, a, delta, alpha_t, c, breakpoints);
-      if (step == 0.0) continue;
-      alpha_t += step;
-      if (alpha_t < 0.0) alpha_t = 0.0;  // rounding; the step was clipped to [0, C]
-      if (alpha_t > c) alpha_t = c;
-      for (Index i = 0; i < dim; ++i) {  // w += step delta, a = max(0, w), in one pass
-        w(i) += step * delta(i);
-        a(i) = std::max(w(i), 0.0);
+    // One sweep over the unsettled triplets, then more while they are few: a sweep over them
+    // costs |active| steps, the evaluation below about `count`, so sweeps up to that budget at
+    // most double a round's cost. Large C leaves a few hundred of thousands of triplets
+    // unsettled, and those need many sweeps; with most triplets unsettled a round is one sweep.
+    Index budget = count;
+    double dual_before = dual;
+    double alpha_sum = 0.0;
+    for (const double x : alpha) alpha_sum += x;
+    for (;;) {
+      learning_random::shuffle(active, rng);
+      bool moved = false;
+      for (const Index t : active) {
+        source.delta(t, delta);
+        double& alpha_t = alpha[static_cast<std::size_t>(t)];
+        const double step = coordinate_step(w, a, delta, alpha_t, c, breakpoints);
+        if (step == 0.0) continue;
+        const double before = alpha_t;
+        alpha_t += step;
+        if (alpha_t < 0.0) alpha_t = 0.0;  // rounding; the step was clipped to [0, C]
+        if (alpha_t > c) alpha_t = c;
+        alpha_sum += alpha_t - before;
+        moved = true;
+        for (Index i = 0; i < dim; ++i) {  // w += step delta, a = max(0, w), in one pass
+          w(i) += step * delta(i);
+          a(i) = std::max(w(i), 0.0);
+        }
       }
+      budget -= static_cast<Index>(active.size());
+      if (!moved || budget < static_cast<Index>(active.size())) break;
+      // Stop sweeping once a sweep gains less than kSweepGain of the round's starting gap.
+      const double dual_now = alpha_sum - 0.5 * a.squaredNorm() + 0.5 * prior.squaredNorm();
+      if (dual_now - dual_before < kSweepGain * (best.primal - dual)) break;
+      dual_before = dual_now;
     }
     w = prior + weighted_delta_sum(source, alpha);
     a = w.cwiseMax(0.0);

@@ -90,8 +90,11 @@ struct MetricOptions {
   // of the default set stopped after 2 passes with a gap of 8e-4 P but a weight error bound of
   // 38% of ||a||.) A gap below 1e-12 max(1, P), the rounding floor, also counts as converged.
   double tolerance = 0.05;
-  int max_iterations = 1000;  // passes over the triplets; the gap is checked after every pass
-  std::uint64_t seed = 1;     // seeds the order in which each pass visits the triplets
+  // Rounds: each sweeps the triplets the last evaluation left unsettled (more than once while
+  // they are few: doc/learning.md, "Sweeps within a round") and ends in one evaluation of every
+  // triplet, after which the gap is checked.
+  int max_iterations = 1000;
+  std::uint64_t seed = 1;  // seeds the order in which each pass visits the triplets
 };
 
 struct MetricReport {
@@ -99,7 +102,7 @@ struct MetricReport {
   // D(alpha) = sum_t alpha_t - 1/2 ||a||^2 + 1/2 ||a0||^2; D <= optimum <= P
   double dual_objective = 0.0;
   double duality_gap = 0.0;  // P - D, >= 0
-  int iterations = 0;        // passes run
+  int iterations = 0;        // rounds run (MetricOptions::max_iterations)
   std::int64_t triplets = 0;
   std::int64_t violated = 0;    // triplets with a^T delta < 1 - 1e-6 (margin not met, slack > 0)
   std::int64_t misordered = 0;  // triplets with a^T delta <= 0 (g at least as near as f)
