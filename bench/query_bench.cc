@@ -58,7 +58,7 @@ double recall_at(const IdLists& approx, const IdLists& exact, std::size_t k) {
   for (std::size_t q = 0; q < exact.size(); ++q) {
     std::set<std::int64_t> truth(exact[q].begin(), exact[q].begin() + std::min(k, exact[q].size()));
     for (std::size_t i = 0; i < std::min(k, approx[q].size()); ++i)
-      hits += truth.count(approx[q][i]);
+      hits += static_cast<double>(truth.count(approx[q][i]));
   }
   return hits / static_cast<double>(exact.size() * k);
 }

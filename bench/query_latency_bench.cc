@@ -113,7 +113,8 @@ int main(int argc, char** argv) {
       auto result = motiondb::query_motion(store.value(), indices.value(), motion.value(),
                                            rig.value(), options);
       if (!result.ok()) return fail(result.error());
-      whole.push_back(seconds_since(start) / std::max<size_t>(1, result.value().segments.size()));
+      whole.push_back(seconds_since(start) /
+                      static_cast<double>(std::max<size_t>(1, result.value().segments.size())));
     }
   }
   std::printf("store %s: %zu indices, %lld points, loaded in %.1f ms\n", db.c_str(),
