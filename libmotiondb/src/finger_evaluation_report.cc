@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 #include <sstream>
+#include <variant>
+#include <vector>
 
 #include "json_writer.h"
 #include "motiondb/finger_evaluation.h"
@@ -25,6 +27,47 @@ std::string verdict(const FingerMetrics& m, double mean_pose_error) {
   return out;
 }
 
+// The grouped measures of a method's JSON, in document order (doc/finger_evaluation.md): each
+// group an object of its fields; counts stay integers.
+using MetricMember = std::variant<int FingerMetrics::*, double FingerMetrics::*>;
+
+struct MetricField {
+  const char* key;
+  MetricMember member;
+};
+
+struct MetricGroup {
+  const char* key;
+  std::vector<MetricField> fields;
+};
+
+const std::vector<MetricGroup>& metric_groups() {
+  using M = FingerMetrics;
+  static const std::vector<MetricGroup> groups = {
+      {"error_deg",
+       {{"mean", &M::error_mean_deg},
+        {"p50", &M::error_p50_deg},
+        {"p90", &M::error_p90_deg},
+        {"p99", &M::error_p99_deg}}},
+      {"tip_error_cm", {{"mean", &M::tip_error_mean_cm}, {"p90", &M::tip_error_p90_cm}}},
+      {"liveliness",
+       {{"ratio", &M::liveliness},
+        {"output_rad_s", &M::output_speed_rad_s},
+        {"captured_rad_s", &M::captured_speed_rad_s}}},
+      {"smoothness",
+       {{"seams", &M::seams},
+        {"seam_max_step_deg", &M::seam_max_step_deg},
+        {"output_max_step_deg", &M::output_max_step_deg},
+        {"captured_max_step_deg", &M::captured_max_step_deg},
+        {"seam_ratio", &M::seam_ratio}}},
+      {"distribution",
+       {{"speed_hellinger", &M::speed_hellinger},
+        {"acceleration_hellinger", &M::acceleration_hellinger},
+        {"jerk_ratio", &M::jerk_ratio}}},
+  };
+  return groups;
+}
+
 Json method_json(const FingerMethodResult& r) {
   const FingerMetrics& m = r.metrics;
   Json out;
@@ -35,28 +78,12 @@ Json method_json(const FingerMethodResult& r) {
   out["query_segments"] = r.query_segments;
   out["frames"] = m.frames;
   out["moving_joints"] = m.moving_joints;
-  Json& error = out["error_deg"];
-  error["mean"] = m.error_mean_deg;
-  error["p50"] = m.error_p50_deg;
-  error["p90"] = m.error_p90_deg;
-  error["p99"] = m.error_p99_deg;
-  Json& tip = out["tip_error_cm"];
-  tip["mean"] = m.tip_error_mean_cm;
-  tip["p90"] = m.tip_error_p90_cm;
-  Json& liveliness = out["liveliness"];
-  liveliness["ratio"] = m.liveliness;
-  liveliness["output_rad_s"] = m.output_speed_rad_s;
-  liveliness["captured_rad_s"] = m.captured_speed_rad_s;
-  Json& smoothness = out["smoothness"];
-  smoothness["seams"] = m.seams;
-  smoothness["seam_max_step_deg"] = m.seam_max_step_deg;
-  smoothness["output_max_step_deg"] = m.output_max_step_deg;
-  smoothness["captured_max_step_deg"] = m.captured_max_step_deg;
-  smoothness["seam_ratio"] = m.seam_ratio;
-  Json& distribution = out["distribution"];
-  distribution["speed_hellinger"] = m.speed_hellinger;
-  distribution["acceleration_hellinger"] = m.acceleration_hellinger;
-  distribution["jerk_ratio"] = m.jerk_ratio;
+  for (const MetricGroup& group : metric_groups()) {
+    Json& object = out[group.key];
+    for (const MetricField& field : group.fields) {
+      object[field.key] = std::visit([&m](auto member) { return Json(m.*member); }, field.member);
+    }
+  }
   Json& per_phase = out["per_phase"] = Json::object();
   for (const auto& [phase, p] : r.per_phase) {
     Json& row = per_phase[phase_name(phase)];
