@@ -209,28 +209,33 @@ Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptio
   return out;
 }
 
-ModelSpec finger_motion_spec(const ModelSpec& spec) {
-  const ModelSpec measured;  // the struct's defaults: the configuration finger protocols measure
+namespace {
+
+// `spec` with the features and metric settings of `model`: its feature set, RBM inputs, prior,
+// hands, triplet rule and inner folds (C, k and the rest as `spec` has them).
+ModelSpec with_settings_of(const ModelSpec& spec, const ModelSpec& model) {
   ModelSpec out = spec;
-  out.feature_set = measured.feature_set;
-  out.triplet_rule = measured.triplet_rule;
-  out.prior = measured.prior;
-  out.rbm_inputs = measured.rbm_inputs;
-  out.same_hand = measured.same_hand;
-  out.inner_folds = 0;
+  out.feature_set = model.feature_set;
+  out.rbm_inputs = model.rbm_inputs;
+  out.prior = model.prior;
+  out.same_hand = model.same_hand;
+  out.triplet_rule = model.triplet_rule;
+  out.inner_folds = model.inner_folds;
   return out;
 }
 
+}  // namespace
+
+ModelSpec finger_motion_spec(const ModelSpec& spec) {
+  // The struct's defaults (no inner folds): the configuration finger protocols measure.
+  return with_settings_of(spec, ModelSpec{});
+}
+
 ModelSpec finger_model_spec(const ModelSpec& spec) {
-  const ModelSpec labelled = default_model_spec();
-  ModelSpec out = spec;
-  out.feature_set = labelled.feature_set;
+  ModelSpec labelled = default_model_spec();
+  labelled.triplet_rule = TripletRule::kFingerNeighbours;
+  ModelSpec out = with_settings_of(spec, labelled);
   out.use_rbm = labelled.use_rbm;
-  out.rbm_inputs = labelled.rbm_inputs;
-  out.prior = labelled.prior;
-  out.same_hand = labelled.same_hand;
-  out.inner_folds = labelled.inner_folds;
-  out.triplet_rule = TripletRule::kFingerNeighbours;
   return out;
 }
 
