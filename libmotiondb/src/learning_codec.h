@@ -1,7 +1,7 @@
 // Private helpers for the versioned little-endian blobs of rbm.cc and metric.cc: byte_codec's
 // writer and reader (fixed-width fields, explicit byte order, doubles as their IEEE-754 bit
 // patterns, so the blobs are identical on every host), the SHA-256 trailer both formats end
-// with, and the checks both readers make.
+// with, the checks both readers make, and how their messages print a double.
 #ifndef MOTIONDB_SRC_LEARNING_CODEC_H_
 #define MOTIONDB_SRC_LEARNING_CODEC_H_
 
@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <cstring>
 #include <optional>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -23,6 +24,14 @@ namespace motiondb::learning_codec {
 constexpr std::size_t kDigestBytes = 32;
 
 using ByteReader = byte_codec::ByteReader;
+
+// A double as the options checks and blob readers' messages print it: six significant digits.
+inline std::string str(double value) {
+  std::ostringstream out;
+  out.precision(6);
+  out << value;
+  return out.str();
+}
 
 // byte_codec's writer, finished by the SHA-256 trailer both blob formats end with.
 class ByteWriter : public byte_codec::ByteWriter {

@@ -7,7 +7,6 @@
 #include <cstdint>
 #include <limits>
 #include <numeric>
-#include <sstream>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -24,6 +23,7 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using learning_codec::ByteReader;
 using learning_codec::ByteWriter;
+using learning_codec::str;
 
 constexpr char kMagic[8] = {'M', 'D', 'B', 'R', 'B', 'M', '\r', '\n'};
 // magic, 8 x u32 (version, visible, hidden, epochs, batch_size, cd_k, flags, error count),
@@ -35,13 +35,6 @@ constexpr std::uint32_t kFlagSampleVisible = 1u << 1;
 constexpr std::int64_t kMaxWeights = std::int64_t{1} << 27;
 constexpr int kMaxEpochs = 1000000;
 constexpr int kMaxCdSteps = 10000;
-
-std::string str(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
-}
 
 // The logistic function of activation + bias (bias_j added to column j), in place. Column by
 // column: each is contiguous, so exp vectorizes (a row-broadcast expression does not, and falls
