@@ -44,7 +44,7 @@ struct Rows {
 
 Rows load_rows(const std::string& path, bool extended) {
   const motiondb::Store store = mb::take_or_die(
-      motiondb::Store::open(path, motiondb::StoreOptions{false, true, 5000}), "open");
+      motiondb::Store::open(path, motiondb::StoreOptions::existing_read_only()), "open");
   const auto segments =
       mb::take_or_die(store.list_segments(motiondb::Scheme::kFivePhase), "segments");
   const motiondb::FeatureSet set =

@@ -312,7 +312,8 @@ int main(int argc, char** argv) {
   Eigen::setNbThreads(1);
 
   const motiondb::Store store = mb::take_or_die(
-      motiondb::Store::open(store_path, motiondb::StoreOptions{false, true, 5000}), "open store");
+      motiondb::Store::open(store_path, motiondb::StoreOptions::existing_read_only()),
+      "open store");
   const auto model_id = mb::take_or_die(store.latest_model(), "latest model");
   if (!model_id.has_value()) {
     std::fprintf(stderr, "%s has no model: run `motiondb index --db %s`\n", store_path.c_str(),

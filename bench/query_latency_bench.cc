@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
         stderr, "usage: motiondb_bench_query_latency --db STORE [-k 5] [--repeat N] BODY.bvh...\n");
     return 2;
   }
-  auto store = motiondb::Store::open(db, motiondb::StoreOptions{false, true, 5000});
+  auto store = motiondb::Store::open(db, motiondb::StoreOptions::existing_read_only());
   if (!store.ok()) return fail(store.error());
   auto start = Clock::now();
   auto indices = motiondb::load_store_indices(store.value());

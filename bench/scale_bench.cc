@@ -38,7 +38,7 @@ int main(int argc, char** argv) {
                  "[--jitter 0.05]\n");
     return 2;
   }
-  const Store src = mb::take_or_die(Store::open(from, StoreOptions{false, true, 5000}), "open");
+  const Store src = mb::take_or_die(Store::open(from, StoreOptions::existing_read_only()), "open");
   std::map<TakeId, std::vector<DescribedSegment>> by_take;
   std::map<Scheme, std::vector<FeatureVector>> all;
   long long five = 0;

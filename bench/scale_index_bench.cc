@@ -35,8 +35,9 @@ int main(int argc, char** argv) {
                                               : IndexAlgorithm::kLinear;
   options.search_checks = std::stoi(mb::arg_value(argc, argv, "--checks", "128"));
   options.kdtree_trees = std::stoi(mb::arg_value(argc, argv, "--trees", "4"));
-  const Store source = mb::take_or_die(Store::open(from, StoreOptions{false, true, 5000}), "open");
-  Store store = mb::take_or_die(Store::open(db, StoreOptions{false, false, 5000}), "open");
+  const Store source =
+      mb::take_or_die(Store::open(from, StoreOptions::existing_read_only()), "open");
+  Store store = mb::take_or_die(Store::open(db, StoreOptions::existing()), "open");
   const auto model_id = mb::take_or_die(source.latest_model(), "model");
   if (!model_id.has_value()) {
     std::fprintf(stderr, "%s has no model; run `motiondb index --db %s --train-only`\n",

@@ -220,7 +220,7 @@ int main(int argc, char** argv) {
   motiondb::StoredTake source_take;
   {
     const motiondb::Store src = mb::take_or_die(
-        motiondb::Store::open(source_path, motiondb::StoreOptions{false, true, 5000}),
+        motiondb::Store::open(source_path, motiondb::StoreOptions::existing_read_only()),
         "open source");
     for (motiondb::Scheme scheme : {motiondb::Scheme::kFivePhase, motiondb::Scheme::kTwoPhase}) {
       for (const motiondb::SegmentRecord& r : mb::take_or_die(src.list_segments(scheme), "list")) {

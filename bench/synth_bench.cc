@@ -45,7 +45,7 @@ int main(int argc, char** argv) {
   }
   Eigen::setNbThreads(1);
   const Store store =
-      mb::take_or_die(Store::open(store_path, StoreOptions{false, true, 5000}), "open store");
+      mb::take_or_die(Store::open(store_path, StoreOptions::existing_read_only()), "open store");
   const LoadedIndices indices = mb::take_or_die(load_store_indices(store), "load indices");
 
   double motion_seconds = 0, query_best_total = 0, synth_best_total = 0;
