@@ -41,6 +41,7 @@ add_executable(motiondb_tests
   verify_test.cc
   reliability_test.cc
   test_util.cc
+  test_util_catch.cc
   finger_test_util.cc
 )
 target_compile_definitions(motiondb_tests PRIVATE

@@ -43,36 +43,8 @@ Fixture make_fixture() {
   return {path, std::move(store), takes};
 }
 
-void exec(const std::filesystem::path& path, const char* sql) {
-  sqlite3* db = nullptr;
-  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-  char* message = nullptr;
-  const int rc = sqlite3_exec(db, sql, nullptr, nullptr, &message);
-  INFO((message != nullptr ? message : ""));
-  sqlite3_free(message);
-  sqlite3_close(db);
-  REQUIRE(rc == SQLITE_OK);
-}
-
-std::vector<std::string> query_rows(const std::filesystem::path& path, const char* sql) {
-  sqlite3* db = nullptr;
-  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-  std::vector<std::string> rows;
-  sqlite3_stmt* stmt = nullptr;
-  REQUIRE(sqlite3_prepare_v2(db, sql, -1, &stmt, nullptr) == SQLITE_OK);
-  while (sqlite3_step(stmt) == SQLITE_ROW) {
-    std::string row;
-    for (int c = 0; c < sqlite3_column_count(stmt); ++c) {
-      if (c > 0) row += '|';
-      const unsigned char* text = sqlite3_column_text(stmt, c);
-      row += text != nullptr ? reinterpret_cast<const char*>(text) : "NULL";
-    }
-    rows.push_back(row);
-  }
-  sqlite3_finalize(stmt);
-  sqlite3_close(db);
-  return rows;
-}
+using test::query_rows;
+using test::raw_sql;
 
 TEST_CASE("segment_stored_take stores what describe_take computes", "[analysis]") {
   Fixture fx = make_fixture();
@@ -191,9 +163,9 @@ TEST_CASE("resegment_store replaces every segment, or changes nothing", "[analys
 
   // Make the insert of any segment of take 2 fail: the whole recomputation must roll back.
   const std::string dump_before = fx.store.dump().value();
-  exec(fx.path,
-       "CREATE TRIGGER fail_take2 BEFORE INSERT ON segment WHEN NEW.take_id = 2 "
-       "BEGIN SELECT RAISE(ABORT, 'injected failure'); END;");
+  raw_sql(fx.path,
+          "CREATE TRIGGER fail_take2 BEFORE INSERT ON segment WHEN NEW.take_id = 2 "
+          "BEGIN SELECT RAISE(ABORT, 'injected failure'); END;");
   const std::string dump_with_trigger = fx.store.dump().value();
   const Result<ResegmentReport> failed = resegment_store(fx.store, SegmentationOptions());
   REQUIRE_FALSE(failed.ok());

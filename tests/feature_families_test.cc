@@ -347,17 +347,7 @@ TEST_CASE("a body turned by 180 degrees about Y gives the same extra features",
             .norm() > 0.1);
 }
 
-HandRig arm_rig(const Skeleton& skeleton) {
-  HandRig rig;
-  for (Side side : {Side::kLeft, Side::kRight}) {
-    const std::string prefix = side == Side::kLeft ? "Left" : "Right";
-    ArmRig& arm = rig.arms[static_cast<int>(side)];
-    arm.shoulder = skeleton.find(prefix + "Arm");
-    arm.elbow = skeleton.find(prefix + "ForeArm");
-    arm.wrist = skeleton.find(prefix + "Hand");
-  }
-  return rig;
-}
+using test::arm_rig;
 
 TEST_CASE("describe_take fills the extra features of every segment of both schemes",
           "[features][families]") {

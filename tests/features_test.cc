@@ -113,20 +113,10 @@ TEST_CASE("jorg_features: wrist position and orientation at three frames", "[fea
   CHECK_FALSE(jorg_features(track, segment).ok());
 }
 
-HandRig test_rig(const Skeleton& skeleton) {
-  HandRig rig;
-  for (Side side : {Side::kLeft, Side::kRight}) {
-    const std::string prefix = side == Side::kLeft ? "Left" : "Right";
-    ArmRig& arm = rig.arms[static_cast<int>(side)];
-    arm.shoulder = skeleton.find(prefix + "Arm");
-    arm.elbow = skeleton.find(prefix + "ForeArm");
-    arm.wrist = skeleton.find(prefix + "Hand");
-  }
-  return rig;
-}
+using test::arm_rig;
 
 std::vector<FeatureVector> take_features(const Motion& motion, Side side) {
-  const HandRig rig = test_rig(motion.skeleton);
+  const HandRig rig = arm_rig(motion.skeleton);
   const PoseTrack poses = root_relative(forward_kinematics(motion));
   const HandTrack track = extract_hand_track(motion, poses, rig, side).value();
   const TrackDerivatives derivatives = track_derivatives(track);

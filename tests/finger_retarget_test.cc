@@ -98,11 +98,7 @@ std::vector<ChainSpec> genea_like() {
   return chains;
 }
 
-HandRig rig_of(const Skeleton& skeleton) {
-  Result<HandRig> rig = find_hand_rig(skeleton);
-  REQUIRE(rig.ok());
-  return rig.value();
-}
+using test::rig_of;
 
 std::vector<std::string> phalanx_names(const Skeleton& skeleton, const ArmRig& arm, Finger finger) {
   std::vector<std::string> out;

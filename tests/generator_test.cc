@@ -27,11 +27,7 @@ const std::vector<GeneratedTake>& default_set() {
   return takes;
 }
 
-HandRig rig_of(const Skeleton& skeleton) {
-  Result<HandRig> rig = find_hand_rig(skeleton);
-  REQUIRE(rig.ok());
-  return rig.value();
-}
+using test::rig_of;
 
 // The side that gestures (the right one of a two-handed take).
 Side active_side(const GeneratedTake& take) {

@@ -15,17 +15,8 @@
 namespace motiondb {
 namespace {
 
-HandRig rig_of(const Skeleton& skeleton) {
-  Result<HandRig> rig = find_hand_rig(skeleton);
-  REQUIRE(rig.ok());
-  return rig.value();
-}
-
-int count_of(const std::string& text, const std::string& needle) {
-  int n = 0;
-  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
-  return n;
-}
+using test::count_of;
+using test::rig_of;
 
 // A capture and a "synthesized" copy whose finger channels are another random motion's.
 struct Pair {

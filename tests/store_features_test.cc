@@ -18,40 +18,11 @@ namespace {
 
 namespace fs = std::filesystem;
 
-void exec_sql(const fs::path& path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-  char* message = nullptr;
-  const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message);
-  INFO((message != nullptr ? message : ""));
-  sqlite3_free(message);
-  sqlite3_close(db);
-  REQUIRE(rc == SQLITE_OK);
-}
-
-// Every row of a query, columns joined by '|'.
-std::vector<std::string> rows_of(const fs::path& path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-  sqlite3_stmt* stmt = nullptr;
-  REQUIRE(sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt, nullptr) == SQLITE_OK);
-  std::vector<std::string> rows;
-  while (sqlite3_step(stmt) == SQLITE_ROW) {
-    std::string row;
-    for (int c = 0; c < sqlite3_column_count(stmt); ++c) {
-      if (c > 0) row += '|';
-      const unsigned char* text = sqlite3_column_text(stmt, c);
-      row += text != nullptr ? reinterpret_cast<const char*>(text) : "NULL";
-    }
-    rows.push_back(row);
-  }
-  sqlite3_finalize(stmt);
-  sqlite3_close(db);
-  return rows;
-}
+using test::query_rows;
+using test::raw_sql;
 
 std::string one(const fs::path& path, const std::string& sql) {
-  const std::vector<std::string> rows = rows_of(path, sql);
+  const std::vector<std::string> rows = query_rows(path, sql);
   REQUIRE(rows.size() == 1);
   return rows[0];
 }
@@ -131,15 +102,15 @@ TEST_CASE("insert_segments stores the extra features, and list and get read them
         one(path, "SELECT value FROM segment_feature WHERE idx = 132 AND segment_id = " +
                       std::to_string(two[0].id)));
   const std::vector<std::string> columns =
-      rows_of(path,
-              "SELECT name FROM pragma_table_info('segment_extra_features') WHERE cid > 0 "
-              "ORDER BY cid");
+      query_rows(path,
+                 "SELECT name FROM pragma_table_info('segment_extra_features') WHERE cid > 0 "
+                 "ORDER BY cid");
   REQUIRE(columns.size() == static_cast<size_t>(kNumExtraFeatures));
   for (int i = 0; i < kNumExtraFeatures; ++i) CHECK(columns[i] == extra_feature_defs()[i].name);
 
   // A segment without a row (as after a migration) reads as nullopt; the view shows its 69 only.
-  exec_sql(path,
-           "DELETE FROM segment_extra_features WHERE segment_id = " + std::to_string(five[1].id));
+  raw_sql(path,
+          "DELETE FROM segment_extra_features WHERE segment_id = " + std::to_string(five[1].id));
   const SegmentRecord missing = store.get_segment(five[1].id).value();
   CHECK_FALSE(missing.extra.has_value());
   CHECK(missing.features == segments[1].features);
@@ -161,15 +132,16 @@ TEST_CASE("ensure_feature_defs completes a feature_def holding only the paper's 
     CHECK(one(path, "SELECT count(*) FROM feature_def") == "0");  // a new store: empty
     REQUIRE(store.ensure_feature_defs().ok());
     CHECK(one(path, "SELECT count(*) FROM feature_def") == "133");
-    exec_sql(path, "DELETE FROM feature_def WHERE idx >= 69");
+    raw_sql(path, "DELETE FROM feature_def WHERE idx >= 69");
     REQUIRE(store.ensure_feature_defs().ok());
   }
-  CHECK(rows_of(path, "SELECT family, count(*) FROM feature_def GROUP BY family ORDER BY family") ==
+  CHECK(query_rows(path,
+                   "SELECT family, count(*) FROM feature_def GROUP BY family ORDER BY family") ==
         std::vector<std::string>{"context|37", "paper69|69", "wrist_pose|27"});
   CHECK(one(path, "SELECT unit FROM feature_def WHERE name = 'ctx_other_wrist_mean_speed'") ==
         "arm/s");
   // Open also completes it.
-  exec_sql(path, "DELETE FROM feature_def WHERE idx >= 69");
+  raw_sql(path, "DELETE FROM feature_def WHERE idx >= 69");
   { Store store = Store::open(path).value(); }
   CHECK(one(path, "SELECT count(*) FROM feature_def") == "133");
 }
@@ -186,15 +158,15 @@ void downgrade_to_schema_3(const fs::path& path) {
       test::read_file(test::source_dir() / ".." / "schemas" / "0003_models.sql");
   const std::size_t overview = models_sql.find("CREATE VIEW model_overview AS");
   REQUIRE(overview != std::string::npos);
-  exec_sql(path,
-           "DROP VIEW model_overview; ALTER TABLE metric DROP COLUMN targets; "
-           "ALTER TABLE metric DROP COLUMN selection; " +
-               models_sql.substr(overview));
-  exec_sql(path, "DROP VIEW segment_feature; DROP TABLE segment_extra_features; " +
-                     segments_sql.substr(view) +
-                     "\nDELETE FROM feature_def WHERE idx >= 69;"
-                     "ALTER TABLE feature_def DROP COLUMN family;"
-                     "DELETE FROM schema_migration WHERE version >= 4; PRAGMA user_version = 3;");
+  raw_sql(path,
+          "DROP VIEW model_overview; ALTER TABLE metric DROP COLUMN targets; "
+          "ALTER TABLE metric DROP COLUMN selection; " +
+              models_sql.substr(overview));
+  raw_sql(path, "DROP VIEW segment_feature; DROP TABLE segment_extra_features; " +
+                    segments_sql.substr(view) +
+                    "\nDELETE FROM feature_def WHERE idx >= 69;"
+                    "ALTER TABLE feature_def DROP COLUMN family;"
+                    "DELETE FROM schema_migration WHERE version >= 4; PRAGMA user_version = 3;");
 }
 
 TEST_CASE("a schema-3 store migrates to nullopt extras and `motiondb segment` fills them",

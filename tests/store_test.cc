@@ -27,17 +27,7 @@ using motiondb::Store;
 using motiondb::StoreOptions;
 using motiondb::TakeId;
 
-// Runs SQL on a store file behind the library's back, to build damaged or foreign stores.
-void raw_sql(const fs::path& path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
-  char* message = nullptr;
-  const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message);
-  INFO((message != nullptr ? message : ""));
-  sqlite3_free(message);
-  sqlite3_close(db);
-  REQUIRE(rc == SQLITE_OK);
-}
+using motiondb::test::raw_sql;
 
 std::string raw_text(const fs::path& path, const std::string& sql) {
   sqlite3* db = nullptr;
@@ -60,11 +50,7 @@ Store open_store(const fs::path& path, const StoreOptions& options = {}) {
   return std::move(store).value();
 }
 
-HandRig rig_of(const Skeleton& skeleton) {
-  auto rig = motiondb::find_hand_rig(skeleton);
-  REQUIRE(rig.ok());
-  return rig.value();
-}
+using motiondb::test::rig_of;
 
 NewTake new_take(const std::string& name, const std::string& content) {
   NewTake take;

@@ -212,6 +212,24 @@ std::string golden_difference(const std::string& name, const std::string& actual
   return path.string() + ": differs";
 }
 
+int count_of(const std::string& text, const std::string& needle) {
+  int n = 0;
+  for (size_t at = text.find(needle); at != std::string::npos; at = text.find(needle, at + 1)) ++n;
+  return n;
+}
+
+HandRig arm_rig(const Skeleton& skeleton) {
+  HandRig rig;
+  for (Side side : {Side::kLeft, Side::kRight}) {
+    const std::string prefix = side == Side::kLeft ? "Left" : "Right";
+    ArmRig& arm = rig.arms[static_cast<int>(side)];
+    arm.shoulder = skeleton.find(prefix + "Arm");
+    arm.elbow = skeleton.find(prefix + "ForeArm");
+    arm.wrist = skeleton.find(prefix + "Hand");
+  }
+  return rig;
+}
+
 Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed) {
   std::mt19937 rng(seed);
   std::normal_distribution<double> normal(0.0, 1.0);

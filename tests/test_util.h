@@ -1,5 +1,5 @@
 // Helpers shared by the tests: where the real captures and fixtures live, small synthetic
-// skeletons.
+// skeletons and rigs, SQL on a store file behind the library's back, counting in text.
 #ifndef MOTIONDB_TESTS_TEST_UTIL_H_
 #define MOTIONDB_TESTS_TEST_UTIL_H_
 
@@ -7,7 +7,9 @@
 #include <cstdint>
 #include <filesystem>
 #include <string>
+#include <vector>
 
+#include "motiondb/hand_rig.h"
 #include "motiondb/motion.h"
 
 namespace motiondb::test {
@@ -35,6 +37,21 @@ std::string svg_structure(const std::string& svg);
 // Compares `actual` with the golden file tests/golden/<name>; MOTIONDB_UPDATE_GOLDEN=1 rewrites
 // the file instead. Returns "" when equal, else the first differing line of each.
 std::string golden_difference(const std::string& name, const std::string& actual);
+
+// The rig find_hand_rig finds for `skeleton` (a failed REQUIRE if it finds none).
+HandRig rig_of(const Skeleton& skeleton);
+// How many times `needle` occurs in `text`, overlapping occurrences included.
+int count_of(const std::string& text, const std::string& needle);
+
+// A rig of the arms only (shoulder, elbow, wrist: <Side>Arm, <Side>ForeArm, <Side>Hand), no
+// fingers.
+HandRig arm_rig(const Skeleton& skeleton);
+
+// Runs SQL on a store file behind the library's back, to build damaged or foreign stores (a failed
+// REQUIRE, with SQLite's message, if it fails).
+void raw_sql(const std::filesystem::path& path, const std::string& sql);
+// Every row of a query on a store file, columns joined by '|' (NULL as "NULL").
+std::vector<std::string> query_rows(const std::filesystem::path& path, const std::string& sql);
 
 // rows x cols standard-normal entries (std::mt19937 seeded with `seed`).
 Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed);

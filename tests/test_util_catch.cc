@@ -1,0 +1,49 @@
+// The helpers of test_util.h that fail the running Catch test with REQUIRE (rig_of, raw_sql,
+// query_rows): only motiondb_tests links this file, not the programs that use test_util.cc
+// without Catch (tests/consumers/make_synth_bvh).
+#include <sqlite3.h>
+
+#include <catch2/catch.hpp>
+
+#include "test_util.h"
+
+namespace motiondb::test {
+
+HandRig rig_of(const Skeleton& skeleton) {
+  Result<HandRig> rig = find_hand_rig(skeleton);
+  REQUIRE(rig.ok());
+  return rig.value();
+}
+
+void raw_sql(const std::filesystem::path& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  char* message = nullptr;
+  const int rc = sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &message);
+  INFO((message != nullptr ? message : ""));
+  sqlite3_free(message);
+  sqlite3_close(db);
+  REQUIRE(rc == SQLITE_OK);
+}
+
+std::vector<std::string> query_rows(const std::filesystem::path& path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  REQUIRE(sqlite3_open(path.c_str(), &db) == SQLITE_OK);
+  sqlite3_stmt* stmt = nullptr;
+  REQUIRE(sqlite3_prepare_v2(db, sql.c_str(), -1, &stmt, nullptr) == SQLITE_OK);
+  std::vector<std::string> rows;
+  while (sqlite3_step(stmt) == SQLITE_ROW) {
+    std::string row;
+    for (int c = 0; c < sqlite3_column_count(stmt); ++c) {
+      if (c > 0) row += '|';
+      const unsigned char* text = sqlite3_column_text(stmt, c);
+      row += text != nullptr ? reinterpret_cast<const char*>(text) : "NULL";
+    }
+    rows.push_back(row);
+  }
+  sqlite3_finalize(stmt);
+  sqlite3_close(db);
+  return rows;
+}
+
+}  // namespace motiondb::test
