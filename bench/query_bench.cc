@@ -148,80 +148,76 @@ void print_rows(const std::vector<Row>& rows) {
   }
 }
 
-void bench_one(const IndexMatrix& points, const IndexMatrix& queries, int phase,
-               const std::vector<long long>& checks_list, bool with_kmeans, double bandwidth) {
-  const int k = 10;
+// What the exact rows give every other row: the true neighbours and the exact times.
+struct ExactTimes {
+  IdLists truth;
+  double batch = 0;   // seconds per query of search_batch
+  double single = 0;  // seconds per query of search, one query a call
+};
+
+// motiondb exact, batch and one query a call (which must agree).
+ExactTimes exact_rows(const IndexMatrix& points, const IndexMatrix& queries,
+                      const std::vector<std::int64_t>& ids, const motiondb::IndexIdentity& identity,
+                      int k, std::vector<Row>* rows) {
   const std::int64_t n = points.rows();
   const double nq = static_cast<double>(queries.rows());
-  std::printf("\n[N = %lld, d = %ld, %ld queries, k = %d, %.0f MB of points]\n",
-              static_cast<long long>(n), static_cast<long>(points.cols()),
-              static_cast<long>(queries.rows()), k, 4.0 * static_cast<double>(points.size()) / 1e6);
-  std::fflush(stdout);
-  std::vector<std::int64_t> ids(static_cast<std::size_t>(n));
-  std::iota(ids.begin(), ids.end(), 0);
-  motiondb::IndexIdentity identity;
-  identity.phase = static_cast<std::uint32_t>(phase);
-  std::vector<Row> rows;
-
-  // motiondb exact.
   motiondb::IndexBuildOptions exact_options;
   exact_options.exact = true;
   double t0 = mb::thread_cpu_seconds();
   motiondb::PhaseIndex exact =
       mb::take_or_die(motiondb::PhaseIndex::build(points, ids, identity, exact_options), "exact");
   const double exact_build = mb::thread_cpu_seconds() - t0;
+  ExactTimes out;
   t0 = mb::thread_cpu_seconds();
   const auto exact_lists = mb::take_or_die(exact.search_batch(queries, k), "exact search");
-  const double exact_batch = (mb::thread_cpu_seconds() - t0) / nq;
-  const IdLists truth = ids_of(exact_lists);
-  rows.push_back({"motiondb exact (search_batch)", "linear", exact_build, exact_batch * 1e6, 1, 1});
+  out.batch = (mb::thread_cpu_seconds() - t0) / nq;
+  out.truth = ids_of(exact_lists);
+  rows->push_back({"motiondb exact (search_batch)", "linear", exact_build, out.batch * 1e6, 1, 1});
 
   const int singles =
       static_cast<int>(std::min<Eigen::Index>(queries.rows(), n >= 500000 ? 5 : 20));
   t0 = mb::thread_cpu_seconds();
   for (int q = 0; q < singles; ++q) {
     const auto one = mb::take_or_die(exact.search(queries.row(q), k), "exact single");
-    if (one.size() != static_cast<std::size_t>(k) || one[0].segment_id != truth[q][0]) {
+    if (one.size() != static_cast<std::size_t>(k) || one[0].segment_id != out.truth[q][0]) {
       std::fprintf(stderr, "exact single and batch disagree\n");
       std::exit(1);
     }
   }
-  const double exact_single = (mb::thread_cpu_seconds() - t0) / singles;
-  rows.push_back({"motiondb exact (search)", "linear, 1 query/call", -1, exact_single * 1e6, 1,
-                  exact_batch / exact_single});
+  out.single = (mb::thread_cpu_seconds() - t0) / singles;
+  rows->push_back({"motiondb exact (search)", "linear, 1 query/call", -1, out.single * 1e6, 1,
+                   out.batch / out.single});
+  return out;
+}
 
-  // Blocked Eigen brute force.
-  t0 = mb::thread_cpu_seconds();
-  const IdLists eigen = eigen_brute_force(points, queries, k);
-  const double eigen_t = (mb::thread_cpu_seconds() - t0) / nq;
-  rows.push_back({"Eigen blocked brute force", "4096-row blocks", -1, eigen_t * 1e6,
-                  recall_at(eigen, truth, k), exact_batch / eigen_t});
+// FLANN's linear scan over the first queries (it is slow).
+void flann_linear_row(flann::Matrix<float>& data, const IndexMatrix& queries,
+                      const ExactTimes& exact, int k, std::vector<Row>* rows) {
+  flann::LinearIndex<flann::L2<float>> linear(data);
+  linear.buildIndex();
+  const Eigen::Index lq = std::min<Eigen::Index>(queries.rows(), data.rows >= 500000 ? 50 : 200);
+  const IndexMatrix some = queries.topRows(lq);
+  const double t0 = mb::thread_cpu_seconds();
+  const IdLists lin = flann_search(linear, some, k, -1);
+  const double lin_t = (mb::thread_cpu_seconds() - t0) / static_cast<double>(lq);
+  const IdLists truth_some(exact.truth.begin(), exact.truth.begin() + lq);
+  rows->push_back({"FLANN LinearIndex", std::to_string(lq) + " queries", -1, lin_t * 1e6,
+                   recall_at(lin, truth_some, k), exact.batch / lin_t});
+}
 
-  // FLANN linear.
-  flann::Matrix<float> data(const_cast<float*>(points.data()), static_cast<std::size_t>(n),
-                            static_cast<std::size_t>(points.cols()));
-  {
-    flann::LinearIndex<flann::L2<float>> linear(data);
-    linear.buildIndex();
-    const Eigen::Index lq = std::min<Eigen::Index>(queries.rows(), n >= 500000 ? 50 : 200);
-    const IndexMatrix some = queries.topRows(lq);
-    t0 = mb::thread_cpu_seconds();
-    const IdLists lin = flann_search(linear, some, k, -1);
-    const double lin_t = (mb::thread_cpu_seconds() - t0) / static_cast<double>(lq);
-    const IdLists truth_some(truth.begin(), truth.begin() + lq);
-    rows.push_back({"FLANN LinearIndex", std::to_string(lq) + " queries", -1, lin_t * 1e6,
-                    recall_at(lin, truth_some, k), exact_batch / lin_t});
-  }
-
-  // motiondb kAuto (what `motiondb index` builds), with its tuning trials.
+// motiondb kAuto (what `motiondb index` builds), with its tuning trials; the index it chose.
+motiondb::PhaseIndex auto_row(const IndexMatrix& points, const IndexMatrix& queries,
+                              const std::vector<std::int64_t>& ids,
+                              const motiondb::IndexIdentity& identity, const ExactTimes& exact,
+                              int k, std::vector<Row>* rows) {
   motiondb::IndexBuildOptions auto_options;
-  t0 = mb::thread_cpu_seconds();
+  double t0 = mb::thread_cpu_seconds();
   motiondb::PhaseIndex chosen =
       mb::take_or_die(motiondb::PhaseIndex::build(points, ids, identity, auto_options), "auto");
   const double auto_build = mb::thread_cpu_seconds() - t0;
   t0 = mb::thread_cpu_seconds();
   const auto auto_lists = mb::take_or_die(chosen.search_batch(queries, k), "auto search");
-  const double auto_t = (mb::thread_cpu_seconds() - t0) / nq;
+  const double auto_t = (mb::thread_cpu_seconds() - t0) / static_cast<double>(queries.rows());
   const motiondb::IndexHeaderInfo& info = chosen.info();
   std::string params = motiondb::index_algorithm_name(info.algorithm);
   if (info.algorithm == motiondb::IndexAlgorithm::kKdTree) {
@@ -231,10 +227,16 @@ void bench_one(const IndexMatrix& points, const IndexMatrix& queries, int phase,
               std::to_string(info.kmeans_iterations);
   }
   if (info.search_checks > 0) params += ", checks " + std::to_string(info.search_checks);
-  rows.push_back({"motiondb kAuto (index default)", params, auto_build, auto_t * 1e6,
-                  recall_at(ids_of(auto_lists), truth, k), exact_batch / auto_t});
+  rows->push_back({"motiondb kAuto (index default)", params, auto_build, auto_t * 1e6,
+                   recall_at(ids_of(auto_lists), exact.truth, k), exact.batch / auto_t});
+  return chosen;
+}
 
-  // FLANN structures with PhaseIndex's default parameters, over the checks ladder.
+// FLANN structures with PhaseIndex's default parameters, over the checks ladder.
+void flann_structure_rows(flann::Matrix<float>& data, const IndexMatrix& queries,
+                          const ExactTimes& exact, int k, const std::vector<long long>& checks_list,
+                          bool with_kmeans, std::vector<Row>* rows) {
+  const double nq = static_cast<double>(queries.rows());
   struct Structure {
     const char* name;
     flann::IndexParams params;
@@ -247,20 +249,24 @@ void bench_one(const IndexMatrix& points, const IndexMatrix& queries, int phase,
   }
   for (const Structure& s : structures) {
     flann::Index<flann::L2<float>> index(data, s.params);
-    t0 = mb::thread_cpu_seconds();
+    double t0 = mb::thread_cpu_seconds();
     index.buildIndex();
     const double build = mb::thread_cpu_seconds() - t0;
     for (long long checks : checks_list) {
       t0 = mb::thread_cpu_seconds();
       const IdLists found = flann_search(index, queries, k, static_cast<int>(checks));
       const double t = (mb::thread_cpu_seconds() - t0) / nq;
-      rows.push_back({s.name, s.desc + ", checks " + std::to_string(checks),
-                      checks == checks_list.front() ? build : -1, t * 1e6,
-                      recall_at(found, truth, k), exact_batch / t});
-      if (t > 2 * exact_batch) break;  // past this point the curve only gets slower
+      rows->push_back({s.name, s.desc + ", checks " + std::to_string(checks),
+                       checks == checks_list.front() ? build : -1, t * 1e6,
+                       recall_at(found, exact.truth, k), exact.batch / t});
+      if (t > 2 * exact.batch) break;  // past this point the curve only gets slower
     }
   }
-  print_rows(rows);
+}
+
+// kAuto's tuning trials, the memory-bandwidth bound of a scan and the peak RSS.
+void print_trials_and_bound(const motiondb::PhaseIndex& chosen, const IndexMatrix& points,
+                            const ExactTimes& exact, double bandwidth) {
   if (!chosen.tuning_trials().empty()) {
     std::printf(
         "  kAuto's own tuning trials (held-out rows of the index, exact = its batch scan):\n");
@@ -278,10 +284,96 @@ void bench_one(const IndexMatrix& points, const IndexMatrix& queries, int phase,
   std::printf(
       "  bandwidth bound: %.0f MB / %.2f GB/s = %.1f us per single query; exact single "
       "%.1f us = %.2fx the bound; exact batch %.1f us = %.2fx the bound\n",
-      bytes / 1e6, bandwidth / 1e9, bound * 1e6, exact_single * 1e6, exact_single / bound,
-      exact_batch * 1e6, exact_batch / bound);
+      bytes / 1e6, bandwidth / 1e9, bound * 1e6, exact.single * 1e6, exact.single / bound,
+      exact.batch * 1e6, exact.batch / bound);
   std::printf("  peak RSS so far %.0f MiB\n", mb::peak_rss_mib());
+}
+
+void bench_one(const IndexMatrix& points, const IndexMatrix& queries, int phase,
+               const std::vector<long long>& checks_list, bool with_kmeans, double bandwidth) {
+  const int k = 10;
+  const std::int64_t n = points.rows();
+  std::printf("\n[N = %lld, d = %ld, %ld queries, k = %d, %.0f MB of points]\n",
+              static_cast<long long>(n), static_cast<long>(points.cols()),
+              static_cast<long>(queries.rows()), k, 4.0 * static_cast<double>(points.size()) / 1e6);
   std::fflush(stdout);
+  std::vector<std::int64_t> ids(static_cast<std::size_t>(n));
+  std::iota(ids.begin(), ids.end(), 0);
+  motiondb::IndexIdentity identity;
+  identity.phase = static_cast<std::uint32_t>(phase);
+  std::vector<Row> rows;
+  const ExactTimes exact = exact_rows(points, queries, ids, identity, k, &rows);
+
+  // Blocked Eigen brute force.
+  const double t0 = mb::thread_cpu_seconds();
+  const IdLists eigen = eigen_brute_force(points, queries, k);
+  const double eigen_t = (mb::thread_cpu_seconds() - t0) / static_cast<double>(queries.rows());
+  rows.push_back({"Eigen blocked brute force", "4096-row blocks", -1, eigen_t * 1e6,
+                  recall_at(eigen, exact.truth, k), exact.batch / eigen_t});
+
+  flann::Matrix<float> data(const_cast<float*>(points.data()), static_cast<std::size_t>(n),
+                            static_cast<std::size_t>(points.cols()));
+  flann_linear_row(data, queries, exact, k, &rows);
+  const motiondb::PhaseIndex chosen = auto_row(points, queries, ids, identity, exact, k, &rows);
+  flann_structure_rows(data, queries, exact, k, checks_list, with_kmeans, &rows);
+  print_rows(rows);
+  print_trials_and_bound(chosen, points, exact, bandwidth);
+  std::fflush(stdout);
+}
+
+// The segments of the phase with a metric (`phase_text`, or any) that has the most; *phase is set
+// to it. Empty if no phase with a metric has segments.
+std::vector<motiondb::SegmentRecord> largest_phase(const motiondb::Store& store,
+                                                   const motiondb::Model& model,
+                                                   const std::string& phase_text,
+                                                   motiondb::Phase* phase) {
+  std::size_t best = 0;
+  std::vector<motiondb::SegmentRecord> segments;
+  for (int p = 1; p <= motiondb::kNumPhases; ++p) {
+    const auto ph = static_cast<motiondb::Phase>(p);
+    if (!model.has_metric(ph)) continue;
+    if (!phase_text.empty() && phase_text != motiondb::phase_name(ph)) continue;
+    auto list = mb::take_or_die(store.list_segments(motiondb::Scheme::kFivePhase, ph), "segments");
+    if (list.size() > best) {
+      best = list.size();
+      *phase = ph;
+      segments = std::move(list);
+    }
+  }
+  return segments;
+}
+
+// The points and queries of `dim` ("69": standardized features; the model's output dimension:
+// Model::embed; "rbm": Model::transform) from raw feature rows; false for another dimension.
+bool project(const motiondb::Model& model, motiondb::Phase phase, const Eigen::MatrixXd& rows,
+             const Eigen::MatrixXd& query_rows, const std::string& dim, IndexMatrix* points,
+             IndexMatrix* queries) {
+  const bool rbm_only = dim == "rbm";
+  const long long d = rbm_only ? model.output_dimension() : std::stoll(dim);
+  if (d == motiondb::kNumFeatures && !rbm_only) {
+    const Eigen::RowVectorXd mean = model.mean().transpose();
+    const Eigen::RowVectorXd inv = model.stddev().cwiseInverse().transpose();
+    *points = ((rows.rowwise() - mean).array().rowwise() * inv.array()).matrix().cast<float>();
+    *queries =
+        ((query_rows.rowwise() - mean).array().rowwise() * inv.array()).matrix().cast<float>();
+  } else if (d == model.output_dimension()) {
+    const Eigen::Index n = rows.rows();
+    points->resize(n, static_cast<Eigen::Index>(d));
+    const Eigen::Index chunk = 20000;
+    for (Eigen::Index b = 0; b < n; b += chunk) {
+      const Eigen::Index m = std::min<Eigen::Index>(chunk, n - b);
+      const Eigen::MatrixXd block = rows.middleRows(b, m);
+      points->middleRows(b, m) =
+          mb::take_or_die(rbm_only ? model.transform(block) : model.embed(block, phase), "embed")
+              .cast<float>();
+    }
+    *queries = mb::take_or_die(
+                   rbm_only ? model.transform(query_rows) : model.embed(query_rows, phase), "embed")
+                   .cast<float>();
+  } else {
+    return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -321,21 +413,9 @@ int main(int argc, char** argv) {
     return 1;
   }
   const motiondb::Model model = mb::take_or_die(store.load_model(*model_id), "load model");
-  std::string phase_text = mb::arg_value(argc, argv, "--phase", "");
   motiondb::Phase phase = motiondb::Phase::kP1;
-  std::size_t best = 0;
-  std::vector<motiondb::SegmentRecord> segments;
-  for (int p = 1; p <= motiondb::kNumPhases; ++p) {
-    const auto ph = static_cast<motiondb::Phase>(p);
-    if (!model.has_metric(ph)) continue;
-    if (!phase_text.empty() && phase_text != motiondb::phase_name(ph)) continue;
-    auto list = mb::take_or_die(store.list_segments(motiondb::Scheme::kFivePhase, ph), "segments");
-    if (list.size() > best) {
-      best = list.size();
-      phase = ph;
-      segments = std::move(list);
-    }
-  }
+  const std::vector<motiondb::SegmentRecord> segments =
+      largest_phase(store, model, mb::arg_value(argc, argv, "--phase", ""), &phase);
   if (segments.empty()) {
     std::fprintf(stderr, "no segments of a phase with a metric\n");
     return 1;
@@ -359,28 +439,7 @@ int main(int argc, char** argv) {
       IndexMatrix points, queries;
       const bool rbm_only = dim == "rbm";
       const long long d = rbm_only ? model.output_dimension() : std::stoll(dim);
-      if (d == motiondb::kNumFeatures && !rbm_only) {
-        const Eigen::RowVectorXd mean = model.mean().transpose();
-        const Eigen::RowVectorXd inv = model.stddev().cwiseInverse().transpose();
-        points = ((rows.rowwise() - mean).array().rowwise() * inv.array()).matrix().cast<float>();
-        queries =
-            ((query_rows.rowwise() - mean).array().rowwise() * inv.array()).matrix().cast<float>();
-      } else if (d == model.output_dimension()) {
-        points.resize(n, d);
-        const Eigen::Index chunk = 20000;
-        for (Eigen::Index b = 0; b < n; b += chunk) {
-          const Eigen::Index m = std::min<Eigen::Index>(chunk, n - b);
-          const Eigen::MatrixXd block = rows.middleRows(b, m);
-          points.middleRows(b, m) =
-              mb::take_or_die(rbm_only ? model.transform(block) : model.embed(block, phase),
-                              "embed")
-                  .cast<float>();
-        }
-        queries =
-            mb::take_or_die(rbm_only ? model.transform(query_rows) : model.embed(query_rows, phase),
-                            "embed")
-                .cast<float>();
-      } else {
+      if (!project(model, phase, rows, query_rows, dim, &points, &queries)) {
         std::fprintf(stderr, "dimension %s is neither 69, rbm nor the model's %d\n", dim.c_str(),
                      model.output_dimension());
         return 2;
