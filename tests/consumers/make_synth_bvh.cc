@@ -156,43 +156,46 @@ Status write_case(const std::filesystem::path& dir, const std::string& file, con
   return {};
 }
 
+// The synthetic case: a finger-less query given the test skeleton's fingers.
+Status write_synthetic_case(const std::filesystem::path& out_dir, std::string* manifest) {
+  Take query;
+  query.motion = test::random_motion(bandai_like_skeleton(), 45, 21);
+  MOTIONDB_TRY(query.rig, find_hand_rig(query.motion.skeleton));
+  Take source;
+  source.motion = test::random_motion(test::test_skeleton(), 90, 22);
+  MOTIONDB_TRY(source.rig, find_hand_rig(source.motion.skeleton));
+  Matches matches;
+  for (Side side : {Side::kLeft, Side::kRight}) {
+    for (int i = 0; i < 3; ++i) {
+      QuerySegmentMatches m;
+      m.segment.hand = side;
+      m.segment.first_frame = 15 * i;
+      m.segment.last_frame = 15 * i + 14;
+      FingerCandidate c;
+      c.take_id = 1;
+      c.hand = side;
+      c.first_frame = 25 * i;
+      c.last_frame = 25 * i + 30;
+      m.candidates.push_back(c);
+      matches[static_cast<int>(side)].push_back(m);
+    }
+  }
+  auto sources = [&](std::int64_t) -> Result<FingerSource> {
+    return FingerSource{&source.motion, &source.rig};
+  };
+  MOTIONDB_TRY(const SynthesisResult out,
+               synthesize_fingers(query.motion, query.rig, matches, sources));
+  MOTIONDB_TRY_STATUS(write_case(out_dir, "synthetic_attached.bvh", out.motion, manifest));
+  return {};
+}
+
 Status run(const std::filesystem::path& out_dir, const std::filesystem::path& data_dir) {
   std::error_code error;
   std::filesystem::create_directories(out_dir, error);
   if (error) return Error(ErrorCode::kIoError, out_dir.string(), error.message());
   std::string manifest;
 
-  // Synthetic: finger-less query, test skeleton fingers.
-  {
-    Take query;
-    query.motion = test::random_motion(bandai_like_skeleton(), 45, 21);
-    MOTIONDB_TRY(query.rig, find_hand_rig(query.motion.skeleton));
-    Take source;
-    source.motion = test::random_motion(test::test_skeleton(), 90, 22);
-    MOTIONDB_TRY(source.rig, find_hand_rig(source.motion.skeleton));
-    Matches matches;
-    for (Side side : {Side::kLeft, Side::kRight}) {
-      for (int i = 0; i < 3; ++i) {
-        QuerySegmentMatches m;
-        m.segment.hand = side;
-        m.segment.first_frame = 15 * i;
-        m.segment.last_frame = 15 * i + 14;
-        FingerCandidate c;
-        c.take_id = 1;
-        c.hand = side;
-        c.first_frame = 25 * i;
-        c.last_frame = 25 * i + 30;
-        m.candidates.push_back(c);
-        matches[static_cast<int>(side)].push_back(m);
-      }
-    }
-    auto sources = [&](std::int64_t) -> Result<FingerSource> {
-      return FingerSource{&source.motion, &source.rig};
-    };
-    MOTIONDB_TRY(const SynthesisResult out,
-                 synthesize_fingers(query.motion, query.rig, matches, sources));
-    MOTIONDB_TRY_STATUS(write_case(out_dir, "synthetic_attached.bvh", out.motion, &manifest));
-  }
+  MOTIONDB_TRY_STATUS(write_synthetic_case(out_dir, &manifest));
 
   const std::filesystem::path zeggs_path = data_dir / "zeggs" / "067_Speech_2_x_1_0.bvh";
   const std::filesystem::path bandai_path =
