@@ -88,35 +88,83 @@ std::string progress_text(const BatchProgress& p) {
   return text;
 }
 
-// Options -> request. Returns -1 to go on, or the exit code (help, usage error).
-int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest* request,
-                        QueryOutput* output) {
+// The text options of `motiondb query`, as given.
+struct QueryArgs {
   std::string db, skeleton, synthesize, out_dir, hand = "both", match = "model";
   std::vector<std::string> bodies;
+};
+
+void add_query_options(po::options_description* options, QueryArgs* a, BatchQueryRequest* request,
+                       QueryOutput* output) {
   QueryOptions& query = request->query;
-  po::options_description options("options");
   // clang-format off
-  options.add_options()
+  options->add_options()
       ("help,h", "show this help")
-      ("db", po::value(&db)->required(), "the store (with indices: `motiondb index`)")
-      ("motion", po::value(&bodies)->required(),
+      ("db", po::value(&a->db)->required(), "the store (with indices: `motiondb index`)")
+      ("motion", po::value(&a->bodies)->required(),
        "body motion: .bvh files, .amc files with --skeleton, or folders of them")
-      ("skeleton", po::value(&skeleton), "the ASF skeleton of .amc queries")
+      ("skeleton", po::value(&a->skeleton), "the ASF skeleton of .amc queries")
       ("k,k", po::value(&query.k)->default_value(5), "matches per query segment")
-      ("hand", po::value(&hand)->default_value("both"), "left | right | both")
+      ("hand", po::value(&a->hand)->default_value("both"), "left | right | both")
       ("format", po::value(&output->format)->default_value("table"),
        "table | json | tsv | jsonl (one JSON object per input)")
       ("exact", po::bool_switch(&query.exact), "rank by brute force (exact scan)")
-      ("match", po::value(&match)->default_value("model"),
+      ("match", po::value(&a->match)->default_value("model"),
        "model | same-hand | any-hand: which store segments may match a query segment (model: "
        "same hand only when the model learned same-hand comparisons, the default)")
-      ("synthesize", po::value(&synthesize), "one input: write it with synthesized fingers here")
-      ("out-dir", po::value(&out_dir),
+      ("synthesize", po::value(&a->synthesize), "one input: write it with synthesized fingers here")
+      ("out-dir", po::value(&a->out_dir),
        "write each input with synthesized fingers here, as <its name>.bvh")
       ("force", po::bool_switch(&request->force), "replace existing outputs")
       ("threads", po::value(&request->threads)->default_value(1),
        "inputs queried in parallel (one shared index set)");
   // clang-format on
+}
+
+int usage(const std::string& message) {
+  std::cerr << "motiondb: " << message << "\n";
+  return kExitUsage;
+}
+
+// The inputs and, with --synthesize or --out-dir, the outputs. Returns -1 to go on, or the exit
+// code.
+int resolve_files(const QueryArgs& a, BatchQueryRequest* request, QueryOutput* output) {
+  const Result<std::vector<fs::path>> inputs =
+      collect_query_inputs(std::vector<fs::path>(a.bodies.begin(), a.bodies.end()));
+  if (!inputs.ok()) return report(inputs.error());
+  request->inputs = inputs.value();
+  output->batch =
+      !a.out_dir.empty() || request->inputs.size() != a.bodies.size() || a.bodies.size() > 1;
+  if (output->batch && !a.synthesize.empty())
+    return usage("--synthesize takes one input; use --out-dir");
+  if (output->batch && (output->format == "json" || output->format == "tsv")) {
+    return usage("several inputs print --format table or jsonl");
+  }
+  if (!a.synthesize.empty()) {
+    std::error_code ec;
+    if (fs::equivalent(a.synthesize, request->inputs.front(), ec)) {
+      return usage("--synthesize would overwrite the input " + request->inputs.front().string());
+    }
+    request->outputs = {a.synthesize};
+    request->force = true;  // --synthesize names its one file: it replaces it, as it always did
+  }
+  if (!a.out_dir.empty()) {
+    std::error_code ec;
+    fs::create_directories(a.out_dir, ec);
+    const Result<std::vector<fs::path>> outputs = batch_output_paths(request->inputs, a.out_dir);
+    if (!outputs.ok()) return report(outputs.error());
+    request->outputs = outputs.value();
+  }
+  return -1;
+}
+
+// Options -> request. Returns -1 to go on, or the exit code (help, usage error).
+int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest* request,
+                        QueryOutput* output) {
+  QueryArgs a;
+  QueryOptions& query = request->query;
+  po::options_description options("options");
+  add_query_options(&options, &a, request, output);
   po::positional_options_description positional;
   positional.add("motion", -1);
   int exit_code = kExitOk;
@@ -125,10 +173,6 @@ int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest*
                           &positional, &vm, &exit_code)) {
     return exit_code;
   }
-  const auto usage = [](const std::string& message) {
-    std::cerr << "motiondb: " << message << "\n";
-    return kExitUsage;
-  };
   const std::map<std::string, std::optional<Side>> hands = {
       {"left", Side::kLeft}, {"right", Side::kRight}, {"both", std::nullopt}};
   const std::map<std::string, QueryOptions::HandMatch> matches = {
@@ -136,46 +180,21 @@ int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest*
       {"same-hand", QueryOptions::HandMatch::kSame},
       {"any-hand", QueryOptions::HandMatch::kAny}};
   const std::set<std::string> formats = {"table", "json", "tsv", "jsonl"};
-  if (hands.count(hand) == 0)
-    return usage("--hand must be left, right or both, not '" + hand + "'");
-  if (matches.count(match) == 0) {
-    return usage("--match must be model, same-hand or any-hand, not '" + match + "'");
+  if (hands.count(a.hand) == 0)
+    return usage("--hand must be left, right or both, not '" + a.hand + "'");
+  if (matches.count(a.match) == 0) {
+    return usage("--match must be model, same-hand or any-hand, not '" + a.match + "'");
   }
   if (formats.count(output->format) == 0) {
     return usage("--format must be table, json, tsv or jsonl, not '" + output->format + "'");
   }
   if (query.k < 1) return usage("-k must be at least 1");
   if (request->threads < 1) return usage("--threads must be at least 1");
-  query.hand = hands.at(hand);
-  query.hand_match = matches.at(match);
-  request->db = db;
-  request->skeleton = skeleton;
-  const Result<std::vector<fs::path>> inputs =
-      collect_query_inputs(std::vector<fs::path>(bodies.begin(), bodies.end()));
-  if (!inputs.ok()) return report(inputs.error());
-  request->inputs = inputs.value();
-  output->batch = !out_dir.empty() || request->inputs.size() != bodies.size() || bodies.size() > 1;
-  if (output->batch && !synthesize.empty())
-    return usage("--synthesize takes one input; use --out-dir");
-  if (output->batch && (output->format == "json" || output->format == "tsv")) {
-    return usage("several inputs print --format table or jsonl");
-  }
-  if (!synthesize.empty()) {
-    std::error_code ec;
-    if (fs::equivalent(synthesize, request->inputs.front(), ec)) {
-      return usage("--synthesize would overwrite the input " + request->inputs.front().string());
-    }
-    request->outputs = {synthesize};
-    request->force = true;  // --synthesize names its one file: it replaces it, as it always did
-  }
-  if (!out_dir.empty()) {
-    std::error_code ec;
-    fs::create_directories(out_dir, ec);
-    const Result<std::vector<fs::path>> outputs = batch_output_paths(request->inputs, out_dir);
-    if (!outputs.ok()) return report(outputs.error());
-    request->outputs = outputs.value();
-  }
-  return -1;
+  query.hand = hands.at(a.hand);
+  query.hand_match = matches.at(a.match);
+  request->db = a.db;
+  request->skeleton = a.skeleton;
+  return resolve_files(a, request, output);
 }
 
 }  // namespace
