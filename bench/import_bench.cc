@@ -48,14 +48,7 @@ size_t find_frame_data(const std::string& text) {
 }
 
 bool load(const std::filesystem::path& dir, DataSet* data) {
-  std::vector<std::filesystem::path> paths;
-  std::error_code error;
-  for (auto it = std::filesystem::recursive_directory_iterator(dir, error);
-       !error && it != std::filesystem::recursive_directory_iterator(); it.increment(error)) {
-    if (it->is_regular_file() && it->path().extension() == ".bvh") paths.push_back(it->path());
-  }
-  std::sort(paths.begin(), paths.end());
-  for (const auto& path : paths) {
+  for (const auto& path : motiondb::bench::bvh_files_under(dir)) {
     std::ifstream in(path, std::ios::binary);
     std::ostringstream text;
     text << in.rdbuf();
@@ -171,19 +164,14 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&recorder);
   benchmark::Shutdown();
 
-  const auto& seconds = recorder.seconds();
-  auto time_of = [&](const char* name) {
-    const auto it = seconds.find(name);
-    return it == seconds.end() ? 0.0 : it->second;
-  };
-  const double assimp = time_of("assimp ReadFileFromMemory");
-  const double floor = time_of("from_chars floor");
+  const double assimp = recorder.seconds_of("assimp ReadFileFromMemory");
+  const double floor = recorder.seconds_of("from_chars floor");
   std::printf("\nBVH import: %zu files, %.1f MB, %lld frames, %lld values, under %s\n",
               data.captures.size(), static_cast<double>(data.bytes) / 1e6, data.frames, data.values,
               dir.string().c_str());
   std::printf("%-27s %10s %12s %11s %14s\n", "parser", "MB/s", "frames/s", "vs assimp", "vs floor");
   for (const auto& bench : kBenchmarks) {
-    const double t = time_of(bench.name);
+    const double t = recorder.seconds_of(bench.name);
     if (t <= 0) {
       std::printf("%-27s %10s\n", bench.name, "(not run)");
       continue;

@@ -47,14 +47,7 @@ struct DataSet {
 const motiondb::SegmentationOptions kOptions;
 
 bool load(const std::filesystem::path& dir, DataSet* data) {
-  std::vector<std::filesystem::path> paths;
-  std::error_code error;
-  for (auto it = std::filesystem::recursive_directory_iterator(dir, error);
-       !error && it != std::filesystem::recursive_directory_iterator(); it.increment(error)) {
-    if (it->is_regular_file() && it->path().extension() == ".bvh") paths.push_back(it->path());
-  }
-  std::sort(paths.begin(), paths.end());
-  for (const auto& path : paths) {
+  for (const auto& path : motiondb::bench::bvh_files_under(dir)) {
     motiondb::Result<motiondb::Motion> motion = motiondb::read_bvh(path);
     if (!motion.ok()) {
       std::fprintf(stderr, "%s\n", motion.error().to_string().c_str());
@@ -196,12 +189,7 @@ int main(int argc, char** argv) {
   benchmark::RunSpecifiedBenchmarks(&recorder);
   benchmark::Shutdown();
 
-  const auto& seconds = recorder.seconds();
-  auto time_of = [&](const char* name) {
-    const auto it = seconds.find(name);
-    return it == seconds.end() ? 0.0 : it->second;
-  };
-  const double whole = time_of("describe_take (all of import's analysis)");
+  const double whole = recorder.seconds_of("describe_take (all of import's analysis)");
   std::printf(
       "\nSegmentation and features: %zu takes, %lld frames, %lld hand-track frames, "
       "%lld five-phase + %lld two-phase segments, under %s\n",
@@ -210,7 +198,7 @@ int main(int argc, char** argv) {
   std::printf("%-42s %12s %12s %14s %9s\n", "stage", "frames/s", "segments/s", "features/s",
               "share");
   for (const auto& stage : kStages) {
-    const double t = time_of(stage.name);
+    const double t = recorder.seconds_of(stage.name);
     if (t <= 0) {
       std::printf("%-42s %12s\n", stage.name, "(not run)");
       continue;
