@@ -81,6 +81,16 @@ class BlobChecks {
     return std::nullopt;
   }
 
+  // A reader of the blob just past its magic, when prefix(magic, header_bytes) finds no problem;
+  // else that problem.
+  Result<ByteReader> header_reader(std::string_view magic, std::size_t header_bytes) const {
+    if (auto problem = prefix(magic, header_bytes)) return *problem;
+    ByteReader in(blob_);
+    std::string_view read_magic;
+    (void)in.bytes(magic.size(), &read_magic);  // the prefix holds it
+    return in;
+  }
+
   // The error for a header that declares `version`, not `supported`: a damaged blob (digest
   // mismatch) is corrupt; an intact one was written by another version of the library.
   Error unsupported_version(std::uint32_t version, std::uint32_t supported) const {

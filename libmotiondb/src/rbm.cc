@@ -399,22 +399,19 @@ std::string Rbm::serialize() const {
 Result<Rbm> Rbm::deserialize(std::string_view bytes, std::string_view where_view) {
   const learning_codec::BlobChecks check(bytes, where_view, "RBM", "an RBM");
   auto corrupt = [&check](const std::string& what) { return check.corrupt(what); };
-  if (auto problem = check.prefix(std::string_view(kMagic, sizeof kMagic), kHeaderBytes)) {
-    return *problem;
-  }
-  ByteReader in(bytes);
-  std::string_view magic;
+  MOTIONDB_TRY(ByteReader in,
+               check.header_reader(std::string_view(kMagic, sizeof kMagic), kHeaderBytes));
   std::uint32_t version = 0, visible = 0, hidden = 0, epochs = 0, batch_size = 0, cd_k = 0;
   std::uint32_t flags = 0, error_count = 0;
   std::uint64_t seed = 0, training_rows = 0;
   RbmOptions options;
   // The header fits (checked above), so these reads cannot fail.
-  (void)(in.bytes(sizeof kMagic, &magic) && in.u32(&version) && in.u32(&visible) &&
-         in.u32(&hidden) && in.u32(&epochs) && in.u32(&batch_size) && in.u32(&cd_k) &&
-         in.u32(&flags) && in.u32(&error_count) && in.u64(&seed) && in.u64(&training_rows) &&
-         in.f64(&options.weight_learning_rate) && in.f64(&options.bias_learning_rate) &&
-         in.f64(&options.momentum) && in.f64(&options.weight_cost) &&
-         in.f64(&options.init_weight_stddev) && in.f64(&options.divergence_threshold));
+  (void)(in.u32(&version) && in.u32(&visible) && in.u32(&hidden) && in.u32(&epochs) &&
+         in.u32(&batch_size) && in.u32(&cd_k) && in.u32(&flags) && in.u32(&error_count) &&
+         in.u64(&seed) && in.u64(&training_rows) && in.f64(&options.weight_learning_rate) &&
+         in.f64(&options.bias_learning_rate) && in.f64(&options.momentum) &&
+         in.f64(&options.weight_cost) && in.f64(&options.init_weight_stddev) &&
+         in.f64(&options.divergence_threshold));
   if (version != kFormatVersion) return check.unsupported_version(version, kFormatVersion);
   if (visible < 1 || visible > static_cast<std::uint32_t>(kMaxUnits) || hidden < 1 ||
       hidden > static_cast<std::uint32_t>(kMaxUnits)) {
