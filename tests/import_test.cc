@@ -699,6 +699,25 @@ TEST_CASE("read_rig_overrides reads and parses an override file", "[import]") {
 
 // --- Real captures ------------------------------------------------------------------------------
 
+namespace {
+
+// Takes per gesture label among the Bandai files ("dataset-N_<label>_..."), read from the names
+// without the label regex; *bandai: how many Bandai files there are.
+std::map<std::string, int> bandai_labels(const std::vector<fs::path>& bvh_files, int* bandai) {
+  std::map<std::string, int> labels;
+  for (const fs::path& file : bvh_files) {
+    const std::string name = file.filename().string();
+    if (name.rfind("dataset-", 0) != 0) continue;
+    ++*bandai;
+    const std::size_t first = name.find('_');
+    const std::size_t second = name.find('_', first + 1);
+    ++labels[name.substr(first + 1, second - first - 1)];
+  }
+  return labels;
+}
+
+}  // namespace
+
 TEST_CASE("import every real BVH and AMC capture", "[import][realdata]") {
   const fs::path data = motiondb::test::data_dir();
   REQUIRE(fs::is_directory(data));
@@ -717,16 +736,8 @@ TEST_CASE("import every real BVH and AMC capture", "[import][realdata]") {
   REQUIRE(asf.ok());
 
   // Expected labels from the file names, computed independently of the regex.
-  std::map<std::string, int> expected_labels;
   int bandai = 0;
-  for (const fs::path& file : bvh_files) {
-    const std::string name = file.filename().string();
-    if (name.rfind("dataset-", 0) != 0) continue;
-    ++bandai;
-    const std::size_t first = name.find('_');
-    const std::size_t second = name.find('_', first + 1);
-    ++expected_labels[name.substr(first + 1, second - first - 1)];
-  }
+  const std::map<std::string, int> expected_labels = bandai_labels(bvh_files, &bandai);
   REQUIRE(bandai > 0);
 
   const fs::path dir = motiondb::test::temp_dir("import_realdata");

@@ -155,6 +155,31 @@ TEST_CASE("finger_descriptor samples the hand's finger rotations", "[model]") {
         ErrorCode::kNotFound);
 }
 
+// finger_candidates: per hand, the segments with matches, candidates in rank order.
+void check_finger_candidates(const QueryResult& result) {
+  const auto candidates = finger_candidates(result);
+  size_t with_matches = 0;
+  for (const QuerySegment& s : result.segments) with_matches += s.matches.empty() ? 0 : 1;
+  CHECK(candidates[0].size() + candidates[1].size() == with_matches);
+  for (int hand = 0; hand < 2; ++hand) {
+    for (const QuerySegmentMatches& m : candidates[static_cast<size_t>(hand)]) {
+      CHECK(static_cast<int>(m.segment.hand) == hand);
+      const auto same =
+          std::find_if(result.segments.begin(), result.segments.end(), [&](const QuerySegment& s) {
+            return s.segment.hand == m.segment.hand &&
+                   s.segment.first_frame == m.segment.first_frame;
+          });
+      REQUIRE(same != result.segments.end());
+      REQUIRE(m.candidates.size() == same->matches.size());
+      for (size_t i = 0; i < m.candidates.size(); ++i) {
+        CHECK(m.candidates[i].take_id == same->matches[i].take_id);
+        CHECK(m.candidates[i].first_frame == same->matches[i].first_frame);
+        CHECK(m.candidates[i].distance == same->matches[i].distance);
+      }
+    }
+  }
+}
+
 TEST_CASE("index, load and query a store: exact equals brute force, stale after a change",
           "[indexing][query]") {
   GeneratedStore g = generated_store(2, true);
@@ -225,28 +250,7 @@ TEST_CASE("index, load and query a store: exact equals brute force, stale after 
     }
   }
   CHECK(self_matches > 0);
-  // finger_candidates: per hand, the segments with matches, candidates in rank order.
-  const auto candidates = finger_candidates(result.value());
-  size_t with_matches = 0;
-  for (const QuerySegment& s : result.value().segments) with_matches += s.matches.empty() ? 0 : 1;
-  CHECK(candidates[0].size() + candidates[1].size() == with_matches);
-  for (int hand = 0; hand < 2; ++hand) {
-    for (const QuerySegmentMatches& m : candidates[static_cast<size_t>(hand)]) {
-      CHECK(static_cast<int>(m.segment.hand) == hand);
-      const auto same = std::find_if(result.value().segments.begin(), result.value().segments.end(),
-                                     [&](const QuerySegment& s) {
-                                       return s.segment.hand == m.segment.hand &&
-                                              s.segment.first_frame == m.segment.first_frame;
-                                     });
-      REQUIRE(same != result.value().segments.end());
-      REQUIRE(m.candidates.size() == same->matches.size());
-      for (size_t i = 0; i < m.candidates.size(); ++i) {
-        CHECK(m.candidates[i].take_id == same->matches[i].take_id);
-        CHECK(m.candidates[i].first_frame == same->matches[i].first_frame);
-        CHECK(m.candidates[i].distance == same->matches[i].distance);
-      }
-    }
-  }
+  check_finger_candidates(result.value());
   // Index search == brute force for every segment.
   QueryOptions exact = options;
   exact.exact = true;
