@@ -63,7 +63,7 @@ int main(int argc, char** argv) {
         stderr, "usage: motiondb_bench_query_latency --db STORE [-k 5] [--repeat N] BODY.bvh...\n");
     return 2;
   }
-  auto store = motiondb::Store::open(db, motiondb::StoreOptions{false, true, 5000});
+  auto store = motiondb::Store::open(db, motiondb::StoreOptions::existing_read_only());
   if (!store.ok()) return fail(store.error());
   auto start = Clock::now();
   auto indices = motiondb::load_store_indices(store.value());
@@ -113,7 +113,8 @@ int main(int argc, char** argv) {
       auto result = motiondb::query_motion(store.value(), indices.value(), motion.value(),
                                            rig.value(), options);
       if (!result.ok()) return fail(result.error());
-      whole.push_back(seconds_since(start) / std::max<size_t>(1, result.value().segments.size()));
+      whole.push_back(seconds_since(start) /
+                      static_cast<double>(std::max<size_t>(1, result.value().segments.size())));
     }
   }
   std::printf("store %s: %zu indices, %lld points, loaded in %.1f ms\n", db.c_str(),

@@ -7,7 +7,6 @@
 #include <cstdint>
 #include <limits>
 #include <numeric>
-#include <sstream>
 #include <string>
 #include <type_traits>
 #include <utility>
@@ -24,6 +23,7 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using learning_codec::ByteReader;
 using learning_codec::ByteWriter;
+using learning_codec::str;
 
 constexpr char kMagic[8] = {'M', 'D', 'B', 'R', 'B', 'M', '\r', '\n'};
 // magic, 8 x u32 (version, visible, hidden, epochs, batch_size, cd_k, flags, error count),
@@ -35,13 +35,6 @@ constexpr std::uint32_t kFlagSampleVisible = 1u << 1;
 constexpr std::int64_t kMaxWeights = std::int64_t{1} << 27;
 constexpr int kMaxEpochs = 1000000;
 constexpr int kMaxCdSteps = 10000;
-
-std::string str(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
-}
 
 // The logistic function of activation + bias (bias_j added to column j), in place. Column by
 // column: each is contiguous, so exp vectorizes (a row-broadcast expression does not, and falls
@@ -406,22 +399,19 @@ std::string Rbm::serialize() const {
 Result<Rbm> Rbm::deserialize(std::string_view bytes, std::string_view where_view) {
   const learning_codec::BlobChecks check(bytes, where_view, "RBM", "an RBM");
   auto corrupt = [&check](const std::string& what) { return check.corrupt(what); };
-  if (auto problem = check.prefix(std::string_view(kMagic, sizeof kMagic), kHeaderBytes)) {
-    return *problem;
-  }
-  ByteReader in(bytes);
-  std::string_view magic;
+  MOTIONDB_TRY(ByteReader in,
+               check.header_reader(std::string_view(kMagic, sizeof kMagic), kHeaderBytes));
   std::uint32_t version = 0, visible = 0, hidden = 0, epochs = 0, batch_size = 0, cd_k = 0;
   std::uint32_t flags = 0, error_count = 0;
   std::uint64_t seed = 0, training_rows = 0;
   RbmOptions options;
   // The header fits (checked above), so these reads cannot fail.
-  (void)(in.bytes(sizeof kMagic, &magic) && in.u32(&version) && in.u32(&visible) &&
-         in.u32(&hidden) && in.u32(&epochs) && in.u32(&batch_size) && in.u32(&cd_k) &&
-         in.u32(&flags) && in.u32(&error_count) && in.u64(&seed) && in.u64(&training_rows) &&
-         in.f64(&options.weight_learning_rate) && in.f64(&options.bias_learning_rate) &&
-         in.f64(&options.momentum) && in.f64(&options.weight_cost) &&
-         in.f64(&options.init_weight_stddev) && in.f64(&options.divergence_threshold));
+  (void)(in.u32(&version) && in.u32(&visible) && in.u32(&hidden) && in.u32(&epochs) &&
+         in.u32(&batch_size) && in.u32(&cd_k) && in.u32(&flags) && in.u32(&error_count) &&
+         in.u64(&seed) && in.u64(&training_rows) && in.f64(&options.weight_learning_rate) &&
+         in.f64(&options.bias_learning_rate) && in.f64(&options.momentum) &&
+         in.f64(&options.weight_cost) && in.f64(&options.init_weight_stddev) &&
+         in.f64(&options.divergence_threshold));
   if (version != kFormatVersion) return check.unsupported_version(version, kFormatVersion);
   if (visible < 1 || visible > static_cast<std::uint32_t>(kMaxUnits) || hidden < 1 ||
       hidden > static_cast<std::uint32_t>(kMaxUnits)) {
