@@ -21,6 +21,7 @@ add_library(motiondb
   src/svg_writer.h
   src/hand_rig.cc
   src/finger_phalanges.cc
+  src/rest_correction.cc
   src/generator.cc
   src/generator_internal.h
   src/generator_gestures.cc
