@@ -272,12 +272,12 @@ Result<std::array<std::optional<AttachPlan>, 2>> plan_attachments(
 }
 
 // Query finger joint <- source joint, by finger and phalanx, once per (take, source hand).
-using PairedJoints = std::map<std::pair<std::int64_t, int>, std::vector<int>>;
+using PairedJoints = std::map<std::pair<std::int64_t, int>, synthesis_internal::CarriedJoints>;
 
 // One sampler per candidate of every segment of the hand.
 Result<HandSetup> hand_setup(const std::vector<QuerySegmentMatches>& matches, Side side,
                              const SynthesisResult& result, SourceCache* cache, HandMaps* maps,
-                             PairedJoints* paired) {
+                             PairedJoints* paired, bool rest_correction) {
   HandSetup setup;
   setup.slots = synthesis_internal::hand_slots(result.rig, side);
   setup.samplers.resize(matches.size());
@@ -285,13 +285,14 @@ Result<HandSetup> hand_setup(const std::vector<QuerySegmentMatches>& matches, Si
     for (const FingerCandidate& candidate : matches[i].candidates) {
       MOTIONDB_TRY(TakeContext * take, cache->get(candidate.take_id, kWhere));
       const HandMap& map = maps->get(candidate.take_id, take, candidate.hand, side);
-      std::vector<int>& joints =
+      synthesis_internal::CarriedJoints& joints =
           (*paired)[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))];
-      if (joints.empty()) {
+      if (joints.source.empty()) {
         joints = synthesis_internal::source_joints_for(result.motion.skeleton, result.rig.arm(side),
-                                                       *take, candidate.hand);
+                                                       *take, candidate.hand, map, rest_correction);
       }
-      setup.samplers[i].push_back(std::make_unique<Sampler>(*take, joints, map));
+      setup.samplers[i].push_back(
+          std::make_unique<Sampler>(*take, joints.source, map, joints.rest));
     }
   }
   return setup;
@@ -309,9 +310,9 @@ Result<std::vector<std::unique_ptr<Sampler>>> whole_take_samplers(
       if (!seen.insert({candidate.take_id, static_cast<int>(candidate.hand)}).second) continue;
       MOTIONDB_TRY(TakeContext * take, cache->get(candidate.take_id, kWhere));
       const HandMap& map = maps->get(candidate.take_id, take, candidate.hand, side);
-      whole_takes.push_back(std::make_unique<Sampler>(
-          *take, (*paired)[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))],
-          map));
+      const synthesis_internal::CarriedJoints& joints =
+          (*paired)[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))];
+      whole_takes.push_back(std::make_unique<Sampler>(*take, joints.source, map, joints.rest));
     }
   }
   return whole_takes;
@@ -323,7 +324,8 @@ Status synthesize_side(const Motion& query, const std::vector<QuerySegmentMatche
                        HandMaps* maps, SynthesisResult* result) {
   const int s = static_cast<int>(side);
   PairedJoints paired;
-  MOTIONDB_TRY(const HandSetup setup, hand_setup(matches, side, *result, cache, maps, &paired));
+  MOTIONDB_TRY(const HandSetup setup,
+               hand_setup(matches, side, *result, cache, maps, &paired, options.rest_correction));
   MOTIONDB_TRY(const HandResult chosen, choose_for_hand(matches, setup, query.frame_time, options));
   result->report.chosen[s] = chosen.chosen;
   result->report.total_cost += chosen.cost;

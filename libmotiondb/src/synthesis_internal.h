@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "motiondb/kinematics.h"
+#include "motiondb/rest_correction.h"
 #include "motiondb/synthesis.h"
 
 namespace motiondb::synthesis_internal {
@@ -100,6 +101,14 @@ struct HandMap {
     }
     return align * q * align.conjugate();
   }
+
+  // T: a vector in the source wrist frame, in the query wrist frame (align times the reflection M
+  // when mirrored), so that apply(L) = T L T^-1 (rest_correction.h).
+  Eigen::Matrix3d vectors() const {
+    Eigen::Matrix3d reflection = Eigen::Matrix3d::Identity();
+    if (mirror) reflection -= 2.0 * normal * normal.transpose();
+    return align.toRotationMatrix() * reflection;
+  }
 };
 
 // The alignment of doc/synthesis.md from the source's `source_side` to the query's `query_side`.
@@ -153,9 +162,14 @@ using Pose = std::vector<Eigen::Quaterniond>;  // one local rotation per slot
 
 class Sampler {
  public:
-  // source_joints: per slot, the source joint paired with it (finger_retarget.h), or -1.
-  Sampler(const TakeContext& source, std::vector<int> source_joints, const HandMap& map)
-      : motion_(source.motion), map_(map), source_joints_(std::move(source_joints)) {}
+  // source_joints: per slot, the source joint paired with it (finger_retarget.h), or -1; rest:
+  // per slot, its rest-pose correction (rest_correction.h), or empty for none.
+  Sampler(const TakeContext& source, std::vector<int> source_joints, const HandMap& map,
+          std::vector<RestCorrection> rest = {})
+      : motion_(source.motion),
+        map_(map),
+        source_joints_(std::move(source_joints)),
+        rest_(std::move(rest)) {}
 
   int num_frames() const { return motion_->num_frames(); }
   double frame_time() const { return motion_->frame_time; }
@@ -179,7 +193,7 @@ class Sampler {
       const Joint& joint = motion_->skeleton.joints[j];
       Eigen::Quaterniond q = joint_rotation(joint, row_a);
       if (alpha > 0) q = slerp_shortest(q, joint_rotation(joint, row_b), alpha);
-      (*pose)[k] = map_.apply(q);
+      (*pose)[k] = rest_.empty() ? map_.apply(q) : rest_[k].apply(map_.apply(q));
     }
   }
 
@@ -187,12 +201,22 @@ class Sampler {
   const Motion* motion_;
   const HandMap& map_;
   std::vector<int> source_joints_;
+  std::vector<RestCorrection> rest_;
+};
+
+// Per query finger joint of one arm: its source joint and rest-pose correction.
+struct CarriedJoints {
+  std::vector<int> source;
+  std::vector<RestCorrection> rest;  // empty: no correction
 };
 
 // The source joint of every query finger joint of `query_arm` (-1: none, stays at rest), by
-// finger and phalanx (finger_retarget.h).
-std::vector<int> source_joints_for(const Skeleton& query, const ArmRig& query_arm,
-                                   const TakeContext& source, Side source_side);
+// finger and phalanx (finger_retarget.h), and, with `rest_correction`, each one's correction for
+// the two rigs' rest poses under `map` (rest_corrections; left empty when every one is the
+// identity, as for two skeletons of the same rest geometry).
+CarriedJoints source_joints_for(const Skeleton& query, const ArmRig& query_arm,
+                                const TakeContext& source, Side source_side, const HandMap& map,
+                                bool rest_correction);
 
 // Linear time warp of one chosen candidate onto its query segment: query frame j reads source
 // frame u(j) = u0 + slope * (j - anchor). The segment's first and last frames map onto the

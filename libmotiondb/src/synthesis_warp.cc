@@ -24,12 +24,22 @@ std::vector<Slot> hand_slots(const HandRig& rig, Side side) {
   return slots;
 }
 
-std::vector<int> source_joints_for(const Skeleton& query, const ArmRig& query_arm,
-                                   const TakeContext& source, Side source_side) {
-  std::vector<int> joints;
-  for (const FingerJointPair& pair : retarget_finger_joints(
-           query, query_arm, source.motion->skeleton, source.rig->arm(source_side))) {
-    joints.push_back(pair.source_joint);
+CarriedJoints source_joints_for(const Skeleton& query, const ArmRig& query_arm,
+                                const TakeContext& source, Side source_side, const HandMap& map,
+                                bool rest_correction) {
+  const Skeleton& source_skeleton = source.motion->skeleton;
+  const ArmRig& source_arm = source.rig->arm(source_side);
+  const std::vector<FingerJointPair> pairs =
+      retarget_finger_joints(query, query_arm, source_skeleton, source_arm);
+  CarriedJoints joints;
+  for (const FingerJointPair& pair : pairs) joints.source.push_back(pair.source_joint);
+  if (rest_correction) {
+    joints.rest =
+        rest_corrections(query, query_arm, source_skeleton, source_arm, pairs, map.vectors());
+    if (std::all_of(joints.rest.begin(), joints.rest.end(),
+                    [](const RestCorrection& c) { return c.identity; })) {
+      joints.rest.clear();
+    }
   }
   return joints;
 }
@@ -197,6 +207,7 @@ std::vector<Warp> hand_warps(const std::vector<QuerySegmentMatches>& matches,
 
 }  // namespace synthesis_internal
 
+using synthesis_internal::CarriedJoints;
 using synthesis_internal::HandMap;
 using synthesis_internal::HandMaps;
 using synthesis_internal::invalid;
@@ -215,22 +226,26 @@ struct CandidateRotations::State {
   const HandRig* query_rig;
   HandMaps maps;
   double time_warp;
-  std::map<std::tuple<std::int64_t, int, int>, std::vector<int>> joints;
+  bool rest_correction;
+  std::map<std::tuple<std::int64_t, int, int>, CarriedJoints> joints;
 
   State(const Motion& q, const HandRig& rig, std::function<Result<FingerSource>(std::int64_t)> f,
-        double warp)
+        double warp, bool rest)
       : fetch(std::move(f)),
         cache(fetch),
         query(&q),
         query_rig(&rig),
         maps(q, rig),
-        time_warp(warp) {}
+        time_warp(warp),
+        rest_correction(rest) {}
 };
 
 CandidateRotations::CandidateRotations(
     const Motion& query, const HandRig& query_rig,
-    std::function<Result<FingerSource>(std::int64_t take_id)> sources, double time_warp)
-    : state_(std::make_unique<State>(query, query_rig, std::move(sources), time_warp)) {}
+    std::function<Result<FingerSource>(std::int64_t take_id)> sources, double time_warp,
+    bool rest_correction)
+    : state_(std::make_unique<State>(query, query_rig, std::move(sources), time_warp,
+                                     rest_correction)) {}
 
 CandidateRotations::~CandidateRotations() = default;
 
@@ -259,13 +274,13 @@ Result<std::vector<std::vector<Eigen::Quaterniond>>> CandidateRotations::rotatio
                               " are outside it or its hand has no fingers");
   }
   const HandMap& map = st.maps.get(candidate.take_id, take, candidate.hand, segment.hand);
-  std::vector<int>& joints =
+  CarriedJoints& joints =
       st.joints[std::make_tuple(candidate.take_id, static_cast<int>(candidate.hand), side)];
-  if (joints.empty()) {
+  if (joints.source.empty()) {
     joints = source_joints_for(st.query->skeleton, st.query_rig->arm(segment.hand), *take,
-                               candidate.hand);
+                               candidate.hand, map, st.rest_correction);
   }
-  const Sampler sampler(*take, joints, map);
+  const Sampler sampler(*take, joints.source, map, joints.rest);
   const Warp warp = make_warp(sampler, segment, candidate, st.query->frame_time, st.time_warp);
   std::vector<std::vector<Eigen::Quaterniond>> out(
       static_cast<size_t>(segment.last_frame - segment.first_frame + 1));

@@ -79,6 +79,11 @@ struct SynthesisOptions {
   // performer's own pace; seams and re-centring slow a retrieval down). The output's speed is
   // measured at gains 0 and 1 and taken as linear in between.
   double match_speed = 0.0;
+  // Rest-pose-aware retargeting (doc/synthesis.md, "Rest-pose correction"): when source and
+  // query skeletons differ, each carried local rotation is also corrected for where the two rigs'
+  // finger bones point at rest (rest_corrections in rest_correction.h). false carries local
+  // rotations through the wrist alignment alone, as before issue 13's item 6 (for comparisons).
+  bool rest_correction = true;
 };
 
 // What `motiondb query --synthesize` uses: the struct's defaults with re-centring, anchor_weight
@@ -139,7 +144,7 @@ class CandidateRotations {
  public:
   CandidateRotations(const Motion& query, const HandRig& query_rig,
                      std::function<Result<FingerSource>(std::int64_t take_id)> sources,
-                     double time_warp = 1.0);
+                     double time_warp = 1.0, bool rest_correction = true);
   ~CandidateRotations();
   CandidateRotations(const CandidateRotations&) = delete;
   CandidateRotations& operator=(const CandidateRotations&) = delete;
