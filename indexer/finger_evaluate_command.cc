@@ -34,6 +34,7 @@ constexpr const char* kUsage =
     "                          random-segment,jorg2012,frame-knn] [--format table|json]\n"
     "                         [--transition-weight W] [--blend-seconds S] [--time-warp X] "
     "[--same-hand]\n"
+    "                         [--no-rest-correction]\n"
     "                         [--knn K]\n"
     "                         [--epochs N] [--hidden N] [--max-triplets N] [--seed S] "
     "[--no-record]\n"
@@ -60,6 +61,7 @@ struct FingerEvaluateArgs {
   std::vector<std::string> query_takes;
   bool sweep = false;
   bool no_record = false;
+  bool no_rest_correction = false;
   unsigned long long seed = 1;
   FingerEvaluationOptions evaluation;
 };
@@ -110,6 +112,9 @@ void add_options(po::options_description* options, FingerEvaluateArgs* a) {
        "re-centring: choose the motion gain so the output moves X times as fast as the store")
       ("same-hand", po::bool_switch(&a->evaluation.same_hand),
        "method variants: only candidates of the query segment's own hand")
+      ("no-rest-correction", po::bool_switch(&a->no_rest_correction),
+       "carry finger rotations between rigs without correcting for their rest poses (and, for "
+       "mean-pose and frame-knn, without the wrist alignment): the behaviour before it")
       ("knn", po::value(&a->evaluation.knn_k)->default_value(a->evaluation.knn_k)->value_name("K"),
        "neighbours of the per-frame k-NN baseline")
       ("epochs", po::value(&a->evaluation.spec.rbm.epochs)
@@ -171,6 +176,7 @@ std::optional<int> check_args(FingerEvaluateArgs* a, const po::options_descripti
     }
   }
   a->evaluation.seed = a->seed;
+  a->evaluation.synthesis.rest_correction = !a->no_rest_correction;
   if (a->sweep) a->evaluation.sweep = synthesis_sweep(a->evaluation.synthesis);
   return std::nullopt;
 }

@@ -17,6 +17,8 @@
 #include "motiondb/indexing.h"
 #include "motiondb/kinematics.h"
 #include "motiondb/query.h"
+#include "motiondb/rest_correction.h"
+#include "synthesis_internal.h"
 
 namespace motiondb {
 namespace finger_evaluation_internal {
@@ -151,7 +153,8 @@ Result<Output> run_oracle(Context& ctx, const HandMatches& pools) {
     MOTIONDB_TRY(const StoredTake* take, ctx.take(take_id));
     return FingerSource{&take->motion, &take->rig};
   };
-  CandidateRotations warped(ctx.query_body, ctx.rig, sources, ctx.synthesis.time_warp);
+  CandidateRotations warped(ctx.query_body, ctx.rig, sources, ctx.synthesis.time_warp,
+                            ctx.synthesis.rest_correction);
   const std::array<HandRotations, 2> captured = finger_rotations(ctx.captured, ctx.rig);
   HandMatches best;
   for (int s = 0; s < 2; ++s) {
@@ -241,15 +244,28 @@ Result<std::vector<const StoredTake*>> finger_source_takes(Context& ctx) {
 
 // A stored take's finger rotations in the query rig's layout: its own where it has the query's
 // skeleton, else each query joint takes the local rotation of its partner by finger and phalanx
-// (retarget_finger_joints; a query joint without a partner at rest). Unlike synthesis, which also
-// aligns the two wrist frames (doc/synthesis.md), the local rotations are copied as they are.
+// (retarget_finger_joints; a query joint without a partner at rest), carried as synthesis carries
+// it (doc/synthesis.md): through the alignment of the two wrist frames (HandMap, same side) and
+// the rest-pose correction (rest_correction.h). With SynthesisOptions::rest_correction off, the
+// local rotations are copied as they are (no wrist alignment either), as before that correction.
 std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const StoredTake& take) {
   std::array<HandRotations, 2> own = finger_rotations(take.motion, take.rig);
   if (take.record.skeleton_id == ctx.skeleton_id) return own;
+  const bool carry = ctx.options->synthesis.rest_correction;
+  synthesis_internal::TakeContext source(&take.motion, &take.rig);
+  synthesis_internal::TakeContext query(&ctx.query_body, &ctx.rig);
   std::array<HandRotations, 2> out;
   for (int s = 0; s < 2; ++s) {
     const std::vector<FingerJointPair> pairs = retarget_finger_joints(
         ctx.query_body.skeleton, ctx.rig.arms[s], take.motion.skeleton, take.rig.arms[s]);
+    synthesis_internal::HandMap map;
+    std::vector<RestCorrection> rest(pairs.size());
+    if (carry && ctx.rig.arms[s].has_fingers() && take.rig.arms[s].has_fingers()) {
+      const Side side = static_cast<Side>(s);
+      map = synthesis_internal::make_hand_map(&source, side, &query, side);
+      rest = rest_corrections(ctx.query_body.skeleton, ctx.rig.arms[s], take.motion.skeleton,
+                              take.rig.arms[s], pairs, map.vectors());
+    }
     const std::vector<int> source_joints = take.rig.arms[s].finger_joints();
     // partner[k]: the position of query joint k's partner in the source's layout, or -1.
     std::vector<std::ptrdiff_t> partner(pairs.size(), -1);
@@ -263,7 +279,9 @@ std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const St
     for (size_t f = 0; f < own[s].size(); ++f) {
       out[s][f].assign(pairs.size(), Eigen::Quaterniond::Identity());
       for (size_t k = 0; k < pairs.size(); ++k) {
-        if (partner[k] >= 0) out[s][f][k] = own[s][f][static_cast<size_t>(partner[k])];
+        if (partner[k] < 0) continue;
+        const Eigen::Quaterniond& local = own[s][f][static_cast<size_t>(partner[k])];
+        out[s][f][k] = carry ? rest[k].apply(map.apply(local)) : local;
       }
     }
   }
