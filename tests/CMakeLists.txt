@@ -36,6 +36,7 @@ add_executable(motiondb_tests
   evaluation_groups_test.cc
   synthesis_test.cc
   finger_retarget_test.cc
+  rest_correction_test.cc
   finger_evaluation_test.cc
   finger_takes_test.cc
   verify_test.cc
