@@ -82,7 +82,7 @@ struct SynthesisOptions {
   // Rest-pose-aware retargeting (doc/synthesis.md, "Rest-pose correction"): when source and
   // query skeletons differ, each carried local rotation is also corrected for where the two rigs'
   // finger bones point at rest (rest_corrections in rest_correction.h). false carries local
-  // rotations through the wrist alignment alone, as before issue 13's item 6 (for comparisons).
+  // rotations through the wrist alignment alone, as before that correction (for comparisons).
   bool rest_correction = true;
 };
 
@@ -123,7 +123,8 @@ struct SynthesisResult {
 // Finger joints are paired between source and query through the rigs (finger and phalanx:
 // retarget_finger_joints in finger_retarget.h), never by name; local rotations are carried over
 // through the rest-geometry alignment of the two hands (doc/synthesis.md), mirrored when the
-// candidate's hand is the other side. A query finger joint with no counterpart in the source
+// candidate's hand is the other side, and corrected for the two rigs' rest finger bones
+// (SynthesisOptions::rest_correction). A query finger joint with no counterpart in the source
 // stays at rest. If the query has no finger joints
 // on a side, the chains of the first candidate's take (of that side's first segment, else of the
 // other side's) are attached under the query's wrist, replacing its End Site. Body channels are
