@@ -79,6 +79,11 @@ struct SynthesisOptions {
   // performer's own pace; seams and re-centring slow a retrieval down). The output's speed is
   // measured at gains 0 and 1 and taken as linear in between.
   double match_speed = 0.0;
+  // Rest-pose-aware retargeting (doc/synthesis.md, "Rest-pose correction"): when source and
+  // query skeletons differ, each carried local rotation is also corrected for where the two rigs'
+  // finger bones point at rest (rest_corrections in rest_correction.h). false carries local
+  // rotations through the wrist alignment alone, as before that correction (for comparisons).
+  bool rest_correction = true;
 };
 
 // What `motiondb query --synthesize` uses: the struct's defaults with re-centring, anchor_weight
@@ -118,7 +123,8 @@ struct SynthesisResult {
 // Finger joints are paired between source and query through the rigs (finger and phalanx:
 // retarget_finger_joints in finger_retarget.h), never by name; local rotations are carried over
 // through the rest-geometry alignment of the two hands (doc/synthesis.md), mirrored when the
-// candidate's hand is the other side. A query finger joint with no counterpart in the source
+// candidate's hand is the other side, and corrected for the two rigs' rest finger bones
+// (SynthesisOptions::rest_correction). A query finger joint with no counterpart in the source
 // stays at rest. If the query has no finger joints
 // on a side, the chains of the first candidate's take (of that side's first segment, else of the
 // other side's) are attached under the query's wrist, replacing its End Site. Body channels are
@@ -139,7 +145,7 @@ class CandidateRotations {
  public:
   CandidateRotations(const Motion& query, const HandRig& query_rig,
                      std::function<Result<FingerSource>(std::int64_t take_id)> sources,
-                     double time_warp = 1.0);
+                     double time_warp = 1.0, bool rest_correction = true);
   ~CandidateRotations();
   CandidateRotations(const CandidateRotations&) = delete;
   CandidateRotations& operator=(const CandidateRotations&) = delete;
