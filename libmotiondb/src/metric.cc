@@ -9,7 +9,6 @@
 #include <map>
 #include <numeric>
 #include <random>
-#include <sstream>
 #include <string>
 #include <tuple>
 #include <unordered_set>
@@ -27,6 +26,7 @@ using Eigen::MatrixXd;
 using Eigen::VectorXd;
 using learning_codec::ByteReader;
 using learning_codec::ByteWriter;
+using learning_codec::str;
 
 constexpr char kMagic[8] = {'M', 'D', 'B', 'M', 'E', 'T', '\r', '\n'};
 // magic, 6 x u32 (version, dim, max_iterations, iterations, flags, prior_ones),
@@ -45,13 +45,6 @@ constexpr double kGapFloor = 1e-12;
 // A round of the solver sweeps its unsettled triplets again while a sweep raises the dual
 // objective by at least this share of the round's starting duality gap.
 constexpr double kSweepGain = 0.001;
-
-std::string str(double value) {
-  std::ostringstream out;
-  out.precision(6);
-  out << value;
-  return out.str();
-}
 
 // The triplets' delta vectors (Eq. 13), computed on demand from the transposed features, whose
 // columns are the segments (contiguous in memory).
@@ -454,20 +447,17 @@ std::string serialize_metric(const MetricWeights& metric) {
 Result<MetricWeights> deserialize_metric(std::string_view bytes, std::string_view where_view) {
   const learning_codec::BlobChecks check(bytes, where_view, "metric", "a metric");
   auto corrupt = [&check](const std::string& what) { return check.corrupt(what); };
-  if (auto problem = check.prefix(std::string_view(kMagic, sizeof kMagic), kHeaderBytes)) {
-    return *problem;
-  }
-  ByteReader in(bytes);
-  std::string_view magic;
+  MOTIONDB_TRY(ByteReader in,
+               check.header_reader(std::string_view(kMagic, sizeof kMagic), kHeaderBytes));
   std::uint32_t version = 0, dim = 0, max_iterations = 0, iterations = 0, flags = 0, prior_ones = 0;
   MetricWeights metric;
   MetricReport& report = metric.report;
-  (void)(in.bytes(sizeof kMagic, &magic) && in.u32(&version) && in.u32(&dim) &&
-         in.u32(&max_iterations) && in.u32(&iterations) && in.u32(&flags) && in.u32(&prior_ones) &&
-         in.u64(&metric.options.seed) && in.i64(&report.triplets) && in.i64(&report.violated) &&
-         in.i64(&report.misordered) && in.f64(&metric.options.c) &&
-         in.f64(&metric.options.tolerance) && in.f64(&report.objective) &&
-         in.f64(&report.dual_objective) && in.f64(&report.duality_gap));
+  (void)(in.u32(&version) && in.u32(&dim) && in.u32(&max_iterations) && in.u32(&iterations) &&
+         in.u32(&flags) && in.u32(&prior_ones) && in.u64(&metric.options.seed) &&
+         in.i64(&report.triplets) && in.i64(&report.violated) && in.i64(&report.misordered) &&
+         in.f64(&metric.options.c) && in.f64(&metric.options.tolerance) &&
+         in.f64(&report.objective) && in.f64(&report.dual_objective) &&
+         in.f64(&report.duality_gap));
   if (version != kMetricFormatVersion) {
     return check.unsupported_version(version, kMetricFormatVersion);
   }
