@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
 #include <vector>
@@ -307,6 +308,10 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
   CHECK(records[0].protocol == "fingers");
   CHECK(records[0].configuration == "default");
   CHECK(motiondb::finger_report_json(r).find("\"method\": \"frame-knn\"") != std::string::npos);
+  const nlohmann::json settings =
+      nlohmann::json::parse(motiondb::finger_report_json(r))["settings"];
+  CHECK(settings["rest_correction"] == options.synthesis.rest_correction);
+  CHECK(settings["match_speed"] == options.synthesis.match_speed);
   CHECK(motiondb::finger_report_text(r).find("random-segment") != std::string::npos);
 
   // A second run finds the split already in the store and adds no take.

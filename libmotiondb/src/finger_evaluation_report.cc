@@ -106,6 +106,7 @@ Json settings_json(const FingerEvaluationOptions& o) {
   out["pose_average"] = o.synthesis.pose_average;
   out["motion_gain"] = o.synthesis.motion_gain;
   out["match_speed"] = o.synthesis.match_speed;
+  out["rest_correction"] = o.synthesis.rest_correction;
   out["same_hand"] = o.same_hand;
   out["knn_k"] = o.knn_k;
   out["seed"] = o.seed;
