@@ -442,6 +442,35 @@ TEST_CASE("learn_metric on easy, impossible and empty problems", "[metric]") {
   CHECK(degenerate.value().report.converged);
 }
 
+TEST_CASE("learn_metric sweeps the few unsettled triplets of a round again", "[metric]") {
+  // Overlapping classes, 40 dimensions, Euclidean prior: after a few rounds only the support
+  // vectors on the margin are unsettled. With one pass over them per round (and one evaluation
+  // of every triplet) the first seed took 614 rounds; sweeping them again within a round
+  // (doc/learning.md) certifies the same tolerance in 21-30 for these seeds.
+  const std::uint32_t seed = GENERATE(range(1u, 4u));
+  INFO("seed " << seed);
+  MatrixXd x = motiondb::test::normal_matrix(90, 40, 700 + seed);
+  std::vector<int> labels;
+  for (int r = 0; r < 90; ++r) labels.push_back(r % 3);
+  for (int r = 0; r < 90; ++r) x(r, 0) += 1.5 * labels[static_cast<std::size_t>(r)];
+  TripletOptions sampling;
+  sampling.max_triplets = 6000;
+  sampling.seed = seed;
+  const std::vector<Triplet> triplets = motiondb::labelled_triplets(labels, sampling).value();
+  MetricOptions options;
+  options.c = 0.01;
+  options.prior_ones = 40;
+  options.seed = seed;
+  auto metric = motiondb::learn_metric(x, triplets, options);
+  REQUIRE(metric.ok());
+  const motiondb::MetricReport& report = metric.value().report;
+  INFO("rounds " << report.iterations << ", bound " << report.weight_error_bound << ", violated "
+                 << report.violated << " of " << triplets.size());
+  CHECK(report.converged);
+  CHECK(report.weight_error_bound <= options.tolerance);
+  CHECK(report.iterations <= 60);
+}
+
 TEST_CASE("learn_metric says when it ran out of iterations", "[metric]") {
   const Labelled data = two_informative_features(40, 10, 5);
   auto triplets = motiondb::labelled_triplets(data.labels, TripletOptions{});
