@@ -64,13 +64,7 @@ Motion hand_motion(const std::vector<ChainSpec>& chains, const std::string& name
     channels += text[at + 9] - '0';
   }
   text.replace(text.find("Frames: 1"), 9, "Frames: " + std::to_string(frames));
-  for (int f = 0; f < frames; ++f) {
-    for (int c = 0; c < channels; ++c) text += c ? " 0" : "0";
-    text += "\n";
-  }
-  Result<Motion> motion = parse_bvh(text, name);
-  REQUIRE(motion.ok());
-  return motion.value();
+  return motiondb::test::parse_at_rest(text, frames, channels, name);
 }
 
 ChainSpec numbered(const std::string& base, int first, int last, double end_length = 1.5) {

@@ -333,20 +333,37 @@ TEST_CASE("learn_metric weights are non-negative and the duality gap is honest",
   }
 }
 
+namespace {
+
+struct LabelledProblem {
+  MatrixXd x;
+  std::vector<Triplet> triplets;
+};
+
+// Three classes of `rows` normal rows (r % 3), the first feature shifted by `shift` x class:
+// overlapping classes, so many triplets stay violated; labelled_triplets of them.
+LabelledProblem three_shifted_classes(int rows, int dims, std::uint32_t matrix_seed, double shift,
+                                      std::int64_t max_triplets, std::uint32_t seed) {
+  LabelledProblem problem{motiondb::test::normal_matrix(rows, dims, matrix_seed), {}};
+  std::vector<int> labels;
+  for (int r = 0; r < rows; ++r) labels.push_back(r % 3);
+  for (int r = 0; r < rows; ++r) problem.x(r, 0) += shift * labels[static_cast<std::size_t>(r)];
+  TripletOptions sampling;
+  sampling.max_triplets = max_triplets;
+  sampling.seed = seed;
+  problem.triplets = motiondb::labelled_triplets(labels, sampling).value();
+  return problem;
+}
+
+}  // namespace
+
 TEST_CASE("learn_metric's stopping rule certifies the weights too", "[metric]") {
   // Overlapping classes: most triplets stay violated, so the hinge losses dominate P and a gap
   // small against P can still leave the weights far from the optimum. The rule bounds
   // ||a - a*|| <= tolerance ||a||; check it against a tightly solved reference.
   const std::uint32_t seed = GENERATE(range(1u, 6u));
   INFO("seed " << seed);
-  MatrixXd x = motiondb::test::normal_matrix(30, 6, 500 + seed);
-  std::vector<int> labels;
-  for (int r = 0; r < 30; ++r) labels.push_back(r % 3);
-  for (int r = 0; r < 30; ++r) x(r, 0) += 2.0 * labels[static_cast<std::size_t>(r)];
-  TripletOptions sampling;
-  sampling.max_triplets = 600;
-  sampling.seed = seed;
-  const std::vector<Triplet> triplets = motiondb::labelled_triplets(labels, sampling).value();
+  const auto [x, triplets] = three_shifted_classes(30, 6, 500 + seed, 2.0, 600, seed);
   MetricOptions loose;
   loose.c = 0.1;
   loose.tolerance = 0.05;
@@ -449,14 +466,7 @@ TEST_CASE("learn_metric sweeps the few unsettled triplets of a round again", "[m
   // (doc/learning.md) certifies the same tolerance in 21-30 for these seeds.
   const std::uint32_t seed = GENERATE(range(1u, 4u));
   INFO("seed " << seed);
-  MatrixXd x = motiondb::test::normal_matrix(90, 40, 700 + seed);
-  std::vector<int> labels;
-  for (int r = 0; r < 90; ++r) labels.push_back(r % 3);
-  for (int r = 0; r < 90; ++r) x(r, 0) += 1.5 * labels[static_cast<std::size_t>(r)];
-  TripletOptions sampling;
-  sampling.max_triplets = 6000;
-  sampling.seed = seed;
-  const std::vector<Triplet> triplets = motiondb::labelled_triplets(labels, sampling).value();
+  const auto [x, triplets] = three_shifted_classes(90, 40, 700 + seed, 1.5, 6000, seed);
   MetricOptions options;
   options.c = 0.01;
   options.prior_ones = 40;

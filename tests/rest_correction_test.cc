@@ -348,13 +348,7 @@ Motion body_with_hand(const Hand& hand, const std::string& name, int frames) {
   }
   text += "}\n}\n}\n}\n}\nMOTION\nFrames: " + std::to_string(frames) + "\nFrame Time: 0.0333333\n";
   const int channels = 6 + 3 * 4 + 3 * 3 + 3 * 6;
-  for (int f = 0; f < frames; ++f) {
-    for (int c = 0; c < channels; ++c) text += c ? " 0" : "0";
-    text += "\n";
-  }
-  Result<Motion> motion = parse_bvh(text, name);
-  REQUIRE(motion.ok());
-  return motion.value();
+  return motiondb::test::parse_at_rest(text, frames, channels, name);
 }
 
 // Wrist-relative direction of every finger bone (joint -> its chain's next joint or End Site) of

@@ -43,6 +43,10 @@ HandRig rig_of(const Skeleton& skeleton);
 // How many times `needle` occurs in `text`, overlapping occurrences included.
 int count_of(const std::string& text, const std::string& needle);
 
+// `text`, a BVH written up to its "Frame Time:" line, with `frames` rows of `channels` zeros
+// appended (every joint at rest), parsed as `name` (a failed REQUIRE if it does not parse).
+Motion parse_at_rest(std::string text, int frames, int channels, const std::string& name);
+
 // A rig of the arms only (shoulder, elbow, wrist: <Side>Arm, <Side>ForeArm, <Side>Hand), no
 // fingers.
 HandRig arm_rig(const Skeleton& skeleton);

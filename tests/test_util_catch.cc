@@ -1,13 +1,24 @@
 // The helpers of test_util.h that fail the running Catch test with REQUIRE (rig_of, raw_sql,
-// query_rows): only motiondb_tests links this file, not the programs that use test_util.cc
-// without Catch (tests/consumers/make_synth_bvh).
+// query_rows, parse_at_rest): only motiondb_tests links this file, not the programs that use
+// test_util.cc without Catch (tests/consumers/make_synth_bvh).
 #include <sqlite3.h>
 
 #include <catch2/catch.hpp>
 
+#include "motiondb/bvh.h"
 #include "test_util.h"
 
 namespace motiondb::test {
+
+Motion parse_at_rest(std::string text, int frames, int channels, const std::string& name) {
+  for (int f = 0; f < frames; ++f) {
+    for (int c = 0; c < channels; ++c) text += c ? " 0" : "0";
+    text += "\n";
+  }
+  Result<Motion> motion = parse_bvh(text, name);
+  REQUIRE(motion.ok());
+  return motion.value();
+}
 
 HandRig rig_of(const Skeleton& skeleton) {
   Result<HandRig> rig = find_hand_rig(skeleton);
