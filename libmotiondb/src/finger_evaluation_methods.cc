@@ -256,32 +256,28 @@ std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const St
   synthesis_internal::TakeContext query(&ctx.query_body, &ctx.rig);
   std::array<HandRotations, 2> out;
   for (int s = 0; s < 2; ++s) {
-    const std::vector<FingerJointPair> pairs = retarget_finger_joints(
-        ctx.query_body.skeleton, ctx.rig.arms[s], take.motion.skeleton, take.rig.arms[s]);
+    const Side side = static_cast<Side>(s);
+    const bool aligned = carry && ctx.rig.arms[s].has_fingers() && take.rig.arms[s].has_fingers();
     synthesis_internal::HandMap map;
-    std::vector<RestCorrection> rest(pairs.size());
-    if (carry && ctx.rig.arms[s].has_fingers() && take.rig.arms[s].has_fingers()) {
-      const Side side = static_cast<Side>(s);
-      map = synthesis_internal::make_hand_map(&source, side, &query, side);
-      rest = rest_corrections(ctx.query_body.skeleton, ctx.rig.arms[s], take.motion.skeleton,
-                              take.rig.arms[s], pairs, map.vectors());
-    }
+    if (aligned) map = synthesis_internal::make_hand_map(&source, side, &query, side);
+    const synthesis_internal::CarriedJoints joints = synthesis_internal::source_joints_for(
+        ctx.query_body.skeleton, ctx.rig.arms[s], source, side, map, aligned);
     const std::vector<int> source_joints = take.rig.arms[s].finger_joints();
     // partner[k]: the position of query joint k's partner in the source's layout, or -1.
-    std::vector<std::ptrdiff_t> partner(pairs.size(), -1);
-    for (size_t k = 0; k < pairs.size(); ++k) {
-      const auto at = std::find(source_joints.begin(), source_joints.end(), pairs[k].source_joint);
-      if (pairs[k].source_joint >= 0 && at != source_joints.end()) {
+    std::vector<std::ptrdiff_t> partner(joints.source.size(), -1);
+    for (size_t k = 0; k < joints.source.size(); ++k) {
+      const auto at = std::find(source_joints.begin(), source_joints.end(), joints.source[k]);
+      if (joints.source[k] >= 0 && at != source_joints.end()) {
         partner[k] = at - source_joints.begin();
       }
     }
     out[s].resize(own[s].size());
     for (size_t f = 0; f < own[s].size(); ++f) {
-      out[s][f].assign(pairs.size(), Eigen::Quaterniond::Identity());
-      for (size_t k = 0; k < pairs.size(); ++k) {
+      out[s][f].assign(partner.size(), Eigen::Quaterniond::Identity());
+      for (size_t k = 0; k < partner.size(); ++k) {
         if (partner[k] < 0) continue;
         const Eigen::Quaterniond& local = own[s][f][static_cast<size_t>(partner[k])];
-        out[s][f][k] = carry ? rest[k].apply(map.apply(local)) : local;
+        out[s][f][k] = carry ? joints.carry(k, map, local) : local;
       }
     }
   }

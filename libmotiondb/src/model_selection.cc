@@ -139,7 +139,8 @@ std::int64_t nearest_label_correct(const PhaseRows& in, const std::vector<int>& 
 namespace {
 
 // The solver settings of the inner folds: a ranking of candidates needs weights within 25% (at
-// most 100 passes), not the final fit's tolerance; C = 0.1 otherwise costs hundreds of passes.
+// most 100 rounds), not the final fit's tolerance, which the largest C values of the grid can take
+// hundreds of rounds to certify.
 MetricOptions selection_options(const PhaseMetricSettings& settings) {
   MetricOptions options = settings.metric;
   options.tolerance = std::max(options.tolerance, 0.25);

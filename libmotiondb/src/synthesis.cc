@@ -291,8 +291,7 @@ Result<HandSetup> hand_setup(const std::vector<QuerySegmentMatches>& matches, Si
         joints = synthesis_internal::source_joints_for(result.motion.skeleton, result.rig.arm(side),
                                                        *take, candidate.hand, map, rest_correction);
       }
-      setup.samplers[i].push_back(
-          std::make_unique<Sampler>(*take, joints.source, map, joints.rest));
+      setup.samplers[i].push_back(std::make_unique<Sampler>(*take, joints, map));
     }
   }
   return setup;
@@ -312,7 +311,7 @@ Result<std::vector<std::unique_ptr<Sampler>>> whole_take_samplers(
       const HandMap& map = maps->get(candidate.take_id, take, candidate.hand, side);
       const synthesis_internal::CarriedJoints& joints =
           (*paired)[std::make_pair(candidate.take_id, static_cast<int>(candidate.hand))];
-      whole_takes.push_back(std::make_unique<Sampler>(*take, joints.source, map, joints.rest));
+      whole_takes.push_back(std::make_unique<Sampler>(*take, joints, map));
     }
   }
   return whole_takes;

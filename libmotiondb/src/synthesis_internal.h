@@ -160,16 +160,24 @@ std::vector<Slot> hand_slots(const HandRig& rig, Side side);
 
 using Pose = std::vector<Eigen::Quaterniond>;  // one local rotation per slot
 
+// Per query finger joint of one arm: its source joint and rest-pose correction.
+struct CarriedJoints {
+  std::vector<int> source;
+  std::vector<RestCorrection> rest;  // empty: no correction
+
+  // Query joint k's local rotation for its source joint's `local`: carried by `map`, then
+  // corrected for the rest poses.
+  Eigen::Quaterniond carry(size_t k, const HandMap& map, const Eigen::Quaterniond& local) const {
+    return rest.empty() ? map.apply(local) : rest[k].apply(map.apply(local));
+  }
+};
+
 class Sampler {
  public:
-  // source_joints: per slot, the source joint paired with it (finger_retarget.h), or -1; rest:
-  // per slot, its rest-pose correction (rest_correction.h), or empty for none.
-  Sampler(const TakeContext& source, std::vector<int> source_joints, const HandMap& map,
-          std::vector<RestCorrection> rest = {})
-      : motion_(source.motion),
-        map_(map),
-        source_joints_(std::move(source_joints)),
-        rest_(std::move(rest)) {}
+  // joints: per slot, the source joint paired with it (finger_retarget.h), or -1, and its rest-pose
+  // correction (rest_correction.h).
+  Sampler(const TakeContext& source, CarriedJoints joints, const HandMap& map)
+      : motion_(source.motion), map_(map), joints_(std::move(joints)) {}
 
   int num_frames() const { return motion_->num_frames(); }
   double frame_time() const { return motion_->frame_time; }
@@ -183,9 +191,9 @@ class Sampler {
     const double alpha = a < last ? u - a : 0.0;
     const double* row_a = motion_->channels.row(a).data();
     const double* row_b = alpha > 0 ? motion_->channels.row(a + 1).data() : row_a;
-    pose->resize(source_joints_.size());
-    for (size_t k = 0; k < source_joints_.size(); ++k) {
-      const int j = source_joints_[k];
+    pose->resize(joints_.source.size());
+    for (size_t k = 0; k < joints_.source.size(); ++k) {
+      const int j = joints_.source[k];
       if (j < 0) {
         (*pose)[k] = Eigen::Quaterniond::Identity();
         continue;
@@ -193,21 +201,14 @@ class Sampler {
       const Joint& joint = motion_->skeleton.joints[j];
       Eigen::Quaterniond q = joint_rotation(joint, row_a);
       if (alpha > 0) q = slerp_shortest(q, joint_rotation(joint, row_b), alpha);
-      (*pose)[k] = rest_.empty() ? map_.apply(q) : rest_[k].apply(map_.apply(q));
+      (*pose)[k] = joints_.carry(k, map_, q);
     }
   }
 
  private:
   const Motion* motion_;
   const HandMap& map_;
-  std::vector<int> source_joints_;
-  std::vector<RestCorrection> rest_;
-};
-
-// Per query finger joint of one arm: its source joint and rest-pose correction.
-struct CarriedJoints {
-  std::vector<int> source;
-  std::vector<RestCorrection> rest;  // empty: no correction
+  CarriedJoints joints_;
 };
 
 // The source joint of every query finger joint of `query_arm` (-1: none, stays at rest), by

@@ -280,7 +280,7 @@ Result<std::vector<std::vector<Eigen::Quaterniond>>> CandidateRotations::rotatio
     joints = source_joints_for(st.query->skeleton, st.query_rig->arm(segment.hand), *take,
                                candidate.hand, map, st.rest_correction);
   }
-  const Sampler sampler(*take, joints.source, map, joints.rest);
+  const Sampler sampler(*take, joints, map);
   const Warp warp = make_warp(sampler, segment, candidate, st.query->frame_time, st.time_warp);
   std::vector<std::vector<Eigen::Quaterniond>> out(
       static_cast<size_t>(segment.last_frame - segment.first_frame + 1));
