@@ -56,6 +56,8 @@ add_library(motiondb
   src/import.cc
   src/labels.cc
   src/rbm.cc
+  src/rbm_sampling.cc
+  src/rbm_sampling.h
   src/metric.cc
   src/metric_triplets.cc
   src/model_selection.cc
@@ -123,6 +125,13 @@ target_link_libraries(motiondb
           $<BUILD_INTERFACE:nlohmann_json::nlohmann_json> SQLite::SQLite3 flann::flann_cpp PkgConfig::LZ4 OpenMP::OpenMP_CXX
           Threads::Threads)
 set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# GCC 12's -O2 vectorizes only loops that need no remainder or aliasing check ("very cheap" cost
+# model). The RBM's sampling pass runs over batch-sized columns, so its file gets the dynamic model
+# (an element-wise loop: the same results; doc/performance.md, section 4).
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  set_source_files_properties(src/rbm_sampling.cc PROPERTIES COMPILE_OPTIONS
+                              "-fvect-cost-model=dynamic")
+endif()
 
 # Installation and the exported CMake package: find_package(motiondb) + motiondb::motiondb.
 include(GNUInstallDirs)

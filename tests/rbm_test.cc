@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "../libmotiondb/src/learning_random.h"
+#include "../libmotiondb/src/rbm_sampling.h"
 #include "motiondb/sha256.h"
 
 namespace {
@@ -490,4 +491,54 @@ TEST_CASE("Mt19937_64Blocks draws std::mt19937_64's sequence, block after block"
   motiondb::learning_random::Mt19937_64Blocks standard(5489);
   for (int i = 1; i < 10000; ++i) (void)standard();
   CHECK(standard() == 9981545732273789042ULL);
+}
+
+TEST_CASE("draw_words32 splits each draw into its low and high 32 bits, block after block",
+          "[rbm]") {
+  // Odd and even counts, and runs that cross the 312-word blocks of Mt19937_64Blocks.
+  for (const std::size_t n : {std::size_t{1}, std::size_t{2}, std::size_t{7}, std::size_t{623},
+                              std::size_t{624}, std::size_t{625}, std::size_t{2000}}) {
+    INFO("n " << n);
+    std::mt19937_64 reference(42), standard(42);
+    motiondb::learning_random::Mt19937_64Blocks blocks(42);
+    (void)blocks();  // start the blocks engine mid-block, the reference alike
+    (void)reference();
+    (void)standard();
+    std::vector<std::uint32_t> from_blocks(n), from_standard(n);
+    motiondb::learning_random::draw_words32(blocks, from_blocks.data(), n);
+    motiondb::learning_random::draw_words32(standard, from_standard.data(), n);
+    CHECK(from_blocks == from_standard);
+    for (std::size_t i = 0; i < n; i += 2) {
+      const std::uint64_t draw = reference();
+      REQUIRE(from_blocks[i] == static_cast<std::uint32_t>(draw));
+      if (i + 1 < n) REQUIRE(from_blocks[i + 1] == static_cast<std::uint32_t>(draw >> 32));
+    }
+    CHECK(blocks() == reference());  // an odd n used one whole draw for its last word
+  }
+}
+
+TEST_CASE("bernoulli_states: state 1 exactly where the 24-bit uniform is below p", "[rbm]") {
+  // u >> 8 = k stands for the uniform k 2^-24; the state is 1 iff k 2^-24 < p.
+  const std::uint32_t k_half = 1u << 23;  // 0.5
+  // k: 0; 0 (the low 8 bits do not count); 2^24 - 1; 0.5; one below; 0.5; one above; 0.
+  const std::vector<std::uint32_t> u = {
+      0u, 0xFFu, 0xFFFFFFFFu, k_half << 8, (k_half - 1) << 8, k_half << 8, (k_half + 1) << 8, 0u};
+  const std::vector<double> p = {0.0, 1e-9, 1.0, 0.5, 0.5, 0.5 + 0x1p-25, 0.5 + 0x1p-25, 1e-30};
+  const std::vector<double> want = {0, 1, 1, 0, 1, 1, 0, 1};
+  std::vector<double> states(u.size(), -1.0);
+  motiondb::rbm_sampling::bernoulli_states(p.data(), u.data(), states.data(), u.size());
+  CHECK(states == want);
+  std::vector<float> pf(p.begin(), p.end()), statesf(u.size(), -1.0f);
+  pf[5] = pf[6] = 0.5f + 0x1p-24f;  // float: the next value above 0.5
+  motiondb::rbm_sampling::bernoulli_states(pf.data(), u.data(), statesf.data(), u.size());
+  CHECK(std::vector<double>(statesf.begin(), statesf.end()) == want);
+  // Over many draws the frequency of 1 is p.
+  std::mt19937_64 rng(9);
+  std::vector<std::uint32_t> words(100000);
+  motiondb::learning_random::draw_words32(rng, words.data(), words.size());
+  std::vector<float> q(words.size(), 0.3f), s(words.size());
+  motiondb::rbm_sampling::bernoulli_states(q.data(), words.data(), s.data(), s.size());
+  double ones = 0;
+  for (const float x : s) ones += x;
+  CHECK(ones / static_cast<double>(s.size()) == Approx(0.3).margin(0.005));
 }

@@ -5,8 +5,11 @@
 #ifndef MOTIONDB_SRC_LEARNING_RANDOM_H_
 #define MOTIONDB_SRC_LEARNING_RANDOM_H_
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
+#include <cstring>
 #include <random>
 #include <utility>
 #include <vector>
@@ -17,7 +20,7 @@ namespace motiondb::learning_random {
 // draw is 9981545732273789042), generated 312 words at a time: the state update and the
 // tempering run as branch-free loops over the whole block, so one draw is a load and an
 // increment instead of libstdc++'s per-call branch and tempering (Rbm::train draws one word
-// per hidden unit and row: 7.5 M an epoch of 10,000 rows; doc/performance.md, section 4).
+// per two hidden states: 3.75 M an epoch of 10,000 rows; doc/performance.md, section 4).
 class Mt19937_64Blocks {
  public:
   using result_type = std::uint64_t;
@@ -39,6 +42,28 @@ class Mt19937_64Blocks {
     return out_[next_++];
   }
 
+  // The next draws as n 32-bit words, as draw_words32 below makes them, copied a block at a time.
+  void words32(std::uint32_t* out, std::size_t n) {
+    std::size_t i = 0;
+    while (n - i >= 2) {
+      if (next_ == kWords) refill();
+      const std::size_t pairs = std::min((n - i) / 2, static_cast<std::size_t>(kWords - next_));
+      const std::uint64_t* draws = out_ + next_;
+      std::uint32_t* words = out + i;
+#if defined(__BYTE_ORDER__) && __BYTE_ORDER__ == __ORDER_LITTLE_ENDIAN__
+      std::memcpy(words, draws, pairs * sizeof(std::uint64_t));  // low half first in memory
+#else
+      for (std::size_t k = 0; k < pairs; ++k) {
+        words[2 * k] = static_cast<std::uint32_t>(draws[k]);
+        words[2 * k + 1] = static_cast<std::uint32_t>(draws[k] >> 32);
+      }
+#endif
+      next_ += static_cast<int>(pairs);
+      i += 2 * pairs;
+    }
+    if (i < n) out[i] = static_cast<std::uint32_t>((*this)());
+  }
+
  private:
   static constexpr int kShift = 156;  // m
   static constexpr std::uint64_t kMatrix = 0xB5026F5AA96619E9ULL;
@@ -55,9 +80,11 @@ class Mt19937_64Blocks {
     for (; k < kWords - kShift; ++k) {
       state_[k] = twist(state_[k], state_[k + 1], state_[k + kShift]);
     }
-    for (; k < kWords - 1; ++k) {
+    // An even trip count (154), so that GCC's -O2 vectorizes the loop; then the 155th word.
+    for (; k < kWords - 2; ++k) {
       state_[k] = twist(state_[k], state_[k + 1], state_[k + kShift - kWords]);
     }
+    state_[k] = twist(state_[k], state_[k + 1], state_[k + kShift - kWords]);
     state_[kWords - 1] = twist(state_[kWords - 1], state_[0], state_[kShift - 1]);
     for (int i = 0; i < kWords; ++i) {
       std::uint64_t z = state_[i];
@@ -92,6 +119,22 @@ std::uint64_t uniform_below(Rng& rng, std::uint64_t bound) {
     const std::uint64_t x = rng();
     if (x >= reject_below) return x % bound;
   }
+}
+
+// n 32-bit words, two from each draw: the low half first, then the high half (an odd n leaves
+// the last draw's high half unused). Explicit shifts, so the words do not depend on byte order.
+template <class Rng>
+void draw_words32(Rng& rng, std::uint32_t* out, std::size_t n) {
+  std::size_t i = 0;
+  for (; i + 1 < n; i += 2) {
+    const std::uint64_t x = rng();
+    out[i] = static_cast<std::uint32_t>(x);
+    out[i + 1] = static_cast<std::uint32_t>(x >> 32);
+  }
+  if (i < n) out[i] = static_cast<std::uint32_t>(rng());
+}
+inline void draw_words32(Mt19937_64Blocks& rng, std::uint32_t* out, std::size_t n) {
+  rng.words32(out, n);
 }
 
 // Standard normal by Box-Muller, one value per two uniform draws.

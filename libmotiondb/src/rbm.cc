@@ -14,6 +14,7 @@
 
 #include "learning_codec.h"
 #include "learning_random.h"
+#include "rbm_sampling.h"
 
 namespace motiondb {
 namespace {
@@ -36,41 +37,39 @@ constexpr std::int64_t kMaxWeights = std::int64_t{1} << 27;
 constexpr int kMaxEpochs = 1000000;
 constexpr int kMaxCdSteps = 10000;
 
-// The logistic function of activation + bias (bias_j added to column j), in place. Column by
-// column: each is contiguous, so exp vectorizes (a row-broadcast expression does not, and falls
-// back to scalar exp).
+// Every column j of values set to bias_j: the destination a product then accumulates into, so the
+// product needs no zeroed buffer and the bias no pass of its own.
 template <class Block, class Bias>
-void sigmoid_in_place(Block&& activation, const Bias& bias) {
-  using S = typename std::decay_t<Block>::Scalar;
-  for (Index j = 0; j < activation.cols(); ++j) {
-    auto column = activation.col(j).array();
-    column = ((-(column + bias(j))).exp() + S(1)).inverse();
-  }
+void fill_columns(Block&& values, const Bias& bias) {
+  for (Index j = 0; j < values.cols(); ++j) values.col(j).setConstant(bias(j));
 }
 
-// vk += b, bias_j added to column j.
-template <class Block, class Bias>
-void add_to_columns(Block&& values, const Bias& bias) {
-  for (Index j = 0; j < values.cols(); ++j) values.col(j).array() += bias(j);
+// The logistic function in place. Eigen's logistic() is, for float, a rational approximation
+// accurate to a few ulps that vectorizes without exp (about 3x cheaper than 1 / (1 + exp(-x))).
+template <class Block>
+void logistic_in_place(Block&& activation) {
+  activation.array() = activation.array().logistic();
 }
 
 MatrixXd sigmoid(const MatrixXd& activation) {
   return (1.0 + (-activation.array()).exp()).inverse().matrix();
 }
 
-// Bernoulli states of probabilities, one draw per entry in column-major order: state 1 where
-// uniform01(draw) < p. uniform01 is (draw >> 11) 2^-53, so the test is (draw >> 11) < p 2^53, the
-// same comparison scaled by a power of two (exact in double): the same states as drawing the
-// uniforms first, in one pass, without converting each draw to a uniform.
+// Bernoulli states of probabilities: state 1 where u < p, u a uniform on the 2^24 multiples of
+// 2^-24 in [0, 1) (float's resolution there), one per entry in column-major order, two from each
+// 64-bit draw (learning_random::draw_words32). One draw per state was the epoch's largest cost
+// after its products (doc/performance.md, section 4); the comparison vectorizes.
 template <class Probabilities, class States, class Rng>
-void sample_bernoulli(const Probabilities& p, States& states, Rng& rng) {
-  using S = typename States::Scalar;
-  constexpr double kScale = 9007199254740992.0;  // 2^53
+void sample_bernoulli(const Probabilities& p, States& states, std::vector<std::uint32_t>& words,
+                      Rng& rng) {
+  assert(p.rows() == states.rows() && p.cols() == states.cols());
+  // Column by column, so that the draws stay in L1 (the batch's buffers fill most of L2).
+  const auto rows = static_cast<std::size_t>(p.rows());
+  words.resize(rows);
   for (Index j = 0; j < p.cols(); ++j) {
-    for (Index i = 0; i < p.rows(); ++i) {
-      const double threshold = static_cast<double>(p(i, j)) * kScale;
-      states(i, j) = static_cast<S>(static_cast<double>(rng() >> 11) < threshold);
-    }
+    learning_random::draw_words32(rng, words.data(), rows);
+    rbm_sampling::bernoulli_states(p.data() + j * p.outerStride(), words.data(),
+                                   states.data() + j * states.outerStride(), rows);
   }
 }
 
@@ -95,14 +94,14 @@ struct CdWork {
   // visible: rows [0, b) the batch v0, rows [b, 2b) the reconstruction vk (negated for the
   // gradient); hidden: rows [0, b) P(h | v0), rows [b, 2b) P(h | vk). Stacked, the statistics
   // of Eq. 9 are one product visible^T hidden with 2b terms instead of two with b.
-  Matrix visible, hidden, states, gradient;
+  Matrix visible, hidden, states;
+  std::vector<std::uint32_t> uniform_words;  // sample_bernoulli's draws
 
   void resize_batch(Index rows) {
     if (visible.rows() == 2 * rows) return;
     visible.resize(2 * rows, weights.rows());
     hidden.resize(2 * rows, weights.cols());
     states.resize(rows, weights.cols());
-    gradient.resize(weights.rows(), weights.cols());
   }
 };
 
@@ -139,31 +138,34 @@ double cd_update(CdWork<S>& work, Index rows, const RbmOptions& options, Rng& rn
   auto hk = work.hidden.bottomRows(rows);
 
   // Positive phase: P(h | v0) (Eq. 4) on the data.
-  h0.noalias() = v0 * w;
-  sigmoid_in_place(h0, work.hidden_bias);
-  if (options.sample_hidden) sample_bernoulli(h0, work.states, rng);
+  fill_columns(h0, work.hidden_bias);
+  h0.noalias() += v0 * w;
+  logistic_in_place(h0);
+  if (options.sample_hidden) sample_bernoulli(h0, work.states, work.uniform_words, rng);
   double error = 0.0;
   for (int step = 1; step <= options.cd_k; ++step) {
     // Gaussian visible units, unit variance: E[v | h] = W h + b. The chain's hidden states are
     // the samples (or, mean-field, the probabilities of the step before).
+    fill_columns(vk, work.visible_bias);
     if (options.sample_hidden) {
-      vk.noalias() = work.states * w.transpose();
+      vk.noalias() += work.states * w.transpose();
     } else if (step == 1) {
-      vk.noalias() = h0 * w.transpose();
+      vk.noalias() += h0 * w.transpose();
     } else {
-      vk.noalias() = hk * w.transpose();
+      vk.noalias() += hk * w.transpose();
     }
-    add_to_columns(vk, work.visible_bias);
     if (options.sample_visible) add_standard_normal(vk, rng);
     if (step == 1) error = static_cast<double>((v0 - vk).squaredNorm());
-    hk.noalias() = vk * w;
-    sigmoid_in_place(hk, work.hidden_bias);
+    fill_columns(hk, work.hidden_bias);
+    hk.noalias() += vk * w;
+    logistic_in_place(hk);
     if (step < options.cd_k && options.sample_hidden) {
-      sample_bernoulli(hk, work.states, rng);
+      sample_bernoulli(hk, work.states, work.uniform_words, rng);
     }
   }
 
   // Eq. 9: <v h>_0 - <v h>_k, with probabilities for h in both statistics, plus weight decay.
+  // The statistics product accumulates straight into the velocity (no gradient buffer).
   const S scale = S(1) / static_cast<S>(rows);
   const auto m = static_cast<S>(options.momentum);
   const auto lr_w = static_cast<S>(options.weight_learning_rate);
@@ -173,9 +175,9 @@ double cd_update(CdWork<S>& work, Index rows, const RbmOptions& options, Rng& rn
   work.hidden_velocity = m * work.hidden_velocity +
                          (lr_b * scale) * (h0.colwise().sum() - hk.colwise().sum()).transpose();
   vk = -vk;
-  work.gradient.noalias() = work.visible.transpose() * work.hidden;
-  work.weights_velocity = m * work.weights_velocity + (lr_w * scale) * work.gradient -
-                          (lr_w * static_cast<S>(options.weight_cost)) * work.weights;
+  work.weights_velocity =
+      m * work.weights_velocity - (lr_w * static_cast<S>(options.weight_cost)) * work.weights;
+  work.weights_velocity.noalias() += (lr_w * scale) * (work.visible.transpose() * work.hidden);
   work.weights += work.weights_velocity;
   work.visible_bias += work.visible_velocity;
   work.hidden_bias += work.hidden_velocity;
