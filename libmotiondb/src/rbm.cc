@@ -63,13 +63,14 @@ template <class Probabilities, class States, class Rng>
 void sample_bernoulli(const Probabilities& p, States& states, std::vector<std::uint32_t>& words,
                       Rng& rng) {
   assert(p.rows() == states.rows() && p.cols() == states.cols());
-  // Column by column, so that the draws stay in L1 (the batch's buffers fill most of L2).
-  const auto rows = static_cast<std::size_t>(p.rows());
-  words.resize(rows);
-  for (Index j = 0; j < p.cols(); ++j) {
-    learning_random::draw_words32(rng, words.data(), rows);
-    rbm_sampling::bernoulli_states(p.data() + j * p.outerStride(), words.data(),
-                                   states.data() + j * states.outerStride(), rows);
+  words.resize(static_cast<std::size_t>(p.size()));
+  learning_random::draw_words32(rng, words.data(), words.size());
+  const std::uint32_t* u = words.data();
+  const Index rows = p.rows();
+  for (Index j = 0; j < p.cols(); ++j, u += rows) {
+    rbm_sampling::bernoulli_states(p.data() + j * p.outerStride(), u,
+                                   states.data() + j * states.outerStride(),
+                                   static_cast<std::size_t>(rows));
   }
 }
 
