@@ -89,6 +89,9 @@ void add_options(po::options_description* options, FingerEvaluateArgs* a) {
       ("transition-weight", po::value(&a->evaluation.synthesis.transition_weight)
            ->default_value(a->evaluation.synthesis.transition_weight)->value_name("W"),
        "weight of the seam cost against the match cost")
+      ("consensus-weight", po::value(&a->evaluation.synthesis.consensus_weight)
+           ->default_value(a->evaluation.synthesis.consensus_weight)->value_name("W"),
+       "finger-space voting: prefer candidates whose fingers agree with the other candidates'")
       ("blend-seconds", po::value(&a->evaluation.synthesis.blend_seconds)
            ->default_value(a->evaluation.synthesis.blend_seconds)->value_name("S"),
        "cross-fade window at the seams")

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <cmath>
 #include <functional>
+#include <limits>
 #include <map>
 #include <random>
 #include <set>
@@ -582,6 +583,43 @@ TEST_CASE("synthesize_fingers: the seam cost steers the choice with transition_w
   CHECK(high.value().report.seam_cost_scale[kRight] == Approx(0.5 * 15 * 0.8));
   CHECK(high.value().report.total_cost == Approx(4.0));
   CHECK(low.value().report.total_cost == Approx(3.0 + 0.1 * 4));
+}
+
+TEST_CASE("synthesize_fingers: consensus_weight prefers the candidate the others agree with",
+          "[synthesis]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const HandRig rig = rig_of(skeleton);
+  // Fingers at 0 for frames 0..29, curled (0.8) for 30..59, at 0 again for 60..89.
+  Motion source = still_motion(skeleton, 90, 1.0 / 30);
+  set_fingers(&source, rig, Side::kRight, ChannelType::kZrotation,
+              [](int f) { return f >= 30 && f < 60 ? 0.8 : 0.0; });
+  Takes takes;
+  takes.add(1, source);
+  const Motion query = still_motion(skeleton, 30, 1.0 / 30);
+  // Candidate 0 matches best (distance 1) but is curled; 1 and 2 (distance 2) are flat, as each
+  // other. Normalized match costs 0.5, 1, 1; disagreement (mean pose distance to the others, over
+  // its median) 2, 1, 1. So candidate 0 wins while 0.5 + 2 w < 1 + w, i.e. w < 0.5.
+  Matches matches;
+  matches[kRight] = {
+      segment(Side::kRight, 0, 29,
+              {candidate(1, Side::kRight, 30, 59, 1), candidate(1, Side::kRight, 0, 29, 2),
+               candidate(1, Side::kRight, 60, 89, 2)})};
+  SynthesisOptions options;
+  for (const auto& [weight, chosen] : {std::pair{0.0, 0}, {0.25, 0}, {1.0, 1}, {4.0, 1}}) {
+    INFO("consensus_weight " << weight);
+    options.consensus_weight = weight;
+    const Result<SynthesisResult> result =
+        synthesize_fingers(query, rig, matches, takes.callback(), options);
+    REQUIRE(result.ok());
+    CHECK(result.value().report.chosen[kRight] == std::vector<int>{chosen});
+  }
+  for (const double bad : {-1.0, std::nan(""), std::numeric_limits<double>::infinity()}) {
+    options.consensus_weight = bad;
+    const Result<SynthesisResult> result =
+        synthesize_fingers(query, rig, matches, takes.callback(), options);
+    REQUIRE_FALSE(result.ok());
+    CHECK_THAT(result.error().what(), Catch::Matchers::Contains("consensus_weight"));
+  }
 }
 
 TEST_CASE("synthesize_fingers: blending keeps seam steps within the sources' own steps",

@@ -99,6 +99,7 @@ Json settings_json(const FingerEvaluationOptions& o) {
   Json out;
   out["k"] = o.k;
   out["transition_weight"] = o.synthesis.transition_weight;
+  out["consensus_weight"] = o.synthesis.consensus_weight;
   out["blend_seconds"] = o.synthesis.blend_seconds;
   out["time_warp"] = o.synthesis.time_warp;
   out["anchor_weight"] = o.synthesis.anchor_weight;

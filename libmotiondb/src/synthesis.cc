@@ -119,6 +119,10 @@ std::string candidate_where(Side side, size_t segment, size_t candidate) {
 }
 
 Status check_options(const SynthesisOptions& options) {
+  if (!std::isfinite(options.consensus_weight) || options.consensus_weight < 0) {
+    return invalid(kWhere, "consensus_weight must be finite and >= 0, got " +
+                               std::to_string(options.consensus_weight));
+  }
   if (!std::isfinite(options.transition_weight) || options.transition_weight < 0) {
     return invalid(kWhere, "transition_weight must be finite and >= 0, got " +
                                std::to_string(options.transition_weight));

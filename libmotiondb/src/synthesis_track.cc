@@ -80,6 +80,40 @@ double median(std::vector<double> values) {
   return 0.5 * (lower + upper);
 }
 
+namespace {
+
+// match_costs[i][c] += weight * (mean over c' != c of the pose distance between candidates c and
+// c' of segment i, at its first and last frames) / the median of those means.
+void add_consensus(const std::vector<std::vector<Pose>>& first_poses,
+                   const std::vector<std::vector<Pose>>& last_poses, double weight,
+                   std::vector<std::vector<double>>* match_costs) {
+  std::vector<std::vector<double>> disagreement(first_poses.size());
+  std::vector<double> all;
+  for (size_t i = 0; i < first_poses.size(); ++i) {
+    const size_t k = first_poses[i].size();
+    for (size_t c = 0; c < k; ++c) {
+      double sum = 0;
+      for (size_t o = 0; o < k; ++o) {
+        if (o == c) continue;
+        sum += 0.5 * (pose_distance(first_poses[i][c], first_poses[i][o]) +
+                      pose_distance(last_poses[i][c], last_poses[i][o]));
+      }
+      const double mean = k > 1 ? sum / static_cast<double>(k - 1) : 0.0;
+      disagreement[i].push_back(mean);
+      all.push_back(mean);
+    }
+  }
+  const double scale = median(all);
+  if (!(scale > 0)) return;
+  for (size_t i = 0; i < disagreement.size(); ++i) {
+    for (size_t c = 0; c < disagreement[i].size(); ++c) {
+      (*match_costs)[i][c] += weight * disagreement[i][c] / scale;
+    }
+  }
+}
+
+}  // namespace
+
 Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& matches,
                                    const HandSetup& setup, double query_frame_time,
                                    const SynthesisOptions& options) {
@@ -123,6 +157,9 @@ Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& match
   }
   for (std::vector<double>& costs : match_costs) {
     for (double& cost : costs) cost /= result.match_scale;
+  }
+  if (options.consensus_weight > 0) {
+    add_consensus(first_poses, last_poses, options.consensus_weight, &match_costs);
   }
   for (Eigen::MatrixXd& seam : seams) seam /= result.seam_scale;
   MOTIONDB_TRY(const CandidatePath path,

@@ -47,6 +47,11 @@ struct FingerSource {
 
 struct SynthesisOptions {
   double transition_weight = 1.0;  // weight of the seam cost against the match cost
+  // > 0: finger-space voting. Each candidate's match cost also gets consensus_weight times its
+  // mean pose distance to the other candidates of its segment (at the segment's first and last
+  // frames), normalized by the median of those: a retrieval whose fingers agree with the others'
+  // is preferred. 0 (default): off.
+  double consensus_weight = 0.0;
   // Total width of the cross-fade window centred on each seam (clamped to half of each adjacent
   // segment); below one frame the seam is a hard cut. 0.2 s: on the ZEGGS 70/30 split the
   // largest seam step fell from 33.0 to 23.8 degrees (captured: 26.1) with 0.1 s -> 0.2 s, at a
@@ -95,8 +100,8 @@ SynthesisOptions recommended_synthesis_options();
 struct SynthesisReport {
   // Per hand (index = Side), the chosen candidate index per query segment.
   std::array<std::vector<int>, 2> chosen;
-  // Sum over both hands of the chosen paths' costs (normalized match costs + transition_weight *
-  // normalized seam costs).
+  // Sum over both hands of the chosen paths' costs (normalized match costs, with the consensus
+  // term when consensus_weight > 0, + transition_weight * normalized seam costs).
   double total_cost = 0;
   // Per hand: the divisors applied to match and seam costs (1 when normalize_costs is off or the
   // median is zero), and whether finger chains were attached to the query skeleton.
