@@ -34,7 +34,7 @@ constexpr const char* kUsage =
     "                          random-segment,jorg2012,frame-knn] [--format table|json]\n"
     "                         [--transition-weight W] [--blend-seconds S] [--time-warp X] "
     "[--same-hand]\n"
-    "                         [--no-rest-correction]\n"
+    "                         [--consensus-weight V] [--no-rest-correction]\n"
     "                         [--knn K]\n"
     "                         [--epochs N] [--hidden N] [--max-triplets N] [--seed S] "
     "[--no-record]\n"
@@ -167,6 +167,9 @@ std::optional<int> check_args(FingerEvaluateArgs* a, const po::options_descripti
   }
   if (evaluation.k < 1) return usage("-k must be at least 1");
   if (evaluation.knn_k < 1) return usage("--knn must be at least 1");
+  if (const Status synthesis = check_synthesis_options(evaluation.synthesis); !synthesis.ok()) {
+    return usage(synthesis.error().what());
+  }
   if (evaluation.spec.rbm.epochs < 1 || evaluation.spec.rbm.hidden < 1 ||
       evaluation.spec.triplets.max_triplets < 1) {
     return usage("--epochs, --hidden and --max-triplets must be at least 1");

@@ -619,7 +619,13 @@ TEST_CASE("synthesize_fingers: consensus_weight prefers the candidate the others
         synthesize_fingers(query, rig, matches, takes.callback(), options);
     REQUIRE_FALSE(result.ok());
     CHECK_THAT(result.error().what(), Catch::Matchers::Contains("consensus_weight"));
+    const Status checked = check_synthesis_options(options);
+    REQUIRE_FALSE(checked.ok());
+    CHECK(checked.error().code() == ErrorCode::kInvalidInput);
   }
+  options.consensus_weight = 0.5;
+  CHECK(check_synthesis_options(options).ok());
+  CHECK(check_synthesis_options(recommended_synthesis_options()).ok());
 }
 
 TEST_CASE("synthesize_fingers: blending keeps seam steps within the sources' own steps",

@@ -98,6 +98,7 @@ Result<HandRig> check_request(const Motion& take, const std::string& take_name,
   if (options.k < 1) return invalid("k must be at least 1");
   if (options.knn_k < 1) return invalid("the k-NN regression needs at least one neighbour");
   if (source_sha256.size() != 64) return invalid("source_sha256 must be 64 hex digits");
+  MOTIONDB_TRY_STATUS(check_synthesis_options(options.synthesis));
   for (const std::string& name : options.methods) {
     const auto& known = finger_evaluation_methods();
     if (std::find(known.begin(), known.end(), name) == known.end()) {

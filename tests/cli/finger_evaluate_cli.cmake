@@ -15,6 +15,9 @@ motiondb_cli_test(evaluate_fingers_loto_help
                   evaluate --protocol fingers-loto --help)
 motiondb_cli_test(evaluate_fingers_bad_fraction "--store-fraction must be inside \\(0, 1\\).*exit=2"
                   evaluate --protocol=fingers --db fingers.db --take a.bvh --store-fraction 1.5)
+motiondb_cli_test(evaluate_fingers_bad_consensus_weight
+                  "consensus_weight must be finite and >= 0, got -1.*exit=2"
+                  evaluate --protocol fingers --db fingers.db --take a.bvh --consensus-weight -1)
 motiondb_cli_test(evaluate_fingers_bad_method "unknown method 'best'.*exit=2"
                   evaluate --protocol fingers --db fingers.db --take a.bvh --methods mean-pose,best)
 motiondb_cli_test(evaluate_fingers_missing_take "nothere.bvh: cannot open the take.*exit=1"

@@ -91,6 +91,11 @@ struct SynthesisOptions {
   bool rest_correction = true;
 };
 
+// Ok if every option is in its range (the comments above); else kInvalidInput naming the option
+// and its value. synthesize_fingers checks this first; callers that train before they synthesize
+// (motiondb evaluate) check it before they start.
+Status check_synthesis_options(const SynthesisOptions& options);
+
 // What `motiondb query --synthesize` uses: the struct's defaults with re-centring, anchor_weight
 // 0.6 and match_speed 1.0, chosen on the shared ZEGGS 70/30 split as the lowest finger error among
 // the settings with liveliness 0.8-1.25 and seams no rougher than captured
