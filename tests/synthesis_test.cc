@@ -547,16 +547,26 @@ TEST_CASE("synthesize_fingers warps a 120 fps source into a 30 fps query by dura
   CHECK(worst < 1e-9);
 }
 
+namespace {
+
+// Take 1: 90 still frames whose right fingers are at 0 for frames 0..29, curled (0.8) for
+// 30..59 and at 0 again for 60..89.
+Takes curled_in_the_middle(const Skeleton& skeleton) {
+  Motion source = still_motion(skeleton, 90, 1.0 / 30);
+  set_fingers(&source, rig_of(skeleton), Side::kRight, ChannelType::kZrotation,
+              [](int f) { return f >= 30 && f < 60 ? 0.8 : 0.0; });
+  Takes takes;
+  takes.add(1, std::move(source));
+  return takes;
+}
+
+}  // namespace
+
 TEST_CASE("synthesize_fingers: the seam cost steers the choice with transition_weight",
           "[synthesis]") {
   const Skeleton skeleton = test::test_skeleton();
   const HandRig rig = rig_of(skeleton);
-  // Fingers at 0 for frames 0..29, curled (0.8) for 30..59, at 0 again for 60..89.
-  Motion source = still_motion(skeleton, 90, 1.0 / 30);
-  set_fingers(&source, rig, Side::kRight, ChannelType::kZrotation,
-              [](int f) { return f >= 30 && f < 60 ? 0.8 : 0.0; });
-  Takes takes;
-  takes.add(1, source);
+  const Takes takes = curled_in_the_middle(skeleton);
   const Motion query = still_motion(skeleton, 60, 1.0 / 30);
   // Middle segment: candidate 0 matches better (1 vs 2) but is curled, so both of its seams
   // jump; candidate 1 continues the neighbours' pose.
@@ -589,12 +599,7 @@ TEST_CASE("synthesize_fingers: consensus_weight prefers the candidate the others
           "[synthesis]") {
   const Skeleton skeleton = test::test_skeleton();
   const HandRig rig = rig_of(skeleton);
-  // Fingers at 0 for frames 0..29, curled (0.8) for 30..59, at 0 again for 60..89.
-  Motion source = still_motion(skeleton, 90, 1.0 / 30);
-  set_fingers(&source, rig, Side::kRight, ChannelType::kZrotation,
-              [](int f) { return f >= 30 && f < 60 ? 0.8 : 0.0; });
-  Takes takes;
-  takes.add(1, source);
+  const Takes takes = curled_in_the_middle(skeleton);
   const Motion query = still_motion(skeleton, 30, 1.0 / 30);
   // Candidate 0 matches best (distance 1) but is curled; 1 and 2 (distance 2) are flat, as each
   // other. Normalized match costs 0.5, 1, 1; disagreement (mean pose distance to the others, over
