@@ -90,7 +90,7 @@ void add_options(po::options_description* options, FingerEvaluateArgs* a) {
            ->default_value(a->evaluation.synthesis.transition_weight)->value_name("W"),
        "weight of the seam cost against the match cost")
       ("consensus-weight", po::value(&a->evaluation.synthesis.consensus_weight)
-           ->default_value(a->evaluation.synthesis.consensus_weight)->value_name("W"),
+           ->default_value(a->evaluation.synthesis.consensus_weight)->value_name("V"),
        "finger-space voting: prefer candidates whose fingers agree with the other candidates'")
       ("blend-seconds", po::value(&a->evaluation.synthesis.blend_seconds)
            ->default_value(a->evaluation.synthesis.blend_seconds)->value_name("S"),

@@ -121,11 +121,6 @@ void add_query_options(po::options_description* options, QueryArgs* a, BatchQuer
   // clang-format on
 }
 
-int usage(const std::string& message) {
-  std::cerr << "motiondb: " << message << "\n";
-  return kExitUsage;
-}
-
 // The inputs and, with --synthesize or --out-dir, the outputs. Returns -1 to go on, or the exit
 // code.
 int resolve_files(const QueryArgs& a, BatchQueryRequest* request, QueryOutput* output) {
@@ -136,14 +131,15 @@ int resolve_files(const QueryArgs& a, BatchQueryRequest* request, QueryOutput* o
   output->batch =
       !a.out_dir.empty() || request->inputs.size() != a.bodies.size() || a.bodies.size() > 1;
   if (output->batch && !a.synthesize.empty())
-    return usage("--synthesize takes one input; use --out-dir");
+    return usage_error("--synthesize takes one input; use --out-dir");
   if (output->batch && (output->format == "json" || output->format == "tsv")) {
-    return usage("several inputs print --format table or jsonl");
+    return usage_error("several inputs print --format table or jsonl");
   }
   if (!a.synthesize.empty()) {
     std::error_code ec;
     if (fs::equivalent(a.synthesize, request->inputs.front(), ec)) {
-      return usage("--synthesize would overwrite the input " + request->inputs.front().string());
+      return usage_error("--synthesize would overwrite the input " +
+                         request->inputs.front().string());
     }
     request->outputs = {a.synthesize};
     request->force = true;  // --synthesize names its one file: it replaces it, as it always did
@@ -181,15 +177,15 @@ int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest*
       {"any-hand", QueryOptions::HandMatch::kAny}};
   const std::set<std::string> formats = {"table", "json", "tsv", "jsonl"};
   if (hands.count(a.hand) == 0)
-    return usage("--hand must be left, right or both, not '" + a.hand + "'");
+    return usage_error("--hand must be left, right or both, not '" + a.hand + "'");
   if (matches.count(a.match) == 0) {
-    return usage("--match must be model, same-hand or any-hand, not '" + a.match + "'");
+    return usage_error("--match must be model, same-hand or any-hand, not '" + a.match + "'");
   }
   if (formats.count(output->format) == 0) {
-    return usage("--format must be table, json, tsv or jsonl, not '" + output->format + "'");
+    return usage_error("--format must be table, json, tsv or jsonl, not '" + output->format + "'");
   }
-  if (query.k < 1) return usage("-k must be at least 1");
-  if (request->threads < 1) return usage("--threads must be at least 1");
+  if (query.k < 1) return usage_error("-k must be at least 1");
+  if (request->threads < 1) return usage_error("--threads must be at least 1");
   query.hand = hands.at(a.hand);
   query.hand_match = matches.at(a.match);
   request->db = a.db;

@@ -251,13 +251,14 @@ Result<std::vector<const StoredTake*>> finger_source_takes(Context& ctx) {
 std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const StoredTake& take) {
   std::array<HandRotations, 2> own = finger_rotations(take.motion, take.rig);
   if (take.record.skeleton_id == ctx.skeleton_id) return own;
-  const bool carry = ctx.options->synthesis.rest_correction;
   synthesis_internal::TakeContext source(&take.motion, &take.rig);
   synthesis_internal::TakeContext query(&ctx.query_body, &ctx.rig);
   std::array<HandRotations, 2> out;
   for (int s = 0; s < 2; ++s) {
     const Side side = static_cast<Side>(s);
-    const bool aligned = carry && ctx.rig.arms[s].has_fingers() && take.rig.arms[s].has_fingers();
+    // Off (or a hand without fingers): the identity map and no correction, so carry() copies.
+    const bool aligned = ctx.options->synthesis.rest_correction && ctx.rig.arms[s].has_fingers() &&
+                         take.rig.arms[s].has_fingers();
     synthesis_internal::HandMap map;
     if (aligned) map = synthesis_internal::make_hand_map(&source, side, &query, side);
     const synthesis_internal::CarriedJoints joints = synthesis_internal::source_joints_for(
@@ -277,7 +278,7 @@ std::array<HandRotations, 2> rotations_on_query_rig(const Context& ctx, const St
       for (size_t k = 0; k < partner.size(); ++k) {
         if (partner[k] < 0) continue;
         const Eigen::Quaterniond& local = own[s][f][static_cast<size_t>(partner[k])];
-        out[s][f][k] = carry ? joints.carry(k, map, local) : local;
+        out[s][f][k] = joints.carry(k, map, local);
       }
     }
   }

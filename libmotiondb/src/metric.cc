@@ -49,6 +49,16 @@ constexpr double kSweepGain = 0.001;
 // The triplets' delta vectors (Eq. 13), computed on demand from the transposed features, whose
 // columns are the segments (contiguous in memory).
 class DeltaSource {
+  // delta_t = (r - g)^2 - (r - f)^2 = (f - g) (2r - f - g), element-wise, unevaluated (it holds
+  // blocks of columns_, no temporaries). Defined first: the members below deduce its type.
+  auto expression(Index t) const {
+    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
+    const auto r = columns_.col(triplet.r);
+    const auto f = columns_.col(triplet.f);
+    const auto g = columns_.col(triplet.g);
+    return (f - g).cwiseProduct(2.0 * r - f - g);
+  }
+
  public:
   DeltaSource(const MatrixXd& features, const std::vector<Triplet>& triplets)
       : columns_(features.transpose()), triplets_(triplets) {}
@@ -56,32 +66,15 @@ class DeltaSource {
   Index dimension() const { return columns_.rows(); }
   Index size() const { return static_cast<Index>(triplets_.size()); }
 
-  // (r - g)^2 - (r - f)^2 = (f - g) (2r - f - g), element-wise.
-  void delta(Index t, VectorXd& out) const {
-    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
-    const auto r = columns_.col(triplet.r);
-    const auto f = columns_.col(triplet.f);
-    const auto g = columns_.col(triplet.g);
-    out = (f - g).cwiseProduct(2.0 * r - f - g);
-  }
+  void delta(Index t, VectorXd& out) const { out = expression(t); }
 
   // weights^T delta_t, the same sums as weights.dot(delta(t)) without storing delta_t.
-  double dot(Index t, const VectorXd& weights) const {
-    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
-    const auto r = columns_.col(triplet.r);
-    const auto f = columns_.col(triplet.f);
-    const auto g = columns_.col(triplet.g);
-    return weights.dot((f - g).cwiseProduct(2.0 * r - f - g));
-  }
+  double dot(Index t, const VectorXd& weights) const { return weights.dot(expression(t)); }
 
   // sum += scale * delta_t, element by element as with a stored delta_t.
   template <class Out>
   void add_scaled(Index t, double scale, Out&& sum) const {
-    const Triplet& triplet = triplets_[static_cast<std::size_t>(t)];
-    const auto r = columns_.col(triplet.r);
-    const auto f = columns_.col(triplet.f);
-    const auto g = columns_.col(triplet.g);
-    sum += scale * (f - g).cwiseProduct(2.0 * r - f - g);
+    sum += scale * expression(t);
   }
 
  private:
