@@ -79,10 +79,12 @@ add_library(motiondb
   src/finger_evaluation_metrics.cc
   src/finger_evaluation_methods.cc
   src/finger_evaluation_report.cc
+  src/finger_evaluation_rerank.cc
   src/finger_evaluation_takes.cc
   src/finger_evaluation_internal.h
   src/finger_tradeoff.cc
   src/verify.cc
+  src/within_set_regression.cc
   src/indexing.cc
   src/query.cc
   src/query_batch.cc

@@ -38,6 +38,7 @@ add_executable(motiondb_tests
   finger_retarget_test.cc
   rest_correction_test.cc
   finger_evaluation_test.cc
+  within_set_regression_test.cc
   finger_takes_test.cc
   verify_test.cc
   reliability_test.cc

@@ -32,6 +32,11 @@ bool same_path(const std::string& a, const std::string& b);
 std::vector<int> moving_slots(const Motion& motion, const HandRig& rig, Side side,
                               double threshold);
 
+// The mean geodesic angle, in degrees, of `rotations` ([frame][slot] over one segment that starts
+// at `first_frame`) from `captured` ([frame][slot] over the whole motion), over the `moving` slots.
+double segment_finger_error(const HandRotations& rotations, const HandRotations& captured,
+                            int first_frame, const std::vector<int>& moving);
+
 // Mean error per phase of the query's five-phase segments (`query_five`, both hands).
 std::map<Phase, PhaseError> per_phase_errors(const std::vector<Segment>& query_five,
                                              const FingerMetrics& metrics);
@@ -81,8 +86,20 @@ const std::vector<FingerMethod>& finger_method_table();
 Result<Model> train_finger_motion(const Store& store, const FingerEvaluationOptions& options,
                                   bool euclidean);
 
+// Exact in-memory indices of the store's five-phase segments under `model` (what `motiondb
+// query --exact` searches for that model; nothing on disk changes).
+Result<LoadedIndices> in_memory_indices(const Store& store, Model model);
+
+// The top-k candidates of every segment of `body` (both hands; `same_hand`: only candidates of
+// the segment's own hand).
+Result<HandMatches> retrieve_from(const Store& store, const LoadedIndices& indices,
+                                  const Motion& body, const HandRig& rig, int k, bool same_hand);
+
 // The top-k candidates of every query segment under `model` (exact search of in-memory indices).
 Result<HandMatches> retrieve(Context& ctx, const Model& model);
+
+// The finger-error re-ranker's method row (finger_evaluation_rerank.cc).
+Result<std::optional<Output>> run_finger_rerank(Context& ctx, FingerMethodResult* result);
 
 // Synthesis over per-hand candidate lists, as `motiondb query --synthesize` does it.
 Result<Output> synthesize(Context& ctx, const HandMatches& matches);

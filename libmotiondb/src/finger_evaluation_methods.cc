@@ -60,6 +60,8 @@ std::array<std::vector<int>, 2> seams_of(const HandMatches& m) {
   return seams;
 }
 
+}  // namespace
+
 Result<LoadedIndices> in_memory_indices(const Store& store, Model model) {
   LoadedIndices loaded{0, std::move(model), {}, {}};
   for (const auto& [phase, metric] : loaded.model.metrics()) {
@@ -88,8 +90,6 @@ Result<LoadedIndices> in_memory_indices(const Store& store, Model model) {
   return loaded;
 }
 
-}  // namespace
-
 Result<Output> synthesize(Context& ctx, const HandMatches& m) {
   auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
     MOTIONDB_TRY(const StoredTake* take, ctx.take(take_id));
@@ -104,28 +104,43 @@ Result<Output> synthesize(Context& ctx, const HandMatches& m) {
   return out;
 }
 
-// The top-k candidates of every query segment under `model` (exact search of in-memory indices).
-Result<HandMatches> retrieve(Context& ctx, const Model& model) {
-  MOTIONDB_TRY(const LoadedIndices indices, in_memory_indices(*ctx.store, model));
+Result<HandMatches> retrieve_from(const Store& store, const LoadedIndices& indices,
+                                  const Motion& body, const HandRig& rig, int k, bool same_hand) {
   QueryOptions query;
-  query.k = ctx.options->same_hand ? 4 * ctx.options->k : ctx.options->k;
+  query.k = same_hand ? 4 * k : k;
   query.exact = true;
-  MOTIONDB_TRY(const QueryResult result,
-               query_motion(*ctx.store, indices, ctx.query_body, ctx.rig, query));
+  MOTIONDB_TRY(const QueryResult result, query_motion(store, indices, body, rig, query));
   HandMatches matches;
   for (const QuerySegment& s : result.segments) {
     if (s.matches.empty()) continue;
     QuerySegmentMatches m;
     m.segment = s.segment;
     for (const QueryMatch& q : s.matches) {
-      if (ctx.options->same_hand && q.hand != s.segment.hand) continue;
-      if (static_cast<int>(m.candidates.size()) == ctx.options->k) break;
+      if (same_hand && q.hand != s.segment.hand) continue;
+      if (static_cast<int>(m.candidates.size()) == k) break;
       m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance});
     }
     if (m.candidates.empty()) continue;
     matches[static_cast<int>(s.segment.hand)].push_back(std::move(m));
   }
   return matches;
+}
+
+// The top-k candidates of every query segment under `model` (exact search of in-memory indices).
+Result<HandMatches> retrieve(Context& ctx, const Model& model) {
+  MOTIONDB_TRY(const LoadedIndices indices, in_memory_indices(*ctx.store, model));
+  return retrieve_from(*ctx.store, indices, ctx.query_body, ctx.rig, ctx.options->k,
+                       ctx.options->same_hand);
+}
+
+double segment_finger_error(const HandRotations& rotations, const HandRotations& truth,
+                            int first_frame, const std::vector<int>& moving) {
+  double sum = 0;
+  for (size_t j = 0; j < rotations.size(); ++j) {
+    const auto& captured = truth[static_cast<size_t>(first_frame) + j];
+    for (const int slot : moving) sum += geodesic_angle(rotations[j][slot], captured[slot]);
+  }
+  return sum / static_cast<double>(rotations.size() * moving.size()) * 180.0 / M_PI;
 }
 
 namespace {
@@ -166,13 +181,10 @@ Result<Output> run_oracle(Context& ctx, const HandMatches& pools) {
       for (size_t c = 0; c < pool.candidates.size() && !moving.empty(); ++c) {
         MOTIONDB_TRY(const HandRotations rotations,
                      warped.rotations(pool.segment, pool.candidates[c]));
-        double sum = 0;
-        for (size_t j = 0; j < rotations.size(); ++j) {
-          const auto& truth = captured[s][static_cast<size_t>(pool.segment.first_frame) + j];
-          for (const int k : moving) sum += geodesic_angle(rotations[j][k], truth[k]);
-        }
-        if (sum < lowest) {
-          lowest = sum;
+        const double error =
+            segment_finger_error(rotations, captured[s], pool.segment.first_frame, moving);
+        if (error < lowest) {
+          lowest = error;
           chosen = c;
         }
       }
@@ -568,6 +580,10 @@ std::vector<FingerMethod> make_table() {
        "133 features, RBM units beside them, metric from finger-space target neighbours, C and k "
        "by inner folds on finger error",
        run_finger_neighbours},
+      {"finger-rerank", "method",
+       "the default's top k re-ranked by a linear prediction of finger error learned from the "
+       "store queried against itself",
+       run_finger_rerank},
       {"finger-motion", "method",
        "69 features, RBM, metric learned from finger-motion triplets of this store, candidates "
        "played as they are (no re-centring)",
