@@ -11,8 +11,8 @@
 // what makes one candidate better than another of the same segment, which is all the choice needs.
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <functional>
-#include <limits>
 
 #include "finger_evaluation_internal.h"
 #include "motiondb/kinematics.h"
@@ -31,12 +31,11 @@ constexpr double kRidge = 1e-2;
 const char* const kFeatureNames[kPairFeatures] = {
     "distance", "rank", "atypicality", "disagreement", "speed", "duration", "mirrored"};
 
-// One segment with its candidates, their fingers warped onto it, and (training) their errors.
+// One segment with its candidates and their fingers warped onto it.
 struct CandidateSet {
   Segment segment;
   std::vector<FingerCandidate> candidates;
   std::vector<HandRotations> rotations;  // [candidate][frame][slot]
-  std::vector<double> errors;            // degrees; training only
 };
 
 double mean_angle(const HandRotations& a, const HandRotations& b) {
