@@ -180,15 +180,15 @@ Result<std::optional<FingerMethodResult>> run_method(Context& ctx, const FingerM
 // The default model's candidates synthesized with each of options.sweep.
 Status run_sweep(Context& ctx, FingerEvaluationReport* report) {
   const FingerEvaluationOptions& options = *ctx.options;
-  MOTIONDB_TRY(const Model model,
-               finger_evaluation_internal::train_finger_motion(*ctx.store, options, false));
-  MOTIONDB_TRY(const HandMatches matches, finger_evaluation_internal::retrieve(ctx, model));
+  MOTIONDB_TRY(const LoadedIndices* indices, ctx.default_retrieval());
+  MOTIONDB_TRY(const HandMatches matches, finger_evaluation_internal::retrieve(ctx, *indices));
+  const std::string spec = indices->model.spec().to_string();
   for (const SynthesisSetting& setting : options.sweep) {
     FingerMethodResult result;
     result.name = setting.name;
     result.kind = "setting";
     result.description = "the default model's candidates, synthesized with " + setting.name;
-    result.spec = model.spec().to_string();
+    result.spec = spec;
     result.query_segments = report->query_segments;
     const auto start = std::chrono::steady_clock::now();
     ctx.synthesis = setting.synthesis;

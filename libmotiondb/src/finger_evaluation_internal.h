@@ -57,8 +57,12 @@ struct Context {
   const Store* labelled = nullptr;                // the transfer's store, if given
   std::optional<std::int64_t> labelled_model;     // its newest model
   std::vector<std::string>* notes = nullptr;      // the report's notes
+  // The default's model (train_finger_motion, not euclidean) and its in-memory indices, trained
+  // on first use: every row and setting that retrieves with it shares the one training.
+  std::optional<LoadedIndices> default_indices;
 
   Result<const StoredTake*> take(TakeId id);
+  Result<const LoadedIndices*> default_retrieval();
 };
 
 using HandMatches = std::array<std::vector<QuerySegmentMatches>, 2>;
@@ -95,8 +99,10 @@ Result<LoadedIndices> in_memory_indices(const Store& store, Model model);
 Result<HandMatches> retrieve_from(const Store& store, const LoadedIndices& indices,
                                   const Motion& body, const HandRig& rig, int k, bool same_hand);
 
-// The top-k candidates of every query segment under `model` (exact search of in-memory indices).
+// The top-k candidates of every query segment under `model` (exact search of in-memory indices),
+// or in indices already built.
 Result<HandMatches> retrieve(Context& ctx, const Model& model);
+Result<HandMatches> retrieve(Context& ctx, const LoadedIndices& indices);
 
 // The finger-error re-ranker's method row (finger_evaluation_rerank.cc).
 Result<std::optional<Output>> run_finger_rerank(Context& ctx, FingerMethodResult* result);

@@ -32,6 +32,15 @@ Result<const StoredTake*> Context::take(TakeId id) {
   return &it->second;
 }
 
+Result<const LoadedIndices*> Context::default_retrieval() {
+  if (!default_indices) {
+    MOTIONDB_TRY(Model model, train_finger_motion(*store, *options, false));
+    MOTIONDB_TRY(LoadedIndices indices, in_memory_indices(*store, std::move(model)));
+    default_indices = std::move(indices);
+  }
+  return &*default_indices;
+}
+
 Result<Model> train_finger_motion(const Store& store, const FingerEvaluationOptions& options,
                                   bool euclidean) {
   TrainOptions train;
@@ -126,11 +135,14 @@ Result<HandMatches> retrieve_from(const Store& store, const LoadedIndices& indic
   return matches;
 }
 
-// The top-k candidates of every query segment under `model` (exact search of in-memory indices).
-Result<HandMatches> retrieve(Context& ctx, const Model& model) {
-  MOTIONDB_TRY(const LoadedIndices indices, in_memory_indices(*ctx.store, model));
+Result<HandMatches> retrieve(Context& ctx, const LoadedIndices& indices) {
   return retrieve_from(*ctx.store, indices, ctx.query_body, ctx.rig, ctx.options->k,
                        ctx.options->same_hand);
+}
+
+Result<HandMatches> retrieve(Context& ctx, const Model& model) {
+  MOTIONDB_TRY(const LoadedIndices indices, in_memory_indices(*ctx.store, model));
+  return retrieve(ctx, indices);
 }
 
 double segment_finger_error(const HandRotations& rotations, const HandRotations& truth,
@@ -486,9 +498,9 @@ Result<std::optional<Output>> run_oracle_all(Context& ctx, FingerMethodResult*) 
 }
 
 Result<std::optional<Output>> run_oracle_top_k(Context& ctx, FingerMethodResult* result) {
-  MOTIONDB_TRY(const Model model, train_finger_motion(*ctx.store, *ctx.options, false));
-  result->spec = model.spec().to_string();
-  MOTIONDB_TRY(const HandMatches pools, retrieve(ctx, model));
+  MOTIONDB_TRY(const LoadedIndices* indices, ctx.default_retrieval());
+  result->spec = indices->model.spec().to_string();
+  MOTIONDB_TRY(const HandMatches pools, retrieve(ctx, *indices));
   return ran(run_oracle(ctx, pools));
 }
 
@@ -511,24 +523,22 @@ Result<std::optional<Output>> run_finger_neighbours(Context& ctx, FingerMethodRe
   return ran(run_model(ctx, model));
 }
 
-Result<std::optional<Output>> run_trained(Context& ctx, FingerMethodResult* result,
-                                          bool euclidean) {
-  MOTIONDB_TRY(const Model model, train_finger_motion(*ctx.store, *ctx.options, euclidean));
-  result->spec = model.spec().to_string();
-  return ran(run_model(ctx, model));
-}
-
 Result<std::optional<Output>> run_default(Context& ctx, FingerMethodResult* result) {
-  return run_trained(ctx, result, false);
+  MOTIONDB_TRY(const LoadedIndices* indices, ctx.default_retrieval());
+  result->spec = indices->model.spec().to_string();
+  MOTIONDB_TRY(const HandMatches matches, retrieve(ctx, *indices));
+  return ran(synthesize(ctx, matches));
 }
 
 Result<std::optional<Output>> run_finger_motion(Context& ctx, FingerMethodResult* result) {
   ctx.synthesis = plain_synthesis(ctx.synthesis);
-  return run_trained(ctx, result, false);
+  return run_default(ctx, result);
 }
 
 Result<std::optional<Output>> run_euclidean(Context& ctx, FingerMethodResult* result) {
-  return run_trained(ctx, result, true);
+  MOTIONDB_TRY(const Model model, train_finger_motion(*ctx.store, *ctx.options, true));
+  result->spec = model.spec().to_string();
+  return ran(run_model(ctx, model));
 }
 
 Result<std::optional<Output>> run_transfer(Context& ctx, FingerMethodResult* result) {

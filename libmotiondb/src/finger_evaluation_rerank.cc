@@ -9,7 +9,6 @@
 // duration ratio and whether it is the other hand mirrored. The fit is least squares within each
 // segment's candidate set (each set's means removed, ridge on standardized columns), so it learns
 // what makes one candidate better than another of the same segment, which is all the choice needs.
-#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -17,6 +16,7 @@
 #include "finger_evaluation_internal.h"
 #include "motiondb/kinematics.h"
 #include "motiondb/within_set_regression.h"
+#include "synthesis_internal.h"
 
 namespace motiondb {
 namespace finger_evaluation_internal {
@@ -137,9 +137,7 @@ double median_distance(const std::vector<CandidateSet>& sets) {
   for (const CandidateSet& set : sets) {
     for (const FingerCandidate& c : set.candidates) all.push_back(c.distance);
   }
-  if (all.empty()) return 0;
-  std::nth_element(all.begin(), all.begin() + static_cast<long>(all.size() / 2), all.end());
-  return all[all.size() / 2];
+  return synthesis_internal::median(std::move(all));
 }
 
 struct Training {
@@ -231,10 +229,9 @@ std::string cross_check(const Training& t) {
 }  // namespace
 
 Result<std::optional<Output>> run_finger_rerank(Context& ctx, FingerMethodResult* result) {
-  MOTIONDB_TRY(const Model model, train_finger_motion(*ctx.store, *ctx.options, false));
-  result->spec = model.spec().to_string();
-  MOTIONDB_TRY(const LoadedIndices indices, in_memory_indices(*ctx.store, model));
-  MOTIONDB_TRY(const Training training, store_training(ctx, indices));
+  MOTIONDB_TRY(const LoadedIndices* indices, ctx.default_retrieval());
+  result->spec = indices->model.spec().to_string();
+  MOTIONDB_TRY(const Training training, store_training(ctx, *indices));
   if (training.features.empty()) return invalid("finger-rerank: no store segment to learn from");
   MOTIONDB_TRY(const WithinSetModel ranker,
                fit_within_sets(training.features, training.errors, kRidge));
@@ -245,8 +242,7 @@ Result<std::optional<Output>> run_finger_rerank(Context& ctx, FingerMethodResult
   ctx.notes->push_back(weights);
   ctx.notes->push_back("finger-rerank " + cross_check(training));
 
-  MOTIONDB_TRY(HandMatches matches, retrieve_from(*ctx.store, indices, ctx.query_body, ctx.rig,
-                                                  ctx.options->k, ctx.options->same_hand));
+  MOTIONDB_TRY(HandMatches matches, retrieve(ctx, *indices));
   const auto keep_all = [](const Segment&, const FingerCandidate&) { return true; };
   for (int s = 0; s < 2; ++s) {
     MOTIONDB_TRY(
