@@ -2,11 +2,13 @@
 
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <cctype>
 #include <cmath>
 #include <fstream>
 #include <limits>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -269,6 +271,137 @@ TEST_CASE("Store::open refuses a store whose tables do not match its version", "
   }
 }
 
+namespace {
+
+// doc/schema.md, cut at its "### " headings: each heading line with the text below it.
+std::vector<std::pair<std::string, std::string>> schema_doc_sections() {
+  std::istringstream doc(
+      motiondb::test::read_file(motiondb::test::source_dir() / ".." / "doc" / "schema.md"));
+  std::vector<std::pair<std::string, std::string>> sections;
+  std::string line;
+  while (std::getline(doc, line)) {
+    if (line.rfind("### ", 0) == 0) {
+      sections.emplace_back(line, "");
+    } else if (!sections.empty()) {
+      sections.back().second += line + "\n";
+    }
+  }
+  return sections;
+}
+
+// The `...` spans of a text, in order.
+std::vector<std::string> backticked(const std::string& text) {
+  std::vector<std::string> spans;
+  for (std::size_t open = text.find('`'); open != std::string::npos;) {
+    const std::size_t close = text.find('`', open + 1);
+    if (close == std::string::npos) break;
+    spans.push_back(text.substr(open + 1, close - open - 1));
+    open = text.find('`', close + 1);
+  }
+  return spans;
+}
+
+// Whether doc/schema.md lists `column` of `table` (columns: the table's own order): in the first
+// cell of a table row of a section whose heading names `table` or `table.column`, by name or
+// inside a range "`first` … `last`".
+bool documents_column(const std::vector<std::pair<std::string, std::string>>& sections,
+                      const std::string& table, const std::vector<std::string>& columns,
+                      const std::string& column) {
+  const auto position = [&](const std::string& name) {
+    return std::find(columns.begin(), columns.end(), name) - columns.begin();
+  };
+  for (const auto& [heading, body] : sections) {
+    bool about_table = false;
+    for (const std::string& name : backticked(heading)) {
+      if (name == table || name.rfind(table + ".", 0) == 0) about_table = true;
+    }
+    if (!about_table) continue;
+    std::istringstream lines(body);
+    std::string row;
+    while (std::getline(lines, row)) {
+      if (row.rfind("| ", 0) != 0 || row.rfind("| column", 0) == 0) continue;
+      const std::string cell = row.substr(0, row.find('|', 1));
+      const std::vector<std::string> names = backticked(cell);
+      if (std::find(names.begin(), names.end(), column) != names.end()) return true;
+      if (names.size() == 2 && cell.find("…") != std::string::npos) {
+        const auto at = position(column);
+        if (position(names[0]) <= at && at <= position(names[1]) &&
+            position(names[1]) < static_cast<std::ptrdiff_t>(columns.size())) {
+          return true;
+        }
+      }
+    }
+  }
+  return false;
+}
+
+// The text of every "- `view`: ..." item of doc/schema.md, continuation lines included.
+std::string view_items(const std::string& view) {
+  std::istringstream doc(
+      motiondb::test::read_file(motiondb::test::source_dir() / ".." / "doc" / "schema.md"));
+  std::string text;
+  std::string line;
+  bool inside = false;
+  while (std::getline(doc, line)) {
+    if (line.rfind("- ", 0) == 0 || line.empty() || line[0] != ' ') {
+      inside = line.rfind("- `" + view + "`", 0) == 0;
+    }
+    if (inside) text += line + "\n";
+  }
+  return text;
+}
+
+bool names_word(const std::string& text, const std::string& word) {
+  for (std::size_t at = text.find(word); at != std::string::npos; at = text.find(word, at + 1)) {
+    const auto part = [](char c) {
+      return std::isalnum(static_cast<unsigned char>(c)) || c == '_';
+    };
+    const bool starts = at == 0 || !part(text[at - 1]);
+    const bool ends = at + word.size() == text.size() || !part(text[at + word.size()]);
+    if (starts && ends) return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+TEST_CASE("doc/schema.md documents every table, column and view of a fresh store",
+          "[store][schema][issue24]") {
+  const fs::path path = motiondb::test::temp_dir("store_schema_doc") / "fresh.db";
+  { open_store(path); }
+  const auto sections = schema_doc_sections();
+  const std::vector<std::string> tables = motiondb::test::query_rows(
+      path,
+      "SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%' "
+      "ORDER BY name");
+  CHECK(tables.size() >= 16);
+  for (const std::string& table : tables) {
+    const std::vector<std::string> columns = motiondb::test::query_rows(
+        path, "SELECT name FROM pragma_table_info('" + table + "') ORDER BY cid");
+    REQUIRE_FALSE(columns.empty());
+    for (const std::string& column : columns) {
+      INFO("table " << table << ", column " << column);
+      CHECK(documents_column(sections, table, columns, column));
+    }
+  }
+  const std::vector<std::string> views = motiondb::test::query_rows(
+      path, "SELECT name FROM sqlite_master WHERE type = 'view' ORDER BY name");
+  CHECK(views.size() >= 8);
+  for (const std::string& view : views) {
+    const std::string items = view_items(view);
+    INFO("view " << view);
+    REQUIRE_FALSE(items.empty());
+    for (const std::string& column : motiondb::test::query_rows(
+             path, "SELECT name FROM pragma_table_info('" + view + "') ORDER BY cid")) {
+      INFO("column " << column);
+      CHECK(names_word(items, column));
+    }
+  }
+  // The checks can fail: an undocumented column is found.
+  CHECK_FALSE(documents_column(sections, "take", {"id", "colour"}, "colour"));
+  CHECK_FALSE(names_word(view_items("take_overview"), "colour"));
+}
+
 TEST_CASE("StoreOptions: create_if_missing and read_only", "[store]") {
   const fs::path dir = motiondb::test::temp_dir("store_options");
   StoreOptions no_create;
@@ -491,7 +624,7 @@ TEST_CASE("insert_take refuses inconsistent takes", "[store]") {
   expect_failure(take, narrow, "columns");
   Motion no_time = motion;
   no_time.frame_time = 0.0;
-  expect_failure(take, no_time, "frame time must be positive");
+  expect_failure(take, no_time, "frame time 0 s is outside the physical range");
   auto no_skeleton = store.insert_take(session.value(), take, 12345, motion);
   REQUIRE_FALSE(no_skeleton.ok());
   CHECK(no_skeleton.error().code() == ErrorCode::kNotFound);
