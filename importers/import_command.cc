@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -109,8 +110,11 @@ int make_import_options(const ImportFlags& f, const po::variables_map& vm,
   if (vm.count("labels") != 0 && vm.count("label-pattern") != 0) {
     return usage_error("--labels and --label-pattern exclude each other", kUsage, options);
   }
-  if (!(f.amc_fps > 0.0) || f.amc_fps > 1e6) {
-    return usage_error("--amc-fps must be positive", kUsage, options);
+  if (!check_frame_time(1.0 / f.amc_fps, "").ok()) {
+    return usage_error("--amc-fps must lie in [" + number_text(1.0 / kMaxFrameTimeSeconds) + ", " +
+                           number_text(std::round(1.0 / kMinFrameTimeSeconds)) +
+                           "] frames per second, not " + number_text(f.amc_fps),
+                       kUsage, options);
   }
   out->replace = f.replace;
   // Segments and features of each new take are written in the take's own transaction.

@@ -1,6 +1,8 @@
 #include "motiondb/error.h"
 
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
 
 namespace motiondb {
 namespace {
@@ -39,6 +41,18 @@ TEST_CASE("MOTIONDB_TRY propagates the first error and unwraps values", "[error]
   CHECK(check_even(4).ok());
   REQUIRE_FALSE(check_even(5).ok());
   CHECK(check_even(5).error().code() == ErrorCode::kInvalidInput);
+}
+
+TEST_CASE("number_text spells the shortest round-trip form", "[error]") {
+  CHECK(number_text(0.005) == "0.005");
+  CHECK(number_text(2e-5) == "2e-05");
+  CHECK(number_text(1e300) == "1e+300");
+  CHECK(number_text(120.0) == "120");
+  CHECK(number_text(-0.25) == "-0.25");
+  CHECK(number_text(std::nan("")) == "nan");
+  CHECK(number_text(-HUGE_VAL) == "-inf");
+  const double third = 1.0 / 3.0;
+  CHECK(std::stod(number_text(third)) == third);
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "motiondb/motion.h"
 
 #include <catch2/catch.hpp>
+#include <cmath>
 
 #include "motiondb/kinematics.h"
 #include "test_util.h"
@@ -39,6 +40,22 @@ TEST_CASE("Skeleton lookups and validation", "[motion]") {
   Skeleton bad_column = skeleton;
   bad_column.joints[1].first_channel = 99;
   CHECK_FALSE(bad_column.validate("x").ok());
+}
+
+TEST_CASE("check_frame_time accepts 0.1 Hz to 100 kHz and names the rest", "[motion][issue24]") {
+  CHECK(check_frame_time(1.0 / 120, "a.bvh:5").ok());
+  CHECK(check_frame_time(kMinFrameTimeSeconds, "a").ok());
+  CHECK(check_frame_time(kMaxFrameTimeSeconds, "a").ok());
+  for (const double bad : {0.0, -1.0, 1e-12, 10.5, 1e300, std::nan(""), HUGE_VAL}) {
+    INFO(bad);
+    const Status status = check_frame_time(bad, "a.bvh:5");
+    REQUIRE_FALSE(status.ok());
+    CHECK(status.error().where() == "a.bvh:5");
+    CHECK(status.error().code() == ErrorCode::kInvalidInput);
+  }
+  CHECK(check_frame_time(1e-12, "a.bvh:5").error().to_string() ==
+        "a.bvh:5: frame time 1e-12 s is outside the physical range [1e-05, 10] s (0.1 Hz to 100 "
+        "kHz)");
 }
 
 TEST_CASE("joint_rotation composes channels in listed order", "[motion]") {

@@ -181,6 +181,44 @@ TEST_CASE("wrist_signals: rest from the lowest frames, d and u in arm lengths", 
         Approx(0.5 * 1.875 / 0.6).epsilon(0.01));
 }
 
+TEST_CASE("issue 24: a frame time or setting outside its range is refused, never a crash",
+          "[segmentation][issue24]") {
+  // A kernel radius of 3 * smoothing_seconds / frame_time was allocated unbounded: a frame time of
+  // 1e-12 s died with SIGSEGV in gaussian_smooth, smoothing_seconds = 1e9 likewise.
+  HandTrack track = track_from_distance(ideal_gesture(1.0 / 60), 1.0 / 60);
+  for (const double frame_time : {1e-12, 1e-9, 1e-6, 11.0, 1e300}) {
+    INFO("frame time " << frame_time);
+    track.frame_time = frame_time;
+    const auto five = segment_hand(track, SegmentationOptions());
+    REQUIRE_FALSE(five.ok());
+    CHECK_THAT(five.error().what(), Catch::Contains("outside the physical range"));
+    CHECK_FALSE(segment_two_phase(track, SegmentationOptions()).ok());
+  }
+  track.frame_time = 1.0 / 60;
+  SegmentationOptions absurd;
+  absurd.smoothing_seconds = 1e9;
+  const auto refused = segment_hand(track, absurd);
+  REQUIRE_FALSE(refused.ok());
+  CHECK(refused.error().what() == "setting 'smoothing_seconds' must lie in [0, 2], got 1e+09");
+  const auto parsed = SegmentationOptions::parse("smoothing_seconds=1e9");
+  REQUIRE_FALSE(parsed.ok());
+  CHECK(parsed.error().what() == "setting 'smoothing_seconds' must lie in [0, 2], got 1e+09");
+  CHECK(SegmentationOptions::parse("hold_speed=-1").error().what() ==
+        "setting 'hold_speed' must lie in [0, 100], got -1");
+  CHECK_FALSE(SegmentationOptions::parse("static_speed=nan").ok());
+  CHECK(SegmentationOptions().validate().ok());
+  // The largest settings in range still run on a short take: the kernel is bounded by the take.
+  SegmentationOptions widest;
+  widest.smoothing_seconds = 2.0;
+  widest.min_segment_seconds = 60.0;
+  track.frame_time = kMinFrameTimeSeconds;
+  const auto widest_segments = segment_hand(track, widest);
+  REQUIRE(widest_segments.ok());
+  CHECK(widest_segments.value().size() == 1);
+  const WristSignals signals = wrist_signals(track, widest);
+  CHECK(signals.distance.size() == track.wrist.size());
+}
+
 TEST_CASE("an empty track is refused", "[segmentation]") {
   const HandTrack empty;
   CHECK_FALSE(segment_hand(empty, SegmentationOptions()).ok());

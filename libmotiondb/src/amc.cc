@@ -201,9 +201,18 @@ Status AmcParser::read_bone(const TokenLine& line) {
     } else {
       stored = joint.offset[channel_axis(type)] + value;
     }
-    if (!std::isfinite(stored)) {
-      return error(line.number,
-                   "bone " + quote_token(name) + ": value " + std::to_string(k + 1) + " overflows");
+    const bool physical =
+        is_rotation(type)
+            ? std::abs(stored) <= kMaxAbsAngleDegrees * kDegreesToRadians
+            : std::abs(stored) * asf_.skeleton.metres_per_unit <= kMaxAbsCoordinateMetres;
+    if (!physical) {  // also refuses a sum that overflowed
+      return error(
+          line.number,
+          "bone " + quote_token(name) + ": value " + std::to_string(k + 1) + " (" +
+              quote_token(line.tokens[1 + k]) + ") is beyond the physical range of a " +
+              (is_rotation(type) ? "rotation (" : "position (") +
+              number_text(is_rotation(type) ? kMaxAbsAngleDegrees : kMaxAbsCoordinateMetres) +
+              (is_rotation(type) ? " degrees)" : " m)"));
     }
     row[bone.first_channel + c] = stored;
   }
@@ -211,9 +220,7 @@ Status AmcParser::read_bone(const TokenLine& line) {
 }
 
 Result<Motion> AmcParser::run(double frame_time) {
-  if (!(frame_time > 0.0) || !std::isfinite(frame_time)) {
-    return error(1, "frame time must be a positive number of seconds");
-  }
+  MOTIONDB_TRY_STATUS(check_frame_time(frame_time, source_));
   MOTIONDB_TRY_STATUS(asf_.skeleton.validate(source_));
   index_skeleton();
   MOTIONDB_TRY_STATUS(reserve_rows(text_));

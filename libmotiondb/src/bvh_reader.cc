@@ -32,10 +32,10 @@ class BvhParser {
   Result<Motion> parse() {
     MOTIONDB_TRY_STATUS(check_line_lengths());
     MOTIONDB_TRY_STATUS(parse_hierarchy());
-    MOTIONDB_TRY_STATUS(parse_motion_header());
-    MOTIONDB_TRY_STATUS(parse_frames());
     Skeleton& skeleton = motion_.skeleton;
     skeleton.metres_per_unit = guess_metres_per_unit(rest_pose_size(skeleton));
+    MOTIONDB_TRY_STATUS(parse_motion_header());
+    MOTIONDB_TRY_STATUS(parse_frames());
     MOTIONDB_TRY_STATUS(skeleton.validate(source_));
     return std::move(motion_);
   }
@@ -248,6 +248,15 @@ class BvhParser {
     if (!scan_.at_line_end()) {
       return fail(line, "OFFSET of " + joint_label(joint_index) + " has more than 3 numbers");
     }
+    // The largest unit the guess knows is the millimetre, so this bounds every offset to
+    // kMaxAbsCoordinateMetres whatever the guess.
+    constexpr double kMaxAbsOffset = kMaxAbsCoordinateMetres / 0.001;
+    if (!(offset.cwiseAbs().maxCoeff() <= kMaxAbsOffset)) {
+      return fail(line, "OFFSET of " + joint_label(joint_index) + " lies " +
+                            number_text(offset.cwiseAbs().maxCoeff()) +
+                            " units from its parent, beyond the physical range (" +
+                            number_text(kMaxAbsCoordinateMetres) + " m)");
+    }
     motion_.skeleton.joints[joint_index].offset = offset;
     return {};
   }
@@ -392,6 +401,8 @@ class BvhParser {
     if (frame_time <= 0) {
       return fail(line, "'Frame Time: " + std::string(value.substr(0, 40)) + "' must be positive");
     }
+    const Status physical = check_frame_time(frame_time, at_line(source_, line));
+    if (!physical.ok()) return physical.error();
     motion_.frame_time = frame_time;
     return {};
   }
@@ -421,13 +432,17 @@ class BvhParser {
     motion_.channels.resize(fits ? declared_frames_ : 0, columns);
     std::vector<double> scratch(fits ? 0 : static_cast<size_t>(columns));
     std::vector<double> scale(static_cast<size_t>(columns), 1.0);
+    std::vector<double> bound(static_cast<size_t>(columns), value_bound(false));
     for (const Joint& joint : motion_.skeleton.joints) {
       for (size_t c = 0; c < joint.channels.size(); ++c) {
-        if (is_rotation(joint.channels[c])) scale[joint.first_channel + c] = kRadiansPerDegree;
+        if (!is_rotation(joint.channels[c])) continue;
+        scale[joint.first_channel + c] = kRadiansPerDegree;
+        bound[joint.first_channel + c] = value_bound(true);
       }
     }
     double* const data = motion_.channels.data();
     const double* const scales = scale.data();
+    const double* const bounds = bound.data();
 
     long long row = 0;
     for (;;) {
@@ -451,7 +466,7 @@ class BvhParser {
           parsed = std::from_chars(p + 1, end, value);
         }
         if (parsed.ec != std::errc() || (parsed.ptr != end && !is_space(*parsed.ptr)) ||
-            !std::isfinite(value)) {
+            !(std::abs(value) <= bounds[c])) {  // also refuses NaN and infinities
           return bad_value(p, end, line, row, c);
         }
         out[c] = value * scales[c];
@@ -486,7 +501,34 @@ class BvhParser {
     if (status == NumberStatus::kNotFinite || status == NumberStatus::kOutOfRange) {
       return fail(line, "value " + shown(token) + " is not a finite number" + where);
     }
+    if (status == NumberStatus::kOk) {
+      const bool rotation = is_rotation(channel_at(column));
+      return fail(
+          line,
+          "value " + shown(token) + " is beyond the physical range of a " +
+              (rotation ? "rotation (" : "position (") + number_text(value_bound(rotation)) +
+              (rotation ? " degrees)"
+                        : " in this file's unit: " + number_text(kMaxAbsCoordinateMetres) + " m)") +
+              where);
+    }
     return fail(line, "expected a number, found " + shown(token) + where);
+  }
+
+  // The largest magnitude a channel value may have (motion.h): degrees for rotations, the file's
+  // unit (as guessed from the hierarchy) for positions.
+  double value_bound(bool rotation) const {
+    return rotation ? kMaxAbsAngleDegrees
+                    : kMaxAbsCoordinateMetres / motion_.skeleton.metres_per_unit;
+  }
+
+  ChannelType channel_at(int column) const {
+    for (const Joint& joint : motion_.skeleton.joints) {
+      const int local = column - joint.first_channel;
+      if (local >= 0 && local < static_cast<int>(joint.channels.size())) {
+        return joint.channels[static_cast<size_t>(local)];
+      }
+    }
+    return ChannelType::kXposition;
   }
 
   Error extra_values(const char* p, const char* end, long line, long long row, int columns) const {

@@ -1,5 +1,7 @@
 #include "motiondb/error.h"
 
+#include <charconv>
+#include <cmath>
 #include <string>
 
 namespace motiondb {
@@ -36,6 +38,13 @@ std::string at_line(std::string_view source, long line) {
   out += ':';
   out += std::to_string(line);
   return out;
+}
+
+std::string number_text(double value) {
+  if (std::isnan(value)) return "nan";
+  if (std::isinf(value)) return value > 0 ? "inf" : "-inf";
+  char buffer[32];
+  return std::string(buffer, std::to_chars(buffer, buffer + sizeof buffer, value).ptr);
 }
 
 }  // namespace motiondb

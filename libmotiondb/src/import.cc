@@ -178,6 +178,9 @@ Result<ImportedTake> import_file(Store& store, const std::filesystem::path& path
 
   // Parse and check everything before taking the store's write lock.
   MOTIONDB_TRY(const Motion motion, parse_take(path, format, bytes, options));
+  if (motion.num_frames() == 0) {
+    return Error(ErrorCode::kInvalidInput, path.string(), "the take has no frames: not imported");
+  }
   MOTIONDB_TRY(const HandRig rig, find_hand_rig(motion.skeleton, options.rig_overrides));
   MOTIONDB_TRY(result.gesture, find_label(options, path));
   if (!result.gesture.has_value() && (options.labels.has_value() || options.label_pattern)) {

@@ -88,6 +88,14 @@ Status Skeleton::validate(std::string_view where) const {
   return {};
 }
 
+Status check_frame_time(double seconds, std::string_view where) {
+  if (seconds >= kMinFrameTimeSeconds && seconds <= kMaxFrameTimeSeconds) return {};
+  return Error(ErrorCode::kInvalidInput, std::string(where),
+               "frame time " + number_text(seconds) + " s is outside the physical range [" +
+                   number_text(kMinFrameTimeSeconds) + ", " + number_text(kMaxFrameTimeSeconds) +
+                   "] s (0.1 Hz to 100 kHz)");
+}
+
 namespace {
 
 Eigen::Quaterniond axis_rotation(int axis, double angle) {

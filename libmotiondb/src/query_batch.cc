@@ -95,6 +95,9 @@ Status run_input(Worker* worker, const LoadedIndices& indices,
     return Error(ErrorCode::kInvalidInput, output.string(), "already exists; --force replaces it");
   }
   MOTIONDB_TRY(const Motion motion, read_input(item->path, request.skeleton));
+  if (motion.num_frames() == 0) {
+    return Error(ErrorCode::kInvalidInput, item->path.string(), "has no frames: nothing to query");
+  }
   item->frame_time = motion.frame_time;
   MOTIONDB_TRY(const HandRig rig, find_hand_rig(motion.skeleton));
   if (!rig.arm(Side::kLeft).has_arm() && !rig.arm(Side::kRight).has_arm()) {
@@ -206,6 +209,9 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
         if (!status.ok()) item.error = status.error();
       } catch (const std::bad_alloc&) {
         item.error = Error(ErrorCode::kLimitExceeded, item.path.string(), "out of memory");
+      } catch (const std::exception& e) {  // a bug of ours or a library's: this input fails alone
+        item.error = Error(ErrorCode::kInternal, item.path.string(),
+                           std::string("internal error: ") + e.what());
       }
       const std::lock_guard<std::mutex> guard(lock);
       if (item.error) ++summary.failed;

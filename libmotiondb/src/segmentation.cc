@@ -42,21 +42,24 @@ const char* scheme_name(Scheme scheme) {
 
 namespace {
 
+// Each setting with its range: arm lengths (/s) and seconds, far wider than any capture needs,
+// so that every size derived from them stays bounded.
 struct OptionField {
   const char* key;
   double SegmentationOptions::*member;
+  double max;
 };
 
 constexpr OptionField kOptionFields[] = {
-    {"smoothing_seconds", &SegmentationOptions::smoothing_seconds},
-    {"distance_prominence", &SegmentationOptions::distance_prominence},
-    {"speed_prominence", &SegmentationOptions::speed_prominence},
-    {"distance_tolerance", &SegmentationOptions::distance_tolerance},
-    {"speed_tolerance", &SegmentationOptions::speed_tolerance},
-    {"static_speed", &SegmentationOptions::static_speed},
-    {"min_segment_seconds", &SegmentationOptions::min_segment_seconds},
-    {"rest_height_fraction", &SegmentationOptions::rest_height_fraction},
-    {"hold_speed", &SegmentationOptions::hold_speed},
+    {"smoothing_seconds", &SegmentationOptions::smoothing_seconds, 2.0},
+    {"distance_prominence", &SegmentationOptions::distance_prominence, 10.0},
+    {"speed_prominence", &SegmentationOptions::speed_prominence, 100.0},
+    {"distance_tolerance", &SegmentationOptions::distance_tolerance, 10.0},
+    {"speed_tolerance", &SegmentationOptions::speed_tolerance, 100.0},
+    {"static_speed", &SegmentationOptions::static_speed, 100.0},
+    {"min_segment_seconds", &SegmentationOptions::min_segment_seconds, 60.0},
+    {"rest_height_fraction", &SegmentationOptions::rest_height_fraction, 1.0},
+    {"hold_speed", &SegmentationOptions::hold_speed, 100.0},
 };
 
 }  // namespace
@@ -93,15 +96,26 @@ Result<SegmentationOptions> SegmentationOptions::parse(std::string_view text) {
     const std::string value(item.substr(eq + 1));
     double parsed = 0;
     const auto [ptr, ec] = std::from_chars(value.data(), value.data() + value.size(), parsed);
-    if (ec != std::errc() || ptr != value.data() + value.size() || !std::isfinite(parsed) ||
-        parsed < 0) {
-      return Error(
-          ErrorCode::kInvalidInput, "segmentation options",
-          "setting '" + std::string(key) + "' needs a non-negative number, got '" + value + "'");
+    if (ec != std::errc() || ptr != value.data() + value.size()) {
+      return Error(ErrorCode::kInvalidInput, "segmentation options",
+                   "setting '" + std::string(key) + "' needs a number, got '" + value + "'");
     }
     options.*(field->member) = parsed;
   }
+  MOTIONDB_TRY_STATUS(options.validate());
   return options;
+}
+
+Status SegmentationOptions::validate() const {
+  for (const OptionField& field : kOptionFields) {
+    const double value = this->*field.member;
+    if (!(value >= 0 && value <= field.max)) {
+      return Error(ErrorCode::kInvalidInput, "segmentation options",
+                   "setting '" + std::string(field.key) + "' must lie in [0, " +
+                       number_text(field.max) + "], got " + number_text(value));
+    }
+  }
+  return {};
 }
 
 Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& poses,
@@ -111,6 +125,7 @@ Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& pose
     return Error(ErrorCode::kNotFound, motion.skeleton.name,
                  std::string("no ") + side_name(side) + " arm (shoulder, elbow, wrist) in the rig");
   }
+  MOTIONDB_TRY_STATUS(check_frame_time(motion.frame_time, motion.skeleton.name));
   HandTrack track;
   track.side = side;
   track.frame_time = motion.frame_time;
@@ -146,8 +161,10 @@ Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& pose
 namespace {
 
 std::vector<double> gaussian_smooth(const std::vector<double>& x, double sigma_frames) {
-  if (sigma_frames < 0.5 || x.size() < 3) return x;
-  const int radius = static_cast<int>(std::ceil(3 * sigma_frames));
+  if (!(sigma_frames >= 0.5) || x.size() < 3) return x;
+  // Taps beyond the take's own length would only ever meet the renormalization below.
+  const int radius =
+      static_cast<int>(std::min(std::ceil(3 * sigma_frames), static_cast<double>(x.size() - 1)));
   std::vector<double> kernel(2 * radius + 1);
   for (int k = -radius; k <= radius; ++k) {
     kernel[k + radius] = std::exp(-0.5 * k * k / (sigma_frames * sigma_frames));
@@ -281,6 +298,15 @@ Phase classify_phase(double d_first, double d_last, double u_first, double u_las
 
 namespace {
 
+Status check_segmentation_input(const HandTrack& track, const SegmentationOptions& options) {
+  MOTIONDB_TRY_STATUS(options.validate());
+  MOTIONDB_TRY_STATUS(check_frame_time(track.frame_time, side_name(track.side)));
+  if (track.num_frames() == 0) {
+    return Error(ErrorCode::kInvalidInput, side_name(track.side), "cannot segment an empty take");
+  }
+  return {};
+}
+
 int min_frames(const HandTrack& track, const SegmentationOptions& options) {
   return std::max(2, static_cast<int>(std::lround(options.min_segment_seconds / track.frame_time)));
 }
@@ -317,10 +343,8 @@ Segment make_segment(Side side, int first, int last, const WristSignals& s) {
 
 Result<std::vector<Segment>> segment_hand(const HandTrack& track,
                                           const SegmentationOptions& options) {
+  MOTIONDB_TRY_STATUS(check_segmentation_input(track, options));
   const int n = track.num_frames();
-  if (n == 0) {
-    return Error(ErrorCode::kInvalidInput, side_name(track.side), "cannot segment an empty take");
-  }
   const WristSignals signals = wrist_signals(track, options);
   std::vector<int> cuts = find_extrema(signals.distance, options.distance_prominence);
   const std::vector<int> speed_cuts = find_extrema(signals.speed, options.speed_prominence);
@@ -345,10 +369,8 @@ Result<std::vector<Segment>> segment_hand(const HandTrack& track,
 
 Result<std::vector<Segment>> segment_two_phase(const HandTrack& track,
                                                const SegmentationOptions& options) {
+  MOTIONDB_TRY_STATUS(check_segmentation_input(track, options));
   const int n = track.num_frames();
-  if (n == 0) {
-    return Error(ErrorCode::kInvalidInput, side_name(track.side), "cannot segment an empty take");
-  }
   const WristSignals signals = wrist_signals(track, options);
   // Runs of equal state.
   struct Run {

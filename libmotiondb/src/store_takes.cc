@@ -202,8 +202,8 @@ Result<TakeId> Store::insert_take(SessionId session, const NewTake& take, Skelet
     return invalid("format must be 'bvh' or 'amc', not '" + take.format + "'");
   }
   if (take.gesture.has_value() && take.gesture->empty()) return invalid("empty gesture label");
-  if (!(motion.frame_time > 0.0) || !std::isfinite(motion.frame_time)) {
-    return invalid("frame time must be positive and finite");
+  if (const Status physical = check_frame_time(motion.frame_time, ""); !physical.ok()) {
+    return invalid(physical.error().what());
   }
   if (motion.channels.cols() != motion.skeleton.num_channels()) {
     return invalid("channel matrix has " + std::to_string(motion.channels.cols()) +

@@ -30,9 +30,7 @@ Status check_motion(const Motion& motion, const std::string& where) {
                               std::to_string(motion.skeleton.num_channels()) + " channels");
   }
   if (motion.num_frames() < 1) return invalid(where, "motion has no frames");
-  if (!std::isfinite(motion.frame_time) || motion.frame_time <= 0) {
-    return invalid(where, "frame time must be positive, got " + std::to_string(motion.frame_time));
-  }
+  MOTIONDB_TRY_STATUS(check_frame_time(motion.frame_time, where));
   if (!motion.channels.allFinite()) return invalid(where, "motion has non-finite channel values");
   return {};
 }

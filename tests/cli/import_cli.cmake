@@ -65,3 +65,14 @@ set_tests_properties(cli_plot_fingers_hands PROPERTIES PASS_REGULAR_EXPRESSION
 motiondb_cli_realdata_test(plot_fingers_hands_realdata cmu_subject02/02_01.amc
   "\"$0\" plot hands \"$d\"/cmu_subject02/02_01.amc --skeleton \"$d\"/cmu_subject02/02.asf --frames 0,100 --compare \"$d\"/genea2023_twh/sample1.bvh -o rd_hands.svg && grep -c 'class=\"finger\"' rd_hands.svg && \"$0\" plot fingers --captured \"$d\"/genea2023_twh/sample1.bvh --synthesized \"$d\"/genea2023_twh/sample1.bvh --joint b_r_thumb2 --joint b_l_pinky3 -o rd_fingers.svg && grep -c 'class=\"panel\"' rd_fingers.svg"
   "wrote rd_hands.svg: 2 frames of 2 take\\(s\\)\n56\nwrote rd_fingers.svg\n2\nexit=0")
+
+# Issue 24: a frame time outside 1e-5..10 s (1e-12 crashed the import), a take without frames and
+# an absurd --amc-fps are refused, naming the file and line.
+add_test(NAME cli_import_unphysical
+         COMMAND sh -c "exec 2>&1; cd '${motiondb_cli_dir}' && rm -rf unphysical unphysical.db* && \"$0\" generate --out unphysical --variations 1 >/dev/null && sed 's/^Frame Time:.*/Frame Time: 1e-12/' unphysical/ok_v1.bvh > unphysical/tiny.bvh && awk '/^Frames:/ { print \"Frames: 0\"; next } { print } /^Frame Time:/ { exit }' unphysical/ok_v1.bvh > unphysical/empty.bvh && \"$0\" import --db unphysical.db unphysical/tiny.bvh unphysical/empty.bvh; echo \"exit=$?\""
+                 $<TARGET_FILE:motiondb_cli>)
+set_tests_properties(cli_import_unphysical PROPERTIES PASS_REGULAR_EXPRESSION
+  "unphysical/tiny.bvh:[0-9]+: frame time 1e-12 s is outside the physical range \\[1e-05, 10\\] s[^\n]*\n[^\n]*unphysical/empty.bvh: the take has no frames: not imported\n.*failed 2\nexit=1\n")
+motiondb_cli_test(import_amc_fps_absurd
+                  "--amc-fps must lie in \\[0.1, 1e\\+05\\] frames per second, not 1e\\+12.*exit=2"
+                  import --db usage.db --amc-fps 1e12 a.amc)

@@ -20,6 +20,8 @@ function(motiondb_query_test scenario expected)
 endfunction()
 motiondb_query_test(mixed
   "^\\{\"input\": \"g/[a-z_-]+v1.bvh\", \"output\": \"out/[a-z_-]+v1.bvh\", \"frame_time\": [^\n]*\"gesture_vote\": [^\n]*\\}\n\\{\"input\": \"broken.bvh\", \"error\": \"broken.bvh:[0-9]+: [^\n]*\nmotiondb: broken.bvh:[0-9]+: [^\n]*\n\\{\"input\": \"missing.bvh\", \"error\": [^\n]*\nmotiondb: missing.bvh[^\n]*\n\\{\"input\": \"g/[^\n]*\"output\": \"out/[^\n]*\\}\nquery: 2 of 4 inputs answered, 2 failed \\([0-9]+ segments, [0-9.]+ s\\)\nexit=1\n[a-z_-]+v1.bvh\n[a-z_-]+v1.bvh\n$")
+motiondb_query_test(physical
+  "^\\{\"input\": \"g/[a-z_-]+v1.bvh\", \"output\": \"out/[^\n]*\\}\n\\{\"input\": \"tiny.bvh\", \"error\": \"tiny.bvh:[0-9]+: frame time 1e-12 s is outside the physical range \\[1e-05, 10\\] s[^\n]*\nmotiondb: tiny.bvh:[0-9]+: [^\n]*\n\\{\"input\": \"empty.bvh\", \"error\": \"empty.bvh: has no frames: nothing to query\"\\}\nmotiondb: empty.bvh: has no frames: nothing to query\n\\{\"input\": \"g/[^\n]*\"output\": \"out/[^\n]*\\}\nquery: 2 of 4 inputs answered, 2 failed \\([0-9]+ segments, [0-9.]+ s\\)\nexit=1\n[a-z_-]+v1.bvh\n[a-z_-]+v1.bvh\n$")
 motiondb_query_test(existing
   "^exit=1\nmotiondb: out/[a-z_-]+v1.bvh: already exists; --force replaces it\nquery: 1 of 2 inputs answered, 1 failed[^\n]*\nkept: mine\nexit=0\nHIERARCHY\n$")
 motiondb_query_test(folder

@@ -5,6 +5,8 @@
 #   mixed     two good takes, a broken BVH and a missing file, --format jsonl --out-dir
 #   existing  an output that exists already: refused and untouched, replaced with --force
 #   folder    a folder of takes, --threads 2; then --out-dir onto the inputs' own folder
+#   physical  issue 24: a take with 'Frame Time: 1e-12' (it crashed the whole batch) and one with
+#             no frames between two good ones: each fails alone with its JSON error line
 #   killed    40 inputs, SIGKILLed once the first output appears: every output present is whole
 #             (byte-equal to a clean run's), the rerun with --force completes the set
 set -u
@@ -23,6 +25,14 @@ case "$scenario" in
   mixed)
     printf 'HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n' > broken.bvh
     "$motiondb" query --db q.db --format jsonl --out-dir out "$first" broken.bvh missing.bvh \
+      "$second" 2>&1
+    echo "exit=$?"
+    ls out ;;
+  physical)
+    sed 's/^Frame Time:.*/Frame Time: 1e-12/' "$first" > tiny.bvh
+    awk '/^Frames:/ { print "Frames: 0"; next } { print } /^Frame Time:/ { exit }' "$first" \
+      > empty.bvh
+    "$motiondb" query --db q.db --format jsonl --out-dir out "$first" tiny.bvh empty.bvh \
       "$second" 2>&1
     echo "exit=$?"
     ls out ;;

@@ -46,6 +46,10 @@ class [[nodiscard]] Error {
 // "source:line" helper for parsers.
 std::string at_line(std::string_view source, long line);
 
+// A number as messages spell it: the shortest text that reads back as the same double ("0.005",
+// "2e-05", "1e+300"; "nan", "inf", "-inf").
+std::string number_text(double value);
+
 template <class T>
 class [[nodiscard]] Result {
  public:

@@ -64,6 +64,20 @@ struct Skeleton {
 
 using ChannelMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 
+// The physical range of motion data, one place for every reader and consumer: a capture rate
+// from 0.1 Hz to 100 kHz, and nothing farther than 10 km from the origin. Readers refuse values
+// outside it with file and line; the store, segmentation and synthesis refuse in-memory motions
+// outside it. Every size derived from a frame time (smoothing kernels, minimum segment lengths,
+// blend windows) is then bounded.
+constexpr double kMinFrameTimeSeconds = 1e-5;
+constexpr double kMaxFrameTimeSeconds = 10.0;
+constexpr double kMaxAbsCoordinateMetres = 1e4;  // offsets and position channels
+constexpr double kMaxAbsAngleDegrees = 1e6;      // rotation channels (unwrapped Euler angles)
+
+// Ok if `seconds` lies in [kMinFrameTimeSeconds, kMaxFrameTimeSeconds]; else kInvalidInput at
+// `where`, saying the value and the range.
+Status check_frame_time(double seconds, std::string_view where);
+
 struct Motion {
   Skeleton skeleton;
   double frame_time = 1.0 / 30.0;  // seconds per frame

@@ -64,6 +64,9 @@ struct SegmentationOptions {
   std::string to_string() const;
   // Parses to_string()'s format (any subset of keys); kInvalidInput names the bad key.
   static Result<SegmentationOptions> parse(std::string_view text);
+  // Ok if every setting lies in its range (doc/segmentation.md: from 0 to a bound far beyond any
+  // capture's needs, e.g. smoothing_seconds <= 2); else kInvalidInput naming the setting.
+  Status validate() const;
 };
 
 // A piece of one hand's motion: frames [first_frame, last_frame], inclusive.
@@ -97,7 +100,7 @@ Phase classify_phase(double d_first, double d_last, double u_first, double u_las
                      double mean_speed, const SegmentationOptions& options);
 
 // Five-phase segmentation. The segments tile [0, track.num_frames()) in order. kInvalidInput if the
-// track is empty.
+// track is empty, its frame time outside the physical range (motion.h) or an option out of range.
 Result<std::vector<Segment>> segment_hand(const HandTrack& track,
                                           const SegmentationOptions& options);
 // Jörg et al. 2012: motion (u >= hold_speed) vs hold, runs shorter than min_segment_seconds merged
