@@ -27,7 +27,8 @@ constexpr const char* kUsage =
     "usage: motiondb import --db FILE [--labels CSV | --label-pattern RE] [--skeleton ASF]\n"
     "                       [--replace] [--rig-overrides FILE] FILES...\n\n"
     "Imports BVH (.bvh) and Acclaim AMC (.amc, with --skeleton) captures into the store, one\n"
-    "transaction per file. A file already in the store (same bytes) is skipped unless --replace.\n"
+    "transaction per file; a folder stands for its .bvh and .amc files. A file already in the "
+    "store (same bytes) is skipped unless --replace.\n"
     "Labels: --labels reads `file,gesture` rows; --label-pattern takes the one capture group of a\n"
     "regular expression matched against each file name, e.g.\n"
     "  --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$'";
@@ -98,7 +99,7 @@ void add_import_options(po::options_description* options, ImportFlags* f) {
        "do not segment the new takes (run `motiondb segment` later)")
       ("verbose,v", po::bool_switch(&f->verbose), "print a line per file")
       ("files", po::value<std::vector<std::string>>(&f->files)->value_name("FILES"),
-       "capture files (.bvh, .amc); the option name may be left out");
+       "capture files (.bvh, .amc) or folders of them; the option name may be left out");
   // clang-format on
 }
 
@@ -187,9 +188,12 @@ int run_import(const std::vector<std::string>& args) {
   exit_code = make_import_options(flags, vm, options, &import_options);
   if (exit_code != kExitOk) return exit_code;
 
+  const Result<std::vector<fs::path>> collected =
+      collect_take_files(std::vector<fs::path>(flags.files.begin(), flags.files.end()));
+  if (!collected.ok()) return report(collected.error());
+  const std::vector<fs::path>& paths = collected.value();
   Result<Store> store = Store::open(flags.db);
   if (!store.ok()) return report(store.error());
-  const std::vector<fs::path> paths(flags.files.begin(), flags.files.end());
   ImportSession session;
   session.command_line = quoted_command_line(args);
   const bool terminal = isatty(STDERR_FILENO) == 1;

@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "cli/command.h"
+#include "motiondb/import.h"
 #include "motiondb/query.h"
 
 namespace motiondb::cli {
@@ -90,7 +91,7 @@ std::string progress_text(const BatchProgress& p) {
 
 // The text options of `motiondb query`, as given.
 struct QueryArgs {
-  std::string db, skeleton, synthesize, out_dir, hand = "both", match = "model";
+  std::string db, skeleton, rig_overrides, synthesize, out_dir, hand = "both", match = "model";
   std::vector<std::string> bodies;
 };
 
@@ -101,9 +102,11 @@ void add_query_options(po::options_description* options, QueryArgs* a, BatchQuer
   options->add_options()
       ("help,h", "show this help")
       ("db", po::value(&a->db)->required(), "the store (with indices: `motiondb index`)")
-      ("motion", po::value(&a->bodies)->required(),
-       "body motion: .bvh files, .amc files with --skeleton, or folders of them")
+      ("body", po::value(&a->bodies),
+       "BODY...: .bvh files, .amc files with --skeleton, or folders of them")
       ("skeleton", po::value(&a->skeleton), "the ASF skeleton of .amc queries")
+      ("rig-overrides", po::value(&a->rig_overrides)->value_name("FILE"),
+       "joint roles for rigs whose arms are not found by name (lines 'joint_name role')")
       ("k,k", po::value(&query.k)->default_value(5), "matches per query segment")
       ("hand", po::value(&a->hand)->default_value("both"), "left | right | both")
       ("format", po::value(&output->format)->default_value("table"),
@@ -124,8 +127,11 @@ void add_query_options(po::options_description* options, QueryArgs* a, BatchQuer
 // The inputs and, with --synthesize or --out-dir, the outputs. Returns -1 to go on, or the exit
 // code.
 int resolve_files(const QueryArgs& a, BatchQueryRequest* request, QueryOutput* output) {
+  if (!a.synthesize.empty() && !a.out_dir.empty()) {
+    return usage_error("--synthesize (one input) and --out-dir (a batch) exclude each other");
+  }
   const Result<std::vector<fs::path>> inputs =
-      collect_query_inputs(std::vector<fs::path>(a.bodies.begin(), a.bodies.end()));
+      collect_take_files(std::vector<fs::path>(a.bodies.begin(), a.bodies.end()));
   if (!inputs.ok()) return report(inputs.error());
   request->inputs = inputs.value();
   output->batch =
@@ -147,6 +153,11 @@ int resolve_files(const QueryArgs& a, BatchQueryRequest* request, QueryOutput* o
   if (!a.out_dir.empty()) {
     std::error_code ec;
     fs::create_directories(a.out_dir, ec);
+    if (!fs::is_directory(a.out_dir, ec)) {  // before any work, not once per input after it
+      return report(
+          Error(ErrorCode::kInvalidInput, a.out_dir,
+                ec ? "--out-dir cannot be created: " + ec.message() : "--out-dir is not a folder"));
+    }
     const Result<std::vector<fs::path>> outputs = batch_output_paths(request->inputs, a.out_dir);
     if (!outputs.ok()) return report(outputs.error());
     request->outputs = outputs.value();
@@ -162,7 +173,7 @@ int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest*
   po::options_description options("options");
   add_query_options(&options, &a, request, output);
   po::positional_options_description positional;
-  positional.add("motion", -1);
+  positional.add("body", -1);
   int exit_code = kExitOk;
   po::variables_map vm;
   if (!parse_command_line(args, "usage: motiondb query --db FILE [options] BODY...", options,
@@ -186,10 +197,18 @@ int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest*
   }
   if (query.k < 1) return usage_error("-k must be at least 1");
   if (request->threads < 1) return usage_error("--threads must be at least 1");
+  if (a.bodies.empty()) {
+    return usage_error("no body motion to query: name BODY... (.bvh or .amc files, or folders)");
+  }
   query.hand = hands.at(a.hand);
   query.hand_match = matches.at(a.match);
   request->db = a.db;
   request->skeleton = a.skeleton;
+  if (!a.rig_overrides.empty()) {
+    Result<RigOverrides> overrides = read_rig_overrides(a.rig_overrides);
+    if (!overrides.ok()) return report(overrides.error());
+    request->rig_overrides = std::move(overrides).value();
+  }
   return resolve_files(a, request, output);
 }
 
@@ -208,7 +227,23 @@ int run_query(const std::vector<std::string>& args) {
       },
       [&](const BatchProgress& p) { progress.update(p.done, progress_text(p)); });
   progress.finish();
-  if (!summary.ok()) return report(summary.error());
+  if (!summary.ok()) {
+    // Nothing ran (the store or its indices did not open): under jsonl every input still gets
+    // its line, and a batch its summary.
+    for (std::size_t i = 0; output.format == "jsonl" && i < request.inputs.size(); ++i) {
+      BatchItem item;
+      item.input = i;
+      item.path = request.inputs[i];
+      item.error = summary.error();
+      print_jsonl(item);
+    }
+    const int code = report(summary.error());
+    if (output.batch) {
+      std::fprintf(stderr, "query: 0 of %zu inputs answered, %zu failed (nothing ran)\n",
+                   request.inputs.size(), request.inputs.size());
+    }
+    return code;
+  }
   const BatchSummary& s = summary.value();
   if (!s.note.empty()) std::cerr << "motiondb: note: " << s.note << "\n";
   if (output.batch) {

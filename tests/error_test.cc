@@ -43,6 +43,14 @@ TEST_CASE("MOTIONDB_TRY propagates the first error and unwraps values", "[error]
   CHECK(check_even(5).error().code() == ErrorCode::kInvalidInput);
 }
 
+TEST_CASE("issue 24: Error::to_string is one line whatever the file name holds", "[error]") {
+  const Error error(ErrorCode::kInvalidInput, "odd\nname\r.bvh", "bad\tvalue \x1b[31m");
+  CHECK(error.to_string() == "odd\\nname\\r.bvh: bad\\tvalue \\x1b[31m");
+  CHECK(error.where() == "odd\nname\r.bvh");  // the fields keep their bytes
+  CHECK(Error(ErrorCode::kIoError, "", std::string("nul\0byte", 8)).to_string() == "nul\\x00byte");
+  CHECK(Error(ErrorCode::kIoError, "caf\xc3\xa9.bvh", "ok").to_string() == "caf\xc3\xa9.bvh: ok");
+}
+
 TEST_CASE("number_text spells the shortest round-trip form", "[error]") {
   CHECK(number_text(0.005) == "0.005");
   CHECK(number_text(2e-5) == "2e-05");

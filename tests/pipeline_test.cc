@@ -11,6 +11,7 @@
 #include "motiondb/bvh.h"
 #include "motiondb/finger_motion.h"
 #include "motiondb/generator.h"
+#include "motiondb/import.h"
 #include "motiondb/indexing.h"
 #include "motiondb/query.h"
 #include "test_util.h"
@@ -479,7 +480,7 @@ std::map<std::size_t, BatchItem> run_batch(const BatchQueryRequest& request,
   return items;
 }
 
-TEST_CASE("collect_query_inputs and batch_output_paths: folders, duplicates, collisions",
+TEST_CASE("collect_take_files and batch_output_paths: folders, duplicates, collisions",
           "[query][batch]") {
   const std::filesystem::path dir = test::temp_dir("batch_inputs");
   std::filesystem::create_directories(dir / "takes" / "sub");
@@ -487,13 +488,22 @@ TEST_CASE("collect_query_inputs and batch_output_paths: folders, duplicates, col
     std::ofstream(dir / "takes" / name) << "x";
   }
   const auto inputs =
-      collect_query_inputs({dir / "takes", dir / "takes" / "b.bvh", dir / "gone.bvh"});
+      collect_take_files({dir / "takes", dir / "takes" / "b.bvh", dir / "gone.bvh"});
   REQUIRE(inputs.ok());
   CHECK(inputs.value() ==
         std::vector<std::filesystem::path>{dir / "takes" / "a.BVH", dir / "takes" / "b.bvh",
                                            dir / "takes" / "c.amc", dir / "gone.bvh"});
   std::filesystem::create_directories(dir / "empty");
-  CHECK(collect_query_inputs({dir / "empty"}).error().code() == ErrorCode::kInvalidInput);
+  CHECK(collect_take_files({dir / "empty"}).error().code() == ErrorCode::kInvalidInput);
+  // Issue 24: links that cannot be followed are inputs (they fail, saying why), never skipped.
+  std::filesystem::create_directories(dir / "links");
+  std::filesystem::create_symlink("loop.bvh", dir / "links" / "loop.bvh");
+  std::filesystem::create_symlink("nowhere.bvh", dir / "links" / "dangling.bvh");
+  std::filesystem::create_directory_symlink(dir / "takes" / "sub", dir / "links" / "folder.bvh");
+  const auto links = collect_take_files({dir / "links"});
+  REQUIRE(links.ok());
+  CHECK(links.value() == std::vector<std::filesystem::path>{dir / "links" / "dangling.bvh",
+                                                            dir / "links" / "loop.bvh"});
 
   const auto outputs = batch_output_paths(inputs.value(), dir / "out");
   REQUIRE(outputs.ok());

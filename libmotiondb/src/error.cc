@@ -28,9 +28,36 @@ const char* error_code_name(ErrorCode code) {
   return "unknown error";
 }
 
+namespace {
+
+// Control bytes as C escapes: a file name with a newline must not split its message in two.
+void append_one_line(std::string_view text, std::string* out) {
+  static constexpr char kHex[] = "0123456789abcdef";
+  for (const char c : text) {
+    const auto byte = static_cast<unsigned char>(c);
+    if (byte >= 0x20 && byte != 0x7f) {
+      out->push_back(c);
+    } else if (c == '\n') {
+      out->append("\\n");
+    } else if (c == '\r') {
+      out->append("\\r");
+    } else if (c == '\t') {
+      out->append("\\t");
+    } else {
+      out->append({'\\', 'x', kHex[byte >> 4], kHex[byte & 15]});
+    }
+  }
+}
+
+}  // namespace
+
 std::string Error::to_string() const {
-  if (where_.empty()) return what_;
-  return where_ + ": " + what_;
+  std::string out;
+  out.reserve(where_.size() + what_.size() + 2);
+  append_one_line(where_, &out);
+  if (!where_.empty()) out += ": ";
+  append_one_line(what_, &out);
+  return out;
 }
 
 std::string at_line(std::string_view source, long line) {

@@ -9,6 +9,7 @@
 #include <cstring>
 #include <limits>
 #include <mutex>
+#include <set>
 #include <sstream>
 #include <system_error>
 #include <vector>
@@ -51,6 +52,17 @@ std::string absolute_path(const fs::path& path) {
 // Errors from the store or a hook do not name the input file; prefix it.
 Error about(const fs::path& path, const Error& error) {
   return Error(error.code(), path.string(), error.to_string());
+}
+
+bool is_take_file(const fs::path& path) {
+  const std::string extension = lower(path.extension().string());
+  return extension == ".bvh" || extension == ".amc";
+}
+
+fs::path canonical_or_self(const fs::path& path) {
+  std::error_code ec;
+  const fs::path canonical = fs::weakly_canonical(path, ec);
+  return ec ? path : canonical;
 }
 
 // Parses the file's bytes by extension.
@@ -234,6 +246,36 @@ Result<ImportedTake> import_file(Store& store, const std::filesystem::path& path
   result.seconds = motion.duration();
   result.has_fingers = take.has_fingers;
   return result;
+}
+
+Result<std::vector<fs::path>> collect_take_files(const std::vector<fs::path>& paths) {
+  std::vector<fs::path> out;
+  std::set<fs::path> seen;
+  const auto add = [&](const fs::path& path) {
+    if (seen.insert(canonical_or_self(path)).second) out.push_back(path);
+  };
+  for (const fs::path& path : paths) {
+    std::error_code ec;
+    const fs::file_status status = fs::status(path, ec);
+    if (!fs::is_directory(status)) {  // missing files fail as inputs, where the reader says why
+      add(path);
+      continue;
+    }
+    std::vector<fs::path> found;
+    for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
+      // Anything named like a take but a folder is an input: a dangling or looping symbolic
+      // link fails as an input, saying why, rather than vanishing without a word.
+      std::error_code file_ec;
+      if (is_take_file(it->path()) && !it->is_directory(file_ec)) found.push_back(it->path());
+    }
+    if (ec) return Error(ErrorCode::kIoError, path.string(), "cannot list: " + ec.message());
+    if (found.empty()) {
+      return Error(ErrorCode::kInvalidInput, path.string(), "folder holds no .bvh or .amc file");
+    }
+    std::sort(found.begin(), found.end());
+    for (const fs::path& f : found) add(f);
+  }
+  return out;
 }
 
 ImportReport import_files(Store& store, const std::vector<std::filesystem::path>& paths,

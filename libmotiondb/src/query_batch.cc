@@ -28,11 +28,6 @@ std::string lower(std::string text) {
   return text;
 }
 
-bool is_take_file(const fs::path& path) {
-  const std::string ext = lower(path.extension().string());
-  return ext == ".bvh" || ext == ".amc";
-}
-
 fs::path canonical_or_self(const fs::path& path) {
   std::error_code ec;
   const fs::path c = fs::weakly_canonical(path, ec);
@@ -99,11 +94,11 @@ Status run_input(Worker* worker, const LoadedIndices& indices,
     return Error(ErrorCode::kInvalidInput, item->path.string(), "has no frames: nothing to query");
   }
   item->frame_time = motion.frame_time;
-  MOTIONDB_TRY(const HandRig rig, find_hand_rig(motion.skeleton));
+  MOTIONDB_TRY(const HandRig rig, find_hand_rig(motion.skeleton, request.rig_overrides));
   if (!rig.arm(Side::kLeft).has_arm() && !rig.arm(Side::kRight).has_arm()) {
     return Error(ErrorCode::kInvalidInput, item->path.string(),
-                 "no arm (shoulder, elbow, wrist) found in the skeleton; see --rig-overrides "
-                 "of motiondb import for the joint roles");
+                 "no arm (shoulder, elbow, wrist) found in the skeleton; name its joints with "
+                 "--rig-overrides FILE (lines 'joint_name role', e.g. 'RArm right.elbow')");
   }
   MOTIONDB_TRY(item->result,
                query_motion(worker->store, indices, motion, rig, request.query, segmentation));
@@ -116,34 +111,6 @@ Status run_input(Worker* worker, const LoadedIndices& indices,
 }
 
 }  // namespace
-
-Result<std::vector<fs::path>> collect_query_inputs(const std::vector<fs::path>& paths) {
-  std::vector<fs::path> out;
-  std::set<fs::path> seen;
-  const auto add = [&](const fs::path& path) {
-    if (seen.insert(canonical_or_self(path)).second) out.push_back(path);
-  };
-  for (const fs::path& path : paths) {
-    std::error_code ec;
-    const fs::file_status status = fs::status(path, ec);
-    if (!fs::is_directory(status)) {  // missing files fail as inputs, where the reader says why
-      add(path);
-      continue;
-    }
-    std::vector<fs::path> found;
-    for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
-      std::error_code file_ec;
-      if (is_take_file(it->path()) && it->is_regular_file(file_ec)) found.push_back(it->path());
-    }
-    if (ec) return Error(ErrorCode::kIoError, path.string(), "cannot list: " + ec.message());
-    if (found.empty()) {
-      return Error(ErrorCode::kInvalidInput, path.string(), "folder holds no .bvh or .amc file");
-    }
-    std::sort(found.begin(), found.end());
-    for (const fs::path& f : found) add(f);
-  }
-  return out;
-}
 
 Result<std::vector<fs::path>> batch_output_paths(const std::vector<fs::path>& inputs,
                                                  const fs::path& out_dir) {

@@ -76,3 +76,11 @@ set_tests_properties(cli_import_unphysical PROPERTIES PASS_REGULAR_EXPRESSION
 motiondb_cli_test(import_amc_fps_absurd
                   "--amc-fps must lie in \\[0.1, 1e\\+05\\] frames per second, not 1e\\+12.*exit=2"
                   import --db usage.db --amc-fps 1e12 a.amc)
+
+# Issue 24: a folder stands for its takes (it said "unsupported file type ''"); a file name with a
+# newline keeps its message on one line.
+add_test(NAME cli_import_folder
+         COMMAND sh -c "exec 2>&1; cd '${motiondb_cli_dir}' && rm -rf folder_in folder.db* && \"$0\" generate --out folder_in --variations 1 >/dev/null && \"$0\" import --db folder.db folder_in; echo \"exit=$?\"; \"$0\" import --db folder.db \"$(printf 'two\\nlines.bvh')\"; echo \"exit=$?\""
+                 $<TARGET_FILE:motiondb_cli>)
+set_tests_properties(cli_import_folder PROPERTIES PASS_REGULAR_EXPRESSION
+  "imported 8 takes, replaced 0 [^\n]*failed 0\nexit=0\nmotiondb: two\\\\nlines.bvh: [^\n]*\nimported 0 takes[^\n]*failed 1\nexit=1\n$")

@@ -7,6 +7,8 @@
 #   folder    a folder of takes, --threads 2; then --out-dir onto the inputs' own folder
 #   physical  issue 24: a take with 'Frame Time: 1e-12' (it crashed the whole batch) and one with
 #             no frames between two good ones: each fails alone with its JSON error line
+#   links     issue 24: a folder with a looping symbolic link among two takes: the link fails
+#             alone, with its JSON error line, instead of being skipped without a word
 #   killed    40 inputs, SIGKILLed once the first output appears: every output present is whole
 #             (byte-equal to a clean run's), the rerun with --force completes the set
 set -u
@@ -36,6 +38,12 @@ case "$scenario" in
       "$second" 2>&1
     echo "exit=$?"
     ls out ;;
+  links)
+    mkdir links
+    cp "$first" "$second" links/
+    ln -s loop.bvh links/loop.bvh
+    "$motiondb" query --db q.db --format jsonl links 2>&1
+    echo "exit=$?" ;;
   existing)
     mkdir out
     echo mine > "out/$(basename "$first")"

@@ -34,7 +34,8 @@ class [[nodiscard]] Error {
   ErrorCode code() const { return code_; }
   const std::string& where() const { return where_; }
   const std::string& what() const { return what_; }
-  // "where: what", or just "what" when where is empty.
+  // "where: what", or just "what" when where is empty; always one line: control bytes (a
+  // newline in a file name, say) are written as C escapes ("\n", "\x1b").
   std::string to_string() const;
 
  private:

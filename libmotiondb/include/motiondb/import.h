@@ -48,6 +48,14 @@ struct ImportOptions {
   AfterInsert after_insert;             // optional
 };
 
+// The take files named by `paths`: a file as given (a missing one too: reading it reports why), a
+// folder's .bvh and .amc files (not its subfolders; extensions in any case; symbolic links that
+// cannot be followed are listed too, so that they fail visibly) in name order, the same file
+// named twice once. kInvalidInput for a folder without any, kIoError for one that cannot be
+// listed. Used by `motiondb import` and `motiondb query`.
+Result<std::vector<std::filesystem::path>> collect_take_files(
+    const std::vector<std::filesystem::path>& paths);
+
 // One `motiondb import` run. The import_session row is created inside the transaction of the
 // first take actually inserted, so a run that imports nothing leaves no trace.
 struct ImportSession {

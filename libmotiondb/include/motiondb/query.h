@@ -89,13 +89,6 @@ std::vector<Neighbour> brute_force_search(const PhaseIndex& index,
 // ---------------------------------------------------------------------------------------------
 // Batches: many body-only takes against one store, the model and indices loaded once.
 
-// The takes named by `paths`: a file as given (a missing one too: reading it reports why), a
-// folder's .bvh and .amc files (not its subfolders; extensions in any case) in name order,
-// the same file named twice once. kInvalidInput for a folder without any, kIoError for one that
-// cannot be listed.
-Result<std::vector<std::filesystem::path>> collect_query_inputs(
-    const std::vector<std::filesystem::path>& paths);
-
 // Where a batch writes each input's synthesized BVH: `out_dir`/<input's stem>.bvh. kInvalidInput
 // if two inputs share a stem (their outputs would collide) or an output would be one of the
 // inputs (never overwritten, whatever `force` says elsewhere).
@@ -106,6 +99,7 @@ struct BatchQueryRequest {
   std::filesystem::path db;                   // the store (opened read-only)
   std::vector<std::filesystem::path> inputs;  // .bvh, or .amc read with `skeleton`
   std::filesystem::path skeleton;             // the ASF of .amc inputs
+  RigOverrides rig_overrides;                 // joint roles for rigs find_hand_rig misreads
   QueryOptions query;
   // Per input, where to write its body with synthesized fingers (empty: no file); empty vector:
   // none at all. Written through a private temporary file and a rename (file_io.h).
