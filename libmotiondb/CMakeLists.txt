@@ -11,6 +11,7 @@ add_library(motiondb
   src/asf_amc_lexer.h
   src/kinematics.cc
   src/segmentation.cc
+  src/gesture_instance.cc
   src/features.cc
   src/analysis.cc
   src/json.cc
@@ -104,6 +105,7 @@ set(MOTIONDB_SCHEMA_FILES
   ${PROJECT_SOURCE_DIR}/schemas/0003_models.sql
   ${PROJECT_SOURCE_DIR}/schemas/0004_extra_features.sql
   ${PROJECT_SOURCE_DIR}/schemas/0005_metric_selection.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0006_gesture_instances.sql
 )
 set(MOTIONDB_SCHEMA_CC ${CMAKE_CURRENT_BINARY_DIR}/generated/schema_migrations.cc)
 string(REPLACE ";" "|" motiondb_schema_inputs "${MOTIONDB_SCHEMA_FILES}")

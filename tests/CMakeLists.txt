@@ -9,6 +9,7 @@ add_executable(motiondb_tests
   asf_amc_test.cc
   kinematics_test.cc
   segmentation_test.cc
+  gesture_instance_test.cc
   features_test.cc
   feature_families_test.cc
   analysis_test.cc

@@ -96,18 +96,18 @@ TEST_CASE("find_extrema cuts both ends of a plateau", "[segmentation]") {
 TEST_CASE("classify_phase follows the paper's table and the documented open cases",
           "[segmentation]") {
   const SegmentationOptions o;
-  CHECK(classify_phase(0.1, 0.5, 0.1, 0.9, 1.0, o) == Phase::kP1);
-  CHECK(classify_phase(0.1, 0.5, 0.9, 0.1, 1.0, o) == Phase::kP2);
-  CHECK(classify_phase(0.3, 0.3, 0.2, 0.2, 0.0, o) == Phase::kP3);
-  CHECK(classify_phase(0.5, 0.1, 0.1, 0.9, 1.0, o) == Phase::kP4);
-  CHECK(classify_phase(0.5, 0.1, 0.9, 0.1, 1.0, o) == Phase::kP5);
+  CHECK(classify_phase(0.1, 0.5, 0.1, 0.9, 1.0, 0.0, o) == Phase::kP1);
+  CHECK(classify_phase(0.1, 0.5, 0.9, 0.1, 1.0, 0.0, o) == Phase::kP2);
+  CHECK(classify_phase(0.3, 0.3, 0.2, 0.2, 0.0, 0.0, o) == Phase::kP3);
+  CHECK(classify_phase(0.5, 0.1, 0.1, 0.9, 1.0, 0.0, o) == Phase::kP4);
+  CHECK(classify_phase(0.5, 0.1, 0.9, 0.1, 1.0, 0.0, o) == Phase::kP5);
   // d static, u changes: slow -> P3, fast -> sign of d.
-  CHECK(classify_phase(0.3, 0.301, 0.0, 0.1, 0.05, o) == Phase::kP3);
-  CHECK(classify_phase(0.3, 0.301, 0.2, 0.9, 0.8, o) == Phase::kP1);
-  CHECK(classify_phase(0.3, 0.299, 0.9, 0.2, 0.8, o) == Phase::kP5);
+  CHECK(classify_phase(0.3, 0.301, 0.0, 0.1, 0.05, 0.0, o) == Phase::kP3);
+  CHECK(classify_phase(0.3, 0.301, 0.2, 0.9, 0.8, 0.0, o) == Phase::kP1);
+  CHECK(classify_phase(0.3, 0.299, 0.9, 0.2, 0.8, 0.0, o) == Phase::kP5);
   // u static, d changes: the sign of u decides; a tie counts as not decreasing.
-  CHECK(classify_phase(0.1, 0.5, 0.5, 0.5, 0.5, o) == Phase::kP1);
-  CHECK(classify_phase(0.5, 0.1, 0.5, 0.49, 0.5, o) == Phase::kP5);
+  CHECK(classify_phase(0.1, 0.5, 0.5, 0.5, 0.5, 0.0, o) == Phase::kP1);
+  CHECK(classify_phase(0.5, 0.1, 0.5, 0.49, 0.5, 0.0, o) == Phase::kP5);
 }
 
 TEST_CASE("the ideal gesture segments into rest, P1, P2, hold, P4, P5, rest", "[segmentation]") {
@@ -217,6 +217,121 @@ TEST_CASE("issue 24: a frame time or setting outside its range is refused, never
   CHECK(widest_segments.value().size() == 1);
   const WristSignals signals = wrist_signals(track, widest);
   CHECK(signals.distance.size() == track.wrist.size());
+}
+
+TEST_CASE("issue 25: a piece still over nearly all its frames is P3 whatever d does",
+          "[segmentation][issue25]") {
+  SegmentationOptions o;
+  // d falls by 0.1 arm lengths (beyond distance_tolerance) while the wrist is still in 95% of it.
+  CHECK(classify_phase(0.3, 0.2, 0.05, 0.2, 0.1, 0.95, o) == Phase::kP3);
+  CHECK(classify_phase(0.3, 0.2, 0.05, 0.2, 0.1, 0.5, o) == Phase::kP4);
+  o.still_fraction = 0;  // off
+  CHECK(classify_phase(0.3, 0.2, 0.05, 0.2, 0.1, 1.0, o) == Phase::kP4);
+}
+
+TEST_CASE("bridge_glitches bridges short bursts and leaves motion and jumps alone",
+          "[segmentation][issue25]") {
+  const double dt = 1.0 / 30;
+  std::vector<Eigen::Vector3d> line;
+  for (int f = 0; f < 60; ++f) line.emplace_back(0.01 * f, 0, 0);  // 0.3 units/s
+  SECTION("one displaced frame") {
+    std::vector<Eigen::Vector3d> p = line;
+    p[20].y() = 0.3;  // 9 units/s into it and out of it
+    CHECK(bridge_glitches(&p, dt, 5.0, 2) == 1);
+    CHECK((p[20] - line[20]).norm() < 1e-12);
+  }
+  SECTION("a burst of three frames, and one longer than max_frames") {
+    std::vector<Eigen::Vector3d> p = line;
+    for (int f = 30; f < 33; ++f) p[f].y() = 0.4;
+    std::vector<Eigen::Vector3d> q = p;
+    CHECK(bridge_glitches(&p, dt, 5.0, 3) == 3);
+    for (int f = 30; f < 33; ++f) CHECK((p[f] - line[f]).norm() < 1e-12);
+    CHECK(bridge_glitches(&q, dt, 5.0, 2) == 0);
+  }
+  SECTION("an end frame") {
+    std::vector<Eigen::Vector3d> p = line;
+    p[0].y() = 0.5;
+    p[59].y() = -0.5;
+    CHECK(bridge_glitches(&p, dt, 5.0, 2) == 2);
+    CHECK(p[0] == line[1]);
+    CHECK(p[59] == line[58]);
+  }
+  SECTION("fast motion and a jump stay") {
+    std::vector<Eigen::Vector3d> p = line;
+    for (int f = 10; f < 60; ++f) p[f].x() += 0.3 * std::min(f - 10, 10);  // 9 units/s, 10 steps
+    for (int f = 40; f < 60; ++f) p[f].z() += 1.0;                         // one step of 30/s
+    const std::vector<Eigen::Vector3d> before = p;
+    CHECK(bridge_glitches(&p, dt, 5.0, 2) == 0);
+    CHECK(p == before);
+    CHECK(bridge_glitches(&p, dt, 0.0, 2) == 0);  // off
+  }
+}
+
+TEST_CASE("runs_below joins close runs and reaches the ends", "[segmentation][issue25]") {
+  //                           0  1  2  3  4  5  6  7  8  9 10 11 12 13
+  const std::vector<double> x{0, 0, 9, 0, 0, 0, 0, 9, 9, 9, 0, 0, 0, 9};
+  const auto runs = runs_below(x, 1.0, 3, 1);
+  REQUIRE(runs.size() == 2);
+  CHECK(runs[0].first == 3);
+  CHECK(runs[0].last == 6);
+  CHECK(runs[1].first == 10);
+  CHECK(runs[1].last == 12);
+  const auto joined = runs_below(x, 1.0, 2, 4);  // gaps under 4 frames join; ends within reach
+  REQUIRE(joined.size() == 1);
+  CHECK(joined[0].first == 0);
+  CHECK(joined[0].last == 13);
+  CHECK(runs_below(x, 1.0, 5, 1).empty());
+}
+
+// A gesture, then the arm hanging still for `rest_s` seconds while it sinks slowly by `sink` arm
+// lengths (the GENEA clip of issue 25: one P5 segment of 687 frames before).
+std::vector<double> gesture_then_drifting_rest(double dt, double rest_s, double sink) {
+  std::vector<double> d = ideal_gesture(dt);
+  d.resize(d.size() - static_cast<size_t>(std::lround(0.4 / dt)));  // drop its final rest
+  const int frames = static_cast<int>(std::lround(rest_s / dt));
+  for (int i = 0; i < frames; ++i)
+    d.push_back(0.1 + sink * (1.0 - static_cast<double>(i) / frames));
+  return d;
+}
+
+TEST_CASE("issue 25: a long rest is one P3 segment, cut off from the motion beside it",
+          "[segmentation][issue25]") {
+  const double dt = 1.0 / 30;
+  HandTrack track = track_from_distance(gesture_then_drifting_rest(dt, 20.0, 0.1), dt);
+  const auto segments = segment_hand(track, SegmentationOptions());
+  REQUIRE(segments.ok());
+  const Segment& rest = segments.value().back();
+  CHECK(rest.phase == Phase::kP3);
+  CHECK(rest.num_frames() >= std::lround(19.0 / dt));
+  for (const Segment& s : segments.value()) {
+    INFO(phase_name(s.phase) << " " << s.first_frame << ".." << s.last_frame);
+    if (s.phase != Phase::kP3) CHECK(s.rest_frames == 0);
+  }
+  // The rules of before issue 25 label that rest as moving: the audit's count says so.
+  const auto before =
+      segment_hand(track, SegmentationOptions::parse("rest_seconds=0;still_fraction=0").value());
+  REQUIRE(before.ok());
+  int resting_in_moving = 0;
+  for (const Segment& s : before.value()) {
+    if (s.phase != Phase::kP3) resting_in_moving += s.rest_frames;
+  }
+  CHECK(resting_in_moving > std::lround(10.0 / dt));
+}
+
+TEST_CASE("issue 25: a one-frame capture glitch in a rest makes no segments",
+          "[segmentation][issue25]") {
+  const double dt = 1.0 / 30;
+  std::vector<double> d(300, 0.05);
+  HandTrack track = track_from_distance(d, dt);
+  track.wrist[200].z() += 0.29;  // 8.6 arm lengths/s into the frame and out of it
+  const auto segments = segment_hand(track, SegmentationOptions());
+  REQUIRE(segments.ok());
+  CHECK(segments.value().size() == 1);
+  CHECK(segments.value().front().phase == Phase::kP3);
+  CHECK(wrist_signals(track, SegmentationOptions()).glitch_frames == 1);
+  SegmentationOptions raw;
+  raw.glitch_speed = 0;
+  CHECK(segment_hand(track, raw).value().size() > 1);
 }
 
 TEST_CASE("an empty track is refused", "[segmentation]") {

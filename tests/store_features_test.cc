@@ -152,6 +152,16 @@ TEST_CASE("ensure_feature_defs completes a feature_def holding only the paper's 
 void downgrade_to_schema_3(const fs::path& path) {
   const std::string segments_sql =
       test::read_file(test::source_dir() / ".." / "schemas" / "0002_segments.sql");
+  // Version 6 (gesture instances, rest frames, the audit views) first.
+  const std::size_t suspicious = segments_sql.find("CREATE VIEW suspicious_segment AS");
+  const std::size_t after_suspicious = segments_sql.find("-- Per take and hand", suspicious);
+  REQUIRE(after_suspicious != std::string::npos);
+  raw_sql(path,
+          "DROP VIEW segmentation_audit; DROP VIEW gesture_instance_overview; "
+          "DROP VIEW suspicious_segment; DROP TABLE gesture_instance; "
+          "ALTER TABLE segment DROP COLUMN rest_frames; "
+          "DELETE FROM audit_threshold WHERE name = 'long_segment_s'; " +
+              segments_sql.substr(suspicious, after_suspicious - suspicious));
   const std::size_t view = segments_sql.find("CREATE VIEW segment_feature AS");
   REQUIRE(view != std::string::npos);
   const std::string models_sql =
@@ -185,7 +195,7 @@ TEST_CASE("a schema-3 store migrates to nullopt extras and `motiondb segment` fi
 
   {
     Store store = Store::open(path).value();
-    CHECK(store.schema_version() == 5);
+    CHECK(store.schema_version() == Store::library_schema_version());
     for (Scheme scheme : {Scheme::kFivePhase, Scheme::kTwoPhase}) {
       const std::vector<SegmentRecord> listed = store.list_segments(scheme).value();
       REQUIRE_FALSE(listed.empty());

@@ -1,5 +1,6 @@
 #include "motiondb/analysis.h"
 
+#include <array>
 #include <string>
 #include <vector>
 
@@ -13,7 +14,15 @@ Status segment_stored_take(Store& store, TakeId take, const Motion& motion, cons
     return Error(described.error().code(), record.name, described.error().to_string());
   }
   MOTIONDB_TRY(const std::int64_t params, store.insert_segmentation_params(options.to_string()));
-  return store.insert_segments(take, params, described.value(), record.gesture);
+  MOTIONDB_TRY_STATUS(store.insert_segments(take, params, described.value(), record.gesture));
+  std::array<std::vector<Segment>, 2> five_phase;
+  for (const DescribedSegment& d : described.value()) {
+    if (d.scheme == Scheme::kFivePhase)
+      five_phase[static_cast<int>(d.segment.hand)].push_back(d.segment);
+  }
+  MOTIONDB_TRY(const std::vector<GestureInstance> instances,
+               find_gesture_instances(five_phase, options));
+  return store.insert_gesture_instances(take, params, instances, record.gesture);
 }
 
 AfterInsert segmenting_hook(const SegmentationOptions& options) {

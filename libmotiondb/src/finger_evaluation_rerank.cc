@@ -9,6 +9,7 @@
 // duration ratio and whether it is the other hand mirrored. The fit is least squares within each
 // segment's candidate set (each set's means removed, ridge on standardized columns), so it learns
 // what makes one candidate better than another of the same segment, which is all the choice needs.
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <functional>
@@ -196,12 +197,13 @@ Eigen::Index argmin(const Eigen::VectorXd& v) {
   return best;
 }
 
-// Two-fold check of the fit on the store (sets alternately in halves of 20 sets, i.e. blocks of
-// time), as a note: mean error of rank 1 by distance, by the ranker, the best of k, the mean
-// candidate.
+// Two-fold check of the fit on the store (sets alternately in blocks of 20 sets, i.e. blocks of
+// time; a store of fewer than 40 sets in two halves), as a note: mean error of rank 1 by
+// distance, by the ranker, the best of k, the mean candidate.
 std::string cross_check(const Training& t) {
   std::vector<size_t> folds[2];
-  for (size_t i = 0; i < t.features.size(); ++i) folds[(i / 20) % 2].push_back(i);
+  const size_t block = std::clamp<size_t>(t.features.size() / 2, 1, 20);
+  for (size_t i = 0; i < t.features.size(); ++i) folds[(i / block) % 2].push_back(i);
   double by_distance = 0, by_ranker = 0, best = 0, average = 0, held = 0;
   size_t n = 0;
   for (int f = 0; f < 2; ++f) {

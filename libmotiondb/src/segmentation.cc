@@ -60,6 +60,12 @@ constexpr OptionField kOptionFields[] = {
     {"min_segment_seconds", &SegmentationOptions::min_segment_seconds, 60.0},
     {"rest_height_fraction", &SegmentationOptions::rest_height_fraction, 1.0},
     {"hold_speed", &SegmentationOptions::hold_speed, 100.0},
+    {"rest_seconds", &SegmentationOptions::rest_seconds, 600.0},
+    {"still_fraction", &SegmentationOptions::still_fraction, 1.0},
+    {"glitch_speed", &SegmentationOptions::glitch_speed, 1000.0},
+    {"glitch_seconds", &SegmentationOptions::glitch_seconds, 1.0},
+    {"rest_distance", &SegmentationOptions::rest_distance, 10.0},
+    {"gesture_reach", &SegmentationOptions::gesture_reach, 10.0},
 };
 
 }  // namespace
@@ -205,16 +211,104 @@ Eigen::Vector3d rest_position(const HandTrack& track, double fraction) {
 
 }  // namespace
 
+int bridge_glitches(std::vector<Eigen::Vector3d>* positions, double frame_time, double max_speed,
+                    int max_frames) {
+  std::vector<Eigen::Vector3d>& p = *positions;
+  const int n = static_cast<int>(p.size());
+  if (!(max_speed > 0) || n < 2 || max_frames < 1) return 0;
+  const double max_step = max_speed * frame_time;
+  const int last_step = n - 2;  // step k goes from position k to k + 1
+  const auto fast = [&](int k) { return (p[k + 1] - p[k]).norm() > max_step; };
+  int bridged = 0;
+  for (int k = 0; k <= last_step; ++k) {
+    if (!fast(k)) continue;
+    // A displaced burst of positions k+1 .. last makes a fast step into it (k) and one out of it
+    // (last), at most max_frames apart, and the step after it is slow again.
+    int last = k;
+    for (int next = k + 1; next <= std::min(k + max_frames, last_step); ++next) {
+      if (fast(next)) last = next;
+    }
+    if (last < last_step && fast(last + 1)) {  // fast for longer: motion, not a glitch
+      while (last < last_step && fast(last + 1)) ++last;
+      k = last;
+      continue;
+    }
+    int first_bad = k + 1;
+    int last_bad = last;
+    if (last == k) {  // one fast step: a jump, unless an end frame is what is off
+      if (k == 0) {
+        first_bad = last_bad = 0;
+      } else if (k == last_step) {
+        first_bad = last_bad = n - 1;
+      } else {
+        continue;
+      }
+    }
+    const int before = first_bad - 1;
+    const int after = last_bad + 1;
+    for (int f = first_bad; f <= last_bad; ++f) {
+      if (before < 0) {
+        p[f] = p[after];
+      } else if (after >= n) {
+        p[f] = p[before];
+      } else {
+        const double t = static_cast<double>(f - before) / (after - before);
+        p[f] = (1 - t) * p[before] + t * p[after];
+      }
+    }
+    bridged += last_bad - first_bad + 1;
+    k = last;
+  }
+  return bridged;
+}
+
+std::vector<FrameRun> runs_below(const std::vector<double>& x, double threshold, int min_frames,
+                                 int min_gap) {
+  const int n = static_cast<int>(x.size());
+  std::vector<FrameRun> runs;
+  for (int t = 0; t < n;) {
+    if (!(x[t] < threshold)) {
+      ++t;
+      continue;
+    }
+    int last = t;
+    while (last + 1 < n && x[last + 1] < threshold) ++last;
+    if (last - t + 1 >= min_frames) runs.push_back({t, last});
+    t = last + 1;
+  }
+  std::vector<FrameRun> joined;
+  for (const FrameRun& run : runs) {
+    if (!joined.empty() && run.first - joined.back().last - 1 < min_gap) {
+      joined.back().last = run.last;
+    } else {
+      joined.push_back(run);
+    }
+  }
+  for (FrameRun& run : joined) {
+    if (run.first < min_gap) run.first = 0;
+    if (n - 1 - run.last < min_gap) run.last = n - 1;
+  }
+  return joined;
+}
+
 WristSignals wrist_signals(const HandTrack& track, const SegmentationOptions& options) {
   WristSignals signals;
   const int n = track.num_frames();
   if (n == 0) return signals;
-  signals.rest_position = rest_position(track, options.rest_height_fraction);
+  std::vector<Eigen::Vector3d> wrist = track.wrist;
+  signals.glitch_frames = bridge_glitches(
+      &wrist, track.frame_time, options.glitch_speed * track.arm_length,
+      std::max(1, static_cast<int>(std::lround(options.glitch_seconds / track.frame_time))));
+  HandTrack repaired_view;  // rest_position reads wrist and shoulder heights only
+  repaired_view.wrist = std::move(wrist);
+  repaired_view.shoulder = track.shoulder;
+  signals.rest_position = rest_position(repaired_view, options.rest_height_fraction);
   std::vector<double> distance(n);
   for (int f = 0; f < n; ++f) {
-    distance[f] = (track.wrist[f] - signals.rest_position).norm() / track.arm_length;
+    distance[f] = (repaired_view.wrist[f] - signals.rest_position).norm() / track.arm_length;
   }
-  const std::vector<Eigen::Vector3d> velocity = differentiate(track.wrist, track.frame_time);
+  const std::vector<Eigen::Vector3d> velocity =
+      differentiate(repaired_view.wrist, track.frame_time);
   std::vector<double> speed(n);
   for (int f = 0; f < n; ++f) speed[f] = velocity[f].norm() / track.arm_length;
   const double sigma = options.smoothing_seconds / track.frame_time;
@@ -281,7 +375,8 @@ std::vector<int> find_extrema(const std::vector<double>& x, double prominence) {
 }
 
 Phase classify_phase(double d_first, double d_last, double u_first, double u_last,
-                     double mean_speed, const SegmentationOptions& options) {
+                     double mean_speed, double still_fraction, const SegmentationOptions& options) {
+  if (options.still_fraction > 0 && still_fraction >= options.still_fraction) return Phase::kP3;
   const double dd = d_last - d_first;
   const double du = u_last - u_first;
   const bool d_static = std::abs(dd) < options.distance_tolerance;
@@ -311,20 +406,44 @@ int min_frames(const HandTrack& track, const SegmentationOptions& options) {
   return std::max(2, static_cast<int>(std::lround(options.min_segment_seconds / track.frame_time)));
 }
 
-// Accepts cuts in order, dropping any that would leave a piece shorter than `min_len` frames.
-// A cut c starts a new segment at frame c.
-std::vector<int> filter_cuts(std::vector<int> cuts, int n, int min_len) {
+// The cuts that start a new segment: every rest's two ends (`fixed`, already at least `min_len`
+// apart and from the take's ends), then the others in order, each kept only when it leaves no
+// piece shorter than `min_len` frames and does not fall inside a rest. A cut c starts a new
+// segment at frame c.
+std::vector<int> filter_cuts(std::vector<int> cuts, const std::vector<FrameRun>& rests, int n,
+                             int min_len) {
+  std::vector<int> fixed;
+  for (const FrameRun& rest : rests) {
+    if (rest.first > 0) fixed.push_back(rest.first);
+    if (rest.last < n - 1) fixed.push_back(rest.last + 1);
+  }
+  const auto in_rest = [&](int cut) {
+    for (const FrameRun& rest : rests) {
+      if (cut > rest.first && cut <= rest.last) return true;
+    }
+    return false;
+  };
   std::sort(cuts.begin(), cuts.end());
   cuts.erase(std::unique(cuts.begin(), cuts.end()), cuts.end());
   std::vector<int> kept;
   int last = 0;
+  auto next_fixed = fixed.begin();
   for (int cut : cuts) {
-    if (cut - last >= min_len && n - cut >= min_len) {
+    while (next_fixed != fixed.end() && *next_fixed <= cut) last = *next_fixed++;
+    const int until = next_fixed != fixed.end() ? *next_fixed : n;
+    if (cut - last >= min_len && until - cut >= min_len && !in_rest(cut)) {
       kept.push_back(cut);
       last = cut;
     }
   }
+  kept.insert(kept.end(), fixed.begin(), fixed.end());
+  std::sort(kept.begin(), kept.end());
+  kept.erase(std::unique(kept.begin(), kept.end()), kept.end());
   return kept;
+}
+
+int rest_min_frames(double seconds, double frame_time, int min_len) {
+  return std::max(min_len, static_cast<int>(std::lround(seconds / frame_time)));
 }
 
 Segment make_segment(Side side, int first, int last, const WristSignals& s) {
@@ -346,10 +465,20 @@ Result<std::vector<Segment>> segment_hand(const HandTrack& track,
   MOTIONDB_TRY_STATUS(check_segmentation_input(track, options));
   const int n = track.num_frames();
   const WristSignals signals = wrist_signals(track, options);
+  const int min_len = min_frames(track, options);
+  std::vector<FrameRun> rests;
+  if (options.rest_seconds > 0) {
+    rests = runs_below(signals.speed, options.static_speed,
+                       rest_min_frames(options.rest_seconds, track.frame_time, min_len), min_len);
+  }
+  // What the audit calls resting, whatever the rule's own rest_seconds.
+  const std::vector<FrameRun> audit_rests = runs_below(
+      signals.speed, options.static_speed,
+      std::max(1, static_cast<int>(std::lround(kAuditRestSeconds / track.frame_time))), 1);
   std::vector<int> cuts = find_extrema(signals.distance, options.distance_prominence);
   const std::vector<int> speed_cuts = find_extrema(signals.speed, options.speed_prominence);
   cuts.insert(cuts.end(), speed_cuts.begin(), speed_cuts.end());
-  const std::vector<int> kept = filter_cuts(std::move(cuts), n, min_frames(track, options));
+  const std::vector<int> kept = filter_cuts(std::move(cuts), rests, n, min_len);
 
   std::vector<Segment> segments;
   int first = 0;
@@ -357,10 +486,23 @@ Result<std::vector<Segment>> segment_hand(const HandTrack& track,
     const int last = i < kept.size() ? kept[i] - 1 : n - 1;
     Segment segment = make_segment(track.side, first, last, signals);
     double mean_speed = 0;
-    for (int f = first; f <= last; ++f) mean_speed += signals.speed[f];
+    int still = 0;
+    for (int f = first; f <= last; ++f) {
+      mean_speed += signals.speed[f];
+      if (signals.speed[f] < options.static_speed) ++still;
+    }
     mean_speed /= segment.num_frames();
-    segment.phase = classify_phase(segment.d_first, segment.d_last, segment.u_first, segment.u_last,
-                                   mean_speed, options);
+    const bool is_rest = std::any_of(rests.begin(), rests.end(), [&](const FrameRun& r) {
+      return r.first == first && r.last == last;
+    });
+    segment.phase =
+        is_rest ? Phase::kP3
+                : classify_phase(segment.d_first, segment.d_last, segment.u_first, segment.u_last,
+                                 mean_speed, static_cast<double>(still) / segment.num_frames(),
+                                 options);
+    for (const FrameRun& r : audit_rests) {
+      segment.rest_frames += std::max(0, std::min(last, r.last) - std::max(first, r.first) + 1);
+    }
     segments.push_back(segment);
     first = last + 1;
   }

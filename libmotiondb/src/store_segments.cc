@@ -92,8 +92,8 @@ Status Store::insert_segments(TakeId take, std::int64_t params_id,
   // with them (doc/performance.md, store bench).
   static const std::string kSegmentSql =
       "INSERT INTO segment (take_id, params_id, scheme, hand, ordinal, first_frame, last_frame, "
-      "phase, gesture, d_first, d_last, u_first, u_last) "
-      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
+      "phase, gesture, d_first, d_last, u_first, u_last, rest_frames) "
+      "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)";
   static const std::string kFeaturesSql = feature_insert_sql("segment_features", paper_defs());
   static const std::string kExtraSql =
       feature_insert_sql("segment_extra_features", extra_feature_defs());
@@ -112,10 +112,11 @@ Status Store::insert_segments(TakeId take, std::int64_t params_id,
         (segments[i - 1].scheme != s.scheme || segments[i - 1].segment.hand != s.segment.hand)) {
       ordinal = 0;
     }
-    MOTIONDB_TRY_STATUS(insert.bind_all(
-        take, params_id, scheme_name(s.scheme), side_name(s.segment.hand), ordinal++,
-        s.segment.first_frame, s.segment.last_frame, phase_name(s.segment.phase), gesture,
-        s.segment.d_first, s.segment.d_last, s.segment.u_first, s.segment.u_last));
+    MOTIONDB_TRY_STATUS(insert.bind_all(take, params_id, scheme_name(s.scheme),
+                                        side_name(s.segment.hand), ordinal++, s.segment.first_frame,
+                                        s.segment.last_frame, phase_name(s.segment.phase), gesture,
+                                        s.segment.d_first, s.segment.d_last, s.segment.u_first,
+                                        s.segment.u_last, s.segment.rest_frames));
     MOTIONDB_TRY_STATUS(insert.run());
     MOTIONDB_TRY_STATUS(insert.reset());
     const std::int64_t segment_id = sqlite3_last_insert_rowid(impl_->db);
@@ -136,8 +137,65 @@ Status Store::insert_segments(TakeId take, std::int64_t params_id,
 }
 
 Status Store::delete_all_segments() {
+  MOTIONDB_TRY_STATUS(sqlite::execute(impl_->db, "DELETE FROM gesture_instance",
+                                      impl_->where("gesture_instance"), "deleting instances"));
   return sqlite::execute(impl_->db, "DELETE FROM segment", impl_->where("segment"),
                          "deleting segments");
+}
+
+Status Store::insert_gesture_instances(TakeId take, std::int64_t params_id,
+                                       const std::vector<GestureInstance>& instances,
+                                       const std::optional<std::string>& gesture) {
+  MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
+  static const std::string kSql =
+      "INSERT INTO gesture_instance (take_id, params_id, hands, first_frame, last_frame, gesture, "
+      "segments) VALUES (?, ?, ?, ?, ?, ?, ?)";
+  MOTIONDB_TRY(sqlite::Statement* const insert, impl_->cached(kSql, "gesture_instance"));
+  for (const GestureInstance& i : instances) {
+    MOTIONDB_TRY_STATUS(insert->bind_all(take, params_id, instance_hands_name(i.hands),
+                                         i.first_frame, i.last_frame, gesture, i.segments));
+    MOTIONDB_TRY_STATUS(insert->run());
+    MOTIONDB_TRY_STATUS(insert->reset());
+  }
+  return savepoint.release();
+}
+
+Result<std::vector<InstanceRecord>> Store::list_gesture_instances(
+    std::optional<TakeId> take) const {
+  MOTIONDB_TRY(
+      sqlite::Statement select,
+      impl_->prepare("SELECT gesture_instance.id, take_id, take.name, params_id, hands, "
+                     "first_frame, last_frame, gesture_instance.gesture, segments "
+                     "FROM gesture_instance JOIN take ON take.id = gesture_instance.take_id "
+                     "WHERE ?1 IS NULL OR take_id = ?1 ORDER BY take_id, first_frame, hands",
+                     impl_->where("gesture_instance")));
+  if (take.has_value()) {
+    MOTIONDB_TRY_STATUS(select.bind(1, *take));
+  } else {
+    MOTIONDB_TRY_STATUS(select.bind_null(1));
+  }
+  std::vector<InstanceRecord> out;
+  for (;;) {
+    MOTIONDB_TRY(const bool row, select.step());
+    if (!row) break;
+    InstanceRecord r;
+    r.id = select.column_int64(0);
+    r.take_id = select.column_int64(1);
+    r.take_name = select.column_text(2);
+    r.params_id = select.column_int64(3);
+    Result<InstanceHands> hands = parse_instance_hands(select.column_text(4));
+    if (!hands.ok()) {
+      return Error(ErrorCode::kCorrupt, impl_->where("gesture_instance", r.id),
+                   hands.error().what());
+    }
+    r.instance.hands = hands.value();
+    r.instance.first_frame = static_cast<int>(select.column_int64(5));
+    r.instance.last_frame = static_cast<int>(select.column_int64(6));
+    r.gesture = select.column_optional_text(7);
+    r.instance.segments = static_cast<int>(select.column_int64(8));
+    out.push_back(std::move(r));
+  }
+  return out;
 }
 
 Result<std::int64_t> Store::count_segments(Scheme scheme) const {
@@ -154,7 +212,8 @@ namespace {
 std::string segment_select_sql(std::string_view where_clause) {
   return "SELECT segment.id, segment.take_id, take.name, segment.params_id, segment.ordinal, "
          "segment.hand, segment.phase, segment.first_frame, segment.last_frame, segment.gesture, "
-         "segment.d_first, segment.d_last, segment.u_first, segment.u_last, segment.scheme" +
+         "segment.d_first, segment.d_last, segment.u_first, segment.u_last, segment.scheme, "
+         "coalesce(segment.rest_frames, 0)" +
          feature_columns("segment_features", paper_defs()) +
          ", segment_extra_features.segment_id IS NOT NULL" +
          feature_columns("segment_extra_features", extra_feature_defs()) +
@@ -190,8 +249,10 @@ Result<SegmentRecord> read_segment_row(const sqlite::Statement& select, const St
   r.segment.u_first = select.column_double(12);
   r.segment.u_last = select.column_double(13);
   r.scheme = select.column_text(14) == "two_phase" ? Scheme::kTwoPhase : Scheme::kFivePhase;
-  for (int f = 0; f < kNumFeatures; ++f) r.features[f] = select.column_double(15 + f);
-  constexpr int kExtraFlag = 15 + kNumFeatures;
+  r.segment.rest_frames = static_cast<int>(select.column_int64(15));
+  constexpr int kFirstFeature = 16;
+  for (int f = 0; f < kNumFeatures; ++f) r.features[f] = select.column_double(kFirstFeature + f);
+  constexpr int kExtraFlag = kFirstFeature + kNumFeatures;
   if (select.column_int64(kExtraFlag) != 0) {
     ExtraFeatureVector extra;
     for (int f = 0; f < kNumExtraFeatures; ++f) {

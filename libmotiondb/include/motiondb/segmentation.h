@@ -48,6 +48,10 @@ struct HandTrack {
 Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& root_relative_poses,
                                      const HandRig& rig, Side side);
 
+// What segmentation_audit (doc/schema.md) and Segment::rest_frames call a rest: at least this
+// long with the smoothed wrist speed under SegmentationOptions::static_speed (issue 25).
+constexpr double kAuditRestSeconds = 1.0;
+
 // Every threshold of both segmentations. Defaults measured on ../shared/data (doc/segmentation.md).
 struct SegmentationOptions {
   double smoothing_seconds = 0.05;    // Gaussian sigma applied to d and u
@@ -59,6 +63,23 @@ struct SegmentationOptions {
   double min_segment_seconds = 0.2;   // no segment shorter than this (except a take shorter)
   double rest_height_fraction = 0.2;  // rest = median of the lowest this-fraction of wrist frames
   double hold_speed = 0.25;           // two-phase: below this speed the wrist holds
+  // Rests are rests (issue 25). A run of frames whose smoothed speed stays under static_speed for
+  // at least rest_seconds is a rest: it is cut off from the motion beside it as one P3 segment
+  // (runs closer than min_segment_seconds to each other or to an end of the take are joined to
+  // it). Any other piece with at least still_fraction of its frames under static_speed is P3 too.
+  // 0 turns either rule off (the segmentation before issue 25).
+  double rest_seconds = 1.0;
+  double still_fraction = 0.9;
+  // Capture glitches: the wrist positions of a burst of at most glitch_seconds whose frame-to-
+  // frame speed exceeds glitch_speed (arm lengths/s, beyond what an arm does) are bridged
+  // linearly before d and u are computed. 0 turns it off.
+  double glitch_speed = 5.0;
+  double glitch_seconds = 0.05;
+  // Gesture instances (gesture_instance.h): a P3 segment within rest_distance of the rest position
+  // at both ends (arm lengths) is a rest between gestures, one farther out a hold inside one; a
+  // stretch between rests that never reaches gesture_reach from rest is a fidget, not a gesture.
+  double rest_distance = 0.25;
+  double gesture_reach = 0.15;
 
   // "smoothing_seconds=0.05;distance_prominence=0.03;..." — stored with every segment.
   std::string to_string() const;
@@ -76,6 +97,9 @@ struct Segment {
   int first_frame = 0;
   int last_frame = 0;
   double d_first = 0, d_last = 0, u_first = 0, u_last = 0;  // smoothed, arm lengths (/s)
+  // Frames of this segment inside a rest (SegmentationOptions::rest_seconds): what the store's
+  // segmentation_audit view counts when they lie in a moving phase.
+  int rest_frames = 0;
 
   int num_frames() const { return last_frame - first_frame + 1; }
 };
@@ -85,8 +109,27 @@ struct WristSignals {
   std::vector<double> distance;                             // d(t), arm lengths
   std::vector<double> speed;                                // u(t), arm lengths / s
   Eigen::Vector3d rest_position = Eigen::Vector3d::Zero();  // root-relative, skeleton units
+  int glitch_frames = 0;  // wrist positions bridged as capture glitches
 };
 WristSignals wrist_signals(const HandTrack& track, const SegmentationOptions& options);
+
+// The wrist positions with capture glitches bridged: every burst of frame-to-frame steps faster
+// than `max_speed` (skeleton units / s) that spans at most `max_frames` positions between two
+// sound frames has those positions replaced by the straight line between the two (a burst at an
+// end of the take holds the sound frame). A longer fast run is motion, kept as it is. Returns how
+// many positions were replaced; max_speed <= 0 changes nothing.
+int bridge_glitches(std::vector<Eigen::Vector3d>* positions, double frame_time, double max_speed,
+                    int max_frames);
+
+// Maximal runs [first, last] of frames with x[t] < threshold lasting at least `min_frames`, in
+// order; runs closer than `min_gap` frames to each other are joined, and a run closer than
+// `min_gap` to either end of x is extended to it.
+struct FrameRun {
+  int first = 0;
+  int last = 0;
+};
+std::vector<FrameRun> runs_below(const std::vector<double>& x, double threshold, int min_frames,
+                                 int min_gap);
 
 // Cut frames at the alternating extrema of x whose swings are at least `prominence` (a zig-zag with
 // hysteresis), in increasing order, excluding the first and last sample. Where an extremum is a
@@ -96,11 +139,15 @@ std::vector<int> find_extrema(const std::vector<double>& x, double prominence);
 constexpr double kPlateauFraction = 0.05;
 
 // The phase of a piece from its end values, by the documented rule (doc/segmentation.md).
+// still_fraction: the share of its frames with u under static_speed; at or above
+// options.still_fraction the piece is P3 whatever d and u do between its ends.
 Phase classify_phase(double d_first, double d_last, double u_first, double u_last,
-                     double mean_speed, const SegmentationOptions& options);
+                     double mean_speed, double still_fraction, const SegmentationOptions& options);
 
-// Five-phase segmentation. The segments tile [0, track.num_frames()) in order. kInvalidInput if the
-// track is empty, its frame time outside the physical range (motion.h) or an option out of range.
+// Five-phase segmentation. The segments tile [0, track.num_frames()) in order: each rest (a run of
+// at least rest_seconds under static_speed) is one P3 segment; the motion between rests is cut at
+// the extrema of d and u. kInvalidInput if the track is empty, its frame time outside the physical
+// range (motion.h) or an option out of range.
 Result<std::vector<Segment>> segment_hand(const HandTrack& track,
                                           const SegmentationOptions& options);
 // Jörg et al. 2012: motion (u >= hold_speed) vs hold, runs shorter than min_segment_seconds merged

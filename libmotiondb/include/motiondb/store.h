@@ -26,6 +26,7 @@
 
 #include "motiondb/error.h"
 #include "motiondb/features.h"
+#include "motiondb/gesture_instance.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/model.h"
 #include "motiondb/motion.h"
@@ -150,6 +151,16 @@ struct SegmentRecord {
   // The context and wrist_pose families (segment_extra_features); none for a segment stored before
   // schema 4 and not re-segmented since.
   std::optional<ExtraFeatureVector> extra;
+};
+
+// One row of gesture_instance.
+struct InstanceRecord {
+  std::int64_t id = 0;
+  TakeId take_id = 0;
+  std::string take_name;
+  std::int64_t params_id = 0;
+  GestureInstance instance;
+  std::optional<std::string> gesture;
 };
 
 // Where a model came from (the model table's provenance columns).
@@ -316,6 +327,15 @@ class Store {
   Result<std::optional<std::string>> segmentation_settings() const;
   // Number of segments of one scheme.
   Result<std::int64_t> count_segments(Scheme scheme) const;
+  // --- Gesture instances (schema 6; store_segments.cc) -------------------------------------
+  // Inserts the gesture instances of one take (gesture_instance.h), each labelled `gesture`.
+  // Atomic on its own.
+  Status insert_gesture_instances(TakeId take, std::int64_t params_id,
+                                  const std::vector<GestureInstance>& instances,
+                                  const std::optional<std::string>& gesture);
+  // Every instance of the store (of one take, if given), by take and first frame.
+  Result<std::vector<InstanceRecord>> list_gesture_instances(
+      std::optional<TakeId> take = std::nullopt) const;
   // Fills feature_def from features.h's feature_defs() (all 133, with their families) unless it
   // holds exactly that many rows already; a store migrated from schema 3 holds only the 69 and is
   // refilled. Done by insert_segments.
