@@ -1,6 +1,11 @@
 #include "motiondb/file_io.h"
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <catch2/catch.hpp>
+#include <chrono>
+#include <csignal>
 #include <filesystem>
 #include <fstream>
 #include <string>
@@ -145,6 +150,97 @@ TEST_CASE("write_file_atomically removes its temporary file when the rename fail
   CHECK_THAT(status.error().what(), StartsWith("cannot rename to " + target.string()));
   CHECK_FALSE(fs::exists(dir / "occupied.tmp"));
   CHECK(fs::is_directory(target / "child"));
+}
+
+TEST_CASE("issue 24: private temporary names say their target and whether the writer runs",
+          "[file_io]") {
+  const auto parsed = parse_private_temp_name("take.bvh.1234-7.tmp");
+  REQUIRE(parsed.has_value());
+  CHECK(parsed->target == "take.bvh");
+  CHECK(parsed->pid == 1234);
+  for (const char* other : {"take.bvh.tmp", "take.bvh.12a4-7.tmp", "take.bvh.1234-.tmp",
+                            "take.bvh.-7.tmp", ".1234-7.tmp", "take.bvh.1234-7",
+                            "model_1_phase_P2-"
+                            "0123456789abcdef.flann.tmp",
+                            "1234-7.tmp"}) {
+    INFO(other);
+    CHECK_FALSE(parse_private_temp_name(other).has_value());
+  }
+  PrivateTempName self{"x", static_cast<std::int64_t>(getpid())};
+  CHECK(self.writer_running());
+  const pid_t child = fork();
+  REQUIRE(child >= 0);
+  if (child == 0) _exit(0);
+  REQUIRE(waitpid(child, nullptr, 0) == child);
+  const PrivateTempName gone{"x", static_cast<std::int64_t>(child)};
+  CHECK_FALSE(gone.writer_running());
+  CHECK_FALSE((PrivateTempName{"x", 0}.writer_running()));
+  const std::string name = "out.bvh." + std::to_string(getpid()) + "-0.tmp";
+  CHECK(parse_private_temp_name(name)->target == "out.bvh");
+  CHECK(parse_private_temp_name(name)->writer_running());
+}
+
+TEST_CASE("issue 24: rename_if_absent never replaces a file", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_rename_if_absent");
+  put(dir / "a", "first");
+  put(dir / "b", "second");
+  const Result<bool> refused = rename_if_absent(dir / "a", dir / "b");
+  REQUIRE(refused.ok());
+  CHECK_FALSE(refused.value());
+  CHECK(test::read_file(dir / "b") == "second");
+  CHECK(fs::exists(dir / "a"));
+  const Result<bool> renamed = rename_if_absent(dir / "a", dir / "c");
+  REQUIRE(renamed.ok());
+  CHECK(renamed.value());
+  CHECK(test::read_file(dir / "c") == "first");
+  CHECK_FALSE(fs::exists(dir / "a"));
+  const Result<bool> missing = rename_if_absent(dir / "nothere", dir / "d");
+  REQUIRE_FALSE(missing.ok());
+  CHECK(missing.error().code() == ErrorCode::kIoError);
+  CHECK(missing.error().where() == (dir / "nothere").string());
+}
+
+TEST_CASE("issue 24: a FileLock is exclusive and goes with its holder", "[file_io]") {
+  const fs::path dir = test::temp_dir("file_io_lock");
+  const fs::path path = dir / ".lock";
+  CHECK_FALSE(FileLock::held_elsewhere(path));  // no file yet
+  {
+    Result<FileLock> lock = FileLock::acquire(path);
+    REQUIRE(lock.ok());
+    CHECK(fs::exists(path));
+    CHECK(FileLock::held_elsewhere(path));
+    // A second holder waits until the first lets go.
+    bool second_held = false;
+    std::thread waiter([&] {
+      Result<FileLock> second = FileLock::acquire(path);
+      second_held = second.ok();
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    FileLock moved = std::move(lock).value();  // moving keeps it held
+    CHECK(FileLock::held_elsewhere(path));
+    { const FileLock released = std::move(moved); }
+    waiter.join();
+    CHECK(second_held);
+  }
+  CHECK_FALSE(FileLock::held_elsewhere(path));
+  // A killed holder leaves no lock behind.
+  const pid_t child = fork();
+  REQUIRE(child >= 0);
+  if (child == 0) {
+    Result<FileLock> held = FileLock::acquire(path);
+    pause();
+    _exit(held.ok() ? 0 : 1);
+  }
+  for (int i = 0; i < 500 && !FileLock::held_elsewhere(path); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  CHECK(FileLock::held_elsewhere(path));
+  kill(child, SIGKILL);
+  REQUIRE(waitpid(child, nullptr, 0) == child);
+  CHECK_FALSE(FileLock::held_elsewhere(path));
+  const Result<FileLock> unwritable = FileLock::acquire(dir / "no_such_folder" / ".lock");
+  REQUIRE_FALSE(unwritable.ok());
+  CHECK(unwritable.error().code() == ErrorCode::kIoError);
 }
 
 }  // namespace

@@ -3,6 +3,8 @@
 #include "motiondb/file_io.h"
 
 #include <fcntl.h>
+#include <signal.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -11,7 +13,9 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <limits>
 #include <new>
+#include <string>
 #include <utility>
 
 #include "motiondb/sha256.h"
@@ -212,6 +216,86 @@ Status write_file_atomically(const fs::path& path, std::initializer_list<std::st
 
 Status write_file_atomically(const fs::path& path, std::string_view contents) {
   return write_file_atomically(path, {contents});
+}
+
+Result<bool> rename_if_absent(const fs::path& from, const fs::path& to) {
+  if (::renameat2(AT_FDCWD, from.c_str(), AT_FDCWD, to.c_str(), RENAME_NOREPLACE) != 0) {
+    if (errno == EEXIST) return false;
+    return Error(ErrorCode::kIoError, from.string(),
+                 "cannot rename to " + to.string() + ": " + errno_text());
+  }
+  if (!sync_folder(to.parent_path())) {
+    return Error(
+        ErrorCode::kIoError, to.parent_path().string(),
+        "cannot sync the folder after renaming " + to.filename().string() + ": " + errno_text());
+  }
+  return true;
+}
+
+std::optional<PrivateTempName> parse_private_temp_name(std::string_view file_name) {
+  constexpr std::string_view kSuffix = ".tmp";
+  if (file_name.size() <= kSuffix.size() ||
+      file_name.substr(file_name.size() - kSuffix.size()) != kSuffix) {
+    return std::nullopt;
+  }
+  const std::string_view stem = file_name.substr(0, file_name.size() - kSuffix.size());
+  const std::size_t dash = stem.rfind('-');
+  const std::size_t dot = dash == std::string_view::npos ? dash : stem.rfind('.', dash);
+  if (dot == std::string_view::npos || dot == 0) return std::nullopt;
+  const std::string_view pid = stem.substr(dot + 1, dash - dot - 1);
+  const std::string_view count = stem.substr(dash + 1);
+  const auto digits = [](std::string_view text) {
+    return !text.empty() && text.size() <= 18 &&
+           std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  };
+  if (!digits(pid) || !digits(count)) return std::nullopt;
+  PrivateTempName out;
+  out.target = std::string(stem.substr(0, dot));
+  out.pid = std::stoll(std::string(pid));
+  return out;
+}
+
+bool PrivateTempName::writer_running() const {
+  if (pid <= 0 || pid > std::numeric_limits<pid_t>::max()) return false;
+  // ESRCH: no such process. EPERM (another user's) and success: it runs.
+  return ::kill(static_cast<pid_t>(pid), 0) == 0 || errno != ESRCH;
+}
+
+FileLock::FileLock(FileLock&& other) noexcept : fd_(std::exchange(other.fd_, -1)) {}
+
+FileLock& FileLock::operator=(FileLock&& other) noexcept {
+  if (this != &other) {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = std::exchange(other.fd_, -1);
+  }
+  return *this;
+}
+
+FileLock::~FileLock() {
+  if (fd_ >= 0) ::close(fd_);  // closing the descriptor releases the lock
+}
+
+Result<FileLock> FileLock::acquire(const fs::path& path) {
+  Fd fd(::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644));
+  if (fd.get() < 0) {
+    return Error(ErrorCode::kIoError, path.string(),
+                 "cannot create the lock file: " + errno_text());
+  }
+  while (::flock(fd.get(), LOCK_EX) != 0) {
+    if (errno != EINTR) {
+      return Error(ErrorCode::kIoError, path.string(), "cannot lock: " + errno_text());
+    }
+  }
+  FileLock lock(fd.get());
+  (void)fd.release();
+  return lock;
+}
+
+bool FileLock::held_elsewhere(const fs::path& path) {
+  Fd fd(::open(path.c_str(), O_RDONLY | O_CLOEXEC));
+  if (fd.get() < 0) return false;
+  if (::flock(fd.get(), LOCK_SH | LOCK_NB) == 0) return false;  // released with the descriptor
+  return errno == EWOULDBLOCK;
 }
 
 }  // namespace motiondb

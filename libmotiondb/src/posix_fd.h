@@ -16,6 +16,12 @@ class Fd {
     if (fd_ >= 0) ::close(fd_);
   }
   int get() const { return fd_; }
+  // Gives up ownership: the descriptor stays open.
+  int release() {
+    const int fd = fd_;
+    fd_ = -1;
+    return fd;
+  }
   // Closes now, reporting the result (close can report a deferred write error).
   bool close() {
     const int fd = fd_;

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <initializer_list>
+#include <optional>
 #include <string>
 #include <string_view>
 
@@ -58,6 +59,46 @@ struct AtomicWriteOptions {
 Status write_file_atomically(const std::filesystem::path& path,
                              std::initializer_list<std::string_view> chunks,
                              const AtomicWriteOptions& options);
+
+// Renames `from` to `to` unless `to` exists (renameat2 RENAME_NOREPLACE: also when it appears
+// meanwhile), then syncs the folder of `to`. False, changing nothing, when `to` exists; kIoError
+// naming `from` for any other failure.
+Result<bool> rename_if_absent(const std::filesystem::path& from, const std::filesystem::path& to);
+
+// What the name of a private temporary of write_file_atomically, "<name>.<pid>-<n>.tmp", says:
+// the file it was to become and the process that writes it.
+struct PrivateTempName {
+  std::string target;  // "<name>"
+  std::int64_t pid = 0;
+  // Whether that process exists. One gone means the temporary is a killed run's leftover. A
+  // process of that id in another PID namespace is not seen, and a new process that reuses the id
+  // keeps the temporary (never one removed too many).
+  bool writer_running() const;
+};
+// None for a name of any other form.
+std::optional<PrivateTempName> parse_private_temp_name(std::string_view file_name);
+
+// An exclusive flock(2) on a lock file, held until destroyed or until the process ends, however it
+// ends (a killed holder leaves no stale lock). Move-only.
+class FileLock {
+ public:
+  FileLock(FileLock&& other) noexcept;
+  FileLock& operator=(FileLock&& other) noexcept;
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+  ~FileLock();
+
+  // Waits until this process holds the lock on `path`, creating the file (mode 0644) if missing.
+  // kIoError names the file when it cannot be created or locked.
+  static Result<FileLock> acquire(const std::filesystem::path& path);
+  // Whether another open of `path` holds the lock now; false for a missing file (or one this
+  // process cannot open).
+  static bool held_elsewhere(const std::filesystem::path& path);
+
+ private:
+  explicit FileLock(int fd) : fd_(fd) {}
+  int fd_ = -1;
+};
 
 }  // namespace motiondb
 
