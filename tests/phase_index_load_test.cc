@@ -154,6 +154,44 @@ TEST_CASE("a file changed in place with its mtime set back is hashed again and r
   }
 }
 
+// Issue 24: the record vouches for files, not for the medium under them. Bytes that change
+// there (bit rot) keep every recorded field; the ids and points are read by motiondb's own code,
+// which any values leave safe, but the payload is parsed by FLANN, which trusts it (a damaged one
+// can end the process: doc/reliability.md). So the payload is hashed on every load.
+TEST_CASE("issue 24: a payload damaged underneath its check record is refused, never parsed",
+          "[index][load][corrupt]") {
+  const fs::path header = saved_index("load_bit_rot", IndexAlgorithm::kKdTree);
+  let_files_settle();
+  REQUIRE(load_with(header, IndexLoadOptions::Check::kIfChanged).ok());  // records
+  REQUIRE_FALSE(load_with(header, IndexLoadOptions::Check::kIfChanged).value().content_hashed());
+  const Result<PhaseIndex> good = load_with(header, IndexLoadOptions::Check::kFull);
+  const fs::path payload = header.parent_path() / good.value().info().payload_name;
+  const std::string original = test::read_file(payload);
+  std::string damaged = original;
+  for (std::size_t i = 100; i < damaged.size(); i += damaged.size() / 7) {
+    damaged[i] = static_cast<char>(damaged[i] ^ 0x40);
+  }
+  {
+    std::fstream file(payload, std::ios::in | std::ios::out | std::ios::binary);
+    file.write(damaged.data(), static_cast<std::streamsize>(damaged.size()));
+    REQUIRE(file.good());
+  }
+  // What bit rot would leave: a record that still describes the files as they are now.
+  std::optional<CheckRecord> record =
+      decode_check_record(test::read_file(check_record_path(header)));
+  REQUIRE(record.has_value());
+  struct stat st {};
+  REQUIRE(::stat(payload.c_str(), &st) == 0);
+  record->payload_file = phase_index_detail::file_identity(st);
+  phase_index_detail::write_check_record(check_record_path(header), *record);
+
+  const Result<PhaseIndex> loaded = load_with(header, IndexLoadOptions::Check::kIfChanged);
+  REQUIRE_FALSE(loaded.ok());
+  CHECK(loaded.error().code() == ErrorCode::kCorrupt);
+  CHECK(loaded.error().where() == payload.string());
+  CHECK_THAT(loaded.error().what(), Contains("payload's SHA-256 differs"));
+}
+
 TEST_CASE("a damaged, foreign or missing check record means a full check", "[index][load]") {
   const fs::path a = saved_index("load_record_a", IndexAlgorithm::kLinear);
   const fs::path b = saved_index("load_record_b", IndexAlgorithm::kLinear);

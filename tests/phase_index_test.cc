@@ -1,20 +1,28 @@
 #include "motiondb/phase_index.h"
 
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
 #include <catch2/catch.hpp>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <random>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "../libmotiondb/src/crc32c.h"
+#include "../libmotiondb/src/phase_index_format.h"
 #include "test_util.h"
 
 namespace {
@@ -553,11 +561,10 @@ struct SavedPair {
   IndexHeaderInfo info;
 };
 
-SavedPair save_small(const std::string& name, IndexAlgorithm algorithm, std::uint32_t seed = 1) {
+// The files of `index` saved as "phase_2" into a fresh folder, with their bytes.
+SavedPair save_pair(const std::string& name, const PhaseIndex& index) {
   SavedPair s;
   s.dir = motiondb::test::temp_dir(name);
-  const PhaseIndex index =
-      build_ok(uniform_points(40, 5, seed), shuffled_ids(40, seed), with_algorithm(algorithm, 32));
   REQUIRE(index.save(s.dir, "phase_2").ok());
   s.header = s.dir / "phase_2.mdbidx";
   s.header_bytes = read_bytes(s.header);
@@ -569,6 +576,11 @@ SavedPair save_small(const std::string& name, IndexAlgorithm algorithm, std::uin
     s.payload_bytes = read_bytes(s.payload);
   }
   return s;
+}
+
+SavedPair save_small(const std::string& name, IndexAlgorithm algorithm, std::uint32_t seed = 1) {
+  return save_pair(name, build_ok(uniform_points(40, 5, seed), shuffled_ids(40, seed),
+                                  with_algorithm(algorithm, 32)));
 }
 
 motiondb::Result<PhaseIndex> load_it(const SavedPair& s) {
@@ -747,6 +759,264 @@ TEST_CASE("an index built for another store or model is stale, naming the field"
           ErrorCode::kStale);
   }
   CHECK(motiondb::check_index_identity(s.info, test_identity(), "x").ok());
+}
+
+// ---------------------------------------------------------------------------------------------
+// Approximate payloads (issue 24): FLANN's own bytes damaged. `motiondb index` builds approximate
+// indices only from 10,000 points a phase, so these force the structure on 2000 points.
+
+namespace {
+
+// A k-d forest or k-means tree over 2000 points near a 3-d manifold in 8-d, saved.
+SavedPair save_approximate(const std::string& name, IndexAlgorithm algorithm) {
+  const Manifold manifold(8, 3, 6, 11);
+  const SavedPair s = save_pair(name, build_ok(manifold.sample(2000, 12), shuffled_ids(2000, 5),
+                                               with_algorithm(algorithm, 64)));
+  REQUIRE(s.info.algorithm == algorithm);
+  REQUIRE(s.payload_bytes.size() > 1000);
+  return s;
+}
+
+// The kCorrupt error a load of `s` must give, at the payload file, starting with `what`.
+void expect_payload_refused(const SavedPair& s, const std::string& what, const std::string& case_) {
+  const auto loaded = load_it(s);
+  INFO(case_);
+  REQUIRE_FALSE(loaded.ok());
+  INFO(loaded.error().to_string());
+  CHECK(loaded.error().code() == ErrorCode::kCorrupt);
+  CHECK(loaded.error().where() == s.payload.string());
+  CHECK_THAT(loaded.error().what(), Contains(what));
+  const auto verified = motiondb::verify_index_files(s.header, test_identity(), "gestures.db");
+  REQUIRE_FALSE(verified.ok());
+  CHECK_THAT(verified.error().what(), Contains(what));
+}
+
+// Offsets to damage: every byte of FLANN's own header and the first LZ4 block's start, then every
+// `stride`-th byte to the end.
+std::vector<std::size_t> payload_offsets(std::size_t size, std::size_t stride) {
+  std::vector<std::size_t> offsets;
+  for (std::size_t i = 0; i < std::min<std::size_t>(size, 256); ++i) offsets.push_back(i);
+  for (std::size_t i = 256; i < size; i += stride) offsets.push_back(i);
+  offsets.push_back(size - 1);
+  return offsets;
+}
+
+// The index searched with `queries`: every hit a point of the index at its exact distance, in
+// (distance, id) order.
+void check_answers(const PhaseIndex& index, const IndexMatrix& queries) {
+  for (Eigen::Index q = 0; q < queries.rows(); ++q) {
+    const auto found = index.search(queries.row(q), 10);
+    REQUIRE(found.ok());
+    const auto all = brute_force(index.points(), index.segment_ids(), queries.row(q),
+                                 static_cast<int>(index.size()));
+    for (std::size_t i = 0; i < found.value().size(); ++i) {
+      const Neighbour& n = found.value()[i];
+      CHECK(std::find(all.begin(), all.end(), n) != all.end());
+      if (i > 0) CHECK(found.value()[i - 1].distance <= n.distance);
+    }
+  }
+}
+
+}  // namespace
+
+TEST_CASE("issue 24: damaged, truncated or extended FLANN payloads are refused by name",
+          "[index][corrupt]") {
+  const auto algorithm = GENERATE(IndexAlgorithm::kKdTree, IndexAlgorithm::kKMeans);
+  INFO(motiondb::index_algorithm_name(algorithm));
+  const SavedPair s = save_approximate("approx_damage", algorithm);
+  REQUIRE(load_it(s).ok());
+  const std::size_t size = s.payload_bytes.size();
+  for (const std::size_t i : payload_offsets(size, 61)) {
+    for (const unsigned char mask :
+         {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
+      std::string bytes = s.payload_bytes;
+      bytes[i] = static_cast<char>(bytes[i] ^ mask);
+      write_bytes(s.payload, bytes);
+      expect_payload_refused(s, "payload's SHA-256 differs",
+                             "byte " + std::to_string(i) + " xor " + std::to_string(mask));
+    }
+  }
+  std::vector<std::size_t> sizes;
+  for (std::size_t n = 0; n < std::min<std::size_t>(size, 512); n += 8) sizes.push_back(n);
+  for (std::size_t n = 512; n < size; n += 509) sizes.push_back(n);
+  sizes.push_back(size - 1);
+  for (const std::size_t n : sizes) {
+    write_bytes(s.payload, s.payload_bytes.substr(0, n));
+    expect_payload_refused(s, "payload is " + std::to_string(n) + " bytes",
+                           "truncated to " + std::to_string(n));
+  }
+  write_bytes(s.payload, s.payload_bytes + std::string(1, '\0'));
+  expect_payload_refused(s, "payload is " + std::to_string(size + 1) + " bytes", "one byte more");
+  // The other structure's payload under this one's name.
+  const SavedPair other = save_approximate("approx_other", algorithm == IndexAlgorithm::kKdTree
+                                                               ? IndexAlgorithm::kKMeans
+                                                               : IndexAlgorithm::kKdTree);
+  write_bytes(s.payload, other.payload_bytes);
+  const auto swapped = load_it(s);
+  REQUIRE_FALSE(swapped.ok());
+  CHECK(swapped.error().code() == ErrorCode::kCorrupt);
+  CHECK_THAT(swapped.error().what(), Contains("another build"));
+
+  // Damaged after a load recorded its check: the record no longer vouches, the hash refuses.
+  write_bytes(s.payload, s.payload_bytes);
+  // Past the timestamp tick of that write: the damage below must move the ctime recorded.
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  motiondb::IndexLoadOptions record;
+  record.stable_seconds = 0;
+  REQUIRE(PhaseIndex::load(s.header, test_identity(), "gestures.db", record).ok());
+  REQUIRE(fs::exists(s.dir / "phase_2.mdbidx.checked"));
+  REQUIRE_FALSE(
+      PhaseIndex::load(s.header, test_identity(), "gestures.db").value().content_hashed());
+  std::string bytes = s.payload_bytes;
+  bytes[size / 2] = static_cast<char>(bytes[size / 2] ^ 0x20);
+  write_bytes(s.payload, bytes);
+  expect_payload_refused(s, "payload's SHA-256 differs", "damaged after a recorded check");
+  write_bytes(s.payload, s.payload_bytes);
+  CHECK(load_it(s).ok());
+}
+
+namespace {
+
+// sizeof(flann::IndexHeaderStruct) on x86-64, the ABI of the golden files: signature[24],
+// version[16], two enums, four size_t; the last is the first block's size.
+constexpr std::size_t kFlannHeaderBytes = 80;
+
+// The offsets of FLANN's block framing in a payload (flann/util/serialization.h): after its
+// header, the first block, then each further block's size (a size_t) and bytes, then a 0 size.
+std::vector<std::size_t> flann_size_fields(const std::string& payload) {
+  std::vector<std::size_t> fields = {kFlannHeaderBytes - 8};
+  std::size_t block = 0;
+  std::memcpy(&block, payload.data() + kFlannHeaderBytes - 8, 8);
+  std::size_t offset = kFlannHeaderBytes + block;
+  for (;;) {
+    REQUIRE(offset + 8 <= payload.size());
+    fields.push_back(offset);
+    std::memcpy(&block, payload.data() + offset, 8);
+    offset += 8 + block;
+    if (block == 0) break;
+  }
+  REQUIRE(offset == payload.size());
+  return fields;
+}
+
+// `payload` behind a header rewritten to match it (size, SHA-256, build id, file name, CRC), as
+// someone crafting an index would: only the checks of FLANN's own header and block framing, then
+// FLANN's parser, stand between those bytes and a search. The load's outcome: "refused: <what>"
+// (kCorrupt, at the payload) or "answered" (then its answers are checked).
+std::string load_forged(const SavedPair& s, const std::string& payload,
+                        const IndexMatrix& queries) {
+  IndexHeaderInfo info = s.info;
+  info.payload_size = payload.size();
+  info.payload_sha256 = motiondb::sha256(payload);
+  info.build_id = motiondb::phase_index_detail::derive_build_id(
+      info.payload_sha256, info.points_sha256, info.segment_ids_sha256);
+  info.payload_name = motiondb::phase_index_detail::payload_file_name("phase_2", info.build_id);
+  for (const auto& entry : fs::directory_iterator(s.dir)) fs::remove(entry.path());
+  write_bytes(s.dir / info.payload_name, payload);
+  write_bytes(s.header, motiondb::phase_index_detail::encode_header(info) +
+                            s.header_bytes.substr(s.info.header_size));
+  const auto loaded = load_it(s);
+  if (!loaded.ok()) {
+    CHECK(loaded.error().code() == ErrorCode::kCorrupt);
+    CHECK(loaded.error().where() == (s.dir / info.payload_name).string());
+    return "refused: " + loaded.error().what();
+  }
+  check_answers(loaded.value(), queries);
+  return "answered";
+}
+
+}  // namespace
+
+// Issue 24: a payload crafted together with its header reaches FLANN, whose LoadArchive throws
+// from its destructor (ending the process) when the blocks do not end with their end marker, and
+// takes an older signature as another format. FLANN's header and block framing are checked first:
+// every change to them is refused by name (or, in bytes nobody reads, answers as before).
+TEST_CASE("issue 24: FLANN headers and block framing behind a matching header are checked first",
+          "[index][corrupt]") {
+  const auto algorithm = GENERATE(IndexAlgorithm::kKdTree, IndexAlgorithm::kKMeans);
+  INFO(motiondb::index_algorithm_name(algorithm));
+  const SavedPair s = save_approximate("approx_framing", algorithm);
+  const IndexMatrix queries = Manifold(8, 3, 6, 11).sample(8, 99);
+  REQUIRE(load_forged(s, s.payload_bytes, queries) == "answered");
+  const std::vector<std::size_t> fields = flann_size_fields(s.payload_bytes);
+  INFO(fields.size() << " block size fields");
+  std::vector<std::size_t> offsets;
+  for (std::size_t i = 0; i < kFlannHeaderBytes; ++i) offsets.push_back(i);
+  for (const std::size_t field : fields) {
+    for (std::size_t i = 0; i < 8; ++i) offsets.push_back(field + i);
+  }
+  int refused = 0;
+  for (const std::size_t i : offsets) {
+    for (const unsigned char mask :
+         {static_cast<unsigned char>(0x01), static_cast<unsigned char>(0xFF)}) {
+      std::string bytes = s.payload_bytes;
+      bytes[i] = static_cast<char>(bytes[i] ^ mask);
+      INFO("byte " << i << " xor " << int(mask));
+      const std::string outcome = load_forged(s, bytes, queries);
+      INFO(outcome);
+      // Only the bytes after the NUL of FLANN's signature and version are read by nobody.
+      const bool unread = (i > 16 && i < 24) || (i > 29 && i < 40);
+      CHECK((outcome.rfind("refused: ", 0) == 0 || (unread && outcome == "answered")));
+      refused += outcome.rfind("refused: ", 0) == 0 ? 1 : 0;
+    }
+  }
+  CHECK(refused >= static_cast<int>(offsets.size()));
+  const std::size_t size = s.payload_bytes.size();
+  for (std::size_t n = 8; n < size; n += n < 512 ? 8 : 509) {  // 0 bytes: no valid header
+    INFO("truncated to " << n);
+    CHECK(load_forged(s, s.payload_bytes.substr(0, n), queries).rfind("refused: ", 0) == 0);
+  }
+  CHECK_THAT(load_forged(s, s.payload_bytes + std::string(8, '\0'), queries),
+             Contains("8 bytes after FLANN's end marker"));
+  CHECK_THAT(load_forged(s, s.payload_bytes.substr(0, size - 8), queries),
+             Contains("do not end with their end marker"));
+  std::string older = s.payload_bytes;
+  older[13] = '1';
+  older[15] = '0';  // "FLANN_INDEX_v1.0": FLANN's other reading path
+  CHECK_THAT(load_forged(s, older, queries), Contains("FLANN's signature"));
+}
+
+// The same with the compressed bytes themselves changed behind a matching header, each in a child
+// process, counting how the loads end. Not in the default suite: FLANN trusts what it decodes (a
+// leaf's point index, a vector's size) and some of these end the process (SIGABRT from
+// ~LoadArchive, SIGSEGV); the SHA-256 in the header, checked before FLANN sees a byte, is what
+// keeps damaged payloads out (doc/reliability.md quotes the counts).
+TEST_CASE("FLANN payload content damaged behind a matching header", "[.forged]") {
+  const auto algorithm = GENERATE(IndexAlgorithm::kKdTree, IndexAlgorithm::kKMeans);
+  const SavedPair s = save_approximate("approx_forged", algorithm);
+  const IndexMatrix queries = Manifold(8, 3, 6, 11).sample(8, 99);
+  const std::vector<std::size_t> fields = flann_size_fields(s.payload_bytes);
+  std::map<std::string, int> outcomes;
+  const std::size_t stride = static_cast<std::size_t>(std::max(
+      1, std::atoi(std::getenv("MOTIONDB_FORGED_STRIDE") ? std::getenv("MOTIONDB_FORGED_STRIDE")
+                                                         : "97")));
+  for (std::size_t i = kFlannHeaderBytes; i < s.payload_bytes.size(); i += stride) {
+    bool framing = false;
+    for (const std::size_t field : fields) framing = framing || (i >= field && i < field + 8);
+    if (framing) continue;
+    std::string bytes = s.payload_bytes;
+    bytes[i] = static_cast<char>(bytes[i] ^ 0x01);
+    const pid_t pid = fork();
+    REQUIRE(pid >= 0);
+    if (pid == 0) {
+      const std::string outcome = load_forged(s, bytes, queries);
+      _exit(outcome == "answered" ? 0 : 1);
+    }
+    int status = 0;
+    REQUIRE(waitpid(pid, &status, 0) == pid);
+    if (WIFSIGNALED(status)) {
+      ++outcomes[std::string("killed by ") + strsignal(WTERMSIG(status))];
+    } else {
+      ++outcomes[WEXITSTATUS(status) == 0 ? "answered" : "refused"];
+    }
+  }
+  std::string text;
+  for (const auto& [outcome, count] : outcomes)
+    text += " " + outcome + ": " + std::to_string(count);
+  WARN(motiondb::index_algorithm_name(algorithm)
+       << " payload of " << s.payload_bytes.size() << " bytes, one byte in " << stride
+       << " changed behind a matching header:" << text);
+  CHECK(outcomes["refused"] + outcomes["answered"] > 0);
 }
 
 TEST_CASE("verify_index_files checks everything but FLANN", "[index]") {

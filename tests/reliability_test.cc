@@ -36,6 +36,7 @@
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
 #include "motiondb/import.h"
+#include "motiondb/indexing.h"
 #include "motiondb/labels.h"
 #include "motiondb/phase_index.h"
 #include "motiondb/segmentation.h"
@@ -1038,6 +1039,67 @@ TEST_CASE("motiondb query refuses every changed header byte and every 8th-byte t
           "[.corrupt-long]") {
   const int refused = corrupt_through_cli("reliability_index_corrupt_long", true);
   WARN("damaged index files refused by motiondb query: " << refused);
+}
+
+// Issue 24: `motiondb index` builds FLANN structures only from 10,000 points a phase, so every
+// index the CLI tests damaged was exact. Here the store's set is rebuilt with a forced k-d forest
+// or k-means tree (same model, through build_store_indices) and its largest payload damaged:
+// every `motiondb query` refuses with exit 1, naming the payload and what is wrong with it.
+TEST_CASE("issue 24: motiondb query refuses damaged FLANN payloads by name",
+          "[reliability][corrupt][index]") {
+  const auto algorithm =
+      GENERATE(motiondb::IndexAlgorithm::kKdTree, motiondb::IndexAlgorithm::kKMeans);
+  INFO(motiondb::index_algorithm_name(algorithm));
+  const IndexedStore s = make_indexed_store("reliability_payload_corrupt");
+  {
+    Store store = Store::open(s.db, StoreOptions::existing()).value();
+    motiondb::IndexBuildOptions approximate;
+    approximate.algorithm = algorithm;
+    approximate.search_checks = 32;
+    approximate.kmeans_branching = 4;
+    const std::int64_t model = store.latest_model().value().value();
+    const auto built = motiondb::build_store_indices(store, model, s.index_dir, approximate);
+    INFO(outcome_of(built));
+    REQUIRE(built.ok());
+  }
+  REQUIRE(query_outcome(s) == "answered");
+  fs::path payload;
+  for (const auto& entry : fs::directory_iterator(s.index_dir)) {
+    if (entry.path().extension() != motiondb::kIndexPayloadExtension) continue;
+    if (payload.empty() || fs::file_size(entry.path()) > fs::file_size(payload)) {
+      payload = entry.path();
+    }
+  }
+  REQUIRE_FALSE(payload.empty());
+  const std::string original = motiondb::test::read_file(payload);
+  const std::size_t size = original.size();
+  int refused = 0;
+  const auto expect = [&](const std::string& bytes, const std::string& message,
+                          const std::string& what) {
+    expect_query_refuses(s, payload, bytes, {message}, what);
+    ++refused;
+  };
+  for (const std::size_t i : {std::size_t{0}, std::size_t{13}, std::size_t{40}, std::size_t{77},
+                              size / 3, size / 2, size - 1}) {
+    std::string bytes = original;
+    bytes[i] = static_cast<char>(bytes[i] ^ 0x5A);
+    expect(bytes, "payload's SHA-256 differs", "byte " + std::to_string(i));
+  }
+  for (const std::size_t n : {std::size_t{0}, std::size_t{16}, size / 2, size - 1}) {
+    expect(original.substr(0, n), "payload is " + std::to_string(n) + " bytes",
+           "truncated to " + std::to_string(n));
+  }
+  expect(original + "x", "payload is " + std::to_string(size + 1) + " bytes", "a byte appended");
+  fs::remove(payload);
+  const CliRun missing = run_cli(query_args(s), s.dir / "corrupt.out");
+  INFO(missing.output);
+  CHECK(missing.signal == 0);
+  CHECK(missing.exit_code == 1);
+  CHECK_THAT(missing.output, StartsWith("motiondb: " + payload.string() + ": ") &&
+                                 Contains("is missing; run `motiondb index --db"));
+  write_bytes(payload, original);
+  CHECK(query_outcome(s) == "answered");
+  CHECK(refused == 12);
 }
 
 // ---------------------------------------------------------------------------------------------

@@ -265,12 +265,13 @@ Result<OpenedFiles> open_index_files(const fs::path& header_path,
                                  where + " records " + uint_string(info.payload_size) +
                                  " (truncated, or from another build)");
     }
-    if (!vouched) {
-      f.payload.advise_sequential();
-      if (digest_of(f.payload.bytes().data(), f.payload.bytes().size()) != info.payload_sha256) {
-        return corrupt(pwhere, "payload's SHA-256 differs from the one " + where +
-                                   " records (damaged, or from another build)");
-      }
+    // Always, record or not: the ids and points are read by this library's own code, safe
+    // whatever their values, but FLANN trusts the payload it parses (a damaged one can end the
+    // process), and the record cannot see bytes changed underneath the file system.
+    f.payload.advise_sequential();
+    if (digest_of(f.payload.bytes().data(), f.payload.bytes().size()) != info.payload_sha256) {
+      return corrupt(pwhere, "payload's SHA-256 differs from the one " + where +
+                                 " records (damaged, or from another build)");
     }
     MOTIONDB_TRY_STATUS(check_flann_header(f.payload.bytes(), info.algorithm, info.num_points,
                                            info.feature_dim, pwhere));

@@ -1,8 +1,8 @@
 // Private to libmotiondb: the record of an index's last full content check, kept beside the header
 // as "<stem>.mdbidx.checked" (doc/index_format.md, "Loading"). PhaseIndex::load hashes the segment
-// ids, the points and the payload (gigabytes at a million segments) only when the files are not
-// the ones the record describes; the header is read, CRC-checked and compared with the store on
-// every load regardless.
+// ids and the points (gigabytes at a million segments) only when the files are not the ones the
+// record describes; the header is read, CRC-checked and compared with the store, and the FLANN
+// payload hashed (FLANN trusts what it parses), on every load regardless.
 //
 // A record describes both files as fstat saw them on the open descriptor before any byte was read:
 // device, inode, size, mtime and ctime (nanoseconds), plus the SHA-256 of the header's bytes and
@@ -12,7 +12,8 @@
 // when both files were unchanged for `stable_seconds` before the fstat, so that a change within
 // the same timestamp tick as the check (timestamps are coarse: a jiffy on ext4, 2 s on FAT) or
 // racing it cannot leave the same ctime. What the record cannot see: bytes changed on the medium
-// underneath the file system (bit rot) — `motiondb verify` hashes everything every time.
+// underneath the file system (bit rot) — in the ids and points only, which no value makes unsafe
+// to read; `motiondb verify` hashes everything every time.
 //
 // Why a file beside the index and not a row in the store: queries open the store read-only and
 // run concurrently with imports, which hold its write lock; a query writing a row would wait on

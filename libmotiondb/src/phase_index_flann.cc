@@ -13,8 +13,10 @@
 #include <flann/algorithms/dist.h>
 #include <flann/algorithms/kdtree_index.h>
 #include <flann/algorithms/kmeans_index.h>
+#include <flann/config.h>
 #include <flann/general.h>
 #include <flann/util/matrix.h>
+#include <flann/util/saving.h>
 #include <flann/util/serialization.h>
 
 #include <algorithm>
@@ -102,6 +104,41 @@ Result<std::string> serialize_flann(const FlannIndex& index, std::string_view wh
   return bytes;
 }
 
+namespace {
+
+// FLANN's block framing after its header (flann/util/serialization.h, SaveArchive): the first
+// block (`first_block` bytes), then per block its size (a size_t) and its bytes, then a size of
+// 0 that ends the file. FLANN's LoadArchive reads that 0 in its destructor and throws there when
+// it is missing or not 0, which ends the process (a destructor is noexcept): so every size must
+// lie inside the payload and the 0 must be exactly its last bytes before FLANN reads a byte.
+Status check_flann_blocks(std::string_view payload, std::size_t first_block,
+                          std::string_view where) {
+  constexpr std::size_t kMaxBlock = LZ4_COMPRESSBOUND(BLOCK_BYTES);
+  std::size_t offset = sizeof(flann::IndexHeaderStruct);
+  std::size_t block = first_block;
+  for (;;) {
+    if (block == 0 || block >= kMaxBlock || block > payload.size() - offset) {
+      return corrupt(where, "payload's FLANN block layout is invalid (a block of " +
+                                std::to_string(block) + " bytes at byte " + std::to_string(offset) +
+                                " of " + std::to_string(payload.size()) + ")");
+    }
+    offset += block;
+    if (payload.size() - offset < sizeof(std::size_t)) {
+      return corrupt(where, "payload's FLANN blocks do not end with their end marker");
+    }
+    std::memcpy(&block, payload.data() + offset, sizeof(std::size_t));
+    offset += sizeof(std::size_t);
+    if (block == 0) break;
+  }
+  if (offset != payload.size()) {
+    return corrupt(where, "payload has " + std::to_string(payload.size() - offset) +
+                              " bytes after FLANN's end marker");
+  }
+  return {};
+}
+
+}  // namespace
+
 // FLANN's own header is at the start of its (otherwise LZ4-compressed) file, in host layout.
 Status check_flann_header(std::string_view payload, IndexAlgorithm algorithm, std::uint64_t rows,
                           std::uint32_t cols, std::string_view where) {
@@ -111,8 +148,14 @@ Status check_flann_header(std::string_view payload, IndexAlgorithm algorithm, st
                               " bytes, shorter than FLANN's header");
   }
   std::memcpy(&head, payload.data(), sizeof head);
-  if (std::strncmp(head.signature, "FLANN_INDEX_v", 13) != 0) {
+  // The exact signature and version this FLANN writes: an older signature would take FLANN's
+  // v1.0 reading path, which trusts the sizes it finds.
+  if (std::strncmp(head.signature, FLANN_SIGNATURE_, sizeof head.signature) != 0) {
     return corrupt(where, "payload does not start with FLANN's signature");
+  }
+  if (std::strncmp(head.version, FLANN_VERSION_, sizeof head.version) != 0) {
+    return corrupt(
+        where, "payload was written by another FLANN version than " + std::string(FLANN_VERSION_));
   }
   if (head.data_type != flann::FLANN_FLOAT32) {
     return corrupt(where, "payload holds a FLANN index of another element type");
@@ -126,11 +169,8 @@ Status check_flann_header(std::string_view payload, IndexAlgorithm algorithm, st
                               std::to_string(head.cols) + " points, header says " +
                               std::to_string(rows) + " x " + std::to_string(cols));
   }
-  if (head.compression != 1 || head.first_block_size == 0 ||
-      head.first_block_size >= payload.size()) {
-    return corrupt(where, "payload's FLANN block layout is invalid");
-  }
-  return {};
+  if (head.compression != 1) return corrupt(where, "payload's FLANN block layout is invalid");
+  return check_flann_blocks(payload, head.first_block_size, where);
 }
 
 Result<FlannIndexPtr> deserialize_flann(std::string_view payload, const IndexMatrixView& points,

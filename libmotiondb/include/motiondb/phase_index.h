@@ -146,10 +146,11 @@ struct IndexHeaderInfo {
 
 // How load() checks the content (doc/index_format.md, "Loading"). The header — magic, version,
 // size, CRC-32C, every field's range, the file sizes, the identity against the store and the
-// build id — is checked on every load. The SHA-256 of the segment ids, the points and the
-// payload (and the finite-value and duplicate-id checks) run in full when `check` is kFull, or
-// with kIfChanged when the files' identity (device, inode, size, mtime, ctime, header SHA-256)
-// differs from what "<stem>.mdbidx.checked" recorded at their last full check.
+// build id — is checked on every load, and so is the payload's SHA-256 (FLANN trusts the payload
+// it parses). The SHA-256 of the segment ids and the points (and the finite-value and
+// duplicate-id checks) run in full when `check` is kFull, or with kIfChanged when the files'
+// identity (device, inode, size, mtime, ctime, header SHA-256) differs from what
+// "<stem>.mdbidx.checked" recorded at their last full check.
 struct IndexLoadOptions {
   enum class Check { kIfChanged, kFull };
   Check check = Check::kIfChanged;
@@ -197,8 +198,9 @@ class PhaseIndex {
   // existence, size, SHA-256 and FLANN header; only then FLANN parses it (from memory).
   //
   // The files are mapped (mmap), not read: ids and points are used in place, so a load costs
-  // the pages the searches touch. With IndexLoadOptions::kIfChanged (the default) the content
-  // hashes above are skipped when the check record vouches for the files (see IndexLoadOptions).
+  // the pages the searches touch. With IndexLoadOptions::kIfChanged (the default) the hashes of
+  // the ids and points are skipped when the check record vouches for the files (see
+  // IndexLoadOptions); the payload's is not.
   static Result<PhaseIndex> load(const std::filesystem::path& header_path,
                                  const IndexIdentity& expected,
                                  std::string_view store_name = "<store>",
@@ -236,8 +238,8 @@ class PhaseIndex {
   // Row i of points() is segment segment_ids()[i]. The view lives as long as the index.
   const std::vector<std::int64_t>& segment_ids() const;
   IndexMatrixView points() const;
-  // Whether load() hashed the content (false: its check record vouched for the files). True for
-  // a built index.
+  // Whether load() hashed the ids and points (false: its check record vouched for the files).
+  // True for a built index.
   bool content_hashed() const;
   // The measurements behind the choice (empty for exact-by-size builds and loaded indices).
   const std::vector<IndexTuningTrial>& tuning_trials() const;
