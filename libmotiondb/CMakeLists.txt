@@ -104,6 +104,7 @@ set(MOTIONDB_SCHEMA_FILES
   ${PROJECT_SOURCE_DIR}/schemas/0003_models.sql
   ${PROJECT_SOURCE_DIR}/schemas/0004_extra_features.sql
   ${PROJECT_SOURCE_DIR}/schemas/0005_metric_selection.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0006_relative_index_paths.sql
 )
 set(MOTIONDB_SCHEMA_CC ${CMAKE_CURRENT_BINARY_DIR}/generated/schema_migrations.cc)
 string(REPLACE ";" "|" motiondb_schema_inputs "${MOTIONDB_SCHEMA_FILES}")

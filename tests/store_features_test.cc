@@ -185,7 +185,7 @@ TEST_CASE("a schema-3 store migrates to nullopt extras and `motiondb segment` fi
 
   {
     Store store = Store::open(path).value();
-    CHECK(store.schema_version() == 5);
+    CHECK(store.schema_version() == Store::library_schema_version());
     for (Scheme scheme : {Scheme::kFivePhase, Scheme::kTwoPhase}) {
       const std::vector<SegmentRecord> listed = store.list_segments(scheme).value();
       REQUIRE_FALSE(listed.empty());

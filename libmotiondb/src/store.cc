@@ -4,6 +4,9 @@
 // transactions, import sessions, the summary `motiondb info` prints and the canonical dump. The
 // tables of each stage have their own file: store_takes.cc (skeletons, takes), store_segments.cc,
 // store_models.cc, store_inspection.cc (the raw reads of `motiondb verify`).
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <cstdio>
 #include <sstream>
 #include <system_error>
@@ -43,7 +46,47 @@ std::string quote_identifier(std::string_view name) {
   return out + "\"";
 }
 
+// "file:<path>?immutable=1" with every byte outside [A-Za-z0-9/._~-] percent-encoded (RFC 3986,
+// as SQLite's URI filenames expect: '?', '#' and '%' would otherwise end or escape the path).
+std::string immutable_uri(const fs::path& path) {
+  std::string uri = "file:";
+  for (const unsigned char c : path.string()) {
+    const bool plain = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                       c == '/' || c == '.' || c == '_' || c == '~' || c == '-';
+    if (plain) {
+      uri.push_back(static_cast<char>(c));
+    } else {
+      char escaped[4];
+      std::snprintf(escaped, sizeof(escaped), "%%%02X", c);
+      uri += escaped;
+    }
+  }
+  return uri + "?immutable=1";
+}
+
+// Whether SQLite could create the -shm and -wal files beside `path` (its folder is writable by
+// this process's effective ids; false on a read-only file system).
+bool folder_writable(const fs::path& path) {
+  const fs::path folder = path.parent_path();
+  return ::faccessat(AT_FDCWD, folder.empty() ? "." : folder.c_str(), W_OK, AT_EACCESS) == 0;
+}
+
 }  // namespace
+
+namespace internal {
+
+int open_read_only(const fs::path& path, sqlite3** db) {
+  std::error_code ec;
+  const fs::path wal = path.string() + "-wal";
+  const bool wal_has_content = fs::exists(wal, ec) && fs::file_size(wal, ec) > 0 && !ec;
+  if (path != ":memory:" && !folder_writable(path) && !wal_has_content) {
+    return sqlite3_open_v2(immutable_uri(path).c_str(), db, SQLITE_OPEN_READONLY | SQLITE_OPEN_URI,
+                           nullptr);
+  }
+  return sqlite3_open_v2(path.c_str(), db, SQLITE_OPEN_READONLY, nullptr);
+}
+
+}  // namespace internal
 
 // --- Store ------------------------------------------------------------------------------------
 
@@ -73,11 +116,18 @@ Result<Store> Store::open(const std::filesystem::path& path, const StoreOptions&
                    "no such store (`motiondb import --db FILE ...` creates one)");
     }
   }
-  int flags = options.read_only ? SQLITE_OPEN_READONLY : SQLITE_OPEN_READWRITE;
-  if (!options.read_only && options.create_if_missing) flags |= SQLITE_OPEN_CREATE;
-  const int rc = sqlite3_open_v2(path.c_str(), &impl->db, flags, nullptr);
+  int rc = SQLITE_OK;
+  if (options.read_only) {
+    rc = internal::open_read_only(path, &impl->db);
+  } else {
+    const int flags = SQLITE_OPEN_READWRITE | (options.create_if_missing ? SQLITE_OPEN_CREATE : 0);
+    rc = sqlite3_open_v2(path.c_str(), &impl->db, flags, nullptr);
+  }
   if (rc != SQLITE_OK) return sqlite::make_error(impl->db, rc, where, "opening the store");
   sqlite3_extended_result_codes(impl->db, 1);
+  if (!options.read_only) {
+    MOTIONDB_TRY_STATUS(internal::define_migration_functions(impl->db, path));
+  }
   sqlite3_db_config(impl->db, SQLITE_DBCONFIG_DEFENSIVE, 1, static_cast<int*>(nullptr));
   sqlite3_busy_timeout(impl->db, options.busy_timeout_ms);
   MOTIONDB_TRY_STATUS(

@@ -122,6 +122,26 @@ Status prepare_schema(Store::Impl& impl, const StoreOptions& options);
 // "2026-12-17T10:11:12Z": the time stamps of the store's rows.
 std::string utc_now();
 
+// Opens a connection for reading only. SQLite needs a WAL store's -shm file to read it and creates
+// it (and the -wal) beside the store; in a folder the reader cannot write, where neither exists
+// (another user's store, a read-only file system), the store is opened with SQLite's `immutable`
+// URI parameter instead: read as it is on disk, without locks. A -wal file with content means a
+// writer is (or was) there: then the usual read-only open, which needs the -shm file. store.cc.
+int open_read_only(const std::filesystem::path& path, sqlite3** db);
+
+// Defines the SQL functions the migrations use on a connection to the store at `store_path`
+// (motiondb_relative_index_path, schemas/0006_relative_index_paths.sql). store_schema.cc.
+Status define_migration_functions(sqlite3* db, const std::filesystem::path& store_path);
+
+// phase_index.header_path as recorded: `header` relative to the store's index folder
+// (store_index_folder), compared lexically after making both absolute; kInvalidInput for a path
+// that cannot be expressed so. And back: the recorded path resolved against that folder.
+// store_models.cc.
+Result<std::string> recorded_index_path(const std::filesystem::path& store_path,
+                                        const std::filesystem::path& header);
+std::filesystem::path resolved_index_path(const std::filesystem::path& store_path,
+                                          const std::string& recorded);
+
 }  // namespace internal
 
 }  // namespace motiondb

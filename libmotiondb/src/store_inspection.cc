@@ -36,7 +36,7 @@ std::optional<std::int64_t> optional_int64(const sqlite::Statement& s, int colum
 Result<Store> Store::open_for_inspection(const std::filesystem::path& path) {
   auto impl = std::make_unique<Impl>();
   impl->path = path;
-  const int rc = sqlite3_open_v2(path.string().c_str(), &impl->db, SQLITE_OPEN_READONLY, nullptr);
+  const int rc = internal::open_read_only(path, &impl->db);
   if (rc != SQLITE_OK) {
     return Error(ErrorCode::kIoError, path.string(),
                  std::string("cannot open: ") + sqlite3_errstr(rc));

@@ -34,6 +34,39 @@ Result<Eigen::VectorXd> blob_vector(std::string_view bytes, const std::string& w
 
 }  // namespace
 
+std::filesystem::path store_index_folder(const std::filesystem::path& store_path) {
+  std::filesystem::path folder = store_path;
+  folder += ".indices";
+  return folder;
+}
+
+namespace internal {
+
+// Lexically, after making both absolute: a folder reached through a symbolic link keeps the name
+// it was given, so that the recorded path follows the store when the link's target moves.
+Result<std::string> recorded_index_path(const std::filesystem::path& store_path,
+                                        const std::filesystem::path& header) {
+  std::error_code ec;
+  const std::filesystem::path folder =
+      std::filesystem::absolute(store_index_folder(store_path), ec).lexically_normal();
+  const std::filesystem::path file =
+      ec ? std::filesystem::path() : std::filesystem::absolute(header, ec).lexically_normal();
+  const std::filesystem::path relative = ec ? file : file.lexically_relative(folder);
+  if (ec || relative.empty() || relative.is_absolute()) {
+    return Error(ErrorCode::kInvalidInput, header.string(),
+                 "cannot be recorded relative to the store's index folder " +
+                     store_index_folder(store_path).string());
+  }
+  return relative.string();
+}
+
+std::filesystem::path resolved_index_path(const std::filesystem::path& store_path,
+                                          const std::string& recorded) {
+  return (store_index_folder(store_path) / recorded).lexically_normal();
+}
+
+}  // namespace internal
+
 Result<std::int64_t> Store::insert_model(const Model& model, const ModelProvenance& provenance) {
   MOTIONDB_TRY(Savepoint savepoint, Savepoint::begin(impl_.get()));
   MOTIONDB_TRY(sqlite::Statement insert,
@@ -233,14 +266,16 @@ Result<std::vector<PhaseIndexRecord>> Store::replace_phase_indices(
     MOTIONDB_TRY_STATUS(clear.run());
   }
   for (const PhaseIndexRecord& record : records) {
+    MOTIONDB_TRY(const std::string recorded,
+                 internal::recorded_index_path(impl_->path, record.header_path));
     MOTIONDB_TRY(sqlite::Statement insert,
                  impl_->prepare("INSERT INTO phase_index (model_id, phase, header_path, points, "
                                 "dimension, algorithm, header_sha256, built_at) VALUES "
                                 "(?, ?, ?, ?, ?, ?, ?, strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))",
                                 impl_->where("phase_index")));
-    MOTIONDB_TRY_STATUS(insert.bind_all(record.model_id, phase_name(record.phase),
-                                        record.header_path, record.points, record.dimension,
-                                        record.algorithm, record.header_sha256));
+    MOTIONDB_TRY_STATUS(insert.bind_all(record.model_id, phase_name(record.phase), recorded,
+                                        record.points, record.dimension, record.algorithm,
+                                        record.header_sha256));
     MOTIONDB_TRY_STATUS(insert.run());
   }
   MOTIONDB_TRY_STATUS(savepoint.release());
@@ -271,7 +306,7 @@ Result<std::vector<PhaseIndexRecord>> Store::list_phase_indices(std::int64_t mod
       return Error(ErrorCode::kCorrupt, impl_->where("phase_index"), phase.error().what());
     }
     r.phase = phase.value();
-    r.header_path = select.column_text(1);
+    r.header_path = internal::resolved_index_path(impl_->path, select.column_text(1)).string();
     r.points = select.column_int64(2);
     r.dimension = static_cast<int>(select.column_int64(3));
     r.algorithm = select.column_text(4);
@@ -279,6 +314,16 @@ Result<std::vector<PhaseIndexRecord>> Store::list_phase_indices(std::int64_t mod
     out.push_back(std::move(r));
   }
   return out;
+}
+
+Result<std::int64_t> Store::delete_models_before(std::int64_t model) {
+  // metric and phase_index rows go with their model (ON DELETE CASCADE); evaluation.model_id
+  // becomes NULL (ON DELETE SET NULL).
+  MOTIONDB_TRY(sqlite::Statement remove,
+               impl_->prepare("DELETE FROM model WHERE id < ?", impl_->where("model")));
+  MOTIONDB_TRY_STATUS(remove.bind(1, model));
+  MOTIONDB_TRY_STATUS(remove.run());
+  return static_cast<std::int64_t>(sqlite3_changes(impl_->db));
 }
 
 Result<std::int64_t> Store::insert_evaluation(const EvaluationRecord& r) {

@@ -34,6 +34,36 @@ std::string utc_now() {
 
 namespace {
 
+// motiondb_relative_index_path(absolute header path), for 0006_relative_index_paths.sql: the file
+// name of a header in a folder named "*.indices", else its path relative to the store's index
+// folder (the store's path is the function's user data).
+void relative_index_path_sql(sqlite3_context* context, int argc, sqlite3_value** argv) {
+  if (argc != 1 || sqlite3_value_type(argv[0]) != SQLITE_TEXT) {
+    sqlite3_result_error(context, "motiondb_relative_index_path takes one text argument", -1);
+    return;
+  }
+  const auto* text = reinterpret_cast<const char*>(sqlite3_value_text(argv[0]));
+  const std::filesystem::path header(
+      std::string(text, static_cast<std::size_t>(sqlite3_value_bytes(argv[0]))));
+  const std::string folder = header.parent_path().filename().string();
+  const std::string suffix = ".indices";
+  std::string recorded;
+  if (folder.size() > suffix.size() &&
+      folder.compare(folder.size() - suffix.size(), suffix.size(), suffix) == 0) {
+    recorded = header.filename().string();
+  } else {
+    const auto* store = static_cast<const std::filesystem::path*>(sqlite3_user_data(context));
+    Result<std::string> relative = recorded_index_path(*store, header);
+    if (!relative.ok()) {
+      sqlite3_result_error(context, relative.error().to_string().c_str(), -1);
+      return;
+    }
+    recorded = std::move(relative).value();
+  }
+  sqlite3_result_text(context, recorded.data(), static_cast<int>(recorded.size()),
+                      SQLITE_TRANSIENT);
+}
+
 std::string hex32(std::int64_t value) {
   char text[16];
   std::snprintf(text, sizeof(text), "0x%08x", static_cast<unsigned>(value & 0xffffffff));
@@ -140,6 +170,7 @@ Status verify_schema(Store::Impl& impl, int version) {
     return Error(ErrorCode::kInternal, where, "cannot open an in-memory database");
   }
   std::unique_ptr<sqlite3, int (*)(sqlite3*)> reference_guard(reference, sqlite3_close);
+  MOTIONDB_TRY_STATUS(define_migration_functions(reference, impl.path));
   for (int v = 1; v <= version; ++v) {
     MOTIONDB_TRY_STATUS(sqlite::execute(reference, internal::kSchemaMigrations[v - 1].sql,
                                         internal::kSchemaMigrations[v - 1].name,
@@ -190,6 +221,19 @@ Status verify_schema(Store::Impl& impl, int version) {
 }
 
 }  // namespace
+
+Status define_migration_functions(sqlite3* db, const std::filesystem::path& store_path) {
+  auto* user_data = new std::filesystem::path(store_path);
+  // DIRECTONLY: a view or trigger planted in a store file can never call it.
+  const int rc = sqlite3_create_function_v2(
+      db, "motiondb_relative_index_path", 1, SQLITE_UTF8 | SQLITE_DIRECTONLY, user_data,
+      relative_index_path_sql, nullptr, nullptr,
+      [](void* p) { delete static_cast<std::filesystem::path*>(p); });
+  if (rc != SQLITE_OK) {
+    return sqlite::make_error(db, rc, store_path.string(), "defining the migration functions");
+  }
+  return Status();
+}
 
 Status prepare_schema(Store::Impl& impl, const StoreOptions& options) {
   const std::string where = impl.where();

@@ -176,6 +176,9 @@ struct ModelRecord {
 struct PhaseIndexRecord {
   std::int64_t model_id = 0;
   Phase phase = Phase::kP1;
+  // The .mdbidx file. The row records it relative to the store's index folder
+  // (store_index_folder); list_phase_indices gives it resolved against that folder (relative to
+  // the working directory when the store's path is), replace_phase_indices takes any path.
   std::string header_path;
   std::int64_t points = 0;
   int dimension = 0;
@@ -307,8 +310,14 @@ class Store {
   // list_segment_ids on every store whose segments all have their features (import writes both in
   // one transaction; `motiondb verify` checks it), without touching a feature row. What ties an
   // index to the store at every query (phase_segments_sha256): at a million segments the join
-  // read the whole feature table, 0.86 s of CPU per phase.
-  Result<std::vector<std::int64_t>> list_phase_segment_ids(Scheme scheme, Phase phase) const;
+  // read the whole feature table, 0.86 s of CPU per phase. With `limit`, the first `limit` ids.
+  Result<std::vector<std::int64_t>> list_phase_segment_ids(
+      Scheme scheme, Phase phase, std::optional<std::int64_t> limit = std::nullopt) const;
+  // The takes (ascending, each once) that have a segment of this scheme and phase whose id is above
+  // `after_id`, read from the (scheme, phase) index: the rows a phase index built when `after_id`
+  // was the phase's newest segment does not hold (segment ids only grow; store_index_state.cc).
+  Result<std::vector<TakeId>> list_takes_with_segments_after(Scheme scheme, Phase phase,
+                                                             std::int64_t after_id) const;
   // One segment with its features; kNotFound if there is none with that id.
   Result<SegmentRecord> get_segment(std::int64_t segment) const;
   // The settings (SegmentationOptions::to_string()) of the store's segments: the most used one,
@@ -338,6 +347,9 @@ class Store {
   Result<std::vector<PhaseIndexRecord>> list_phase_indices(std::int64_t model) const;
   // The models that have phase_index rows, newest first.
   Result<std::vector<std::int64_t>> indexed_models() const;
+  // Deletes every model older (of a lower id) than `model`, with their metrics and phase_index
+  // rows; evaluation rows stay, their model_id set to NULL. Returns how many models went.
+  Result<std::int64_t> delete_models_before(std::int64_t model);
   Result<std::int64_t> insert_evaluation(const EvaluationRecord& record);
 
   // --- Inspection (`motiondb verify`; store_inspection.cc) ---
@@ -388,6 +400,11 @@ class Transaction {
   explicit Transaction(Store::Impl* impl) : impl_(impl) {}
   Store::Impl* impl_;
 };
+
+// The folder a store's phase_index paths are relative to, and where `motiondb index` writes the
+// indices by default: "<store file>.indices", beside the store file (a copy or a move of the store
+// with this folder answers from its own files).
+std::filesystem::path store_index_folder(const std::filesystem::path& store_path);
 
 // SHA-256 (hex) identifying a skeleton's structure and rig: metres_per_unit and every joint's name,
 // parent, offset, axis, channels, first channel, end-site flag and role. The skeleton's name is not
