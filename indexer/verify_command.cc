@@ -2,6 +2,7 @@
 
 #include <cstdio>
 #include <iostream>
+#include <string>
 
 #include "cli/command.h"
 #include "motiondb/verify.h"
@@ -34,11 +35,19 @@ int run_verify(const std::vector<std::string>& args) {
   int failures = 0;
   for (const VerifyCheck& c : checks.value()) {
     if (!c.passed) ++failures;
-    std::printf("%-4s %s: %s: %s\n", c.passed ? "ok" : "FAIL", c.subject.c_str(), c.check.c_str(),
-                c.detail.c_str());
+    std::printf("%-4s %s: %s: %s\n",
+                !c.passed   ? "FAIL"
+                : c.warning ? "warn"
+                            : "ok",
+                c.subject.c_str(), c.check.c_str(), c.detail.c_str());
   }
-  std::printf("%s: %zu checks, %d failed\n", failures == 0 ? "verified" : "NOT verified",
-              checks.value().size(), failures);
+  const int warnings = count_warnings(checks.value());
+  std::printf(
+      "%s: %zu checks, %d failed%s\n", failures == 0 ? "verified" : "NOT verified",
+      checks.value().size(), failures,
+      warnings == 0
+          ? ""
+          : (", " + std::to_string(warnings) + (warnings == 1 ? " warning" : " warnings")).c_str());
   return failures == 0 ? kExitOk : kExitFailure;
 }
 

@@ -51,6 +51,7 @@ void print_table(const QueryResult& result, double frame_time) {
     }
   }
   std::printf("gesture vote: %s\n", result.gesture_vote.value_or("(no labels)").c_str());
+  if (!result.note.empty()) std::printf("note: %s\n", result.note.c_str());
 }
 
 // What run_query prints, besides the request.
@@ -90,7 +91,7 @@ std::string progress_text(const BatchProgress& p) {
 
 // The text options of `motiondb query`, as given.
 struct QueryArgs {
-  std::string db, skeleton, synthesize, out_dir, hand = "both", match = "model";
+  std::string db, index_dir, skeleton, synthesize, out_dir, hand = "both", match = "model";
   std::vector<std::string> bodies;
 };
 
@@ -101,6 +102,8 @@ void add_query_options(po::options_description* options, QueryArgs* a, BatchQuer
   options->add_options()
       ("help,h", "show this help")
       ("db", po::value(&a->db)->required(), "the store (with indices: `motiondb index`)")
+      ("index", po::value(&a->index_dir),
+       "folder holding the index files (default: the paths recorded in the store)")
       ("motion", po::value(&a->bodies)->required(),
        "body motion: .bvh files, .amc files with --skeleton, or folders of them")
       ("skeleton", po::value(&a->skeleton), "the ASF skeleton of .amc queries")
@@ -189,6 +192,7 @@ int parse_query_request(const std::vector<std::string>& args, BatchQueryRequest*
   query.hand = hands.at(a.hand);
   query.hand_match = matches.at(a.match);
   request->db = a.db;
+  request->index_dir = a.index_dir;
   request->skeleton = a.skeleton;
   return resolve_files(a, request, output);
 }
@@ -210,7 +214,10 @@ int run_query(const std::vector<std::string>& args) {
   progress.finish();
   if (!summary.ok()) return report(summary.error());
   const BatchSummary& s = summary.value();
-  if (!s.note.empty()) std::cerr << "motiondb: note: " << s.note << "\n";
+  // One input's table and JSON carry the note themselves (QueryResult::note).
+  if (!s.note.empty() && (output.batch || output.format == "tsv")) {
+    std::cerr << "motiondb: note: " << s.note << "\n";
+  }
   if (output.batch) {
     std::fprintf(stderr, "query: %zu of %zu inputs answered, %zu failed (%lld segments, %.2f s)\n",
                  s.done - s.failed, s.done, s.failed, static_cast<long long>(s.segments),

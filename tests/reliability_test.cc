@@ -1174,6 +1174,67 @@ TEST_CASE("queries keep answering while an import runs in another process",
                                                 << " of them while it waited at the FIFO");
 }
 
+// Issue 24: the test above reads the store; this one queries its indices. An import into an
+// indexed store made every query stale until `motiondb index` ran again; now the indices answer
+// during the import (held at a FIFO in its middle) and after it, saying how many takes they miss.
+TEST_CASE("issue 24: queries of an indexed store keep answering while and after takes import",
+          "[reliability][concurrency][index]") {
+  const IndexedStore s = make_indexed_store("reliability_query_during_import");
+  const fs::path more = s.dir / "more";
+  const CliRun generated =
+      run_cli({"generate", "--out", more.string(), "--variations", "1", "--seed", "7"},
+              s.dir / "generate_more.out");
+  INFO(generated.output);
+  REQUIRE(generated.exit_code == 0);
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(more)) {
+    if (entry.path().extension() == ".bvh") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  REQUIRE(files.size() == 8);
+  // The fourth file is a FIFO: the import commits three takes, then waits at it.
+  const std::string held_bytes = motiondb::test::read_file(files[3]);
+  fs::remove(files[3]);
+  REQUIRE(mkfifo(files[3].c_str(), 0600) == 0);
+  const pid_t importer = spawn_cli(import_args(s.db, files), s.dir / "import_more.out");
+  const auto spawned = std::chrono::steady_clock::now();
+  // 16 + 3 committed: the importer is at the FIFO.
+  const auto committed = [&] {
+    const std::vector<std::string> rows =
+        motiondb::test::query_rows(s.db, "SELECT count(*) FROM take");
+    return rows.empty() ? std::string() : rows.front();
+  };
+  while (committed() != "19") {
+    REQUIRE(waitpid(importer, nullptr, WNOHANG) == 0);
+    REQUIRE(seconds_since(spawned) < 300);  // a hang guard, not a rate
+    std::string output;
+    REQUIRE(query_outcome(s, &output) == "answered");
+  }
+  for (int i = 0; i < 3; ++i) {
+    std::string output;
+    REQUIRE(query_outcome(s, &output) == "answered");
+    CHECK_THAT(output, Contains("note: 3 takes of the store are not in the index"));
+  }
+  REQUIRE(waitpid(importer, nullptr, WNOHANG) == 0);  // still importing
+  {
+    std::ofstream fifo(files[3], std::ios::binary);
+    fifo << held_bytes;
+  }
+  int exited = 0;
+  REQUIRE(waitpid(importer, &exited, 0) == importer);
+  REQUIRE(WIFEXITED(exited));
+  CHECK(WEXITSTATUS(exited) == 0);
+  std::string output;
+  REQUIRE(query_outcome(s, &output) == "answered");
+  CHECK_THAT(output, Contains("note: 8 takes of the store are not in the index"));
+  // `motiondb index` takes them in.
+  const CliRun indexed = run_cli(fast_index_args(s.db, 3), s.dir / "reindex.out");
+  INFO(indexed.output);
+  REQUIRE(indexed.exit_code == 0);
+  REQUIRE(query_outcome(s, &output) == "answered");
+  CHECK_FALSE(Contains("not in the index").match(output));
+}
+
 TEST_CASE("issue: a Store::open that waited out another's migration kept the write lock",
           "[reliability][concurrency]") {
   // Two connections find an empty store and both start migrating; the one that waits for the

@@ -195,6 +195,51 @@ TEST_CASE("verify_store reports damaged and stale indices", "[verify]") {
   }
 }
 
+TEST_CASE("issue 24: verify_store warns about takes not indexed and leftover files", "[verify]") {
+  const auto db = make_store("warnings", true);
+  auto checks = motiondb::verify_store(db);
+  REQUIRE(checks.ok());
+  CHECK(motiondb::all_passed(checks.value()));
+  CHECK(motiondb::count_warnings(checks.value()) == 0);
+  CHECK_FALSE(find(checks.value(), "phase_index", "every take in the index").warning);
+
+  // A take imported after indexing: the indices still answer; a warning names the take.
+  motiondb::GeneratorOptions generator;
+  generator.fps = 30;
+  auto take = motiondb::generate_take(generator, 5, 1);
+  REQUIRE(take.ok());
+  const auto file = db.parent_path() / (take.value().name + ".bvh");
+  REQUIRE(motiondb::save_bvh(take.value().motion, file).ok());
+  {
+    motiondb::Store store = motiondb::Store::open(db).value();
+    motiondb::ImportOptions options;
+    options.after_insert = motiondb::segmenting_hook({});
+    motiondb::ImportSession session;
+    REQUIRE(motiondb::import_files(store, {file}, options, &session).imported == 1);
+  }
+  // And a partial file a killed `motiondb index` left.
+  std::ofstream(motiondb::default_index_dir(db) / "model_5_phase_P2.mdbidx.tmp") << "partial";
+  checks = motiondb::verify_store(db);
+  REQUIRE(checks.ok());
+  CHECK(motiondb::all_passed(checks.value()));
+  CHECK(motiondb::count_warnings(checks.value()) == 2);
+  const VerifyCheck& coverage = find(checks.value(), "phase_index", "every take in the index");
+  CHECK(coverage.warning);
+  CHECK_THAT(coverage.detail, Catch::Matchers::Contains("1 take of the store not in the index") &&
+                                  Catch::Matchers::Contains("take 4 (" + take.value().name + ")"));
+  const VerifyCheck& leftovers =
+      find(checks.value(), "index folder", "no leftovers of killed runs");
+  CHECK(leftovers.warning);
+  CHECK_THAT(leftovers.detail, Catch::Matchers::Contains("model_5_phase_P2.mdbidx.tmp"));
+  // With --index naming another folder, that folder's leftovers are the ones looked at.
+  motiondb::VerifyOptions elsewhere;
+  elsewhere.index_dir = db.parent_path() / "empty";
+  std::filesystem::create_directories(*elsewhere.index_dir);
+  checks = motiondb::verify_store(db, elsewhere);
+  REQUIRE(checks.ok());
+  CHECK_FALSE(find(checks.value(), "index folder", "no leftovers of killed runs").warning);
+}
+
 TEST_CASE("verify_store on a missing or foreign file", "[verify]") {
   const auto dir = motiondb::test::temp_dir("verify_missing");
   auto missing = motiondb::verify_store(dir / "nothere.db");

@@ -72,7 +72,7 @@ std::array<std::vector<int>, 2> seams_of(const HandMatches& m) {
 }  // namespace
 
 Result<LoadedIndices> in_memory_indices(const Store& store, Model model) {
-  LoadedIndices loaded{0, std::move(model), {}, {}};
+  LoadedIndices loaded{0, std::move(model), {}, 0, {}};
   for (const auto& [phase, metric] : loaded.model.metrics()) {
     if (phase == Phase::kMotion || phase == Phase::kHold) continue;
     MOTIONDB_TRY(const std::vector<SegmentRecord> segments,

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "motiondb/features.h"
+#include "motiondb/file_io.h"
 #include "motiondb/sha256.h"
 #include "single_thread_scope.h"
 
@@ -28,7 +29,16 @@ Result<Sha256Digest> digest_from_hex(const std::optional<std::string>& hex,
   return digest.value();
 }
 
-Result<IndexIdentity> expected_identity(const Store& store, const ModelRecord& model, Phase phase) {
+// SHA-256 over the ids, each as 8 bytes in host (little-endian) order.
+Sha256Digest segment_ids_sha256(const std::vector<std::int64_t>& ids) {
+  Sha256 hash;
+  for (const std::int64_t id : ids) hash.update(&id, sizeof(id));
+  return hash.finish();
+}
+
+// `points`: the index's, from its phase_index row; its segments must be the phase's first ones.
+Result<IndexIdentity> expected_identity(const Store& store, const ModelRecord& model, Phase phase,
+                                        std::optional<std::int64_t> points) {
   IndexIdentity identity;
   identity.db_schema_version = static_cast<std::uint32_t>(store.schema_version());
   identity.phase = static_cast<std::uint32_t>(phase);
@@ -41,7 +51,7 @@ Result<IndexIdentity> expected_identity(const Store& store, const ModelRecord& m
                  std::string("the model has no metric for phase ") + phase_name(phase));
   }
   MOTIONDB_TRY(identity.metric_weights_sha256, digest_from_hex(metric->second, where));
-  MOTIONDB_TRY(identity.segments_sha256, phase_segments_sha256(store, phase));
+  MOTIONDB_TRY(identity.segments_sha256, phase_segments_sha256(store, phase, points));
   return identity;
 }
 
@@ -82,6 +92,54 @@ Result<std::vector<Eigen::VectorXd>> segment_finger_descriptors(
                                                   /*samples=*/5, &layout);
     out.push_back(d.ok() ? std::move(d).value() : Eigen::VectorXd());
   }
+  return out;
+}
+
+// Whether `name` is one of the file names index_file_stem gives ("model_<id>_phase_..."), and
+// whose model id it carries.
+std::optional<std::int64_t> index_file_model(const std::string& name) {
+  constexpr std::string_view kPrefix = "model_";
+  if (name.rfind(kPrefix, 0) != 0) return std::nullopt;
+  const std::size_t end = name.find("_phase_", kPrefix.size());
+  if (end == std::string::npos || end == kPrefix.size() || end - kPrefix.size() > 18) {
+    return std::nullopt;
+  }
+  std::int64_t id = 0;
+  for (std::size_t i = kPrefix.size(); i < end; ++i) {
+    if (name[i] < '0' || name[i] > '9') return std::nullopt;
+    id = id * 10 + (name[i] - '0');
+  }
+  return id;
+}
+
+bool is_temporary(const std::string& name) {
+  return name.size() > 4 && name.compare(name.size() - 4, 4, ".tmp") == 0;
+}
+
+// The index files of `dir` no index uses (leftover_index_files); `only_temporaries`: of those,
+// the `*.tmp` files alone (what a run may remove before its set is recorded: the other files are
+// the answering model's until then).
+Result<std::vector<std::filesystem::path>> unused_index_files(const std::filesystem::path& dir,
+                                                              std::int64_t recorded_model,
+                                                              bool writer_running,
+                                                              bool only_temporaries) {
+  std::vector<std::filesystem::path> out;
+  std::error_code ec;
+  if (!std::filesystem::is_directory(dir, ec)) return out;
+  // increment(ec), not a range-for: its operator++ throws on an I/O error.
+  for (std::filesystem::directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    const std::optional<std::int64_t> model = index_file_model(name);
+    if (!model.has_value()) continue;
+    if (const std::optional<PrivateTempName> temp = parse_private_temp_name(name)) {
+      if (!temp->writer_running()) out.push_back(it->path());
+    } else if (!writer_running &&
+               (is_temporary(name) || (!only_temporaries && *model != recorded_model))) {
+      out.push_back(it->path());
+    }
+  }
+  if (ec) return Error(ErrorCode::kIoError, dir.string(), "cannot list: " + ec.message());
+  std::sort(out.begin(), out.end());
   return out;
 }
 
@@ -272,17 +330,41 @@ Result<std::int64_t> transfer_model(Store& target, const Store& source, std::int
 }
 
 std::filesystem::path default_index_dir(const std::filesystem::path& store_path) {
-  std::filesystem::path dir = store_path;
-  dir += ".indices";
-  return dir;
+  return store_index_folder(store_path);
 }
 
-Result<Sha256Digest> phase_segments_sha256(const Store& store, Phase phase) {
+Result<Sha256Digest> phase_segments_sha256(const Store& store, Phase phase,
+                                           std::optional<std::int64_t> first) {
   MOTIONDB_TRY(const std::vector<std::int64_t> ids,
-               store.list_phase_segment_ids(Scheme::kFivePhase, phase));
-  Sha256 hash;
-  for (const std::int64_t id : ids) hash.update(&id, sizeof(id));
-  return hash.finish();
+               store.list_phase_segment_ids(Scheme::kFivePhase, phase, first));
+  return segment_ids_sha256(ids);
+}
+
+Result<std::vector<TakeId>> takes_not_indexed(const Store& store,
+                                              const std::vector<PhaseIndexRecord>& records) {
+  std::map<Phase, std::int64_t> points;
+  for (const PhaseIndexRecord& r : records) points[r.phase] = r.points;
+  std::set<TakeId> takes;
+  for (const Phase phase : {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5}) {
+    // The newest segment the index holds: the last of the phase's first `points` ids.
+    std::int64_t last_indexed = 0;
+    const auto found = points.find(phase);
+    if (found != points.end() && found->second > 0) {
+      MOTIONDB_TRY(const std::vector<std::int64_t> ids,
+                   store.list_phase_segment_ids(Scheme::kFivePhase, phase, found->second));
+      if (!ids.empty()) last_indexed = ids.back();
+    }
+    MOTIONDB_TRY(const std::vector<TakeId> newer,
+                 store.list_takes_with_segments_after(Scheme::kFivePhase, phase, last_indexed));
+    takes.insert(newer.begin(), newer.end());
+  }
+  return std::vector<TakeId>(takes.begin(), takes.end());
+}
+
+Result<std::vector<std::filesystem::path>> leftover_index_files(const std::filesystem::path& dir,
+                                                                std::int64_t recorded_model) {
+  const bool writer_running = FileLock::held_elsewhere(dir / kIndexLockFile);
+  return unused_index_files(dir, recorded_model, writer_running, /*only_temporaries=*/false);
 }
 
 Result<std::vector<BuiltIndex>> build_store_indices(
@@ -297,6 +379,13 @@ Result<std::vector<BuiltIndex>> build_store_indices(
     return Error(ErrorCode::kIoError, dir.string(),
                  "cannot create the index folder: " + ec.message());
   }
+  // One run writes a folder at a time (the other waits here): the `.tmp` files found now are a
+  // killed run's, and the superseded files removed at the end are never a running build's.
+  MOTIONDB_TRY(const FileLock lock, FileLock::acquire(dir / kIndexLockFile));
+  MOTIONDB_TRY(const std::vector<std::filesystem::path> stale,
+               unused_index_files(dir, model_id, /*writer_running=*/false,
+                                  /*only_temporaries=*/true));
+  for (const std::filesystem::path& path : stale) std::filesystem::remove(path, ec);
   std::vector<BuiltIndex> built;
   size_t done = 0;
   for (const auto& [phase, metric] : model.metrics()) {
@@ -329,7 +418,10 @@ Result<std::vector<BuiltIndex>> build_store_indices(
       embedded.middleRows(static_cast<Eigen::Index>(first), static_cast<Eigen::Index>(count)) =
           block.cast<float>();
     }
-    MOTIONDB_TRY(const IndexIdentity identity, expected_identity(store, record, phase));
+    // The digest of the ids indexed (in id order, as listed), not of the store's ids now: a take
+    // imported meanwhile is only not in the index yet.
+    MOTIONDB_TRY(IndexIdentity identity, expected_identity(store, record, phase, 0));
+    identity.segments_sha256 = segment_ids_sha256(ids);
     const auto start = std::chrono::steady_clock::now();
     MOTIONDB_TRY(const PhaseIndex index,
                  PhaseIndex::build(embedded, std::move(ids), identity, options));
@@ -344,7 +436,7 @@ Result<std::vector<BuiltIndex>> build_store_indices(
     BuiltIndex out;
     out.record.model_id = model_id;
     out.record.phase = phase;
-    out.record.header_path = std::filesystem::absolute(header).string();
+    out.record.header_path = header.string();
     out.record.points = index.size();
     out.record.dimension = index.feature_dim();
     out.record.algorithm = index_algorithm_name(index.algorithm());
@@ -359,10 +451,19 @@ Result<std::vector<BuiltIndex>> build_store_indices(
   }
   // Only now does the new set replace the old one, in one write: until here queries answered with
   // the previous model's indices, whose files have other names.
+  // The older models go in the same transaction: nothing answers with them any more.
   std::vector<PhaseIndexRecord> records;
   for (const BuiltIndex& b : built) records.push_back(b.record);
+  std::optional<Transaction> transaction;
+  if (!store.in_transaction()) {
+    MOTIONDB_TRY(transaction, store.begin());
+  }
   MOTIONDB_TRY(const std::vector<PhaseIndexRecord> dropped,
                store.replace_phase_indices(model_id, records));
+  MOTIONDB_TRY_STATUS(store.delete_models_before(model_id));
+  if (transaction.has_value()) {
+    MOTIONDB_TRY_STATUS(transaction->commit());
+  }
   remove_superseded_index_files(dir, model_id, dropped);
   return built;
 }
@@ -383,6 +484,14 @@ Result<std::vector<PhaseIndex>> load_phase_indices(const std::vector<PhaseIndexR
     for (std::size_t i = next++; i < records.size(); i = next++) {
       try {
         results[i] = PhaseIndex::load(records[i].header_path, identities[i], store_name);
+        if (!results[i]->ok() && results[i]->error().code() == ErrorCode::kNotFound &&
+            results[i]->error().where() == records[i].header_path) {
+          const Error& e = results[i]->error();
+          results[i] = Error(e.code(), e.where(),
+                             e.what() +
+                                 " (or name the folder that holds the index files with "
+                                 "--index DIR)");
+        }
       } catch (const std::exception& e) {  // std::thread must not see one (a std::system_error)
         results[i] = Error(ErrorCode::kInternal, records[i].header_path, e.what());
       }
@@ -402,8 +511,18 @@ Result<std::vector<PhaseIndex>> load_phase_indices(const std::vector<PhaseIndexR
   return out;
 }
 
-Result<LoadedIndices> load_indices_once(const Store& store, std::optional<std::int64_t> model_id,
+// "2 takes of the store are not in the index ..." (empty for none).
+std::string not_indexed_note(const Store& store, std::size_t takes) {
+  if (takes == 0) return "";
+  return std::to_string(takes) +
+         (takes == 1 ? " take of the store is" : " takes of the store are") +
+         " not in the index (imported after it was built); " + run_index_hint(store) +
+         (takes == 1 ? " to add it" : " to add them");
+}
+
+Result<LoadedIndices> load_indices_once(const Store& store, const IndexLoadRequest& request,
                                         const std::function<void()>& between_rows_and_files) {
+  std::optional<std::int64_t> model_id = request.model_id;
   std::string note;
   if (!model_id.has_value()) {
     MOTIONDB_TRY(const std::optional<std::int64_t> latest, store.latest_model());
@@ -422,7 +541,13 @@ Result<LoadedIndices> load_indices_once(const Store& store, std::optional<std::i
   }
   MOTIONDB_TRY(Model model, store.load_model(*model_id));
   MOTIONDB_TRY(const ModelRecord record, store.get_model(*model_id));
-  MOTIONDB_TRY(const std::vector<PhaseIndexRecord> records, store.list_phase_indices(*model_id));
+  MOTIONDB_TRY(std::vector<PhaseIndexRecord> records, store.list_phase_indices(*model_id));
+  if (request.index_dir.has_value()) {
+    for (PhaseIndexRecord& r : records) {
+      r.header_path =
+          (*request.index_dir / std::filesystem::path(r.header_path).filename()).string();
+    }
+  }
   if (records.empty()) {
     return Error(
         ErrorCode::kNotFound, store.path().string(),
@@ -430,7 +555,7 @@ Result<LoadedIndices> load_indices_once(const Store& store, std::optional<std::i
   }
   std::vector<IndexIdentity> identities;
   for (const PhaseIndexRecord& r : records) {
-    MOTIONDB_TRY(IndexIdentity identity, expected_identity(store, record, r.phase));
+    MOTIONDB_TRY(IndexIdentity identity, expected_identity(store, record, r.phase, r.points));
     identities.push_back(identity);
   }
   if (between_rows_and_files) between_rows_and_files();
@@ -451,14 +576,20 @@ Result<LoadedIndices> load_indices_once(const Store& store, std::optional<std::i
                      phase_name(phase) + " (an interrupted `motiondb index`?); " +
                      run_index_hint(store));
   }
-  return LoadedIndices{*model_id, std::move(model), std::move(indices), std::move(note)};
+  // Every index still holds the first segments of its phase (checked above, by digest): what
+  // is newer is only not indexed yet.
+  MOTIONDB_TRY(const std::vector<TakeId> missing, takes_not_indexed(store, records));
+  const std::string missing_note = not_indexed_note(store, missing.size());
+  if (!missing_note.empty()) note += (note.empty() ? "" : "; ") + missing_note;
+  LoadedIndices out{*model_id, std::move(model), std::move(indices),
+                    static_cast<std::int64_t>(missing.size()), std::move(note)};
+  return out;
 }
 
 }  // namespace
 
-Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::int64_t> model_id,
-                                         const std::function<void()>& between_rows_and_files) {
-  Result<LoadedIndices> first = load_indices_once(store, model_id, between_rows_and_files);
+Result<LoadedIndices> load_store_indices(const Store& store, const IndexLoadRequest& request) {
+  Result<LoadedIndices> first = load_indices_once(store, request, request.between_rows_and_files);
   if (first.ok()) return first;
   const ErrorCode code = first.error().code();
   if (code != ErrorCode::kNotFound && code != ErrorCode::kStale) return first;
@@ -466,7 +597,15 @@ Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::
   // then deletes the files of the old one (build_store_indices): rows read just before that write
   // name files that are gone, or a model whose rows are gone. The new set is complete by then, so
   // one more attempt loads it. Only once: a second failure is the store's real state.
-  return load_indices_once(store, model_id, {});
+  return load_indices_once(store, request, {});
+}
+
+Result<LoadedIndices> load_store_indices(const Store& store, std::optional<std::int64_t> model_id,
+                                         const std::function<void()>& between_rows_and_files) {
+  IndexLoadRequest request;
+  request.model_id = model_id;
+  request.between_rows_and_files = between_rows_and_files;
+  return load_store_indices(store, request);
 }
 
 }  // namespace motiondb

@@ -48,6 +48,7 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
   if (options.k < 1) return Error(ErrorCode::kInvalidInput, "query", "k must be at least 1");
   QueryResult result;
   result.segmentation_settings = segmentation.to_string();
+  result.note = indices.note;
 
   MOTIONDB_TRY(const std::vector<DescribedSegment> described,
                describe_take(query, rig, segmentation));

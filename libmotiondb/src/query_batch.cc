@@ -14,6 +14,7 @@
 
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
+#include "motiondb/file_io.h"
 #include "motiondb/query.h"
 
 namespace motiondb {
@@ -112,6 +113,28 @@ Status run_input(Worker* worker, const LoadedIndices& indices,
   return {};
 }
 
+// Removes the private temporaries of `outputs` that a killed batch left (their writer is gone),
+// and nothing else: a live writer's, and any other file, stay. Best effort.
+void remove_abandoned_temporaries(const std::vector<fs::path>& outputs) {
+  std::map<fs::path, std::set<std::string>> by_folder;
+  for (const fs::path& output : outputs) {
+    if (!output.empty()) by_folder[output.parent_path()].insert(output.filename().string());
+  }
+  for (const auto& [folder, names] : by_folder) {
+    std::error_code ec;
+    std::vector<fs::path> doomed;
+    const fs::path listed = folder.empty() ? fs::path(".") : folder;
+    for (fs::directory_iterator it(listed, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::optional<PrivateTempName> temp =
+          parse_private_temp_name(it->path().filename().string());
+      if (temp && names.count(temp->target) > 0 && !temp->writer_running()) {
+        doomed.push_back(it->path());
+      }
+    }
+    for (const fs::path& path : doomed) fs::remove(path, ec);
+  }
+}
+
 }  // namespace
 
 Result<std::vector<fs::path>> collect_query_inputs(const std::vector<fs::path>& paths) {
@@ -176,7 +199,10 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
   std::vector<Worker> workers;
   MOTIONDB_TRY(Store first, Store::open(request.db, read_only));
   workers.push_back({std::move(first), {}});
-  MOTIONDB_TRY(const LoadedIndices indices, load_store_indices(workers.front().store));
+  IndexLoadRequest load;
+  if (!request.index_dir.empty()) load.index_dir = request.index_dir;
+  MOTIONDB_TRY(const LoadedIndices indices, load_store_indices(workers.front().store, load));
+  remove_abandoned_temporaries(request.outputs);
   MOTIONDB_TRY(const SegmentationOptions segmentation,
                store_segmentation_options(workers.front().store));
   const std::size_t n = request.inputs.size();

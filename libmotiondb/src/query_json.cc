@@ -42,6 +42,7 @@ void add_result(const QueryResult& result, double frame_time, Json* out) {
     segments.push_back(std::move(segment));
   }
   (*out)["gesture_vote"] = json_writer::optional_text(result.gesture_vote);
+  if (!result.note.empty()) (*out)["note"] = text(result.note);
 }
 
 }  // namespace

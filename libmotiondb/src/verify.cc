@@ -8,6 +8,7 @@
 #include "motiondb/verify.h"
 
 #include <map>
+#include <set>
 
 #include "motiondb/file_io.h"
 #include "motiondb/indexing.h"
@@ -259,9 +260,11 @@ std::vector<PhaseIndexRecord> check_phase_index_rows(const Store& s, const Loade
         bad.add(name + ": dimension " + std::to_string(r.dimension) + ", the model's " +
                 std::to_string(models.output_dimension.at(id)));
       }
+      // More segments than points are takes imported since (the coverage warning); fewer, ones
+      // deleted or re-segmented (list_segments: of takes that exist).
       const Result<std::vector<SegmentRecord>> segments =
           s.list_segments(Scheme::kFivePhase, r.phase);
-      if (segments.ok() && static_cast<std::int64_t>(segments.value().size()) != r.points) {
+      if (segments.ok() && static_cast<std::int64_t>(segments.value().size()) < r.points) {
         bad.add(name + ": " + std::to_string(r.points) + " points, the store has " +
                 std::to_string(segments.value().size()) +
                 " segments of the phase (stale; run "
@@ -273,6 +276,78 @@ std::vector<PhaseIndexRecord> check_phase_index_rows(const Store& s, const Loade
   out->push_back(bad.result(std::to_string(rows.size()) + " rows"));
   out->push_back(check_answering_model(s, where));
   return rows;
+}
+
+// The takes the answering set does not hold (imported after it was built): a warning, since
+// queries answer without them (load_store_indices). Meaningful while the set still fits the store,
+// which the index file checks establish.
+VerifyCheck check_coverage(const Store& s, const std::vector<PhaseIndexRecord>& rows,
+                           const std::string& where, const VerifyOptions& options) {
+  const std::string subject = "phase_index";
+  const std::string check = "every take in the index";
+  const Result<std::vector<std::int64_t>> indexed = s.indexed_models();
+  if (!indexed.ok()) return failed(subject, check, indexed.error());
+  if (indexed.value().empty()) return {subject, check, true, "no indices"};
+  std::vector<PhaseIndexRecord> answering;
+  for (const PhaseIndexRecord& r : rows) {
+    if (r.model_id == indexed.value().front()) answering.push_back(r);
+  }
+  const Result<std::vector<TakeId>> missing = takes_not_indexed(s, answering);
+  if (!missing.ok()) return failed(subject, check, missing.error());
+  const std::size_t n = missing.value().size();
+  if (n == 0) return {subject, check, true, "every take's segments are indexed"};
+  std::string detail = std::to_string(n) + (n == 1 ? " take" : " takes") +
+                       " of the store not in the index (imported after it was built; queries "
+                       "answer without them): ";
+  for (std::size_t i = 0; i < n && i < static_cast<std::size_t>(options.max_named); ++i) {
+    const Result<TakeRecord> take = s.get_take(missing.value()[i]);
+    detail += (i ? ", take " : "take ") + std::to_string(missing.value()[i]) +
+              (take.ok() ? " (" + take.value().name + ")" : "");
+  }
+  if (n > static_cast<std::size_t>(options.max_named)) detail += ", ...";
+  detail += "; `motiondb index --db " + where + "` adds them";
+  VerifyCheck c{subject, check, true, detail};
+  c.warning = true;
+  return c;
+}
+
+// Files left in the index folders (the store's own, --index, and those of its rows) by killed
+// `motiondb index` runs and queries: a warning (disk space; never loaded).
+VerifyCheck check_leftovers(const Store& s, const std::filesystem::path& db,
+                            const std::vector<PhaseIndexRecord>& rows,
+                            const VerifyOptions& options) {
+  const std::string subject = "index folder";
+  const std::string check = "no leftovers of killed runs";
+  std::set<std::filesystem::path> folders;
+  if (options.index_dir) {
+    folders.insert(*options.index_dir);
+  } else {
+    folders.insert(store_index_folder(db));
+    for (const PhaseIndexRecord& r : rows) {
+      folders.insert(std::filesystem::path(r.header_path).parent_path());
+    }
+  }
+  const Result<std::vector<std::int64_t>> indexed = s.indexed_models();
+  const std::int64_t recorded =
+      indexed.ok() && !indexed.value().empty() ? indexed.value().front() : 0;
+  std::vector<std::filesystem::path> found;
+  for (const std::filesystem::path& folder : folders) {
+    const Result<std::vector<std::filesystem::path>> files = leftover_index_files(folder, recorded);
+    if (!files.ok()) return failed(subject, check, files.error());
+    found.insert(found.end(), files.value().begin(), files.value().end());
+  }
+  if (found.empty()) return {subject, check, true, "none"};
+  std::string detail = std::to_string(found.size()) + (found.size() == 1 ? " file" : " files") +
+                       " of interrupted runs, never loaded: ";
+  for (std::size_t i = 0; i < found.size() && i < static_cast<std::size_t>(options.max_named);
+       ++i) {
+    detail += (i ? ", " : "") + found[i].string();
+  }
+  if (found.size() > static_cast<std::size_t>(options.max_named)) detail += ", ...";
+  detail += "; the next `motiondb index --db " + db.string() + "` removes them";
+  VerifyCheck c{subject, check, true, detail};
+  c.warning = true;
+  return c;
 }
 
 // Each recorded index: files, hashes and identity against the store.
@@ -307,7 +382,7 @@ void check_index_files(const Store& s, const LoadedModels& models,
       const Result<Sha256Digest> d = sha256_from_hex(metric->second);
       if (d.ok()) identity.metric_weights_sha256 = d.value();
     }
-    const Result<Sha256Digest> segments = phase_segments_sha256(s, r.phase);
+    const Result<Sha256Digest> segments = phase_segments_sha256(s, r.phase, r.points);
     if (segments.ok()) identity.segments_sha256 = segments.value();
     const Result<IndexHeaderInfo> info = verify_index_files(header, identity, where);
     if (!info.ok()) {
@@ -339,6 +414,12 @@ bool all_passed(const std::vector<VerifyCheck>& checks) {
   return true;
 }
 
+int count_warnings(const std::vector<VerifyCheck>& checks) {
+  int warnings = 0;
+  for (const VerifyCheck& c : checks) warnings += c.warning ? 1 : 0;
+  return warnings;
+}
+
 Result<std::vector<VerifyCheck>> verify_store(const std::filesystem::path& db,
                                               const VerifyOptions& options) {
   std::error_code ec;
@@ -365,7 +446,9 @@ Result<std::vector<VerifyCheck>> verify_store(const std::filesystem::path& db,
   const LoadedModels models = check_models(s, options, &out);
   const std::vector<PhaseIndexRecord> rows =
       check_phase_index_rows(s, models, where, options, &out);
+  out.push_back(check_coverage(s, rows, where, options));
   check_index_files(s, models, rows, where, options, &out);
+  out.push_back(check_leftovers(s, db, rows, options));
   return out;
 }
 

@@ -19,7 +19,7 @@ case "$scenario" in
     # One byte inside the header's fixed fields: the CRC no longer matches.
     printf '\377' | dd of=v.db.indices/model_1_phase_P2.mdbidx bs=1 seek=40 conv=notrunc 2> /dev/null ;;
   stale-index)
-    # A new take changes every phase's segments after the indices were built.
+    # A take imported after the indices were built: they still fit, but do not hold it.
     "$motiondb" generate --out h --variations 1 --seed 5 > /dev/null || exit 99
     "$motiondb" import --db v.db h/ok_v1.bvh > /dev/null || exit 99 ;;
   missing-index)

@@ -61,6 +61,9 @@ struct QueryResult {
   // The gesture most of the segments' best matches carry (ties: alphabetical); none if unlabelled.
   std::optional<std::string> gesture_vote;
   std::string segmentation_settings;
+  // What the answer leaves out, from LoadedIndices::note: takes of the store not in the index, an
+  // older model answering; empty when nothing.
+  std::string note;
 };
 
 Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
@@ -103,12 +106,15 @@ Result<std::vector<std::filesystem::path>> batch_output_paths(
     const std::vector<std::filesystem::path>& inputs, const std::filesystem::path& out_dir);
 
 struct BatchQueryRequest {
-  std::filesystem::path db;                   // the store (opened read-only)
+  std::filesystem::path db;  // the store (opened read-only)
+  // The folder holding the index files (IndexLoadRequest::index_dir); empty: the store's own paths.
+  std::filesystem::path index_dir;
   std::vector<std::filesystem::path> inputs;  // .bvh, or .amc read with `skeleton`
   std::filesystem::path skeleton;             // the ASF of .amc inputs
   QueryOptions query;
   // Per input, where to write its body with synthesized fingers (empty: no file); empty vector:
-  // none at all. Written through a private temporary file and a rename (file_io.h).
+  // none at all. Written through a private temporary file and a rename (file_io.h). Private
+  // temporaries of these outputs whose writer has exited (a killed batch's) are removed first.
   std::vector<std::filesystem::path> outputs;
   bool force = false;  // replace existing outputs (otherwise that input fails, untouched)
   int threads = 1;     // inputs run in parallel on this many threads, one shared index set
@@ -136,7 +142,8 @@ struct BatchProgress {
 
 struct BatchSummary {
   std::int64_t model_id = 0;
-  std::string note;  // LoadedIndices::note: which model answers when the newest has no indices
+  // LoadedIndices::note: takes not in the index, which model answers when the newest has none
+  std::string note;
   std::size_t done = 0;
   std::size_t failed = 0;
   std::int64_t segments = 0;
@@ -159,8 +166,9 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
 // `motiondb query --format json`: one query's matches as one line of JSON, no newline:
 // {"frame_time", "segments": [{"hand", "phase", "first_frame", "last_frame", "matches": [{"rank",
 // "distance", "segment_id", "take", "take_id", "gesture", "phase", "hand", "first_frame",
-// "last_frame"}], and "note" where there is one}], "gesture_vote"}; frame_time is the query
-// motion's. Strings are valid UTF-8; numbers as doc/evaluation.md ("JSON") spells them.
+// "last_frame"}], and "note" where there is one}], "gesture_vote", and "note" where the result
+// has one (QueryResult::note)}; frame_time is the query motion's. Strings are valid UTF-8; numbers
+// as doc/evaluation.md ("JSON") spells them.
 std::string query_result_json(const QueryResult& result, double frame_time);
 
 // `motiondb query --format jsonl`: one batch item as one line of JSON, no newline: {"input",

@@ -5,6 +5,7 @@
 // fitting its model and the store. Indices: each recorded .mdbidx header and payload through every
 // check PhaseIndex::load makes before FLANN (magic, versions, CRC, sizes, hashes, identity against
 // the store — a stale index names the command that rebuilds it), and the recorded header hash.
+// Warnings: takes the indices do not hold yet, and leftovers of killed runs in the index folders.
 #ifndef MOTIONDB_VERIFY_H_
 #define MOTIONDB_VERIFY_H_
 
@@ -19,11 +20,14 @@ namespace motiondb {
 
 // One line of the verdict. `subject` names what was checked ("store", "takes", "index P2", ...);
 // `detail` says what was found: on failure the object at fault (table and id, or file) and why.
+// A warning passed, but says what needs doing sooner or later: takes imported after the indices
+// were built (queries answer without them), files left behind by killed runs.
 struct VerifyCheck {
   std::string subject;
   std::string check;
   bool passed = false;
   std::string detail;
+  bool warning = false;
 };
 
 struct VerifyOptions {
@@ -39,8 +43,10 @@ struct VerifyOptions {
 Result<std::vector<VerifyCheck>> verify_store(const std::filesystem::path& db,
                                               const VerifyOptions& options = {});
 
-// True when every check passed.
+// True when every check passed (warnings included).
 bool all_passed(const std::vector<VerifyCheck>& checks);
+// The number of warnings among the checks.
+int count_warnings(const std::vector<VerifyCheck>& checks);
 
 }  // namespace motiondb
 
