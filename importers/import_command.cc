@@ -183,20 +183,20 @@ int run_import(const std::vector<std::string>& args) {
   exit_code = make_import_options(flags, vm, options, &import_options);
   if (exit_code != kExitOk) return exit_code;
 
-  Result<Store> store = Store::open(flags.db);
-  if (!store.ok()) return report(store.error());
   const std::vector<fs::path> paths(flags.files.begin(), flags.files.end());
   ImportSession session;
   session.command_line = quoted_command_line(args);
   const bool terminal = isatty(STDERR_FILENO) == 1;
   Progress progress("importing", paths.size());
-  const ImportReport result =
-      import_files(store.value(), paths, import_options, &session,
-                   [&](std::size_t index, const FileOutcome& outcome) {
-                     print_outcome(outcome, flags.verbose, terminal);
-                     progress.update(index + 1, outcome.path.filename().string());
-                   });
+  const Result<ImportReport> imported =
+      import_files_into(flags.db, paths, import_options, &session,
+                        [&](std::size_t index, const FileOutcome& outcome) {
+                          print_outcome(outcome, flags.verbose, terminal);
+                          progress.update(index + 1, outcome.path.filename().string());
+                        });
   progress.finish();
+  if (!imported.ok()) return report(imported.error());
+  const ImportReport& result = imported.value();
   for (const std::string& warning : result.warnings) {
     std::cerr << "motiondb: warning: " << warning << "\n";
   }

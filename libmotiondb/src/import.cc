@@ -4,7 +4,10 @@
 #include <malloc.h>
 #endif
 
+#include <unistd.h>
+
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <cstring>
 #include <limits>
@@ -233,6 +236,67 @@ Result<ImportedTake> import_file(Store& store, const std::filesystem::path& path
   return result;
 }
 
+namespace {
+
+// Counts one file's result into the report and returns its outcome.
+FileOutcome count_outcome(const fs::path& path, Result<ImportedTake> imported,
+                          ImportReport* report) {
+  FileOutcome outcome;
+  outcome.path = path;
+  if (!imported.ok()) {
+    ++report->failed;
+    outcome.error = imported.error();
+    return outcome;
+  }
+  const ImportedTake& take = imported.value();
+  switch (take.status) {
+    case ImportStatus::kImported:
+      ++report->imported;
+      break;
+    case ImportStatus::kReplaced:
+      ++report->replaced;
+      break;
+    case ImportStatus::kSkipped:
+      ++report->skipped;
+      break;
+  }
+  if (take.status != ImportStatus::kSkipped) {
+    report->frames += take.frames;
+    report->seconds += take.seconds;
+  }
+  outcome.take = std::move(imported).value();
+  return outcome;
+}
+
+void report_file(std::size_t i, FileOutcome outcome, ImportReport* report,
+                 const std::function<void(std::size_t, const FileOutcome&)>& on_file) {
+  if (on_file) on_file(i, outcome);
+  report->files.push_back(std::move(outcome));
+}
+
+// A store file, its write-ahead log and shared-memory file, removed (best effort).
+void remove_store_files(const fs::path& db) {
+  std::error_code ec;
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(db.string() + suffix, ec);
+}
+
+// The new stores of `db` that killed runs of import_files_into left ("<db>.<pid>-<n>.tmp").
+void remove_abandoned_new_stores(const fs::path& db) {
+  const fs::path folder = db.parent_path().empty() ? fs::path(".") : db.parent_path();
+  std::vector<fs::path> doomed;
+  std::error_code ec;
+  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::optional<PrivateTempName> temp =
+        parse_private_temp_name(it->path().filename().string());
+    if (temp && temp->target == db.filename().string() && !temp->writer_running()) {
+      doomed.push_back(it->path());
+    }
+  }
+  for (const fs::path& path : doomed) remove_store_files(path);
+}
+
+}  // namespace
+
 ImportReport import_files(Store& store, const std::vector<std::filesystem::path>& paths,
                           const ImportOptions& options, ImportSession* session,
                           const std::function<void(std::size_t, const FileOutcome&)>& on_file) {
@@ -240,33 +304,68 @@ ImportReport import_files(Store& store, const std::vector<std::filesystem::path>
   ImportReport report;
   if (options.labels.has_value()) report.warnings = unused_label_rows(*options.labels, paths);
   for (std::size_t i = 0; i < paths.size(); ++i) {
-    FileOutcome outcome;
-    outcome.path = paths[i];
     Result<ImportedTake> imported = import_file(store, paths[i], options, session);
-    if (imported.ok()) {
-      const ImportedTake& take = imported.value();
-      switch (take.status) {
-        case ImportStatus::kImported:
-          ++report.imported;
-          break;
-        case ImportStatus::kReplaced:
-          ++report.replaced;
-          break;
-        case ImportStatus::kSkipped:
-          ++report.skipped;
-          break;
+    report_file(i, count_outcome(paths[i], std::move(imported), &report), &report, on_file);
+  }
+  return report;
+}
+
+Result<ImportReport> import_files_into(
+    const std::filesystem::path& db, const std::vector<std::filesystem::path>& paths,
+    const ImportOptions& options, ImportSession* session,
+    const std::function<void(std::size_t, const FileOutcome&)>& on_file) {
+  std::error_code ec;
+  if (fs::exists(fs::symlink_status(db, ec)) || db == ":memory:") {
+    MOTIONDB_TRY(Store store, Store::open(db));
+    return import_files(store, paths, options, session, on_file);
+  }
+  keep_freed_memory();
+  remove_abandoned_new_stores(db);
+  ImportReport report;
+  if (options.labels.has_value()) report.warnings = unused_label_rows(*options.labels, paths);
+  static std::atomic<std::uint64_t> count{0};
+  const fs::path fresh = db.string() + "." + std::to_string(::getpid()) + "-" +
+                         std::to_string(count.fetch_add(1)) + ".tmp";
+  std::optional<Store> store;
+  std::optional<Store> new_store;  // at `fresh` until a take is in it
+  std::size_t i = 0;
+  for (; i < paths.size() && !store.has_value(); ++i) {
+    if (!new_store.has_value()) {
+      Result<Store> opened = Store::open(fresh);
+      if (!opened.ok()) {
+        remove_store_files(fresh);
+        return Error(opened.error().code(), db.string(), opened.error().what());
       }
-      if (take.status != ImportStatus::kSkipped) {
-        report.frames += take.frames;
-        report.seconds += take.seconds;
-      }
-      outcome.take = std::move(imported).value();
-    } else {
-      ++report.failed;
-      outcome.error = imported.error();
+      new_store.emplace(std::move(opened).value());
     }
-    if (on_file) on_file(i, outcome);
-    report.files.push_back(std::move(outcome));
+    Result<ImportedTake> imported = import_file(*new_store, paths[i], options, session);
+    if (imported.ok()) {
+      // The first take is in: the store becomes `db` (closed first, so that its log is
+      // checkpointed into the file and removed), unless another run created `db` meanwhile.
+      new_store.reset();
+      Result<bool> renamed = rename_if_absent(fresh, db);
+      if (!renamed.ok()) {
+        remove_store_files(fresh);
+        return renamed.error();
+      }
+      if (!renamed.value()) {
+        remove_store_files(fresh);
+        session->id = 0;  // its row went with the new store
+      }
+      MOTIONDB_TRY(Store opened, Store::open(db));
+      store.emplace(std::move(opened));
+      if (!renamed.value()) imported = import_file(*store, paths[i], options, session);
+    }
+    report_file(i, count_outcome(paths[i], std::move(imported), &report), &report, on_file);
+  }
+  if (!store.has_value()) {
+    new_store.reset();
+    remove_store_files(fresh);
+    return report;
+  }
+  for (; i < paths.size(); ++i) {
+    Result<ImportedTake> imported = import_file(*store, paths[i], options, session);
+    report_file(i, count_outcome(paths[i], std::move(imported), &report), &report, on_file);
   }
   return report;
 }

@@ -106,6 +106,17 @@ ImportReport import_files(Store& store, const std::vector<std::filesystem::path>
                           const ImportOptions& options, ImportSession* session,
                           const std::function<void(std::size_t, const FileOutcome&)>& on_file = {});
 
+// import_files into the store file `db` (`motiondb import --db`), which it creates only for a file
+// that imports: while `db` does not exist, files go into a new store under a private temporary
+// name beside it ("<db>.<pid>-<n>.tmp"), renamed to `db` once a take is in it — never over a store
+// that appeared meanwhile (the file is then imported into that one). A run whose files all fail
+// leaves no file behind; the temporaries of killed runs (their process gone) are removed. Fails,
+// importing nothing, when `db` cannot be opened or created (Store::open's errors).
+Result<ImportReport> import_files_into(
+    const std::filesystem::path& db, const std::vector<std::filesystem::path>& paths,
+    const ImportOptions& options, ImportSession* session,
+    const std::function<void(std::size_t, const FileOutcome&)>& on_file = {});
+
 // The gesture label of a file under the options' label source; none when there is no source or
 // no match.
 Result<std::optional<std::string>> find_label(const ImportOptions& options,
