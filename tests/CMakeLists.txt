@@ -41,6 +41,7 @@ add_executable(motiondb_tests
   within_set_regression_test.cc
   finger_takes_test.cc
   verify_test.cc
+  store_files_test.cc
   reliability_test.cc
   test_util.cc
   test_util_catch.cc
@@ -86,4 +87,5 @@ include(cli/evaluate_cli.cmake)
 include(cli/verify_cli.cmake)
 include(cli/query_cli.cmake)
 include(cli/finger_evaluate_cli.cmake)
+include(cli/store_files_cli.cmake)
 add_subdirectory(consumers)
