@@ -315,6 +315,8 @@ TEST_CASE("a new model's indices replace the old set only once complete", "[inde
   CHECK(g.store.indexed_models().value() == std::vector<std::int64_t>{second});
   CHECK(files_of(first) == 0);
   CHECK(files_of(second) >= 2);
+  // Issue 24: the older model went with its set (it could never answer again).
+  CHECK(g.store.get_model(first).error().code() == ErrorCode::kNotFound);
   // A leftover of an interrupted build of another model is removed too; foreign files stay.
   std::ofstream(dir / "model_99_phase_P1.mdbidx.tmp") << "half";
   std::ofstream(dir / "notes.txt") << "mine";
@@ -334,13 +336,15 @@ TEST_CASE("a new model's indices replace the old set only once complete", "[inde
   twice[1].phase = twice[0].phase;
   CHECK(g.store.replace_phase_indices(second, twice).error().code() == ErrorCode::kInvalidInput);
   CHECK(g.store.list_phase_indices(second).value().size() == current.size());  // unchanged
-  std::vector<PhaseIndexRecord> for_first = current;
-  for (PhaseIndexRecord& r : for_first) r.model_id = first;
-  const auto dropped = g.store.replace_phase_indices(first, for_first);
+  train.spec.triplets.seed = 3;
+  const std::int64_t third = train_store_model(g.store, train).value();
+  std::vector<PhaseIndexRecord> for_third = current;
+  for (PhaseIndexRecord& r : for_third) r.model_id = third;
+  const auto dropped = g.store.replace_phase_indices(third, for_third);
   REQUIRE(dropped.ok());
   CHECK(dropped.value().size() == current.size());
   for (const PhaseIndexRecord& r : dropped.value()) CHECK(r.model_id == second);
-  CHECK(g.store.indexed_models().value() == std::vector<std::int64_t>{first});
+  CHECK(g.store.indexed_models().value() == std::vector<std::int64_t>{third});
   CHECK(g.store.replace_phase_indices(second, {}).value().size() == current.size());
   CHECK(g.store.indexed_models().value().empty());
 }
