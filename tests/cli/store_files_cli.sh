@@ -78,29 +78,39 @@ case "$scenario" in
     query s/q.db ;;
   readonly)
     # Another user, or a folder without write permission for this one: no -wal or -shm may be
-    # created beside the store.
+    # created beside the store. As root (CI), the reader is user 65534; everything it reads is
+    # copied to a fresh folder under /tmp first, so that the build folder's own permissions (a
+    # clone under /root) do not matter.
     rm -f s/q.db-wal s/q.db-shm
     if [ "$(id -u)" = 0 ]; then
-      as_user="setpriv --reuid=65534 --regid=65534 --clear-groups"
-      if ! command -v setpriv > /dev/null || ! $as_user test -r s/q.db || ! $as_user test -x "$motiondb"; then
-        echo "skipped: user 65534 cannot read $dir/s/q.db or run $motiondb"
+      if ! command -v setpriv > /dev/null; then
+        echo "skipped: setpriv (util-linux) is needed to run as another user"
         exit 0
       fi
+      ro=$(mktemp -d /tmp/motiondb_readonly.XXXXXX) || exit 99
+      trap 'rm -rf "$ro"' EXIT
+      chmod 755 "$ro"
+      cp "$motiondb" "$ro/motiondb"
+      cp -r s "$ro/s"
+      cp "$body" "$ro/body.bvh"
+      cd "$ro" || exit 99
+      run="setpriv --reuid=65534 --regid=65534 --clear-groups $ro/motiondb"
+      body=body.bvh
     else
-      as_user=""
       chmod a-w s s/q.db.indices
+      run=$motiondb
     fi
-    $as_user "$motiondb" query --db s/q.db -k 2 "$body" > query.out 2>&1
+    $run query --db s/q.db -k 2 "$body" > "$dir/query.out" 2>&1
     code=$?
-    tail -n 1 query.out
+    tail -n 1 "$dir/query.out"
     echo "exit=$code"
-    $as_user "$motiondb" info --db s/q.db > info.out 2>&1
+    $run info --db s/q.db > "$dir/info.out" 2>&1
     code=$?
-    grep '^takes' info.out || cat info.out
+    grep '^takes' "$dir/info.out" || cat "$dir/info.out"
     echo "exit=$code"
-    $as_user "$motiondb" verify --db s/q.db > verify.out 2>&1
+    $run verify --db s/q.db > "$dir/verify.out" 2>&1
     code=$?
-    tail -n 1 verify.out
+    tail -n 1 "$dir/verify.out"
     echo "exit=$code"
     ls s | grep -c -e '-wal$' -e '-shm$' | sed 's/^/wal and shm files: /'
     [ "$(id -u)" = 0 ] || chmod u+w s s/q.db.indices ;;
