@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -26,7 +27,8 @@ constexpr const char* kUsage =
     "usage: motiondb import --db FILE [--labels CSV | --label-pattern RE] [--skeleton ASF]\n"
     "                       [--replace] [--rig-overrides FILE] FILES...\n\n"
     "Imports BVH (.bvh) and Acclaim AMC (.amc, with --skeleton) captures into the store, one\n"
-    "transaction per file. A file already in the store (same bytes) is skipped unless --replace.\n"
+    "transaction per file; a folder stands for its .bvh and .amc files. A file already in the "
+    "store (same bytes) is skipped unless --replace.\n"
     "Labels: --labels reads `file,gesture` rows; --label-pattern takes the one capture group of a\n"
     "regular expression matched against each file name, e.g.\n"
     "  --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$'";
@@ -97,7 +99,7 @@ void add_import_options(po::options_description* options, ImportFlags* f) {
        "do not segment the new takes (run `motiondb segment` later)")
       ("verbose,v", po::bool_switch(&f->verbose), "print a line per file")
       ("files", po::value<std::vector<std::string>>(&f->files)->value_name("FILES"),
-       "capture files (.bvh, .amc); the option name may be left out");
+       "capture files (.bvh, .amc) or folders of them; the option name may be left out");
   // clang-format on
 }
 
@@ -109,8 +111,11 @@ int make_import_options(const ImportFlags& f, const po::variables_map& vm,
   if (vm.count("labels") != 0 && vm.count("label-pattern") != 0) {
     return usage_error("--labels and --label-pattern exclude each other", kUsage, options);
   }
-  if (!(f.amc_fps > 0.0) || f.amc_fps > 1e6) {
-    return usage_error("--amc-fps must be positive", kUsage, options);
+  if (!check_frame_time(1.0 / f.amc_fps, "").ok()) {
+    return usage_error("--amc-fps must lie in [" + number_text(1.0 / kMaxFrameTimeSeconds) + ", " +
+                           number_text(std::round(1.0 / kMinFrameTimeSeconds)) +
+                           "] frames per second, not " + number_text(f.amc_fps),
+                       kUsage, options);
   }
   out->replace = f.replace;
   // Segments and features of each new take are written in the take's own transaction.
@@ -183,7 +188,10 @@ int run_import(const std::vector<std::string>& args) {
   exit_code = make_import_options(flags, vm, options, &import_options);
   if (exit_code != kExitOk) return exit_code;
 
-  const std::vector<fs::path> paths(flags.files.begin(), flags.files.end());
+  const Result<std::vector<fs::path>> collected =
+      collect_take_files(std::vector<fs::path>(flags.files.begin(), flags.files.end()));
+  if (!collected.ok()) return report(collected.error());
+  const std::vector<fs::path>& paths = collected.value();
   ImportSession session;
   session.command_line = quoted_command_line(args);
   const bool terminal = isatty(STDERR_FILENO) == 1;

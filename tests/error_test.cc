@@ -1,6 +1,8 @@
 #include "motiondb/error.h"
 
 #include <catch2/catch.hpp>
+#include <cmath>
+#include <string>
 
 namespace motiondb {
 namespace {
@@ -39,6 +41,26 @@ TEST_CASE("MOTIONDB_TRY propagates the first error and unwraps values", "[error]
   CHECK(check_even(4).ok());
   REQUIRE_FALSE(check_even(5).ok());
   CHECK(check_even(5).error().code() == ErrorCode::kInvalidInput);
+}
+
+TEST_CASE("issue 24: Error::to_string is one line whatever the file name holds", "[error]") {
+  const Error error(ErrorCode::kInvalidInput, "odd\nname\r.bvh", "bad\tvalue \x1b[31m");
+  CHECK(error.to_string() == "odd\\nname\\r.bvh: bad\\tvalue \\x1b[31m");
+  CHECK(error.where() == "odd\nname\r.bvh");  // the fields keep their bytes
+  CHECK(Error(ErrorCode::kIoError, "", std::string("nul\0byte", 8)).to_string() == "nul\\x00byte");
+  CHECK(Error(ErrorCode::kIoError, "caf\xc3\xa9.bvh", "ok").to_string() == "caf\xc3\xa9.bvh: ok");
+}
+
+TEST_CASE("number_text spells the shortest round-trip form", "[error]") {
+  CHECK(number_text(0.005) == "0.005");
+  CHECK(number_text(2e-5) == "2e-05");
+  CHECK(number_text(1e300) == "1e+300");
+  CHECK(number_text(120.0) == "120");
+  CHECK(number_text(-0.25) == "-0.25");
+  CHECK(number_text(std::nan("")) == "nan");
+  CHECK(number_text(-HUGE_VAL) == "-inf");
+  const double third = 1.0 / 3.0;
+  CHECK(std::stod(number_text(third)) == third);
 }
 
 }  // namespace

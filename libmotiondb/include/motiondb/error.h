@@ -34,7 +34,8 @@ class [[nodiscard]] Error {
   ErrorCode code() const { return code_; }
   const std::string& where() const { return where_; }
   const std::string& what() const { return what_; }
-  // "where: what", or just "what" when where is empty.
+  // "where: what", or just "what" when where is empty; always one line: control bytes (a
+  // newline in a file name, say) are written as C escapes ("\n", "\x1b").
   std::string to_string() const;
 
  private:
@@ -45,6 +46,10 @@ class [[nodiscard]] Error {
 
 // "source:line" helper for parsers.
 std::string at_line(std::string_view source, long line);
+
+// A number as messages spell it: the shortest text that reads back as the same double ("0.005",
+// "2e-05", "1e+300"; "nan", "inf", "-inf").
+std::string number_text(double value);
 
 template <class T>
 class [[nodiscard]] Result {
