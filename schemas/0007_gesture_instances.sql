@@ -1,12 +1,12 @@
--- motiondb store, schema version 6: gesture instances and the segmentation audit (issue 25). A
+-- motiondb store, schema version 7: gesture instances and the segmentation audit (issue 25). A
 -- gesture instance is the stretch of a take from a hand leaving rest to its return (both hands
 -- when their stretches overlap): the unit whole-gesture matching compares. Each segment records
 -- how many of its frames lie in a rest, which segmentation_audit counts where the phase says the
 -- wrist moves. doc/schema.md describes every column. Never edit this file once released: add
--- 0007_....sql instead.
+-- 0008_....sql instead.
 
 -- Frames of the segment inside a rest (at least 1 s with the smoothed wrist speed under
--- static_speed, kAuditRestSeconds); NULL for segments written before version 6.
+-- static_speed, kAuditRestSeconds); NULL for segments written before version 7.
 ALTER TABLE segment ADD COLUMN rest_frames INTEGER CHECK (rest_frames IS NULL OR rest_frames >= 0);
 
 CREATE TABLE gesture_instance (
