@@ -12,6 +12,7 @@ add_library(motiondb
   src/kinematics.cc
   src/segmentation.cc
   src/gesture_instance.cc
+  src/gesture_alignment.cc
   src/features.cc
   src/analysis.cc
   src/json.cc

@@ -10,6 +10,7 @@ add_executable(motiondb_tests
   kinematics_test.cc
   segmentation_test.cc
   gesture_instance_test.cc
+  gesture_alignment_test.cc
   features_test.cc
   feature_families_test.cc
   analysis_test.cc

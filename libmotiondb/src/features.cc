@@ -421,26 +421,8 @@ Result<std::vector<DescribedSegment>> describe_take(const Motion& motion, const 
                                                     const SegmentationOptions& options) {
   std::vector<DescribedSegment> out;
   if (motion.num_frames() == 0) return out;
-  // Only the arms' joints (and their chains to the root) are posed: the hand tracks read nothing
-  // else, and the poses of those joints are the same bits as a full pass's.
-  std::vector<int> arm_joints;
-  for (Side side : {Side::kLeft, Side::kRight}) {
-    const ArmRig& arm = rig.arm(side);
-    if (arm.has_arm()) arm_joints.insert(arm_joints.end(), {arm.shoulder, arm.elbow, arm.wrist});
-  }
-  const std::vector<char> wanted = joint_closure(motion.skeleton, arm_joints);
-  PoseTrack poses = forward_kinematics(motion, wanted);
-  root_relative_in_place(&poses, wanted);
-  std::array<std::optional<HandTrack>, 2> tracks;
-  for (Side side : {Side::kLeft, Side::kRight}) {
-    if (!rig.arm(side).has_arm()) continue;
-    MOTIONDB_TRY(HandTrack track, extract_hand_track(motion, poses, rig, side));
-    tracks[static_cast<int>(side)] = std::move(track);
-  }
-  auto track_of = [&tracks](Side side) -> const HandTrack* {
-    const std::optional<HandTrack>& t = tracks[static_cast<int>(side)];
-    return t.has_value() ? &*t : nullptr;
-  };
+  MOTIONDB_TRY(const ArmTracks tracks, extract_arm_tracks(motion, rig));
+  auto track_of = [&tracks](Side side) { return tracks.arm(side); };
   // The paper's 69 of every segment first: the context reads the other hand's.
   for (Side side : {Side::kLeft, Side::kRight}) {
     const HandTrack* track = track_of(side);

@@ -164,6 +164,29 @@ Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& pose
   return track;
 }
 
+Result<ArmTracks> extract_arm_tracks(const Motion& motion, const HandRig& rig) {
+  ArmTracks out;
+  out.frame_time = motion.frame_time;
+  out.num_frames = motion.num_frames();
+  if (motion.num_frames() == 0) return out;
+  // Only the arms' joints (and their chains to the root) are posed: the hand tracks read nothing
+  // else, and the poses of those joints are the same bits as a full pass's.
+  std::vector<int> arm_joints;
+  for (Side side : {Side::kLeft, Side::kRight}) {
+    const ArmRig& arm = rig.arm(side);
+    if (arm.has_arm()) arm_joints.insert(arm_joints.end(), {arm.shoulder, arm.elbow, arm.wrist});
+  }
+  const std::vector<char> wanted = joint_closure(motion.skeleton, arm_joints);
+  PoseTrack poses = forward_kinematics(motion, wanted);
+  root_relative_in_place(&poses, wanted);
+  for (Side side : {Side::kLeft, Side::kRight}) {
+    if (!rig.arm(side).has_arm()) continue;
+    MOTIONDB_TRY(HandTrack track, extract_hand_track(motion, poses, rig, side));
+    out.arms[static_cast<int>(side)] = std::move(track);
+  }
+  return out;
+}
+
 namespace {
 
 std::vector<double> gaussian_smooth(const std::vector<double>& x, double sigma_frames) {

@@ -11,6 +11,8 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <array>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -47,6 +49,20 @@ struct HandTrack {
 // Extracts one side's track. kNotFound (naming the side) if the rig has no arm on that side.
 Result<HandTrack> extract_hand_track(const Motion& motion, const PoseTrack& root_relative_poses,
                                      const HandRig& rig, Side side);
+
+// Both arms of a take: one HandTrack per arm the rig has (index = Side), from the forward
+// kinematics of the arms' joints alone, root-relative.
+struct ArmTracks {
+  std::array<std::optional<HandTrack>, 2> arms;
+  double frame_time = 0;
+  int num_frames = 0;
+
+  const HandTrack* arm(Side side) const {
+    const std::optional<HandTrack>& t = arms[static_cast<int>(side)];
+    return t.has_value() ? &*t : nullptr;
+  }
+};
+Result<ArmTracks> extract_arm_tracks(const Motion& motion, const HandRig& rig);
 
 // What segmentation_audit (doc/schema.md) and Segment::rest_frames call a rest: at least this
 // long with the smoothed wrist speed under SegmentationOptions::static_speed (issue 25).
