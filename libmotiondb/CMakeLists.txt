@@ -13,6 +13,7 @@ add_library(motiondb
   src/segmentation.cc
   src/gesture_instance.cc
   src/gesture_alignment.cc
+  src/instance_matching.cc
   src/features.cc
   src/analysis.cc
   src/json.cc

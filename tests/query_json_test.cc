@@ -63,6 +63,50 @@ TEST_CASE("query_result_json: the members, valid UTF-8, NaN as null, spaced layo
   CHECK(doc["gesture_vote"].is_null());
 }
 
+TEST_CASE("query_result_json: the instances with their matches and votes", "[query][json]") {
+  QueryResult result = one_segment_result();
+  QueryInstance matched;
+  matched.instance.hands = InstanceHands::kBoth;
+  matched.instance.first_frame = 10;
+  matched.instance.last_frame = 90;
+  InstanceMatch m;
+  m.rank = 1;
+  m.cost = 0.25;
+  m.votes = 1.5;
+  m.instance_id = 7;
+  m.take = "wave_v2";
+  m.take_id = 3;
+  m.gesture = "wave";
+  m.hands = InstanceHands::kRight;
+  m.first_frame = 4;
+  m.last_frame = 100;
+  matched.matches.push_back(m);
+  QueryInstance unmatched;
+  unmatched.instance.first_frame = 120;
+  unmatched.instance.last_frame = 140;
+  result.instances = {matched, unmatched};
+  result.segment_vote = "bye";
+  result.gesture_vote = "wave";
+  const nlohmann::ordered_json json = nlohmann::ordered_json::parse(query_result_json(result, 0.5));
+  REQUIRE(json["instances"].size() == 2);
+  const auto& first = json["instances"][0];
+  CHECK(first["hands"] == "both");
+  CHECK(first["first_frame"] == 10);
+  CHECK(first["last_frame"] == 90);
+  CHECK(first["vote"] == "wave");
+  REQUIRE(first["matches"].size() == 1);
+  CHECK(first["matches"][0]["instance_id"] == 7);
+  CHECK(first["matches"][0]["cost"] == 0.25);
+  CHECK(first["matches"][0]["votes"] == 1.5);
+  CHECK(first["matches"][0]["hands"] == "right");
+  CHECK(first["matches"][0]["take"] == "wave_v2");
+  CHECK(first["matches"][0]["first_frame"] == 4);
+  CHECK(json["instances"][1]["matches"].empty());
+  CHECK(json["instances"][1]["vote"].is_null());
+  CHECK(json["segment_vote"] == "bye");
+  CHECK(json["gesture_vote"] == "wave");
+}
+
 TEST_CASE("batch_item_json: input and error, or input, output and the query", "[query][json]") {
   BatchItem failed;
   failed.path = "broken.bvh";

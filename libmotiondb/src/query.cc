@@ -1,6 +1,7 @@
 #include "motiondb/query.h"
 
 #include <algorithm>
+#include <array>
 #include <map>
 
 #include "motiondb/features.h"
@@ -45,6 +46,37 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
                                  const Motion& query, const HandRig& rig,
                                  const QueryOptions& options,
                                  const SegmentationOptions& segmentation) {
+  TakeCache cache;
+  return query_motion(store, indices, query, rig, options, segmentation, &cache);
+}
+
+namespace {
+
+// The whole-gesture stage: the query's instances, proposed by its segments' matches.
+Status add_instances(const Store& store, const Motion& query, const HandRig& rig,
+                     const QueryOptions& options, const SegmentationOptions& segmentation,
+                     TakeCache* cache, QueryResult* result) {
+  std::array<std::vector<Segment>, 2> segments;
+  std::vector<ProposalHit> hits;
+  for (const QuerySegment& s : result->segments) {
+    segments[static_cast<int>(s.segment.hand)].push_back(s.segment);
+    for (const QueryMatch& m : s.matches) {
+      hits.push_back({s.segment, m.rank, m.take_id, m.hand, m.first_frame, m.last_frame});
+    }
+  }
+  MOTIONDB_TRY(const ArmTracks tracks, extract_arm_tracks(query, rig));
+  MOTIONDB_TRY(result->instances, match_instances(store, tracks, segments, hits, segmentation,
+                                                  options.instances, cache));
+  if (const auto vote = instance_gesture_vote(result->instances)) result->gesture_vote = vote;
+  return {};
+}
+
+}  // namespace
+
+Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
+                                 const Motion& query, const HandRig& rig,
+                                 const QueryOptions& options,
+                                 const SegmentationOptions& segmentation, TakeCache* cache) {
   if (options.k < 1) return Error(ErrorCode::kInvalidInput, "query", "k must be at least 1");
   QueryResult result;
   result.segmentation_settings = segmentation.to_string();
@@ -124,8 +156,12 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
   for (const auto& [gesture, count] : votes) {  // alphabetical: the first of equal counts wins
     if (count > best) {
       best = count;
-      result.gesture_vote = gesture;
+      result.segment_vote = gesture;
     }
+  }
+  result.gesture_vote = result.segment_vote;
+  if (options.instances.enabled) {
+    MOTIONDB_TRY_STATUS(add_instances(store, query, rig, options, segmentation, cache, &result));
   }
   return result;
 }

@@ -42,7 +42,7 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
 // One worker's connection and the source takes it has loaded for synthesis.
 struct Worker {
   Store store;
-  std::map<std::int64_t, StoredTake> takes;
+  TakeCache takes;
 };
 constexpr std::size_t kMaxCachedTakes = 256;
 
@@ -62,12 +62,8 @@ Status synthesize_to(Worker* worker, const Motion& motion, const HandRig& rig,
   std::set<std::int64_t> used;
   auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
     used.insert(take_id);
-    auto it = worker->takes.find(take_id);
-    if (it == worker->takes.end()) {
-      MOTIONDB_TRY(StoredTake take, worker->store.load_take(take_id));
-      it = worker->takes.emplace(take_id, std::move(take)).first;
-    }
-    return FingerSource{&it->second.motion, &it->second.rig};
+    MOTIONDB_TRY(const StoredTake* take, worker->takes.take(worker->store, take_id));
+    return FingerSource{&take->motion, &take->rig};
   };
   MOTIONDB_TRY(const SynthesisResult synthesized,
                synthesize_fingers(motion, rig, matches, sources, recommended_synthesis_options()));
@@ -101,8 +97,8 @@ Status run_input(Worker* worker, const LoadedIndices& indices,
                  "no arm (shoulder, elbow, wrist) found in the skeleton; name its joints with "
                  "--rig-overrides FILE (lines 'joint_name role', e.g. 'RArm right.elbow')");
   }
-  MOTIONDB_TRY(item->result,
-               query_motion(worker->store, indices, motion, rig, request.query, segmentation));
+  MOTIONDB_TRY(item->result, query_motion(worker->store, indices, motion, rig, request.query,
+                                          segmentation, &worker->takes));
   // Bounded, so that a store of many large takes never ends up wholly in memory; cleared only
   // between inputs (the pointers synthesis holds stay valid during one input).
   if (worker->takes.size() > kMaxCachedTakes) worker->takes.clear();

@@ -25,6 +25,21 @@ Json match_json(const QueryMatch& q) {
   return out;
 }
 
+Json instance_match_json(const InstanceMatch& m) {
+  Json out;
+  out["rank"] = m.rank;
+  out["cost"] = m.cost;
+  out["votes"] = m.votes;
+  out["instance_id"] = m.instance_id;
+  out["take"] = text(m.take);
+  out["take_id"] = m.take_id;
+  out["gesture"] = json_writer::optional_text(m.gesture);
+  out["hands"] = instance_hands_name(m.hands);
+  out["first_frame"] = m.first_frame;
+  out["last_frame"] = m.last_frame;
+  return out;
+}
+
 // The members of a query's object: what `--format json` prints for one input and `--format
 // jsonl` prints after "input" and "output" for each.
 void add_result(const QueryResult& result, double frame_time, Json* out) {
@@ -41,6 +56,19 @@ void add_result(const QueryResult& result, double frame_time, Json* out) {
     if (!s.note.empty()) segment["note"] = text(s.note);
     segments.push_back(std::move(segment));
   }
+  Json& instances = (*out)["instances"] = Json::array();
+  for (const QueryInstance& i : result.instances) {
+    Json instance;
+    instance["hands"] = instance_hands_name(i.instance.hands);
+    instance["first_frame"] = i.instance.first_frame;
+    instance["last_frame"] = i.instance.last_frame;
+    Json& matches = instance["matches"] = Json::array();
+    for (const InstanceMatch& m : i.matches) matches.push_back(instance_match_json(m));
+    instance["vote"] =
+        i.matches.empty() ? Json(nullptr) : json_writer::optional_text(i.matches.front().gesture);
+    instances.push_back(std::move(instance));
+  }
+  (*out)["segment_vote"] = json_writer::optional_text(result.segment_vote);
   (*out)["gesture_vote"] = json_writer::optional_text(result.gesture_vote);
   if (!result.note.empty()) (*out)["note"] = text(result.note);
 }

@@ -16,6 +16,7 @@
 #include "motiondb/error.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/indexing.h"
+#include "motiondb/instance_matching.h"
 #include "motiondb/motion.h"
 #include "motiondb/segmentation.h"
 #include "motiondb/store.h"
@@ -34,6 +35,8 @@ struct QueryOptions {
   // and kAny force it.
   enum class HandMatch { kModel, kSame, kAny };
   HandMatch hand_match = HandMatch::kModel;
+  // Whole-gesture matching of the query's instances against the store's (instance_matching.h).
+  InstanceMatchOptions instances;
 };
 
 struct QueryMatch {
@@ -58,8 +61,14 @@ struct QuerySegment {
 
 struct QueryResult {
   std::vector<QuerySegment> segments;  // left hand first, then right, each in frame order
-  // The gesture most of the segments' best matches carry (ties: alphabetical); none if unlabelled.
+  // The query's gesture instances with their store matches (QueryOptions::instances), in frame
+  // order; empty when whole-gesture matching is off.
+  std::vector<QueryInstance> instances;
+  // The gesture of the query: by its instances' best matches (instance_gesture_vote) where one is
+  // labelled, else segment_vote; none if unlabelled.
   std::optional<std::string> gesture_vote;
+  // The gesture most of the segments' best matches carry (ties: alphabetical).
+  std::optional<std::string> segment_vote;
   std::string segmentation_settings;
   // What the answer leaves out, from LoadedIndices::note: takes of the store not in the index, an
   // older model answering; empty when nothing.
@@ -75,6 +84,12 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
                                  const Motion& query, const HandRig& rig,
                                  const QueryOptions& options,
                                  const SegmentationOptions& segmentation);
+// The same, loading the store takes whole-gesture matching aligns against through `cache` (kept
+// by the caller across queries, e.g. one per batch worker).
+Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indices,
+                                 const Motion& query, const HandRig& rig,
+                                 const QueryOptions& options,
+                                 const SegmentationOptions& segmentation, TakeCache* cache);
 
 // The segmentation the store's segments were made with (its most used settings), which a query
 // must segment with; the defaults for a store without segments.
