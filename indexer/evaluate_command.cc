@@ -11,6 +11,7 @@
 #include "indexer/model_spec_options.h"
 #include "motiondb/evaluation.h"
 #include "motiondb/evaluation_run.h"
+#include "motiondb/evaluation_shots.h"
 #include "motiondb/file_io.h"
 #include "motiondb/store.h"
 
@@ -20,8 +21,8 @@ namespace {
 namespace po = boost::program_options;
 
 constexpr const char* kUsage =
-    "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold|groups] [--folds K]\n"
-    "                         [--group-pattern RE] [--any-hand]\n"
+    "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold|groups|shots] [--folds K]\n"
+    "                         [--group-pattern RE] [--shots N] [--any-hand]\n"
     "       motiondb evaluate --protocol fingers|fingers-loto --db FILE ... (--help)\n"
     "                         [--configurations full,paper,no-rbm,...] [--threads N]\n"
     "                         [--features SET] [--triplets neighbours|uniform]\n"
@@ -34,7 +35,9 @@ constexpr const char* kUsage =
     "gesture of its nearest training segment of the same phase under the metric trained without\n"
     "it. Protocols: loto (leave one take out; default), loo (leave one segment out, as the paper;\n"
     "one model per segment), kfold (--folds K folds of whole takes), groups (one group of takes\n"
-    "held out per fold: the first capture group of --group-pattern in the take name).\n"
+    "held out per fold: the first capture group of --group-pattern in the take name), shots (a\n"
+    "store of --shots N takes per gesture of one group, queried with every take of the others;\n"
+    "configurations full, segment-knn, jorg2012, euclidean, instances-unweighted).\n"
     "Configurations: full (the default model of motiondb index), paper (69 features, RBM,\n"
     "uniform triplets, the paper's regularizer), no-rbm, jorg2012 (wrist position/orientation,\n"
     "two-phase segments, equal weights), euclidean (69 standardized features, equal weights),\n"
@@ -45,7 +48,7 @@ constexpr const char* kUsage =
 struct EvaluateFlags {
   std::string db, protocol, configurations, triplets, format, svg, grid_svg, estimates, grid_axis,
       grid_values, group_pattern;
-  int folds = 0, threads = 1;
+  int folds = 0, threads = 1, shots = 1;
   unsigned long long seed = 1;
   bool grid = false, no_record = false, match_hand = false, any_hand = false;
   ModelSpecFlags spec;
@@ -59,7 +62,9 @@ void add_evaluate_options(po::options_description* options, EvaluateFlags* f) {
       ("help,h", "print this help")
       ("db", po::value(&f->db)->required()->value_name("FILE"), "the store")
       ("protocol", po::value(&f->protocol)->value_name("P"),
-       "loto (default), loo, kfold or groups (fingers: see --protocol fingers --help)")
+       "loto (default), loo, kfold, groups or shots (fingers: see --protocol fingers --help)")
+      ("shots", po::value(&f->shots)->value_name("N"),
+       "--protocol shots: takes per gesture in each fold's store (default 1)")
       ("group-pattern", po::value(&f->group_pattern)->value_name("RE"),
        "the first capture group of RE in a take's name is its group (needed by --protocol "
        "groups; with another protocol, target neighbours and inner folds use the groups)")
@@ -128,9 +133,13 @@ Result<Protocol> chosen_protocol(const EvaluateFlags& f, const po::variables_map
     protocol = Protocol::kTakeFolds;
   }
   auto bad = [](const std::string& what) { return Error(ErrorCode::kInvalidInput, "", what); };
-  if (protocol == Protocol::kGroups && f.group_pattern.empty()) {
-    return bad("--protocol groups needs --group-pattern RE");
+  if ((protocol == Protocol::kGroups || protocol == Protocol::kShots) && f.group_pattern.empty()) {
+    return bad(std::string("--protocol ") + protocol_name(protocol) + " needs --group-pattern RE");
   }
+  if (protocol != Protocol::kShots && vm.count("shots")) {
+    return bad("--shots applies to --protocol shots only");
+  }
+  if (f.shots < 1) return bad("--shots must be at least 1");
   if (f.match_hand && f.any_hand) return bad("--match-hand and --any-hand exclude each other");
   if (protocol == Protocol::kTakeFolds && !vm.count("folds")) {
     return bad("--protocol kfold needs --folds K");
@@ -171,7 +180,10 @@ Result<EvaluationRequest> make_request(const EvaluateFlags& f, const po::variabl
   MOTIONDB_TRY_STATUS(apply_model_spec_flags(f.spec, vm, &request.base));
   MOTIONDB_TRY(request.base.triplet_rule, parse_triplet_rule(f.triplets));
   MOTIONDB_TRY_STATUS(check_model_spec(request.base));
-  for (const std::string& name : split_list(f.configurations)) {
+  // The shots protocol names its own configurations (run_shots).
+  const std::string names =
+      request.options.protocol == Protocol::kShots ? std::string("full") : f.configurations;
+  for (const std::string& name : split_list(names)) {
     MOTIONDB_TRY(Configuration configuration, standard_configuration(name, request.base));
     request.configurations.push_back(std::move(configuration));
   }
@@ -242,6 +254,48 @@ Status write_files(const EvaluateFlags& f, const EvaluationRun& run) {
   return Status();
 }
 
+// --protocol shots: evaluate_shots with the configurations asked for (all five by default).
+int run_shots(const EvaluateFlags& f, const po::variables_map& vm, const EvaluationRequest& request,
+              Store* store) {
+  ShotsOptions options;
+  options.shots = f.shots;
+  options.group_pattern = f.group_pattern;
+  options.match_hand = !f.any_hand;
+  options.seed = f.seed;
+  if (const char* w = std::getenv("MOTIONDB_VOTE_WEIGHT"))
+    options.instances.vote_weight = std::atof(w);
+  std::vector<ShotsConfiguration> configurations = shots_configurations(request.base);
+  if (vm.count("configurations") && !vm["configurations"].defaulted()) {
+    std::vector<ShotsConfiguration> chosen;
+    for (const std::string& name : split_list(f.configurations)) {
+      const auto found = std::find_if(configurations.begin(), configurations.end(),
+                                      [&](const ShotsConfiguration& c) { return c.name == name; });
+      if (found == configurations.end()) {
+        return usage_error("unknown shots configuration '" + name +
+                           "' (full, segment-knn, jorg2012, euclidean, instances-unweighted)");
+      }
+      chosen.push_back(*found);
+    }
+    configurations = std::move(chosen);
+  }
+  std::unique_ptr<Progress> progress;
+  options.on_fold = [&progress](int done, int total) {
+    if (!progress) progress = std::make_unique<Progress>("evaluating", total);
+    progress->update(static_cast<std::size_t>(done));
+  };
+  const Result<EvaluationReport> result = evaluate_shots(*store, configurations, options);
+  if (progress) progress->finish();
+  if (!result.ok()) return report(result.error());
+  std::cout << (f.format == "json" ? report_json(result.value()) : report_text(result.value()))
+            << std::flush;
+  if (!f.no_record) {
+    if (const Status recorded = record_evaluation(*store, result.value()); !recorded.ok()) {
+      return report(recorded.error());
+    }
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int run_evaluate(const std::vector<std::string>& args) {
@@ -262,6 +316,9 @@ int run_evaluate(const std::vector<std::string>& args) {
   Result<Store> store = Store::open(
       flags.db, flags.no_record ? StoreOptions::existing_read_only() : StoreOptions::existing());
   if (!store.ok()) return report(store.error());
+  if (request.value().options.protocol == Protocol::kShots) {
+    return run_shots(flags, vm, request.value(), &store.value());
+  }
   std::unique_ptr<Progress> progress;
   const Result<EvaluationRun> run = evaluate_store(
       store.value(), request.value(), progress_callbacks(request.value().grid_axis, &progress));

@@ -70,6 +70,8 @@ add_library(motiondb
   src/evaluation_configurations.cc
   src/evaluation_report.cc
   src/evaluation_run.cc
+  src/evaluation_shots.cc
+  src/evaluation_fold.h
   src/synthesis.cc
   src/synthesis_align.cc
   src/synthesis_attach.cc

@@ -11,6 +11,7 @@ add_executable(motiondb_tests
   segmentation_test.cc
   gesture_instance_test.cc
   gesture_alignment_test.cc
+  evaluation_shots_test.cc
   features_test.cc
   feature_families_test.cc
   analysis_test.cc

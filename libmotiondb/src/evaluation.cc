@@ -23,11 +23,14 @@
 #include <thread>
 #include <utility>
 
+#include "evaluation_fold.h"
 #include "motiondb/features.h"
 #include "motiondb/kinematics.h"
 #include "motiondb/sha256.h"
 
 namespace motiondb {
+
+namespace evaluation_fold {
 
 namespace {
 
@@ -38,10 +41,49 @@ std::uint64_t splitmix64(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
-// Seed of one random stream (1 RBM, 2 triplets, 3 metric) of one fold.
+}  // namespace
+
 std::uint64_t fold_seed(std::uint64_t seed, int fold, std::uint64_t stream) {
   return splitmix64(splitmix64(seed) ^ splitmix64(static_cast<std::uint64_t>(fold) * 4 + stream));
 }
+
+ModelSpec fold_spec(const ModelSpec& spec, std::uint64_t seed, int fold, bool match_hand) {
+  ModelSpec out = spec;
+  out.rbm.seed = fold_seed(seed, fold, 1);
+  out.triplets.seed = fold_seed(seed, fold, 2);
+  out.metric.seed = fold_seed(seed, fold, 3);
+  out.same_hand = match_hand;
+  return out;
+}
+
+Eigen::MatrixXd gather(const Eigen::MatrixXd& features, const std::vector<int>& rows) {
+  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), features.cols());
+  for (size_t i = 0; i < rows.size(); ++i) {
+    out.row(static_cast<Eigen::Index>(i)) = features.row(rows[i]);
+  }
+  return out;
+}
+
+TrainingSet training_set(const EvaluationData& data, const std::vector<int>& rows,
+                         const std::vector<int>& groups) {
+  TrainingSet training;
+  training.features = gather(data.features, rows);
+  training.label_names = data.label_names;
+  for (int r : rows) {
+    const auto i = static_cast<size_t>(r);
+    training.phases.push_back(data.phases[i]);
+    training.labels.push_back(data.labels[i]);
+    training.groups.push_back(groups.empty() ? static_cast<int>(data.take_ids[i]) : groups[i]);
+    training.partitions.push_back(static_cast<int>(data.hands[i]));
+  }
+  return training;
+}
+
+}  // namespace evaluation_fold
+
+namespace {
+
+using evaluation_fold::gather;
 
 // CPU seconds used by the calling thread so far (0 where the clock is missing).
 double thread_cpu_seconds() {
@@ -63,14 +105,6 @@ struct FoldOutcome {
   double train_cpu_seconds = 0;
   std::vector<ConfigurationResult::MetricChoice> choices;
 };
-
-Eigen::MatrixXd gather(const Eigen::MatrixXd& features, const std::vector<int>& rows) {
-  Eigen::MatrixXd out(static_cast<Eigen::Index>(rows.size()), features.cols());
-  for (size_t i = 0; i < rows.size(); ++i) {
-    out.row(static_cast<Eigen::Index>(i)) = features.row(rows[i]);
-  }
-  return out;
-}
 
 // Nearest training row (rows of `train`, in increasing segment id order) of each row of `test`:
 // the first row with the smallest squared distance, i.e. ties go to the smaller segment id.
@@ -111,23 +145,10 @@ Result<FoldOutcome> run_fold(const EvaluationData& data, const std::vector<int>&
     return Error(ErrorCode::kInvalidInput, where, "no training segments outside the fold");
   }
 
-  TrainingSet training;
-  training.features = gather(data.features, train_rows);
-  training.label_names = data.label_names;
-  for (int r : train_rows) {
-    const auto i = static_cast<size_t>(r);
-    training.phases.push_back(data.phases[i]);
-    training.labels.push_back(data.labels[i]);
-    // Target neighbours come from other groups and the inner folds hold out whole groups: the
-    // protocol's groups where it has them, else takes.
-    training.groups.push_back(groups.empty() ? static_cast<int>(data.take_ids[i]) : groups[i]);
-    training.partitions.push_back(static_cast<int>(data.hands[i]));
-  }
-  ModelSpec fold_spec = spec;
-  fold_spec.rbm.seed = fold_seed(seed, fold, 1);
-  fold_spec.triplets.seed = fold_seed(seed, fold, 2);
-  fold_spec.metric.seed = fold_seed(seed, fold, 3);
-  fold_spec.same_hand = match_hand;
+  // Target neighbours come from other groups and the inner folds hold out whole groups: the
+  // protocol's groups where it has them, else takes.
+  const TrainingSet training = evaluation_fold::training_set(data, train_rows, groups);
+  const ModelSpec fold_spec = evaluation_fold::fold_spec(spec, seed, fold, match_hand);
 
   const auto start = std::chrono::steady_clock::now();
   const double cpu_start = thread_cpu_seconds();

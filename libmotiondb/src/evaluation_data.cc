@@ -28,6 +28,8 @@ const char* protocol_name(Protocol protocol) {
       return "kfold";
     case Protocol::kGroups:
       return "groups";
+    case Protocol::kShots:
+      return "shots";
   }
   return "?";
 }
@@ -37,8 +39,9 @@ Result<Protocol> parse_protocol(std::string_view name) {
   if (name == "loo") return Protocol::kLeaveOneOut;
   if (name == "kfold") return Protocol::kTakeFolds;
   if (name == "groups") return Protocol::kGroups;
+  if (name == "shots") return Protocol::kShots;
   return Error(ErrorCode::kInvalidInput, "evaluation",
-               "unknown protocol '" + std::string(name) + "' (loto, loo, kfold or groups)");
+               "unknown protocol '" + std::string(name) + "' (loto, loo, kfold, groups or shots)");
 }
 
 int EvaluationData::takes() const {
@@ -273,6 +276,10 @@ Result<std::vector<std::vector<int>>> make_folds(const EvaluationData& data, Pro
   std::vector<std::vector<int>> out;
   const auto takes = rows_by_take(data);
   switch (protocol) {
+    case Protocol::kShots:
+      return Error(ErrorCode::kInvalidInput, "evaluation",
+                   "the shots protocol trains on one group and queries the others: "
+                   "evaluate_shots (evaluation_shots.h), not make_folds");
     case Protocol::kGroups: {
       if (groups.size() != static_cast<size_t>(data.rows())) {
         return Error(ErrorCode::kInvalidInput, "evaluation",

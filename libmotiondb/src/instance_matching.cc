@@ -12,6 +12,9 @@ Status check_instance_match_options(const InstanceMatchOptions& options) {
   if (options.proposals < 1 || options.proposals > 1000) {
     return bad("proposals must lie in 1..1000, got " + std::to_string(options.proposals));
   }
+  if (!(options.vote_weight >= 0 && options.vote_weight < 1)) {
+    return bad("vote_weight must lie in [0, 1), got " + number_text(options.vote_weight));
+  }
   if (options.matches < 1 || options.matches > options.proposals) {
     return bad("matches must lie in 1..proposals, got " + std::to_string(options.matches));
   }
@@ -89,51 +92,48 @@ const InstanceRecord* owner(const std::vector<InstanceRecord>& instances, const 
   return best;
 }
 
-struct Proposal {
-  const InstanceRecord* record = nullptr;
-  double votes = 0;
-};
+}  // namespace
 
-// The store instances the query instance's segments propose, the most voted first (ties: id).
-Result<std::vector<Proposal>> proposals_for(const Store& store, const GestureInstance& query,
-                                            const std::vector<ProposalHit>& hits, int wanted,
-                                            TakeCache* cache) {
-  std::map<std::int64_t, Proposal> by_id;
+Result<std::vector<InstanceProposal>> propose_instances(const Store& store,
+                                                        const GestureInstance& instance,
+                                                        const std::vector<ProposalHit>& hits,
+                                                        int wanted, TakeCache* cache) {
+  std::map<std::int64_t, InstanceProposal> by_id;
   for (const ProposalHit& hit : hits) {
-    if (!instance_has_hand(query.hands, hit.segment.hand)) continue;
-    if (!overlaps(hit.segment.first_frame, hit.segment.last_frame, query.first_frame,
-                  query.last_frame)) {
+    if (!instance_has_hand(instance.hands, hit.segment.hand)) continue;
+    if (!overlaps(hit.segment.first_frame, hit.segment.last_frame, instance.first_frame,
+                  instance.last_frame)) {
       continue;
     }
     MOTIONDB_TRY(const std::vector<InstanceRecord>* instances,
                  cache->instances(store, hit.take_id));
     const InstanceRecord* record = owner(*instances, hit);
     if (record == nullptr) continue;  // a hit on a rest or a fidget
-    Proposal& p = by_id[record->id];
+    InstanceProposal& p = by_id[record->id];
     p.record = record;
     p.votes += 1.0 / hit.rank;
   }
-  std::vector<Proposal> out;
+  std::vector<InstanceProposal> out;
   for (const auto& entry : by_id) out.push_back(entry.second);
-  std::stable_sort(out.begin(), out.end(),
-                   [](const Proposal& a, const Proposal& b) { return a.votes > b.votes; });
+  std::stable_sort(
+      out.begin(), out.end(),
+      [](const InstanceProposal& a, const InstanceProposal& b) { return a.votes > b.votes; });
   if (static_cast<int>(out.size()) > wanted) out.resize(static_cast<size_t>(wanted));
   return out;
 }
 
-Result<QueryInstance> match_one(const Store& store, const ArmTracks& query,
-                                const GestureInstance& instance,
-                                const std::vector<ProposalHit>& hits,
-                                const InstanceMatchOptions& options, TakeCache* cache) {
-  QueryInstance out;
-  out.instance = instance;
-  MOTIONDB_TRY(const std::vector<Proposal> proposals,
-               proposals_for(store, instance, hits, options.proposals, cache));
-  if (proposals.empty()) return out;
-  MOTIONDB_TRY(
-      const DescriptorSequence q,
-      instance_descriptors(query, instance.first_frame, instance.last_frame, options.alignment));
-  for (const Proposal& p : proposals) {
+Result<std::vector<InstanceMatch>> align_instance(const Store& store, const ArmTracks& query,
+                                                  const GestureInstance& instance,
+                                                  const std::vector<InstanceProposal>& candidates,
+                                                  const AlignmentOptions& alignment, int keep,
+                                                  TakeCache* cache, double vote_weight) {
+  std::vector<InstanceMatch> out;
+  if (candidates.empty()) return out;
+  double total_votes = 0;
+  for (const InstanceProposal& p : candidates) total_votes += p.votes;
+  MOTIONDB_TRY(const DescriptorSequence q,
+               instance_descriptors(query, instance.first_frame, instance.last_frame, alignment));
+  for (const InstanceProposal& p : candidates) {
     const InstanceRecord& r = *p.record;
     MOTIONDB_TRY(const ArmTracks* tracks, cache->arm_tracks(store, r.take_id));
     if (r.instance.last_frame >= tracks->num_frames) {
@@ -141,13 +141,18 @@ Result<QueryInstance> match_one(const Store& store, const ArmTracks& query,
                    store.path().string() + ": gesture_instance " + std::to_string(r.id),
                    "frames beyond its take's " + std::to_string(tracks->num_frames));
     }
-    MOTIONDB_TRY(const DescriptorSequence s,
-                 instance_descriptors(*tracks, r.instance.first_frame, r.instance.last_frame,
-                                      options.alignment));
+    MOTIONDB_TRY(
+        const DescriptorSequence s,
+        instance_descriptors(*tracks, r.instance.first_frame, r.instance.last_frame, alignment));
     const std::optional<Alignment> aligned = align_subsequence(q.rows, s.rows);
     if (!aligned) continue;
+    // Symmetric: the store instance must explain the query and the query the store instance (a
+    // store gesture with more in it than the query costs more); one-sided where the query is too
+    // short to hold the store instance.
+    const std::optional<Alignment> reverse = align_subsequence(s.rows, q.rows);
     InstanceMatch m;
-    m.cost = aligned->cost;
+    m.cost = reverse ? 0.5 * (aligned->cost + reverse->cost) : aligned->cost;
+    m.rank_cost = total_votes > 0 ? m.cost * (1.0 - vote_weight * p.votes / total_votes) : m.cost;
     m.votes = p.votes;
     m.instance_id = r.id;
     m.take_id = r.take_id;
@@ -157,20 +162,15 @@ Result<QueryInstance> match_one(const Store& store, const ArmTracks& query,
     m.first_frame = r.instance.first_frame;
     m.last_frame = r.instance.last_frame;
     m.source_frames = aligned_frames(*aligned, q, s);
-    out.matches.push_back(std::move(m));
+    out.push_back(std::move(m));
   }
-  std::stable_sort(out.matches.begin(), out.matches.end(),
-                   [](const InstanceMatch& a, const InstanceMatch& b) {
-                     return a.cost != b.cost ? a.cost < b.cost : a.instance_id < b.instance_id;
-                   });
-  if (static_cast<int>(out.matches.size()) > options.matches) {
-    out.matches.resize(static_cast<size_t>(options.matches));
-  }
-  for (size_t i = 0; i < out.matches.size(); ++i) out.matches[i].rank = static_cast<int>(i) + 1;
+  std::stable_sort(out.begin(), out.end(), [](const InstanceMatch& a, const InstanceMatch& b) {
+    return a.rank_cost != b.rank_cost ? a.rank_cost < b.rank_cost : a.instance_id < b.instance_id;
+  });
+  if (static_cast<int>(out.size()) > keep) out.resize(static_cast<size_t>(keep));
+  for (size_t i = 0; i < out.size(); ++i) out[i].rank = static_cast<int>(i) + 1;
   return out;
 }
-
-}  // namespace
 
 Result<std::vector<QueryInstance>> match_instances(
     const Store& store, const ArmTracks& query, const std::array<std::vector<Segment>, 2>& segments,
@@ -181,7 +181,13 @@ Result<std::vector<QueryInstance>> match_instances(
                find_gesture_instances(segments, segmentation));
   std::vector<QueryInstance> out;
   for (const GestureInstance& instance : instances) {
-    MOTIONDB_TRY(QueryInstance matched, match_one(store, query, instance, hits, options, cache));
+    QueryInstance matched;
+    matched.instance = instance;
+    MOTIONDB_TRY(const std::vector<InstanceProposal> proposals,
+                 propose_instances(store, instance, hits, options.proposals, cache));
+    MOTIONDB_TRY(matched.matches,
+                 align_instance(store, query, instance, proposals, options.alignment,
+                                options.matches, cache, options.vote_weight));
     out.push_back(std::move(matched));
   }
   return out;

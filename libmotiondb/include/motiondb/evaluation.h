@@ -44,8 +44,10 @@ enum class Protocol {
   kTakeFolds,        // "kfold": K folds of whole takes, stratified by gesture (see make_folds)
   kGroups,  // "groups": one fold per group of takes (EvaluationOptions::group_pattern), e.g.
             // leave-one-style-out
+  kShots,   // "shots": a store of N takes per gesture of one group, queried with the other
+            // groups' takes (evaluation_shots.h; make_folds refuses it)
 };
-const char* protocol_name(Protocol protocol);  // "loto", "loo", "kfold", "groups"
+const char* protocol_name(Protocol protocol);  // "loto", "loo", "kfold", "groups", "shots"
 Result<Protocol> parse_protocol(std::string_view name);
 
 // The labelled segments of one scheme with one description, one row per segment, ordered by

@@ -28,6 +28,11 @@ struct InstanceMatchOptions {
   bool enabled = true;
   int proposals = 8;  // store instances aligned per query instance, the most voted first
   int matches = 3;    // kept per query instance, best alignment first
+  // In [0, 1): how far the proposals' votes (the learned segment metric's evidence) lower a
+  // candidate's rank cost: rank by cost * (1 - vote_weight * votes / the proposals' total votes).
+  // 0 ranks by alignment alone. 0.25 was chosen on bandai1's shots run (0: 56.9% of takes, 0.25:
+  // 61.4%, 0.5: 61.1%, 0.75: 60.3%) and then measured on bandai2 (doc/evaluation.md).
+  double vote_weight = 0.25;
   AlignmentOptions alignment;
 };
 
@@ -37,9 +42,10 @@ Status check_instance_match_options(const InstanceMatchOptions& options);
 
 // One store instance aligned with a query instance.
 struct InstanceMatch {
-  int rank = 0;      // 1-based, by cost
-  double cost = 0;   // Alignment::cost: mean descriptor distance along the path
-  double votes = 0;  // the proposal weight: sum over the query segments' matches of 1 / rank
+  int rank = 0;          // 1-based, by cost
+  double cost = 0;       // the alignment's mean descriptor distance (align_instance)
+  double rank_cost = 0;  // what the matches are ranked by: cost, lowered by votes (vote_weight)
+  double votes = 0;      // the proposal weight: sum over the query segments' matches of 1 / rank
   std::int64_t instance_id = 0;
   std::int64_t take_id = 0;
   std::string take;
@@ -90,6 +96,31 @@ struct ProposalHit {
   int first_frame = 0;  // of the store segment
   int last_frame = 0;
 };
+
+// A store instance proposed for a query instance, with its weight.
+struct InstanceProposal {
+  const InstanceRecord* record = nullptr;  // owned by the TakeCache
+  double votes = 0;
+};
+
+// The store instances that the hits of the query instance's segments (of its hands, overlapping
+// its frames) belong to: each hit votes 1 / rank for the instance of its take that includes its
+// hand and overlaps its frames most; the `wanted` most voted, ties by id.
+Result<std::vector<InstanceProposal>> propose_instances(const Store& store,
+                                                        const GestureInstance& instance,
+                                                        const std::vector<ProposalHit>& hits,
+                                                        int wanted, TakeCache* cache);
+
+// The query instance aligned against each candidate (align_subsequence of their descriptors):
+// its cost is the mean of the query aligned inside the store instance and the store instance
+// inside the query (the first alone where the query is too short for the second), its
+// source_frames follow the first. Candidates that cannot hold the query are left out; the `keep`
+// lowest costs (ties: instance id), ranked from 1.
+Result<std::vector<InstanceMatch>> align_instance(const Store& store, const ArmTracks& query,
+                                                  const GestureInstance& instance,
+                                                  const std::vector<InstanceProposal>& candidates,
+                                                  const AlignmentOptions& alignment, int keep,
+                                                  TakeCache* cache, double vote_weight = 0.0);
 
 // The instances of the query (from its five-phase segments per hand) matched against the store:
 // proposals from `hits`, alignments of the query's arm tracks against the proposed instances' takes
