@@ -24,6 +24,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <limits>
+#include <type_traits>
 #include <utility>
 
 #include "phase_index_format.h"
@@ -137,6 +138,16 @@ Status check_flann_blocks(std::string_view payload, std::size_t first_block,
   return {};
 }
 
+// Whether an enum field copied from a file holds `value`, without loading it as the enum (a
+// damaged byte need not be a valid enumerator).
+template <typename Enum>
+bool holds_enumerator(const Enum& field, Enum value) {
+  std::underlying_type_t<Enum> bits;
+  static_assert(sizeof bits == sizeof field);
+  std::memcpy(&bits, &field, sizeof bits);
+  return bits == static_cast<std::underlying_type_t<Enum>>(value);
+}
+
 }  // namespace
 
 // FLANN's own header is at the start of its (otherwise LZ4-compressed) file, in host layout.
@@ -157,10 +168,10 @@ Status check_flann_header(std::string_view payload, IndexAlgorithm algorithm, st
     return corrupt(
         where, "payload was written by another FLANN version than " + std::string(FLANN_VERSION_));
   }
-  if (head.data_type != flann::FLANN_FLOAT32) {
+  if (!holds_enumerator(head.data_type, flann::FLANN_FLOAT32)) {
     return corrupt(where, "payload holds a FLANN index of another element type");
   }
-  if (head.index_type != flann_type(algorithm)) {
+  if (!holds_enumerator(head.index_type, flann_type(algorithm))) {
     return corrupt(where, std::string("payload is not a FLANN ") + index_algorithm_name(algorithm) +
                               " index as the header says");
   }
