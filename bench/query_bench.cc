@@ -162,7 +162,7 @@ ExactTimes exact_rows(const IndexMatrix& points, const IndexMatrix& queries,
   const std::int64_t n = points.rows();
   const double nq = static_cast<double>(queries.rows());
   motiondb::IndexBuildOptions exact_options;
-  exact_options.exact = true;
+  exact_options.algorithm = motiondb::IndexAlgorithm::kLinear;
   double t0 = mb::thread_cpu_seconds();
   motiondb::PhaseIndex exact =
       mb::take_or_die(motiondb::PhaseIndex::build(points, ids, identity, exact_options), "exact");

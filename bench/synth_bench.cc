@@ -78,8 +78,8 @@ int main(int argc, char** argv) {
         return FingerSource{&it->second.motion, &it->second.rig};
       };
       t0 = mb::thread_cpu_seconds();
-      const SynthesisResult out =
-          mb::take_or_die(synthesize_fingers(motion, rig, matches, sources), "synthesize");
+      const SynthesisResult out = mb::take_or_die(
+          synthesize_fingers(motion, rig, matches, sources, without_recentring()), "synthesize");
       synth_best = std::min(synth_best, mb::thread_cpu_seconds() - t0);
       if (out.motion.num_frames() != motion.num_frames()) {
         std::fprintf(stderr, "synthesized a different frame count\n");

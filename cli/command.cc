@@ -2,10 +2,13 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <charconv>
 #include <cmath>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
+#include <string_view>
 
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
@@ -17,17 +20,14 @@ namespace po = boost::program_options;
 bool parse_command_line(const std::vector<std::string>& args, const std::string& usage,
                         const po::options_description& options,
                         const po::positional_options_description* positional, po::variables_map* vm,
-                        int* exit_code, const po::options_description* hidden) {
+                        int* exit_code, const std::string& epilogue) {
   try {
-    po::options_description all;
-    all.add(options);
-    if (hidden != nullptr) all.add(*hidden);
     po::command_line_parser parser(args);
-    parser.options(all);
+    parser.options(options);
     if (positional != nullptr) parser.positional(*positional);
     po::store(parser.run(), *vm);
     if (vm->count("help") != 0) {
-      std::cout << usage << "\n\n" << options << "\n";
+      std::cout << usage << "\n\n" << options << "\n" << epilogue;
       *exit_code = kExitOk;
       return false;
     }
@@ -97,9 +97,70 @@ std::vector<std::string> split_list(const std::string& text) {
 }
 
 std::string number_list_text(const std::vector<double>& values) {
-  std::ostringstream out;
-  for (size_t i = 0; i < values.size(); ++i) out << (i ? "," : "") << values[i];
-  return out.str();
+  std::string out;
+  for (size_t i = 0; i < values.size(); ++i) out += (i ? "," : "") + shortest_number(values[i]);
+  return out;
+}
+
+std::string shortest_number(double value) {
+  char text[32];
+  const auto [end, ec] = std::to_chars(text, text + sizeof text, value);
+  return ec == std::errc() ? std::string(text, end) : std::to_string(value);
+}
+
+namespace {
+
+// `value` with each comma-separated number in its shortest form; other text as it is.
+std::string shortest_value(const std::string& value) {
+  std::string out;
+  for (const std::string& item : split_list(value)) {
+    double number = 0;
+    const auto [end, ec] = std::from_chars(item.data(), item.data() + item.size(), number);
+    if (ec != std::errc() || end != item.data() + item.size()) return value;
+    out += (out.empty() ? "" : ",") + shortest_number(number);
+  }
+  return value.empty() ? value : out;
+}
+
+}  // namespace
+
+std::string wrap_text(const std::string& first, const std::string& text) {
+  std::string out;
+  std::string line = first;
+  std::istringstream words(text);
+  for (std::string word; words >> word;) {
+    if (line.size() > first.size() && line.size() + 1 + word.size() > 80) {
+      out += line + "\n";
+      line = std::string(first.size(), ' ');
+    }
+    line += (line.size() > first.size() ? " " : "") + word;
+  }
+  return out + line + "\n";
+}
+
+std::string settings_help(const std::string& title, const std::string& settings) {
+  std::string out = title;
+  std::string line = " ";
+  std::string_view rest = settings;
+  while (!rest.empty()) {
+    const std::size_t end = std::min(rest.find(';'), rest.size());
+    const std::string item(rest.substr(0, end));
+    rest.remove_prefix(std::min(end + 1, rest.size()));
+    const std::size_t eq = item.find('=');
+    const std::string text = eq == std::string::npos
+                                 ? item
+                                 : item.substr(0, eq + 1) + shortest_value(item.substr(eq + 1));
+    if (line.size() + 1 + text.size() > 80) {
+      out += "\n" + line;
+      line = " ";
+    }
+    line += " " + text;
+  }
+  return out + "\n" + line + "\n";
+}
+
+po::typed_value<double>* number_value(double* target) {
+  return po::value(target)->default_value(*target, shortest_number(*target));
 }
 
 Result<std::vector<double>> parse_number_list(const std::string& text, const std::string& flag) {

@@ -27,15 +27,15 @@ struct Command {
   std::function<int(const std::vector<std::string>&)> run;
 };
 
-// Parses args against options (and positional, if given; and hidden, if given: accepted but not
-// listed by --help) into vm. On --help prints usage (to stdout) and returns kExitOk in
-// *exit_code; on a usage error prints the message and usage to stderr and returns kExitUsage.
-// Returns true when the command should go on.
+// Parses args against options (and positional, if given) into vm. On --help prints usage, the
+// options and `epilogue` (to stdout) and returns kExitOk in *exit_code; on a usage error prints
+// the message and usage to stderr and returns kExitUsage. Returns true when the command should go
+// on.
 bool parse_command_line(const std::vector<std::string>& args, const std::string& usage,
                         const boost::program_options::options_description& options,
                         const boost::program_options::positional_options_description* positional,
                         boost::program_options::variables_map* vm, int* exit_code,
-                        const boost::program_options::options_description* hidden = nullptr);
+                        const std::string& epilogue = "");
 
 // Prints "motiondb: <message>", a blank line, the usage and the options to stderr; returns
 // kExitUsage.
@@ -56,8 +56,23 @@ std::vector<std::string> split_list(const std::string& text);
 // The finite numbers of a comma-separated list; kInvalidInput naming `flag` for an item that is
 // not one, or for an empty list.
 Result<std::vector<double>> parse_number_list(const std::string& text, const std::string& flag);
-// "1e-06,0.001,0.1": what parse_number_list reads back (default precision of an ostream).
+// "1e-06,0.001,0.1": what parse_number_list reads back, each number as shortest_number spells it.
 std::string number_list_text(const std::vector<double>& values);
+
+// The shortest decimal text that reads back as `value`: 0.005, 2e-05, 0.7.
+std::string shortest_number(double value);
+// `text` in lines of at most 80 columns, the first starting with `first` and the others indented
+// by first.size() spaces, words kept whole; ends with a newline.
+std::string wrap_text(const std::string& first, const std::string& text);
+
+// `title`, then the key=value items of `settings` (separated by ';', as ModelSpec::to_string and
+// SynthesisOptions::to_string write them) in lines of at most 80 columns, every number and
+// number list in shortest_number's form: the --help section that lists --set or --synthesis keys.
+std::string settings_help(const std::string& title, const std::string& settings);
+
+// A double option defaulting to *target whose --help shows that default as shortest_number does
+// (program_options itself prints 17 significant digits: 0.69999999999999996).
+boost::program_options::typed_value<double>* number_value(double* target);
 
 // A take from a file: the AMC file at `path` on the ASF `skeleton` when one is given, else the
 // BVH file at `path`. Errors name the file (and line) as the readers do.

@@ -11,6 +11,7 @@
 #include "importers/plot_command.h"
 #include "importers/segment_command.h"
 #include "indexer/evaluate_command.h"
+#include "indexer/finger_evaluate_command.h"
 #include "indexer/index_command.h"
 #include "indexer/verify_command.h"
 #include "query/query_command.h"
@@ -32,6 +33,8 @@ const std::vector<Command>& commands() {
       {"index", "train the model and build the per-phase indices", motiondb::cli::run_index},
       {"evaluate", "leave-one-take/segment-out gesture estimation: full, no-rbm, jorg2012, ...",
        motiondb::cli::run_evaluate},
+      {"evaluate-fingers", "finger accuracy on real takes: methods, bounds, baselines",
+       motiondb::cli::run_finger_evaluate},
       {"query", "top-k finger segments for new body motion; --synthesize writes a BVH",
        motiondb::cli::run_query},
       {"verify", "check the store's consistency and every index", motiondb::cli::run_verify},
@@ -43,7 +46,7 @@ void print_usage(std::ostream& out) {
   out << "usage: motiondb <command> [options]   (motiondb <command> --help for its options)\n\n"
          "commands:\n";
   for (const Command& command : commands()) {
-    out << "  " << command.name << std::string(12 - command.name.size(), ' ') << command.summary
+    out << "  " << command.name << std::string(18 - command.name.size(), ' ') << command.summary
         << "\n";
   }
 }

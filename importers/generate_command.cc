@@ -30,11 +30,9 @@ int run_generate(const std::vector<std::string>& args) {
       "out,o", po::value<std::string>(&out)->required(), "directory to write (created if missing)")(
       "seed", po::value<std::uint32_t>(&seed)->default_value(generator.seed), "random seed")(
       "variations", po::value<int>(&generator.variations)->default_value(generator.variations),
-      "takes per gesture type (1..1000)")(
-      "fps", po::value<double>(&generator.fps)->default_value(generator.fps),
-      "frames per second (10..1000)")(
-      "noise", po::value<double>(&generator.noise)->default_value(generator.noise),
-      "scale of sway and noise (0..5)");
+      "takes per gesture type (1..1000)")("fps", number_value(&generator.fps),
+                                          "frames per second (10..1000)")(
+      "noise", number_value(&generator.noise), "scale of sway and noise (0..5)");
   po::variables_map vm;
   int exit_code = kExitOk;
   if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code)) return exit_code;

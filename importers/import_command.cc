@@ -88,7 +88,7 @@ void add_import_options(po::options_description* options, ImportFlags* f) {
        "gesture label = the one capture group of RE matched against the file name")
       ("skeleton", po::value<std::string>(&f->skeleton_path)->value_name("ASF"),
        "the ASF skeleton of the .amc files")
-      ("amc-fps", po::value<double>(&f->amc_fps)->default_value(120.0)->value_name("FPS"),
+      ("amc-fps", number_value(&f->amc_fps)->value_name("FPS"),
        "frame rate of the .amc files")
       ("replace", po::bool_switch(&f->replace), "re-import files already in the store")
       ("rig-overrides", po::value<std::string>(&f->overrides_path)->value_name("FILE"),

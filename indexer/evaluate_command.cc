@@ -7,7 +7,6 @@
 #include <thread>
 
 #include "cli/command.h"
-#include "indexer/finger_evaluate_command.h"
 #include "indexer/model_spec_options.h"
 #include "motiondb/evaluation.h"
 #include "motiondb/evaluation_run.h"
@@ -22,11 +21,8 @@ namespace po = boost::program_options;
 constexpr const char* kUsage =
     "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold|groups] [--folds K]\n"
     "                         [--group-pattern RE] [--any-hand]\n"
-    "       motiondb evaluate --protocol fingers|fingers-loto --db FILE ... (--help)\n"
     "                         [--configurations full,paper,no-rbm,...] [--threads N]\n"
-    "                         [--features SET] [--triplets neighbours|uniform]\n"
-    "                         [--prior euclidean|zero] [--inner-folds N] [--c-grid LIST]\n"
-    "                         [--k-grid LIST] [--epochs N] [--hidden N] [--c C] ...\n"
+    "                         [--set KEY=VALUE ...]\n"
     "                         [--format text|json] [--svg PATH] [--estimates PATH]\n"
     "                         [--grid [--grid-axis hidden] [--grid-values 50,100,...]\n"
     "                          [--grid-svg PATH]] [--no-record]\n\n"
@@ -35,50 +31,52 @@ constexpr const char* kUsage =
     "it. Protocols: loto (leave one take out; default), loo (leave one segment out, as the paper;\n"
     "one model per segment), kfold (--folds K folds of whole takes), groups (one group of takes\n"
     "held out per fold: the first capture group of --group-pattern in the take name).\n"
-    "Configurations: full (the default model of motiondb index), paper (69 features, RBM,\n"
-    "uniform triplets, the paper's regularizer), no-rbm, jorg2012 (wrist position/orientation,\n"
-    "two-phase segments, equal weights), euclidean (69 standardized features, equal weights),\n"
-    "euclidean-extended (full's features, equal weights). Segments are matched with the same hand\n"
-    "only unless --any-hand. C and k are chosen by cross-validation inside each training part.\n"
-    "Results go to stdout and, unless --no-record, one evaluation row per configuration.";
+    "Each configuration is a preset (listed below) applied to the default model with the --set\n"
+    "settings; the preset's own settings win. Segments are matched with the same hand only unless\n"
+    "--any-hand. C and k are chosen by cross-validation inside each training part. Results go to\n"
+    "stdout and, unless --no-record, one evaluation row per configuration. Finger accuracy is\n"
+    "`motiondb evaluate-fingers`.";
 
 struct EvaluateFlags {
-  std::string db, protocol, configurations, triplets, format, svg, grid_svg, estimates, grid_axis,
+  std::string db, protocol, configurations, format, svg, grid_svg, estimates, grid_axis,
       grid_values, group_pattern;
   int folds = 0, threads = 1;
   unsigned long long seed = 1;
-  bool grid = false, no_record = false, match_hand = false, any_hand = false;
-  ModelSpecFlags spec;
+  bool grid = false, no_record = false, any_hand = false;
+  std::vector<std::string> settings;
 };
 
+// The compared presets, comma-separated: the default of --configurations.
+std::string compared_configurations() {
+  std::string out;
+  for (const ModelPreset& preset : model_presets()) {
+    if (preset.compared) out += (out.empty() ? "" : ",") + std::string(preset.name);
+  }
+  return out;
+}
+
 void add_evaluate_options(po::options_description* options, EvaluateFlags* f) {
-  const ModelSpec defaults = default_model_spec();
   const int default_threads = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
   // clang-format off
   options->add_options()
       ("help,h", "print this help")
       ("db", po::value(&f->db)->required()->value_name("FILE"), "the store")
       ("protocol", po::value(&f->protocol)->value_name("P"),
-       "loto (default), loo, kfold or groups (fingers: see --protocol fingers --help)")
+       "loto (default), loo, kfold or groups")
       ("group-pattern", po::value(&f->group_pattern)->value_name("RE"),
        "the first capture group of RE in a take's name is its group (needed by --protocol "
        "groups; with another protocol, target neighbours and inner folds use the groups)")
       ("folds", po::value(&f->folds)->value_name("K"),
        "K folds of whole takes, stratified by gesture (implies --protocol kfold)")
       ("configurations", po::value(&f->configurations)
-           ->default_value("full,paper,no-rbm,jorg2012,euclidean,euclidean-extended")
-           ->value_name("LIST"),
-       "comma-separated; the first is the confusion matrix's, the second goes in parentheses")
+           ->default_value(compared_configurations())->value_name("LIST"),
+       "comma-separated presets; the first is the confusion matrix's, the second goes in "
+       "parentheses")
       ("threads", po::value(&f->threads)->default_value(default_threads)->value_name("N"),
        "folds trained at once (results do not depend on it)")
-      ("match-hand", po::bool_switch(&f->match_hand),
-       "match a segment only with training segments of the same hand, and learn the metric "
-       "from same-hand triplets (the default)")
       ("any-hand", po::bool_switch(&f->any_hand),
-       "match segments of either hand, with triplets of mixed hands (the paper's search)")
-      ("triplets", po::value(&f->triplets)->default_value(triplet_rule_name(defaults.triplet_rule))
-           ->value_name("RULE"),
-       "triplets of full and no-rbm: neighbours (target neighbours) or uniform (the paper's)")
+       "match segments of either hand, with triplets of mixed hands (the paper's search; by "
+       "default a segment matches, and the metric learns from, the same hand only)")
       ("seed", po::value(&f->seed)->default_value(1)->value_name("S"),
        "fold f trains with seeds derived from (S, f)")
       ("format", po::value(&f->format)->default_value("text")->value_name("F"), "text or json")
@@ -94,34 +92,16 @@ void add_evaluate_options(po::options_description* options, EvaluateFlags* f) {
        "write accuracy against the grid axis (Fig. 3) as SVG")
       ("no-record", po::bool_switch(&f->no_record), "do not write evaluation rows to the store");
   // clang-format on
-}
-
-// True when args ask for `--protocol fingers` or `fingers-loto`, read by program_options among
-// options it does not know (those of the finger protocols).
-bool asks_for_fingers(const std::vector<std::string>& args) {
-  std::string protocol;
-  std::vector<std::string> others;
-  po::options_description protocol_only;
-  protocol_only.add_options()("protocol", po::value(&protocol))("others", po::value(&others));
-  po::positional_options_description positional;
-  positional.add("others", -1);
-  try {
-    po::variables_map vm;
-    po::store(po::command_line_parser(args)
-                  .options(protocol_only)
-                  .positional(positional)
-                  .allow_unregistered()
-                  .run(),
-              vm);
-    po::notify(vm);
-  } catch (const po::error&) {
-    return false;  // the full parse reports it
-  }
-  return protocol == "fingers" || protocol == "fingers-loto";
+  add_model_spec_options(options, &f->settings);
 }
 
 Result<Protocol> chosen_protocol(const EvaluateFlags& f, const po::variables_map& vm) {
   Protocol protocol = Protocol::kLeaveOneTakeOut;
+  if (f.protocol == "fingers" || f.protocol == "fingers-loto") {
+    return Error(
+        ErrorCode::kInvalidInput, "",
+        "finger accuracy is `motiondb evaluate-fingers` (--take, --query-takes or --loto)");
+  }
   if (vm.count("protocol")) {
     MOTIONDB_TRY(protocol, parse_protocol(f.protocol));
   } else if (vm.count("folds")) {
@@ -131,7 +111,6 @@ Result<Protocol> chosen_protocol(const EvaluateFlags& f, const po::variables_map
   if (protocol == Protocol::kGroups && f.group_pattern.empty()) {
     return bad("--protocol groups needs --group-pattern RE");
   }
-  if (f.match_hand && f.any_hand) return bad("--match-hand and --any-hand exclude each other");
   if (protocol == Protocol::kTakeFolds && !vm.count("folds")) {
     return bad("--protocol kfold needs --folds K");
   }
@@ -167,10 +146,7 @@ Result<EvaluationRequest> make_request(const EvaluateFlags& f, const po::variabl
     return Error(ErrorCode::kInvalidInput, "", "--format is text or json");
   }
   if (f.threads < 1) return Error(ErrorCode::kInvalidInput, "", "--threads must be at least 1");
-  request.base = default_model_spec();
-  MOTIONDB_TRY_STATUS(apply_model_spec_flags(f.spec, vm, &request.base));
-  MOTIONDB_TRY(request.base.triplet_rule, parse_triplet_rule(f.triplets));
-  MOTIONDB_TRY_STATUS(check_model_spec(request.base));
+  MOTIONDB_TRY_STATUS(apply_model_spec_settings(f.settings, &request.base));
   for (const std::string& name : split_list(f.configurations)) {
     MOTIONDB_TRY(Configuration configuration, standard_configuration(name, request.base));
     request.configurations.push_back(std::move(configuration));
@@ -245,15 +221,15 @@ Status write_files(const EvaluateFlags& f, const EvaluationRun& run) {
 }  // namespace
 
 int run_evaluate(const std::vector<std::string>& args) {
-  if (asks_for_fingers(args)) return run_finger_evaluate(args);
   EvaluateFlags flags;
   po::options_description options("evaluate options");
-  po::options_description hidden;
   add_evaluate_options(&options, &flags);
-  add_model_spec_options(&options, &hidden, &flags.spec);
   po::variables_map vm;
   int exit_code = kExitOk;
-  if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code, &hidden)) {
+  const std::string epilogue =
+      model_presets_help("configurations (--configurations LIST; the default: the first six):") +
+      "\n" + model_spec_keys_help();
+  if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code, epilogue)) {
     return exit_code;
   }
   const Result<EvaluationRequest> request = make_request(flags, vm);

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "cli/command.h"
+#include "indexer/model_spec_options.h"
 #include "motiondb/bvh.h"
 #include "motiondb/file_io.h"
 #include "motiondb/finger_evaluation.h"
@@ -26,19 +27,9 @@ namespace po = boost::program_options;
 namespace {
 
 constexpr const char* kUsage =
-    "usage: motiondb evaluate --protocol fingers --db FILE --take TAKE.bvh\n"
-    "       motiondb evaluate --protocol fingers --db FILE --query-takes A.bvh B.bvh ...\n"
-    "       motiondb evaluate --protocol fingers-loto --db FILE\n"
-    "                         [--store-fraction 0.7] [-k 5] [--model-from LABELLED.db]\n"
-    "                         [--methods finger-motion,transfer,euclidean,mean-pose,\n"
-    "                          random-segment,jorg2012,frame-knn] [--format table|json]\n"
-    "                         [--transition-weight W] [--blend-seconds S] [--time-warp X] "
-    "[--same-hand]\n"
-    "                         [--consensus-weight V] [--no-rest-correction]\n"
-    "                         [--knn K]\n"
-    "                         [--epochs N] [--hidden N] [--max-triplets N] [--seed S] "
-    "[--no-record]\n"
-    "                         [--allow-other-takes]\n\n"
+    "usage: motiondb evaluate-fingers --db FILE --take TAKE.bvh [options]\n"
+    "       motiondb evaluate-fingers --db FILE --query-takes A.bvh B.bvh ... [options]\n"
+    "       motiondb evaluate-fingers --db FILE --loto [options]\n\n"
     "Finger accuracy on real data: the first --store-fraction of a real finger take goes into the\n"
     "store (--db, created if missing), the rest is held out and queried with its body motion "
     "only;\n"
@@ -53,16 +44,17 @@ constexpr const char* kUsage =
     "euclidean; bounds: oracle-all, oracle-top-k; baselines: mean-pose, random-segment, jorg2012,\n"
     "frame-knn. --sweep adds 42 re-centring settings; --tradeoff-svg draws error against\n"
     "liveliness. Whole takes: --query-takes queries each take whole (body only) against the\n"
-    "store's other takes, of any rig; fingers-loto holds out each finger take of the store in\n"
-    "turn; one report per take and the total. doc/finger_evaluation.md.";
+    "store's other takes, of any rig; --loto holds out each finger take of the store in turn; one\n"
+    "report per take and the total. The models train with the finger-motion and finger-neighbours\n"
+    "presets applied to the default model with the --set settings. doc/finger_evaluation.md.";
 
 // What the command line asks for.
 struct FingerEvaluateArgs {
-  std::string db, take_path, protocol, model_from, methods_text, format, tradeoff_svg;
-  std::vector<std::string> query_takes;
+  std::string db, take_path, model_from, methods_text, format, tradeoff_svg;
+  std::vector<std::string> query_takes, synthesis, settings;
+  bool loto = false;
   bool sweep = false;
   bool no_record = false;
-  bool no_rest_correction = false;
   unsigned long long seed = 1;
   FingerEvaluationOptions evaluation;
 };
@@ -74,60 +66,30 @@ void add_options(po::options_description* options, FingerEvaluateArgs* a) {
       ("db", po::value(&a->db)->required()->value_name("FILE"),
        "the store: the take's first part is imported into it (created if missing); results are "
        "recorded in its evaluation table")
-      ("protocol", po::value(&a->protocol)->required()->value_name("P"), "fingers or fingers-loto")
       ("take", po::value(&a->take_path)->value_name("BVH"),
        "a real finger take to split, e.g. ../shared/data/zeggs/067_Speech_2_x_1_0.bvh")
       ("query-takes", po::value(&a->query_takes)->multitoken()->value_name("BVH..."),
        "real finger takes queried whole against the store (which must not hold them)")
-      ("store-fraction", po::value(&a->evaluation.store_fraction)->default_value(0.7)->value_name("F"),
+      ("loto", po::bool_switch(&a->loto),
+       "hold out each finger take of the store in turn, queried against the others")
+      ("store-fraction", number_value(&a->evaluation.store_fraction)->value_name("F"),
        "the first F of the take is the store, the rest is held out")
-      ("k,k", po::value(&a->evaluation.k)->default_value(5)->value_name("N"),
+      ("k,k", po::value(&a->evaluation.k)->default_value(a->evaluation.k)->value_name("N"),
        "candidates per query segment")
       ("model-from", po::value(&a->model_from)->value_name("FILE"),
        "a labelled store whose newest model the transfer variant uses")
       ("methods", po::value(&a->methods_text)->value_name("LIST"),
        "comma-separated subset of the methods (default: all that apply)")
-      ("transition-weight", po::value(&a->evaluation.synthesis.transition_weight)
-           ->default_value(a->evaluation.synthesis.transition_weight)->value_name("W"),
-       "weight of the seam cost against the match cost")
-      ("consensus-weight", po::value(&a->evaluation.synthesis.consensus_weight)
-           ->default_value(a->evaluation.synthesis.consensus_weight)->value_name("V"),
-       "finger-space voting: prefer candidates whose fingers agree with the other candidates'")
-      ("blend-seconds", po::value(&a->evaluation.synthesis.blend_seconds)
-           ->default_value(a->evaluation.synthesis.blend_seconds)->value_name("S"),
-       "cross-fade window at the seams")
-      ("time-warp", po::value(&a->evaluation.synthesis.time_warp)
-           ->default_value(a->evaluation.synthesis.time_warp)->value_name("X"),
-       "1: stretch each candidate onto its segment; 0: play it at its own speed")
-      ("anchor-weight", po::value(&a->evaluation.synthesis.anchor_weight)
-           ->default_value(a->evaluation.synthesis.anchor_weight)->value_name("B"),
-       "re-centring: pull each segment's mean pose toward the retrieval's mean pose, in [0, 1]")
-      ("anchor-confidence", po::value(&a->evaluation.synthesis.anchor_confidence)
-           ->default_value(a->evaluation.synthesis.anchor_confidence)->value_name("X"),
-       "re-centring: added to the pull per unit of match distance above the median")
-      ("pose-average", po::value(&a->evaluation.synthesis.pose_average)
-           ->default_value(a->evaluation.synthesis.pose_average)->value_name("M"),
-       "re-centring: mean pose of the best M candidates as each segment's centre")
-      ("motion-gain", po::value(&a->evaluation.synthesis.motion_gain)
-           ->default_value(a->evaluation.synthesis.motion_gain)->value_name("G"),
-       "re-centring: scale of each candidate's motion about its mean pose")
-      ("match-speed", po::value(&a->evaluation.synthesis.match_speed)
-           ->default_value(a->evaluation.synthesis.match_speed)->value_name("X"),
-       "re-centring: choose the motion gain so the output moves X times as fast as the store")
+      ("synthesis", po::value(&a->synthesis)->composing()->value_name("KEY=VALUE"),
+       "a synthesis setting of every method (repeatable; the keys are listed below; "
+       "rest_correction=0 also carries the mean-pose and frame-knn baselines without it)")
+      ("set", po::value(&a->settings)->composing()->value_name("KEY=VALUE"),
+       "a model spec setting of every trained variant (repeatable; keys as `motiondb index "
+       "--help` lists them)")
       ("same-hand", po::bool_switch(&a->evaluation.same_hand),
        "method variants: only candidates of the query segment's own hand")
-      ("no-rest-correction", po::bool_switch(&a->no_rest_correction),
-       "carry finger rotations between rigs without correcting for their rest poses (and, for "
-       "mean-pose and frame-knn, without the wrist alignment): the behaviour before it")
       ("knn", po::value(&a->evaluation.knn_k)->default_value(a->evaluation.knn_k)->value_name("K"),
        "neighbours of the per-frame k-NN baseline")
-      ("epochs", po::value(&a->evaluation.spec.rbm.epochs)
-           ->default_value(a->evaluation.spec.rbm.epochs)->value_name("N"), "RBM epochs")
-      ("hidden", po::value(&a->evaluation.spec.rbm.hidden)
-           ->default_value(a->evaluation.spec.rbm.hidden)->value_name("N"), "RBM hidden units")
-      ("max-triplets", po::value(&a->evaluation.spec.triplets.max_triplets)
-           ->default_value(a->evaluation.spec.triplets.max_triplets)->value_name("N"),
-       "triplets per phase for the SVM")
       ("seed", po::value(&a->seed)->default_value(1)->value_name("S"),
        "seed of training and of the random-segment baseline")
       ("format", po::value(&a->format)->default_value("table")->value_name("F"), "table or json")
@@ -143,37 +105,35 @@ void add_options(po::options_description* options, FingerEvaluateArgs* a) {
   // clang-format on
 }
 
-// The usage errors of parsed arguments (exit code), or nothing; fills the methods, the seed and
-// the sweep into a->evaluation.
+// The synthesis and model settings of the command line into a->evaluation; kInvalidInput naming
+// the flag.
+Status apply_settings(FingerEvaluateArgs* a) {
+  for (const std::string& item : a->synthesis) {
+    const Status applied = a->evaluation.synthesis.set(item);
+    if (!applied.ok()) {
+      return Error(ErrorCode::kInvalidInput, "",
+                   "--synthesis " + item + ": " + applied.error().what());
+    }
+  }
+  return apply_model_spec_settings(a->settings, &a->evaluation.spec);
+}
+
+// The usage errors of parsed arguments (exit code), or nothing; fills the methods, the settings,
+// the seed and the sweep into a->evaluation.
 std::optional<int> check_args(FingerEvaluateArgs* a, const po::options_description& options) {
-  const FingerEvaluationOptions& evaluation = a->evaluation;
   auto usage = [&](const std::string& message) { return usage_error(message, kUsage, options); };
-  if (a->protocol != "fingers" && a->protocol != "fingers-loto") {
-    return usage("this command runs --protocol fingers or fingers-loto");
-  }
-  const int inputs = (a->take_path.empty() ? 0 : 1) + (a->query_takes.empty() ? 0 : 1);
-  if (a->protocol == "fingers" && inputs != 1) {
-    return usage("--protocol fingers needs --take or --query-takes (one of them)");
-  }
-  if (a->protocol == "fingers-loto" && inputs != 0) {
-    return usage(
-        "--protocol fingers-loto queries the store's own takes: no --take or --query-takes");
-  }
-  if (!a->query_takes.empty() || a->protocol == "fingers-loto") {
-    if (!a->tradeoff_svg.empty()) return usage("--tradeoff-svg draws one take (--take)");
+  const int inputs =
+      (a->take_path.empty() ? 0 : 1) + (a->query_takes.empty() ? 0 : 1) + (a->loto ? 1 : 0);
+  if (inputs != 1) return usage("give one of --take, --query-takes and --loto");
+  if (a->take_path.empty() && !a->tradeoff_svg.empty()) {
+    return usage("--tradeoff-svg draws one take (--take)");
   }
   if (a->format != "table" && a->format != "json") return usage("--format is table or json");
-  if (!(evaluation.store_fraction > 0 && evaluation.store_fraction < 1)) {
-    return usage("--store-fraction must be inside (0, 1)");
+  if (const Status applied = apply_settings(a); !applied.ok()) {
+    return usage(applied.error().to_string());
   }
-  if (evaluation.k < 1) return usage("-k must be at least 1");
-  if (evaluation.knn_k < 1) return usage("--knn must be at least 1");
-  if (const Status synthesis = check_synthesis_options(evaluation.synthesis); !synthesis.ok()) {
-    return usage(synthesis.error().what());
-  }
-  if (evaluation.spec.rbm.epochs < 1 || evaluation.spec.rbm.hidden < 1 ||
-      evaluation.spec.triplets.max_triplets < 1) {
-    return usage("--epochs, --hidden and --max-triplets must be at least 1");
+  if (const Status valid = a->evaluation.validate(); !valid.ok()) {
+    return usage(valid.error().what());
   }
   a->evaluation.methods = split_list(a->methods_text);
   for (const std::string& name : a->evaluation.methods) {
@@ -183,7 +143,6 @@ std::optional<int> check_args(FingerEvaluateArgs* a, const po::options_descripti
     }
   }
   a->evaluation.seed = a->seed;
-  a->evaluation.synthesis.rest_correction = !a->no_rest_correction;
   if (a->sweep) a->evaluation.sweep = synthesis_sweep(a->evaluation.synthesis);
   return std::nullopt;
 }
@@ -243,7 +202,7 @@ Result<TakeFile> read_take(const std::string& path) {
 // --query-takes and fingers-loto: one report per take and the total, then the rows.
 int run_whole_takes(Store& store, const Store* labelled, const FingerEvaluateArgs& a) {
   FingerTakesReport takes;
-  if (a.protocol == "fingers-loto") {
+  if (a.loto) {
     const bool terminal = ::isatty(STDERR_FILENO) != 0;
     auto progress = [&](const std::string& line) {
       if (terminal) std::cerr << "motiondb: fingers-loto " << line << "\n";
@@ -274,11 +233,16 @@ int run_whole_takes(Store& store, const Store* labelled, const FingerEvaluateArg
 
 int run_finger_evaluate(const std::vector<std::string>& args) {
   FingerEvaluateArgs a;
-  po::options_description options("evaluate --protocol fingers options");
+  po::options_description options("evaluate-fingers options");
   add_options(&options, &a);
   po::variables_map vm;
   int exit_code = kExitOk;
-  if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code)) return exit_code;
+  const std::string epilogue = settings_help(
+      "synthesis keys (--synthesis KEY=VALUE; defaults of the recommended synthesis):",
+      SynthesisOptions{}.to_string());
+  if (!parse_command_line(args, kUsage, options, nullptr, &vm, &exit_code, epilogue)) {
+    return exit_code;
+  }
   if (const std::optional<int> error = check_args(&a, options)) return *error;
 
   std::optional<Store> labelled;

@@ -1,10 +1,9 @@
-// `motiondb evaluate --protocol fingers --db FILE --take TAKE.bvh [options]`: finger accuracy on
-// real data (doc/finger_evaluation.md). Splits a real finger take (the first --store-fraction into
-// the store --db, created if missing; the rest held out), queries with the held-out body motion,
-// synthesizes fingers with each method variant and baseline, and prints accuracy, liveliness and
-// smoothness as a table or JSON; one evaluation row per method unless --no-record.
-// `motiondb evaluate` forwards here when its arguments contain `--protocol fingers`.
-// Exit 0, 1 on a failed evaluation, 2 on a usage error.
+// `motiondb evaluate-fingers --db FILE --take TAKE.bvh [options]`: finger accuracy on real data
+// (doc/finger_evaluation.md). Splits a real finger take (the first --store-fraction into the store
+// --db, created if missing; the rest held out), queries with the held-out body motion, synthesizes
+// fingers with each method variant and baseline, and prints accuracy, liveliness and smoothness as
+// a table or JSON; one evaluation row per method unless --no-record. --query-takes and --loto
+// query whole takes. Exit 0, 1 on a failed evaluation, 2 on a usage error.
 #ifndef MOTIONDB_INDEXER_FINGER_EVALUATE_COMMAND_H_
 #define MOTIONDB_INDEXER_FINGER_EVALUATE_COMMAND_H_
 
@@ -13,7 +12,7 @@
 
 namespace motiondb::cli {
 
-// args exclude the program and subcommand names (they include `--protocol fingers`).
+// args exclude the program and subcommand names.
 int run_finger_evaluate(const std::vector<std::string>& args);
 
 }  // namespace motiondb::cli

@@ -30,11 +30,10 @@ Result<TripletSource> parse_triplets(const std::string& text, ModelSpec* spec) {
 }
 
 struct IndexFlags {
-  std::string db, index_dir, model_from, triplets = "auto";
-  bool paper = false, any_hand = false, no_rbm = false, train_only = false;
+  std::string db, index_dir, model_from, preset = "full", triplets = "auto";
+  bool train_only = false, exact = false;
   std::uint64_t seed = 1;
-  IndexBuildOptions build;
-  ModelSpecFlags spec;
+  std::vector<std::string> settings;
 };
 
 void add_index_options(po::options_description* options, IndexFlags* f) {
@@ -45,43 +44,27 @@ void add_index_options(po::options_description* options, IndexFlags* f) {
       ("index", po::value(&f->index_dir), "folder for the index files (default: <db>.indices)")
       ("model-from", po::value(&f->model_from),
        "use the newest model of this (labelled) store instead of training one here")
+      ("preset", po::value(&f->preset)->default_value("full")->value_name("NAME"),
+       "the configuration to train (listed below); --set changes it further")
       ("triplets", po::value(&f->triplets)->default_value("auto"),
        "auto | neighbours | uniform | labels | finger-motion: what the metric learns from "
-       "(auto: target-neighbour label triplets where two gestures are labelled, else finger "
-       "motion; uniform: the paper's)")
-      ("paper", po::bool_switch(&f->paper),
-       "the paper's pipeline: 69 features beside the RBM's hidden units, uniform triplets, the "
-       "regularizer 1/2 |a|^2, matches of either hand (C still by inner cross-validation)")
-      ("any-hand", po::bool_switch(&f->any_hand),
-       "learn from triplets of mixed hands and let queries match either hand")
-      ("no-rbm", po::bool_switch(&f->no_rbm),
-       "skip the RBM: the metric weighs the standardized features")
+       "(auto: label triplets where two gestures are labelled, else finger motion; labels: the "
+       "spec's triplet_rule; neighbours and uniform: label triplets of that rule)")
       ("seed", po::value(&f->seed)->default_value(1),
        "seed of the RBM, the triplet sampling and the solver")
-      ("exact", po::bool_switch(&f->build.exact), "exact (linear) search in every index")
+      ("exact", po::bool_switch(&f->exact), "exact (linear) search in every index")
       ("train-only", po::bool_switch(&f->train_only), "store the model, build no indices");
   // clang-format on
+  add_model_spec_options(options, &f->settings);
 }
 
-// What to train: default_model_spec() (or the paper's, --paper) with the flags given.
-Result<TrainOptions> make_train_options(const IndexFlags& f, const po::variables_map& vm) {
+// What to train: the preset (the default model unless --preset) with the --set settings and the
+// triplet source.
+Result<TrainOptions> make_train_options(const IndexFlags& f) {
   TrainOptions train;
-  train.spec = default_model_spec();
+  MOTIONDB_TRY(train.spec, apply_model_preset(ModelSpec{}, f.preset));
   MOTIONDB_TRY(train.triplets, parse_triplets(f.triplets, &train.spec));
-  if (f.paper) {
-    // The paper's pipeline; explicit flags below still override it.
-    const ModelSpec paper = paper_model_spec();
-    train.spec.feature_set = paper.feature_set;
-    train.spec.triplet_rule = paper.triplet_rule;
-    train.spec.prior = paper.prior;
-    train.spec.rbm_inputs = paper.rbm_inputs;
-    train.spec.same_hand = paper.same_hand;
-    train.spec.c_grid = paper.c_grid;
-  }
-  MOTIONDB_TRY_STATUS(apply_model_spec_flags(f.spec, vm, &train.spec));
-  if (f.any_hand) train.spec.same_hand = false;
-  MOTIONDB_TRY_STATUS(check_model_spec(train.spec));
-  train.spec.use_rbm = !f.no_rbm;
+  MOTIONDB_TRY_STATUS(apply_model_spec_settings(f.settings, &train.spec));
   train.spec.rbm.seed = f.seed;
   train.spec.triplets.seed = f.seed;
   train.spec.metric.seed = f.seed;
@@ -162,18 +145,19 @@ void print_indices(const std::vector<BuiltIndex>& built) {
 int run_index(const std::vector<std::string>& args) {
   IndexFlags flags;
   po::options_description options("options");
-  po::options_description hidden;
   add_index_options(&options, &flags);
-  add_model_spec_options(&options, &hidden, &flags.spec);
   int exit_code = kExitOk;
   po::variables_map vm;
-  if (!parse_command_line(args, "usage: motiondb index --db FILE [options]", options, nullptr, &vm,
-                          &exit_code, &hidden)) {
+  if (!parse_command_line(
+          args, "usage: motiondb index --db FILE [options]", options, nullptr, &vm, &exit_code,
+          model_presets_help("presets (--preset NAME):") + "\n" + model_spec_keys_help())) {
     return exit_code;
   }
-  const Result<TrainOptions> train = make_train_options(flags, vm);
+  const Result<TrainOptions> train = make_train_options(flags);
   if (!train.ok()) return usage_error(train.error().to_string());
-  flags.build.seed = flags.seed;
+  IndexBuildOptions build;
+  build.seed = flags.seed;
+  if (flags.exact) build.algorithm = IndexAlgorithm::kLinear;
 
   Result<Store> opened = Store::open(flags.db, StoreOptions::existing());
   if (!opened.ok()) return report(opened.error());
@@ -188,7 +172,7 @@ int run_index(const std::vector<std::string>& args) {
                                         ? default_index_dir(flags.db)
                                         : std::filesystem::path(flags.index_dir);
   const Result<std::vector<BuiltIndex>> built =
-      build_store_indices(store, model_id.value(), dir, flags.build);
+      build_store_indices(store, model_id.value(), dir, build);
   if (!built.ok()) return report(built.error());
   print_indices(built.value());
   return kExitOk;

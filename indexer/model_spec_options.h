@@ -1,39 +1,33 @@
-// The model-spec options `motiondb index` and `motiondb evaluate` share: feature set, prior,
-// inner cross-validation grids, the RBM's and the SVM's numbers. Both commands start from a
-// ModelSpec (default_model_spec(), or the paper's with `index --paper`), overwrite the settings
-// given on the command line, and check the result (each problem named by its flag, then
-// ModelSpec::validate()). --lr1 and --lr2, the older spelling of --weight-lr and --bias-lr,
-// are still read but not listed.
+// The model-spec options `motiondb index`, `motiondb evaluate` and `motiondb evaluate-fingers`
+// share: `--set key=value` (repeatable), the keys of ModelSpec::to_string, read by ModelSpec::set
+// onto the command's starting spec (which checks every range: ModelSpec::validate), and the
+// help's list of every key with its default.
 #ifndef MOTIONDB_INDEXER_MODEL_SPEC_OPTIONS_H_
 #define MOTIONDB_INDEXER_MODEL_SPEC_OPTIONS_H_
 
 #include <boost/program_options.hpp>
 #include <string>
+#include <vector>
 
-#include "motiondb/model.h"
+#include "motiondb/model_spec.h"
 
 namespace motiondb::cli {
 
-struct ModelSpecFlags {
-  ModelSpec values = default_model_spec();  // the numeric options are read into these fields
-  std::string features, prior, c_grid, k_grid;
-  double lr1 = 0, lr2 = 0;  // the hidden aliases
-};
-
-// Adds the shared options to `options` (defaults: default_model_spec()) and the hidden aliases
-// to `hidden`; the parsed values land in *flags, which must outlive the parse.
+// Adds `--set key=value` to `options`; the items given land in *settings, which must outlive the
+// parse.
 void add_model_spec_options(boost::program_options::options_description* options,
-                            boost::program_options::options_description* hidden,
-                            ModelSpecFlags* flags);
+                            std::vector<std::string>* settings);
 
-// Sets every setting of *spec whose option was given on the command line. kInvalidInput naming
-// the flag for a value that does not parse (feature set, prior, a grid list) or for --lr1 given
-// with --weight-lr (or --lr2 with --bias-lr).
-Status apply_model_spec_flags(const ModelSpecFlags& flags,
-                              const boost::program_options::variables_map& vm, ModelSpec* spec);
+// *spec with every item of `settings`, in order; kInvalidInput "--set ITEM: why" for the first
+// item that does not apply, *spec then unchanged.
+Status apply_model_spec_settings(const std::vector<std::string>& settings, ModelSpec* spec);
 
-// kInvalidInput naming the flag of the first setting out of range, then ModelSpec::validate().
-Status check_model_spec(const ModelSpec& spec);
+// "model spec keys (--set key=value; defaults of the default model):" and then the keys with
+// their defaults, numbers in their shortest form, wrapped to the terminal's 80 columns.
+std::string model_spec_keys_help();
+
+// `title` and every preset (model_presets) with its summary, wrapped to 80 columns.
+std::string model_presets_help(const std::string& title);
 
 }  // namespace motiondb::cli
 

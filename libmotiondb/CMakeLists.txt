@@ -61,6 +61,7 @@ add_library(motiondb
   src/metric.cc
   src/metric_triplets.cc
   src/model_selection.cc
+  src/model_spec.cc
   src/model.cc
   src/evaluation.cc
   src/evaluation_data.cc
@@ -68,6 +69,7 @@ add_library(motiondb
   src/evaluation_report.cc
   src/evaluation_run.cc
   src/synthesis.cc
+  src/synthesis_options.cc
   src/synthesis_align.cc
   src/synthesis_attach.cc
   src/synthesis_track.cc
@@ -93,6 +95,8 @@ add_library(motiondb
   src/learning_random.h
   src/json_writer.cc
   src/json_writer.h
+  src/settings_text.cc
+  src/settings_text.h
 )
 add_library(motiondb::motiondb ALIAS motiondb)
 

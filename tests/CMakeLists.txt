@@ -32,9 +32,11 @@ add_executable(motiondb_tests
   metric_test.cc
   model_selection_test.cc
   model_test.cc
+  model_spec_test.cc
   evaluation_test.cc
   evaluation_groups_test.cc
   synthesis_test.cc
+  synthesis_options_test.cc
   finger_retarget_test.cc
   rest_correction_test.cc
   finger_evaluation_test.cc

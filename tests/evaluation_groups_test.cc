@@ -63,7 +63,7 @@ EvaluationData styled(int gestures, int styles, int takes_per_style, int segment
 const char* kStylePattern = "_([a-z]+)_[0-9]+$";
 
 ModelSpec small_default() {
-  ModelSpec spec = motiondb::default_model_spec();
+  ModelSpec spec;
   spec.feature_set = motiondb::FeatureSet::kPaper69;  // the data's columns are what counts
   spec.use_rbm = false;
   spec.rbm_inputs = false;

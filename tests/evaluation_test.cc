@@ -106,7 +106,7 @@ EvaluationData duplicated(const EvaluationData& data) {
 
 // Training settings small enough for unit tests.
 ModelSpec small_spec(bool rbm, bool weights) {
-  ModelSpec spec;
+  ModelSpec spec = motiondb::test::simple_spec();
   spec.use_rbm = rbm;
   spec.learn_weights = weights;
   spec.rbm.hidden = 24;
@@ -662,7 +662,7 @@ TEST_CASE("evaluate_configuration rejects bad options and mismatched data", "[ev
 }
 
 TEST_CASE("standard configurations: the default, the paper's and the baselines", "[evaluation]") {
-  ModelSpec base = motiondb::default_model_spec();
+  ModelSpec base;
   base.rbm.hidden = 123;
   const auto configurations = motiondb::standard_configurations(base);
   REQUIRE(configurations.size() == 6);
@@ -701,8 +701,11 @@ TEST_CASE("standard configurations: the default, the paper's and the baselines",
   const auto clipped = motiondb::standard_configurations(base);
   for (int i : {0, 1, 2}) CHECK(clipped[static_cast<size_t>(i)].spec.feature_clip == 2.5);
   for (int i : {3, 4, 5}) CHECK(clipped[static_cast<size_t>(i)].spec.feature_clip == 0.0);
-  const auto diagnostics = motiondb::diagnostic_configurations(base);
-  REQUIRE(diagnostics.size() == 4);
+  std::vector<motiondb::Configuration> diagnostics;
+  for (const char* name :
+       {"jorg-five-phase", "euclidean-two-phase", "euclidean-clipped", "paper-hidden-only"}) {
+    diagnostics.push_back(motiondb::standard_configuration(name, base).value());
+  }
   CHECK(diagnostics[0].spec.feature_set == FeatureSet::kJorgWrist);
   CHECK(diagnostics[0].spec.scheme == Scheme::kFivePhase);
   CHECK(diagnostics[1].spec.feature_set == FeatureSet::kPaper69);
@@ -716,6 +719,8 @@ TEST_CASE("standard configurations: the default, the paper's and the baselines",
   CHECK(diagnostics[3].name == "paper-hidden-only");
   ModelSpec hidden_only = clipped[1].spec;
   hidden_only.rbm_inputs = false;
+  // paper and its variant match either hand (evaluate's match_hand decides what a fold trains).
+  CHECK_FALSE(hidden_only.same_hand);
   CHECK(diagnostics[3].spec.to_string() == hidden_only.to_string());
   CHECK(motiondb::standard_configuration("paper-hidden-only", base).ok());
   CHECK(motiondb::standard_configuration("jorg-five-phase", base).ok());

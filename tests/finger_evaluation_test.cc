@@ -4,6 +4,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <string>
@@ -62,6 +63,26 @@ TEST_CASE("split_take keeps the first fraction and holds out the rest", "[finger
   CHECK_FALSE(motiondb::split_take(c.motion, 0.0).ok());
   CHECK_FALSE(motiondb::split_take(c.motion, 1.0).ok());
   CHECK_FALSE(motiondb::split_take(c.motion, 0.995).ok());  // held-out part of one frame
+}
+
+TEST_CASE("FingerEvaluationOptions::validate checks every option", "[finger_evaluation]") {
+  CHECK(motiondb::FingerEvaluationOptions{}.validate().ok());
+  const auto refused = [](const std::function<void(motiondb::FingerEvaluationOptions*)>& change,
+                          const char* named) {
+    motiondb::FingerEvaluationOptions options;
+    change(&options);
+    const motiondb::Status status = options.validate();
+    REQUIRE_FALSE(status.ok());
+    CHECK(status.error().code() == motiondb::ErrorCode::kInvalidInput);
+    CHECK_THAT(status.error().what(), Catch::Contains(named));
+  };
+  refused([](auto* o) { o->store_fraction = 1.5; }, "store_fraction");
+  refused([](auto* o) { o->store_fraction = 0; }, "store_fraction");
+  refused([](auto* o) { o->k = 0; }, "k must be");
+  refused([](auto* o) { o->knn_k = 0; }, "neighbour");
+  refused([](auto* o) { o->methods = {"mean-pose", "best"}; }, "unknown method 'best'");
+  refused([](auto* o) { o->synthesis.time_warp = 2; }, "time_warp");
+  refused([](auto* o) { o->spec.rbm.epochs = 0; }, "epochs");
 }
 
 TEST_CASE("geodesic_angle gives the angle of a known rotation", "[finger_evaluation]") {
@@ -209,7 +230,7 @@ TEST_CASE("pareto_front keeps the points nothing beats on error and liveliness",
 }
 
 TEST_CASE("the synthesis sweep and the trade-off SVG", "[finger_evaluation]") {
-  const auto grid = motiondb::synthesis_sweep(motiondb::recommended_synthesis_options());
+  const auto grid = motiondb::synthesis_sweep(motiondb::SynthesisOptions{});
   REQUIRE(grid.size() == 42);
   CHECK(grid.front().name == "anchor 0.0, gain 0.0");
   std::set<std::string> names;

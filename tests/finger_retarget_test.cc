@@ -351,7 +351,8 @@ TEST_CASE("synthesize_fingers drives a GENEA-like thumb from a ZEGGS-like one by
   auto sources = [&](std::int64_t) -> Result<FingerSource> {
     return FingerSource{&source, &source_rig};
   };
-  const Result<SynthesisResult> out = synthesize_fingers(query, query_rig, matches, sources);
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, query_rig, matches, sources, without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   auto angle_of = [&](const std::string& name) {
@@ -470,7 +471,8 @@ TEST_CASE("synthesize_fingers writes GENEA's own finger joints from ZEGGS by pha
   auto sources = [&](std::int64_t) -> Result<FingerSource> {
     return FingerSource{&zeggs.value(), &zr};
   };
-  const Result<SynthesisResult> out = synthesize_fingers(genea.value(), gr, matches, sources);
+  const Result<SynthesisResult> out =
+      synthesize_fingers(genea.value(), gr, matches, sources, without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   CHECK_FALSE(out.value().report.attached[0]);
@@ -507,7 +509,8 @@ TEST_CASE("synthesize_fingers writes a CMU (ASF/AMC) query's thumb and mitten fr
   auto sources = [&](std::int64_t) -> Result<FingerSource> {
     return FingerSource{&zeggs.value(), &zr};
   };
-  const Result<SynthesisResult> out = synthesize_fingers(cmu.value(), cr, matches, sources);
+  const Result<SynthesisResult> out =
+      synthesize_fingers(cmu.value(), cr, matches, sources, without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   std::vector<int> fingers = cr.arm(Side::kLeft).finger_joints();

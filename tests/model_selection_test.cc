@@ -367,7 +367,7 @@ TEST_CASE("uniform phase_triplets keep each partition's triplets inside it", "[m
 
 TEST_CASE("model specs carry the new settings, and old specs parse as the paper's pipeline",
           "[model]") {
-  const motiondb::ModelSpec spec = motiondb::default_model_spec();
+  const motiondb::ModelSpec spec;
   CHECK(spec.feature_set == motiondb::FeatureSet::kExtended);
   CHECK(spec.triplet_rule == motiondb::TripletRule::kNeighbours);
   CHECK(spec.prior == motiondb::WeightPrior::kEuclidean);
@@ -390,7 +390,7 @@ TEST_CASE("model specs carry the new settings, and old specs parse as the paper'
   CHECK(old.value().inner_folds == 0);
   CHECK(old.value().metric_max_rows == 0);
 
-  const motiondb::ModelSpec paper = motiondb::paper_model_spec();
+  const motiondb::ModelSpec paper = motiondb::test::paper_spec();
   CHECK(paper.feature_set == motiondb::FeatureSet::kPaper69);
   CHECK(paper.triplet_rule == motiondb::TripletRule::kUniform);
   CHECK(paper.prior == motiondb::WeightPrior::kZero);
@@ -443,7 +443,7 @@ TEST_CASE("a model with rbm_inputs weighs the standardized inputs next to the hi
     data.features(r, 0) += r % 2 == 0 ? -2.0 : 2.0;
   }
   data.label_names = {"a", "b"};
-  motiondb::ModelSpec spec = motiondb::default_model_spec();
+  motiondb::ModelSpec spec;
   spec.feature_set = motiondb::FeatureSet::kPaper69;  // the name only; the rows are what counts
   spec.rbm.hidden = 6;
   spec.rbm.epochs = 3;

@@ -6,6 +6,8 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
+#include "test_util.h"
+
 namespace motiondb {
 namespace {
 
@@ -26,7 +28,7 @@ TrainingSet outlier_set() {
 }
 
 ModelSpec tiny_spec(bool rbm, double clip) {
-  ModelSpec spec;
+  ModelSpec spec = test::simple_spec();
   spec.use_rbm = rbm;
   spec.feature_clip = clip;
   spec.rbm.hidden = 8;
@@ -97,7 +99,7 @@ TEST_CASE("feature_clip round-trips and old specs without it do not clip", "[mod
 }
 
 TEST_CASE("rbm_training_rows: every row up to rbm_max_rows, beyond it a seeded sample", "[model]") {
-  ModelSpec spec;
+  ModelSpec spec = test::simple_spec();
   spec.rbm_max_rows = 100;
   const auto all = Model::rbm_training_rows(80, spec);
   REQUIRE(all.size() == 80);

@@ -397,10 +397,6 @@ TEST_CASE("kAuto is exact below exact_below and measures above it", "[index]") {
     CHECK(info.measured_recall >= options.target_recall);
     CHECK(info.exact_seconds_per_query >= options.min_speedup * info.approx_seconds_per_query);
   }
-  IndexBuildOptions exact = options;
-  exact.exact = true;
-  exact.algorithm = IndexAlgorithm::kKdTree;
-  CHECK(build_ok(points, ids, exact).algorithm() == IndexAlgorithm::kLinear);
 }
 
 TEST_CASE("kAuto at compare_structures_above measures both structures and keeps the faster",
@@ -968,7 +964,7 @@ TEST_CASE("measure algorithms on manifold data", "[.index-bench]") {
     const IndexMatrix queries =
         shape.latent == 0 ? uniform_points(200, shape.dim, 5) : manifold.sample(200, 5);
     IndexBuildOptions exact;
-    exact.exact = true;
+    exact.algorithm = IndexAlgorithm::kLinear;
     const PhaseIndex linear = build_ok(points, ids, exact);
     auto t0 = std::chrono::steady_clock::now();
     (void)linear.search_batch(queries, 10);

@@ -19,7 +19,7 @@ namespace motiondb {
 namespace {
 
 ModelSpec small_spec() {
-  ModelSpec spec;
+  ModelSpec spec = test::simple_spec();
   spec.rbm.hidden = 16;
   spec.rbm.epochs = 5;
   spec.triplets.max_triplets = 2000;
@@ -219,7 +219,7 @@ TEST_CASE("index, load and query a store: exact equals brute force, stale after 
   }
 
   IndexBuildOptions build;
-  build.exact = true;
+  build.algorithm = IndexAlgorithm::kLinear;
   const std::filesystem::path dir = default_index_dir(g.path);
   const Result<std::vector<BuiltIndex>> built =
       build_store_indices(g.store, model.value(), dir, build);
@@ -279,7 +279,7 @@ TEST_CASE("a new model's indices replace the old set only once complete", "[inde
   train.spec = small_spec();
   train.spec.use_rbm = false;
   IndexBuildOptions build;
-  build.exact = true;
+  build.algorithm = IndexAlgorithm::kLinear;
   const std::filesystem::path dir = default_index_dir(g.path);
   const std::int64_t first = train_store_model(g.store, train).value();
   REQUIRE(build_store_indices(g.store, first, dir, build).ok());
@@ -366,12 +366,12 @@ TEST_CASE("unlabelled stores learn from finger motion, models transfer between s
   CHECK(record.rbm_sha256 == labelled.store.get_model(model).value().rbm_sha256);
   CHECK(load_store_indices(unlabelled.store).error().code() == ErrorCode::kNotFound);
 
-  // The default spec on an unlabelled store: finger-motion triplets with finger_motion_spec.
+  // The default spec on an unlabelled store: finger-motion triplets with the finger-motion preset.
   TrainOptions defaults;
-  defaults.spec = default_model_spec();
+  defaults.spec = ModelSpec{};
   defaults.spec.rbm.hidden = 8;
   defaults.spec.rbm.epochs = 2;
-  const ModelSpec expected = finger_motion_spec(defaults.spec);
+  const ModelSpec expected = apply_model_preset(defaults.spec, "finger-motion").value();
   CHECK(expected.feature_set == FeatureSet::kPaper69);
   CHECK(expected.triplet_rule == TripletRule::kUniform);
   CHECK(expected.prior == WeightPrior::kZero);
@@ -389,7 +389,7 @@ TEST_CASE("same-hand models match only segments of the query's hand, and --match
           "[indexing][query]") {
   GeneratedStore g = generated_store(1, true);
   TrainOptions train;
-  train.spec = default_model_spec();
+  train.spec = ModelSpec{};
   train.spec.rbm.hidden = 8;
   train.spec.rbm.epochs = 3;
   train.spec.c_grid = {1e-3};
@@ -406,7 +406,7 @@ TEST_CASE("same-hand models match only segments of the query's hand, and --match
     CHECK_THAT(metric.selection, Catch::Contains("inner-cv"));
   }
   IndexBuildOptions build;
-  build.exact = true;
+  build.algorithm = IndexAlgorithm::kLinear;
   REQUIRE(build_store_indices(g.store, model.value(), default_index_dir(g.path), build).ok());
   const LoadedIndices indices = load_store_indices(g.store).value();
   const GeneratedTake& take = g.takes[2];
@@ -452,7 +452,7 @@ BatchFixture batch_fixture(std::size_t count) {
   train.spec.use_rbm = false;
   const std::int64_t model = train_store_model(f.g.store, train).value();
   IndexBuildOptions build;
-  build.exact = true;
+  build.algorithm = IndexAlgorithm::kLinear;
   REQUIRE(build_store_indices(f.g.store, model, default_index_dir(f.g.path), build).ok());
   const std::filesystem::path in = f.g.path.parent_path() / "in";
   std::filesystem::create_directories(in);
@@ -593,7 +593,7 @@ TEST_CASE("store_segmentation_options reads the store's settings once for many q
   train.spec.use_rbm = false;
   const std::int64_t model = train_store_model(g.store, train).value();
   IndexBuildOptions build;
-  build.exact = true;
+  build.algorithm = IndexAlgorithm::kLinear;
   REQUIRE(build_store_indices(g.store, model, default_index_dir(g.path), build).ok());
   const LoadedIndices indices = load_store_indices(g.store).value();
   const GeneratedTake& take = g.takes[2];
@@ -617,7 +617,7 @@ TEST_CASE("a load racing a finishing motiondb index retries once on the new set"
   train.spec = small_spec();
   train.spec.use_rbm = false;
   IndexBuildOptions build;
-  build.exact = true;
+  build.algorithm = IndexAlgorithm::kLinear;
   const std::filesystem::path dir = default_index_dir(g.path);
   const std::int64_t first = train_store_model(g.store, train).value();
   REQUIRE(build_store_indices(g.store, first, dir, build).ok());

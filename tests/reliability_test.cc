@@ -692,8 +692,8 @@ struct IndexedStore {
 };
 
 std::vector<std::string> fast_index_args(const fs::path& db, int seed) {
-  return {"index",          "--db", db.string(), "--exact",           "--no-rbm",
-          "--max-triplets", "100",  "--seed",    std::to_string(seed)};
+  return {"index",     "--db",  db.string(),        "--exact", "--set",
+          "use_rbm=0", "--set", "max_triplets=100", "--seed",  std::to_string(seed)};
 }
 
 std::vector<std::string> query_args(const IndexedStore& s) {

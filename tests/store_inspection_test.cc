@@ -124,6 +124,7 @@ TEST_CASE("list_model_ids lists every model in id order", "[store][inspection]")
   const auto db = make_store("models", 3);
   Store store = Store::open(db).value();
   TrainOptions train;
+  train.spec = test::simple_spec();
   train.spec.rbm.hidden = 8;
   train.spec.rbm.epochs = 1;
   train.spec.triplets.max_triplets = 100;

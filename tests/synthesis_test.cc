@@ -374,7 +374,8 @@ TEST_CASE("synthesize_fingers: time warp of a constant-speed rotation is exact",
   const Motion query = still_motion(skeleton, 26, 1.0 / 30);
   Matches matches;
   matches[kRight].push_back(segment(Side::kRight, 0, 25, {candidate(1, Side::kRight, 0, 40, 1)}));
-  const Result<SynthesisResult> out = synthesize_fingers(query, rig, matches, takes.callback());
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   double worst = 0;
@@ -421,7 +422,7 @@ TEST_CASE("re-centring: full anchor weight and no motion hold the source take's 
   const Motion query = still_motion(skeleton, 11, 1.0 / 30);
   Matches matches;
   matches[kRight].push_back(segment(Side::kRight, 0, 10, {candidate(1, Side::kRight, 0, 10, 1)}));
-  SynthesisOptions options;
+  SynthesisOptions options = without_recentring();
   options.anchor_weight = 1;
   options.motion_gain = 0;
   const Result<SynthesisResult> out =
@@ -447,7 +448,7 @@ TEST_CASE("re-centring: motion_gain scales the motion about the segment's own me
   const Motion query = still_motion(skeleton, 21, 1.0 / 30);
   Matches matches;
   matches[kRight].push_back(segment(Side::kRight, 0, 20, {candidate(1, Side::kRight, 0, 20, 1)}));
-  SynthesisOptions options;
+  SynthesisOptions options = without_recentring();
   options.motion_gain = 2;
   const Result<SynthesisResult> out =
       synthesize_fingers(query, rig, matches, takes.callback(), options);
@@ -456,8 +457,9 @@ TEST_CASE("re-centring: motion_gain scales the motion about the segment's own me
   CHECK(largest_z_error(out.value().motion, rig, [](int j) { return 0.2 + 2 * (0.02 * j - 0.2); }) <
         1e-9);
 
-  // The defaults play the candidate as it is.
-  const Result<SynthesisResult> plain = synthesize_fingers(query, rig, matches, takes.callback());
+  // Without re-centring the candidate plays as it is.
+  const Result<SynthesisResult> plain =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
   REQUIRE(plain.ok());
   CHECK(largest_z_error(plain.value().motion, rig, [](int j) { return 0.02 * j; }) < 1e-12);
   CHECK(plain.value().report.motion_gain[kRight] == 1);
@@ -474,7 +476,7 @@ TEST_CASE("re-centring: match_speed chooses the gain that gives the sources' fin
   Matches matches;
   matches[kRight].push_back(segment(Side::kRight, 0, 40, {candidate(1, Side::kRight, 0, 40, 1)}));
   for (const double wanted : {1.0, 0.5, 1.5}) {
-    SynthesisOptions options;
+    SynthesisOptions options = without_recentring();
     options.match_speed = wanted;
     const Result<SynthesisResult> out =
         synthesize_fingers(query, rig, matches, takes.callback(), options);
@@ -484,7 +486,8 @@ TEST_CASE("re-centring: match_speed chooses the gain that gives the sources' fin
   }
 }
 
-TEST_CASE("re-centring options are checked and the recommended ones are named", "[synthesis]") {
+TEST_CASE("re-centring options are checked and the default is the recommended synthesis",
+          "[synthesis]") {
   const Skeleton skeleton = test::test_skeleton();
   const HandRig rig = rig_of(skeleton);
   Takes takes;
@@ -493,7 +496,7 @@ TEST_CASE("re-centring options are checked and the recommended ones are named", 
   Matches matches;
   matches[kRight].push_back(segment(Side::kRight, 0, 10, {candidate(1, Side::kRight, 0, 10, 1)}));
   auto refused = [&](const std::function<void(SynthesisOptions*)>& change, const char* field) {
-    SynthesisOptions options;
+    SynthesisOptions options = without_recentring();
     change(&options);
     const Result<SynthesisResult> out =
         synthesize_fingers(query, rig, matches, takes.callback(), options);
@@ -507,13 +510,20 @@ TEST_CASE("re-centring options are checked and the recommended ones are named", 
   refused([](SynthesisOptions* o) { o->motion_gain = -0.5; }, "motion_gain");
   refused([](SynthesisOptions* o) { o->match_speed = std::nan(""); }, "match_speed");
 
-  const SynthesisOptions recommended = recommended_synthesis_options();
-  const SynthesisOptions plain;
+  // The default is the recommended synthesis; without_recentring changes re-centring alone.
+  const SynthesisOptions recommended;
+  const SynthesisOptions plain = without_recentring();
   CHECK(recommended.anchor_weight == 0.6);
   CHECK(recommended.match_speed == 1.0);
+  CHECK(plain.anchor_weight == 0);
+  CHECK(plain.anchor_confidence == 0);
+  CHECK(plain.motion_gain == 1);
+  CHECK(plain.match_speed == 0);
   CHECK(recommended.pose_average == plain.pose_average);
   CHECK(recommended.transition_weight == plain.transition_weight);
   CHECK(recommended.blend_seconds == plain.blend_seconds);
+  CHECK(recommended.time_warp == plain.time_warp);
+  CHECK(recommended.rest_correction == plain.rest_correction);
   const Result<SynthesisResult> out =
       synthesize_fingers(query, rig, matches, takes.callback(), recommended);
   REQUIRE(out.ok());
@@ -535,7 +545,8 @@ TEST_CASE("synthesize_fingers warps a 120 fps source into a 30 fps query by dura
   const Motion query = still_motion(skeleton, 31, 1.0 / 30);
   Matches matches;
   matches[kLeft].push_back(segment(Side::kLeft, 0, 30, {candidate(7, Side::kLeft, 0, 120, 0)}));
-  const Result<SynthesisResult> out = synthesize_fingers(query, rig, matches, takes.callback());
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   double worst = 0;
   for (int joint : rig.arm(Side::kLeft).finger_joints()) {
@@ -576,7 +587,7 @@ TEST_CASE("synthesize_fingers: the seam cost steers the choice with transition_w
       segment(Side::kRight, 20, 39,
               {candidate(1, Side::kRight, 30, 59, 1), candidate(1, Side::kRight, 0, 29, 2)}),
       segment(Side::kRight, 40, 59, {candidate(1, Side::kRight, 60, 89, 1)})};
-  SynthesisOptions options;
+  SynthesisOptions options = without_recentring();
   options.transition_weight = 0.1;
   const Result<SynthesisResult> low =
       synthesize_fingers(query, rig, matches, takes.callback(), options);
@@ -609,7 +620,7 @@ TEST_CASE("synthesize_fingers: consensus_weight prefers the candidate the others
       segment(Side::kRight, 0, 29,
               {candidate(1, Side::kRight, 30, 59, 1), candidate(1, Side::kRight, 0, 29, 2),
                candidate(1, Side::kRight, 60, 89, 2)})};
-  SynthesisOptions options;
+  SynthesisOptions options = without_recentring();
   for (const auto& [weight, chosen] : {std::pair{0.0, 0}, {0.25, 0}, {1.0, 1}, {4.0, 1}}) {
     INFO("consensus_weight " << weight);
     options.consensus_weight = weight;
@@ -624,13 +635,13 @@ TEST_CASE("synthesize_fingers: consensus_weight prefers the candidate the others
         synthesize_fingers(query, rig, matches, takes.callback(), options);
     REQUIRE_FALSE(result.ok());
     CHECK_THAT(result.error().what(), Catch::Matchers::Contains("consensus_weight"));
-    const Status checked = check_synthesis_options(options);
+    const Status checked = options.validate();
     REQUIRE_FALSE(checked.ok());
     CHECK(checked.error().code() == ErrorCode::kInvalidInput);
   }
   options.consensus_weight = 0.5;
-  CHECK(check_synthesis_options(options).ok());
-  CHECK(check_synthesis_options(recommended_synthesis_options()).ok());
+  CHECK(options.validate().ok());
+  CHECK(SynthesisOptions{}.validate().ok());
 }
 
 TEST_CASE("synthesize_fingers: blending keeps seam steps within the sources' own steps",
@@ -664,7 +675,7 @@ TEST_CASE("synthesize_fingers: blending keeps seam steps within the sources' own
   Matches matches;
   matches[kRight] = {segment(Side::kRight, 0, 34, {candidate(1, Side::kRight, 20, 54, 0)}),
                      segment(Side::kRight, 35, 69, {candidate(1, Side::kRight, 175, 209, 0)})};
-  SynthesisOptions options;
+  SynthesisOptions options = without_recentring();
   options.blend_seconds = 0;
   const Result<SynthesisResult> cut =
       synthesize_fingers(query, rig, matches, takes.callback(), options);
@@ -696,7 +707,8 @@ TEST_CASE("synthesize_fingers leaves body channels unchanged bit for bit", "[syn
         segment(side, 20, 44, {candidate(2, side, 10, 49, 1), candidate(1, flip(side), 40, 60, 1)}),
         segment(side, 45, 59, {candidate(1, side, 60, 79, 3)})};
   }
-  const Result<SynthesisResult> out = synthesize_fingers(query, rig, matches, takes.callback());
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   CHECK(motion.skeleton.num_joints() == skeleton.num_joints());
@@ -725,7 +737,8 @@ TEST_CASE("synthesize_fingers mirrors a candidate from the other hand", "[synthe
   const Motion query = still_motion(skeleton, 10, 1.0 / 30);
   Matches matches;
   matches[kRight].push_back(segment(Side::kRight, 0, 9, {candidate(3, Side::kLeft, 0, 9, 0)}));
-  const Result<SynthesisResult> out = synthesize_fingers(query, rig, matches, takes.callback());
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   // The test skeleton is symmetric about x = 0: reflecting x -> -x turns Rz(a) Ry(b) Rx(c) into
   // Rz(-a) Ry(-b) Rx(c).
@@ -750,7 +763,8 @@ TEST_CASE("synthesize_fingers keeps query finger joints without a source counter
   const Motion query = test::random_motion(skeleton, 20, 5);
   Matches matches;
   matches[kRight].push_back(segment(Side::kRight, 0, 19, {candidate(1, Side::kRight, 0, 19, 0)}));
-  const Result<SynthesisResult> out = synthesize_fingers(query, rig, matches, takes.callback());
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   // Joints pair by phalanx (finger_retarget.h): the truncated source fingers are proximal,
   // middle (the thumb: proximal, distal), so the query's distal joint (the thumb's metacarpal)
@@ -790,7 +804,7 @@ TEST_CASE("synthesize_fingers attaches finger chains to a finger-less skeleton",
   matches[kRight] = {segment(Side::kRight, 0, 14, {candidate(1, Side::kRight, 0, 20, 0.5)}),
                      segment(Side::kRight, 15, 39, {candidate(1, Side::kRight, 40, 80, 0.7)})};
   const Result<SynthesisResult> out =
-      synthesize_fingers(query, query_rig, matches, takes.callback());
+      synthesize_fingers(query, query_rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   const SynthesisResult& result = out.value();
   const Skeleton& skeleton = result.motion.skeleton;
@@ -882,7 +896,7 @@ TEST_CASE("synthesize_fingers gives attached joints unique names", "[synthesis]"
   Matches matches;
   matches[kRight] = {segment(Side::kRight, 0, 19, {candidate(1, Side::kRight, 0, 29, 0)})};
   const Result<SynthesisResult> out =
-      synthesize_fingers(query, query_rig, matches, takes.callback());
+      synthesize_fingers(query, query_rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   const Skeleton& skeleton = out.value().motion.skeleton;
   REQUIRE(skeleton.validate("attached").ok());
@@ -934,7 +948,7 @@ TEST_CASE("synthesize_fingers takes the hand's twist from the takes when the res
     matches[static_cast<int>(side)] = {segment(side, 0, 11, {candidate(1, side, 0, 11, 0)})};
   }
   const Result<SynthesisResult> out =
-      synthesize_fingers(query, query_rig, matches, takes.callback());
+      synthesize_fingers(query, query_rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   for (const std::string side : {"Left", "Right"}) {
@@ -1001,7 +1015,7 @@ TEST_CASE("synthesize_fingers rejects bad input with the place named", "[synthes
 
   Matches fine;
   fine[kRight] = {segment(Side::kRight, 0, 39, good)};
-  SynthesisOptions bad_options;
+  SynthesisOptions bad_options = without_recentring();
   bad_options.transition_weight = -1;
   CHECK_FALSE(run(fine, bad_options).ok());
   bad_options = {};
@@ -1011,10 +1025,11 @@ TEST_CASE("synthesize_fingers rejects bad input with the place named", "[synthes
 
   Motion broken = query;
   broken.channels.resize(40, 3);
-  CHECK_FALSE(synthesize_fingers(broken, rig, fine, takes.callback()).ok());
+  CHECK_FALSE(synthesize_fingers(broken, rig, fine, takes.callback(), without_recentring()).ok());
   HandRig bad_rig = rig;
   bad_rig.arms[kRight].fingers[0].push_back(1000);
-  CHECK_FALSE(synthesize_fingers(query, bad_rig, fine, takes.callback()).ok());
+  CHECK_FALSE(
+      synthesize_fingers(query, bad_rig, fine, takes.callback(), without_recentring()).ok());
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -1103,7 +1118,7 @@ TEST_CASE("synthesize_fingers on ZEGGS: first 70% as source, last 30% as query",
   takes.add(1, z.source, z.rig);
   for (int s = 0; s < 2; ++s) REQUIRE(z.matches[s].size() >= 3);
   const Result<SynthesisResult> out =
-      synthesize_fingers(z.query, z.rig, z.matches, takes.callback());
+      synthesize_fingers(z.query, z.rig, z.matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   check_body_unchanged(z.query, motion, finger_set(z.rig));
@@ -1160,7 +1175,8 @@ TEST_CASE("synthesize_fingers on ZEGGS reproduces the take from its own frames",
       matches[static_cast<int>(side)].push_back(m);
     }
   }
-  const Result<SynthesisResult> out = synthesize_fingers(query, rig, matches, takes.callback());
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
   REQUIRE(out.ok());
   double worst = 0;
   for (int joint : finger_set(rig)) {
@@ -1188,8 +1204,8 @@ TEST_CASE("synthesize_fingers gives a Bandai take ZEGGS fingers", "[synthesis][r
     source_segments[static_cast<int>(side)] = segments_of(zeggs.value(), source_rig, side);
   }
   const Matches matches = pick_candidates(query_segments, source_segments, 2);
-  const Result<SynthesisResult> out =
-      synthesize_fingers(bandai.value(), query_rig, matches, takes.callback());
+  const Result<SynthesisResult> out = synthesize_fingers(bandai.value(), query_rig, matches,
+                                                         takes.callback(), without_recentring());
   REQUIRE(out.ok());
   const Motion& motion = out.value().motion;
   REQUIRE(motion.skeleton.validate("bandai + fingers").ok());
@@ -1251,8 +1267,8 @@ TEST_CASE("synthesize_fingers aligns ZEGGS hands to Bandai the same way for ever
       const int n = bandai.value().num_frames();
       matches[static_cast<int>(side)] = {segment(side, 0, n - 1, {candidate(2, side, 0, 60, 0)})};
     }
-    const Result<SynthesisResult> out =
-        synthesize_fingers(bandai.value(), query_rig, matches, takes.callback());
+    const Result<SynthesisResult> out = synthesize_fingers(bandai.value(), query_rig, matches,
+                                                           takes.callback(), without_recentring());
     REQUIRE(out.ok());
     for (int s = 0; s < 2; ++s) {
       const int thumb = out.value().rig.arms[s].fingers[0].front();
@@ -1276,7 +1292,7 @@ TEST_CASE("synthesize_fingers speed on ZEGGS", "[.synthesis_speed]") {
   const auto start = std::chrono::steady_clock::now();
   for (int r = 0; r < repeats; ++r) {
     const Result<SynthesisResult> out =
-        synthesize_fingers(z.query, z.rig, z.matches, takes.callback());
+        synthesize_fingers(z.query, z.rig, z.matches, takes.callback(), without_recentring());
     REQUIRE(out.ok());
   }
   const double seconds =
@@ -1308,8 +1324,8 @@ TEST_CASE("synthesize_fingers speed on ZEGGS", "[.synthesis_speed]") {
   }
   const auto start_attach = std::chrono::steady_clock::now();
   for (int r = 0; r < repeats; ++r) {
-    const Result<SynthesisResult> out =
-        synthesize_fingers(bandai.value(), bandai_rig, matches, zeggs.callback());
+    const Result<SynthesisResult> out = synthesize_fingers(bandai.value(), bandai_rig, matches,
+                                                           zeggs.callback(), without_recentring());
     REQUIRE(out.ok());
   }
   const double attach_seconds =

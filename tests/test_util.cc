@@ -240,4 +240,8 @@ Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed) {
   return m;
 }
 
+ModelSpec simple_spec() { return apply_model_preset(ModelSpec{}, "finger-motion").value(); }
+
+ModelSpec paper_spec() { return apply_model_preset(ModelSpec{}, "paper").value(); }
+
 }  // namespace motiondb::test

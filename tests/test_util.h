@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "motiondb/hand_rig.h"
+#include "motiondb/model_spec.h"
 #include "motiondb/motion.h"
 
 namespace motiondb::test {
@@ -59,6 +60,13 @@ std::vector<std::string> query_rows(const std::filesystem::path& path, const std
 
 // rows x cols standard-normal entries (std::mt19937 seeded with `seed`).
 Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed);
+
+// The finger-motion preset (model_spec.h): the paper's 69 features and uniform triplets as first
+// configured, RBM hidden units only, no inner folds. Quick to train on the tests' small sets.
+ModelSpec simple_spec();
+
+// The paper preset applied to the default model.
+ModelSpec paper_spec();
 
 }  // namespace motiondb::test
 

@@ -37,6 +37,7 @@ std::filesystem::path make_store(const std::string& name, bool with_indices) {
   REQUIRE(motiondb::import_files(store, files, options, &session).failed == 0);
   if (with_indices) {
     motiondb::TrainOptions train;
+    train.spec = motiondb::test::simple_spec();
     train.spec.rbm.hidden = 8;
     train.spec.rbm.epochs = 1;
     train.spec.triplets.max_triplets = 100;
@@ -44,7 +45,7 @@ std::filesystem::path make_store(const std::string& name, bool with_indices) {
     auto model = motiondb::train_store_model(store, train);
     REQUIRE(model.ok());
     motiondb::IndexBuildOptions build;
-    build.exact = true;
+    build.algorithm = motiondb::IndexAlgorithm::kLinear;
     REQUIRE(
         motiondb::build_store_indices(store, model.value(), motiondb::default_index_dir(db), build)
             .ok());
@@ -94,6 +95,7 @@ TEST_CASE("verify_store passes a newest model without indices while an older one
   {
     motiondb::Store store = motiondb::Store::open(db).value();
     motiondb::TrainOptions train;  // as `motiondb index --train-only`: a model, no indices
+    train.spec = motiondb::test::simple_spec();
     train.spec.rbm.hidden = 8;
     train.spec.rbm.epochs = 1;
     train.spec.rbm.seed = 2;

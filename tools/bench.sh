@@ -54,7 +54,7 @@ fi
 
 if [ "$mode" = query-scale ]; then
   [ -n "$(sqlite3 "$bandai" 'SELECT id FROM model LIMIT 1' 2> /dev/null)" ] ||
-    run "$motiondb" index --db "$bandai" --inner-folds 0 --train-only > /dev/null
+    run "$motiondb" index --db "$bandai" --set inner_folds=0 --train-only > /dev/null
   take=$(ls "$data"/bandai1_gestures/*.bvh | head -n 1)
   for n in ${MOTIONDB_SCALE_SIZES:-"10000 100000 1000000"}; do
     db="$work/qscale_$n.db"

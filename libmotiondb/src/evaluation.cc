@@ -321,6 +321,7 @@ Result<ConfigurationResult> evaluate_configuration(const EvaluationData& data,
   ConfigurationResult result;
   result.name = name;
   result.spec = spec;
+  result.spec.same_hand = options.match_hand;  // what every fold trains with
   result.protocol = options.protocol;
   result.folds = static_cast<int>(folds.size());
   result.seed = options.seed;

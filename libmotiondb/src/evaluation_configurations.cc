@@ -1,92 +1,27 @@
-// The named configurations of the comparison (standard and diagnostic), the paper's RBM grid
+// The configurations of the comparison (the presets of model_spec.h), the paper's RBM grid
 // (axes, Table 2 values, one setting changed) and run_grid, of evaluation.h.
+#include <cassert>
 #include <sstream>
 
 #include "motiondb/evaluation.h"
 
 namespace motiondb {
 
-namespace {
-
-Configuration make_configuration(const char* name, const ModelSpec& base, FeatureSet set,
-                                 Scheme scheme, bool rbm, bool weights) {
-  Configuration configuration{name, base};
-  configuration.spec.feature_set = set;
-  configuration.spec.scheme = scheme;
-  configuration.spec.use_rbm = rbm;
-  configuration.spec.learn_weights = weights;
-  // The equal-weight baselines are defined on plainly standardized features: no clipping.
-  if (!rbm && !weights) configuration.spec.feature_clip = 0.0;
-  return configuration;
-}
-
-// The base's RBM and solver settings with the paper's features, triplets, regularizer and C grid.
-Configuration paper_configuration(const char* name, const ModelSpec& base) {
-  Configuration paper{name, base};
-  const ModelSpec paper_spec = paper_model_spec();
-  paper.spec.feature_set = paper_spec.feature_set;
-  paper.spec.use_rbm = true;
-  paper.spec.learn_weights = true;
-  paper.spec.rbm_inputs = paper_spec.rbm_inputs;
-  paper.spec.triplet_rule = paper_spec.triplet_rule;
-  paper.spec.prior = paper_spec.prior;
-  paper.spec.c_grid = paper_spec.c_grid;
-  return paper;
-}
-
-}  // namespace
-
-std::vector<Configuration> diagnostic_configurations(const ModelSpec& base) {
-  return {
-      make_configuration("jorg-five-phase", base, FeatureSet::kJorgWrist, Scheme::kFivePhase, false,
-                         false),
-      make_configuration("euclidean-two-phase", base, FeatureSet::kPaper69, Scheme::kTwoPhase,
-                         false, false),
-      [&] {
-        Configuration clipped = make_configuration("euclidean-clipped", base, FeatureSet::kPaper69,
-                                                   Scheme::kFivePhase, false, false);
-        clipped.spec.feature_clip = base.feature_clip;
-        return clipped;
-      }(),
-      [&] {
-        Configuration hidden_only = paper_configuration("paper-hidden-only", base);
-        hidden_only.spec.rbm_inputs = false;
-        return hidden_only;
-      }(),
-  };
-}
-
 std::vector<Configuration> standard_configurations(const ModelSpec& base) {
-  auto make = [&](const char* name, FeatureSet set, Scheme scheme, bool rbm, bool weights) {
-    return make_configuration(name, base, set, scheme, rbm, weights);
-  };
-  // full: the base as given (default_model_spec() unless the caller changed it).
-  Configuration full{"full", base};
-  const Configuration paper = paper_configuration("paper", base);
-  Configuration no_rbm{"no-rbm", base};
-  no_rbm.spec.use_rbm = false;
-  no_rbm.spec.rbm_inputs = false;
-  return {
-      full,
-      paper,
-      no_rbm,
-      make("jorg2012", FeatureSet::kJorgWrist, Scheme::kTwoPhase, false, false),
-      make("euclidean", FeatureSet::kPaper69, Scheme::kFivePhase, false, false),
-      make("euclidean-extended", base.feature_set, Scheme::kFivePhase, false, false),
-  };
+  std::vector<Configuration> out;
+  for (const ModelPreset& preset : model_presets()) {
+    if (!preset.compared) continue;
+    Result<Configuration> configuration = standard_configuration(preset.name, base);
+    // A compared preset applies to every valid base (model_spec_test checks it).
+    assert(configuration.ok());
+    out.push_back(std::move(configuration).value());
+  }
+  return out;
 }
 
 Result<Configuration> standard_configuration(std::string_view name, const ModelSpec& base) {
-  for (const auto& list : {standard_configurations(base), diagnostic_configurations(base)}) {
-    for (const Configuration& configuration : list) {
-      if (configuration.name == name) return configuration;
-    }
-  }
-  return Error(
-      ErrorCode::kInvalidInput, "evaluation",
-      "unknown configuration '" + std::string(name) +
-          "' (full, paper, no-rbm, jorg2012, euclidean, euclidean-extended, jorg-five-phase, "
-          "euclidean-two-phase, euclidean-clipped, paper-hidden-only)");
+  MOTIONDB_TRY(ModelSpec spec, apply_model_preset(base, name));
+  return Configuration{std::string(name), std::move(spec)};
 }
 
 const char* grid_axis_name(GridAxis axis) {

@@ -91,20 +91,32 @@ std::string split_sha256(const std::string& source_sha256, int frames, int split
                        settings));
 }
 
-// The checks of evaluate_fingers' arguments that need no store; the take's rig.
-Result<HandRig> check_request(const Motion& take, const std::string& take_name,
-                              const std::string& source_sha256,
-                              const FingerEvaluationOptions& options) {
-  if (options.k < 1) return invalid("k must be at least 1");
-  if (options.knn_k < 1) return invalid("the k-NN regression needs at least one neighbour");
-  if (source_sha256.size() != 64) return invalid("source_sha256 must be 64 hex digits");
-  MOTIONDB_TRY_STATUS(check_synthesis_options(options.synthesis));
-  for (const std::string& name : options.methods) {
+}  // namespace
+
+Status FingerEvaluationOptions::validate() const {
+  if (!(store_fraction > 0 && store_fraction < 1)) {
+    return invalid("store_fraction must be inside (0, 1)");
+  }
+  if (k < 1) return invalid("k must be at least 1");
+  if (knn_k < 1) return invalid("the k-NN regression needs at least one neighbour");
+  for (const std::string& name : methods) {
     const auto& known = finger_evaluation_methods();
     if (std::find(known.begin(), known.end(), name) == known.end()) {
       return invalid("unknown method '" + name + "'");
     }
   }
+  MOTIONDB_TRY_STATUS(synthesis.validate());
+  return spec.validate();
+}
+
+namespace {
+
+// The checks of evaluate_fingers' arguments that need no store; the take's rig.
+Result<HandRig> check_request(const Motion& take, const std::string& take_name,
+                              const std::string& source_sha256,
+                              const FingerEvaluationOptions& options) {
+  MOTIONDB_TRY_STATUS(options.validate());
+  if (source_sha256.size() != 64) return invalid("source_sha256 must be 64 hex digits");
   MOTIONDB_TRY_STATUS(take.skeleton.validate(take_name));
   if (take.channels.cols() != take.skeleton.num_channels() || !take.channels.allFinite()) {
     return invalid(take_name + ": the channel matrix does not fit the skeleton or is not finite");

@@ -44,17 +44,14 @@ Result<const LoadedIndices*> Context::default_retrieval() {
 Result<Model> train_finger_motion(const Store& store, const FingerEvaluationOptions& options,
                                   bool euclidean) {
   TrainOptions train;
-  train.spec = options.spec;
+  MOTIONDB_TRY(train.spec, apply_model_preset(options.spec, "finger-motion"));
+  if (euclidean) MOTIONDB_TRY_STATUS(train.spec.set("use_rbm=0;learn_weights=0"));
   train.spec.rbm.seed = options.seed;
   train.spec.triplets.seed = options.seed;
   train.spec.metric.seed = options.seed;
   train.finger = options.finger;
   train.finger.seed = options.seed;
   train.triplets = TripletSource::kFingerMotion;
-  if (euclidean) {
-    train.spec.use_rbm = false;
-    train.spec.learn_weights = false;
-  }
   MOTIONDB_TRY(const StoreTrainingSet data, store_training_set(store, train));
   return Model::train(data.data, train.spec);
 }
@@ -91,7 +88,7 @@ Result<LoadedIndices> in_memory_indices(const Store& store, Model model) {
     IndexIdentity identity;
     identity.phase = static_cast<std::uint32_t>(phase);
     IndexBuildOptions build;
-    build.exact = true;
+    build.algorithm = IndexAlgorithm::kLinear;
     MOTIONDB_TRY(PhaseIndex index,
                  PhaseIndex::build(embedded.cast<float>(), std::move(ids), identity, build));
     loaded.indices.emplace(phase, std::move(index));
@@ -162,16 +159,6 @@ Result<Output> run_model(Context& ctx, const Model& model) {
   return synthesize(ctx, matches);
 }
 
-// Synthesis without re-centring: each candidate as it is.
-SynthesisOptions plain_synthesis(SynthesisOptions options) {
-  options.anchor_weight = 0;
-  options.anchor_confidence = 0;
-  options.pose_average = 1;
-  options.motion_gain = 1;
-  options.match_speed = 0;
-  return options;
-}
-
 // A bound, not a method (issue 13): per query segment, the one candidate of `pools` whose fingers,
 // warped onto the segment, are closest to the captured ones (mean geodesic angle over the
 // segment's frames and the hand's moving joints); then the same synthesis without re-centring.
@@ -203,7 +190,7 @@ Result<Output> run_oracle(Context& ctx, const HandMatches& pools) {
       best[s].push_back({pool.segment, {pool.candidates[chosen]}});
     }
   }
-  ctx.synthesis = plain_synthesis(ctx.synthesis);
+  ctx.synthesis = without_recentring(ctx.synthesis);
   return synthesize(ctx, best);
 }
 
@@ -507,7 +494,7 @@ Result<std::optional<Output>> run_oracle_top_k(Context& ctx, FingerMethodResult*
 Result<std::optional<Output>> run_finger_neighbours(Context& ctx, FingerMethodResult* result) {
   const FingerEvaluationOptions& options = *ctx.options;
   TrainOptions train;
-  train.spec = finger_model_spec(options.spec);
+  MOTIONDB_TRY(train.spec, apply_model_preset(options.spec, "finger-neighbours"));
   train.spec.rbm.seed = options.seed;
   train.spec.triplets.seed = options.seed;
   train.spec.metric.seed = options.seed;
@@ -531,7 +518,7 @@ Result<std::optional<Output>> run_default(Context& ctx, FingerMethodResult* resu
 }
 
 Result<std::optional<Output>> run_finger_motion(Context& ctx, FingerMethodResult* result) {
-  ctx.synthesis = plain_synthesis(ctx.synthesis);
+  ctx.synthesis = without_recentring(ctx.synthesis);
   return run_default(ctx, result);
 }
 

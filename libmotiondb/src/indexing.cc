@@ -209,46 +209,16 @@ Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptio
   return out;
 }
 
-namespace {
-
-// `spec` with the features and metric settings of `model`: its feature set, RBM inputs, prior,
-// hands, triplet rule and inner folds (C, k and the rest as `spec` has them).
-ModelSpec with_settings_of(const ModelSpec& spec, const ModelSpec& model) {
-  ModelSpec out = spec;
-  out.feature_set = model.feature_set;
-  out.rbm_inputs = model.rbm_inputs;
-  out.prior = model.prior;
-  out.same_hand = model.same_hand;
-  out.triplet_rule = model.triplet_rule;
-  out.inner_folds = model.inner_folds;
-  return out;
-}
-
-}  // namespace
-
-ModelSpec finger_motion_spec(const ModelSpec& spec) {
-  // The struct's defaults (no inner folds): the configuration finger protocols measure.
-  return with_settings_of(spec, ModelSpec{});
-}
-
-ModelSpec finger_model_spec(const ModelSpec& spec) {
-  ModelSpec labelled = default_model_spec();
-  labelled.triplet_rule = TripletRule::kFingerNeighbours;
-  ModelSpec out = with_settings_of(spec, labelled);
-  out.use_rbm = labelled.use_rbm;
-  return out;
-}
-
 Result<std::int64_t> train_store_model(
     Store& store, const TrainOptions& options,
     const std::function<void(const TrainingProgress&)>& on_progress) {
   TrainOptions resolved = options;
-  if (options.triplets == TripletSource::kFingerMotion)
-    resolved.spec = finger_motion_spec(options.spec);
+  MOTIONDB_TRY(const ModelSpec finger_motion, apply_model_preset(options.spec, "finger-motion"));
+  if (options.triplets == TripletSource::kFingerMotion) resolved.spec = finger_motion;
   MOTIONDB_TRY(StoreTrainingSet training, store_training_set(store, resolved));
   if (training.source == "finger_motion" && options.triplets != TripletSource::kFingerMotion) {
     // kAuto chose finger motion: read the store again with the finger-motion spec's features.
-    resolved.spec = finger_motion_spec(options.spec);
+    resolved.spec = finger_motion;
     resolved.triplets = TripletSource::kFingerMotion;
     MOTIONDB_TRY(training, store_training_set(store, resolved));
   }

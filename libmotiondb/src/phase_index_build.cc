@@ -267,7 +267,7 @@ Result<PhaseIndex> PhaseIndex::build(const IndexMatrix& points,
     im->points_data = im->owned_points.data();
     im->ids = std::move(segment_ids);
 
-    const IndexAlgorithm requested = options.exact ? IndexAlgorithm::kLinear : options.algorithm;
+    const IndexAlgorithm requested = options.algorithm;
     FlannParams kd{IndexAlgorithm::kKdTree, options.kdtree_trees, 0, 0, options.search_checks};
     FlannParams km{IndexAlgorithm::kKMeans, 0, options.kmeans_branching, options.kmeans_iterations,
                    options.search_checks};

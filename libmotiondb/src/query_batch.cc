@@ -74,7 +74,7 @@ Status synthesize_to(Worker* worker, const Motion& motion, const HandRig& rig,
     return FingerSource{&it->second.motion, &it->second.rig};
   };
   MOTIONDB_TRY(const SynthesisResult synthesized,
-               synthesize_fingers(motion, rig, matches, sources, recommended_synthesis_options()));
+               synthesize_fingers(motion, rig, matches, sources, SynthesisOptions{}));
   AtomicWriteOptions write;
   write.private_temp = true;
   write.no_replace = !request.force;

@@ -161,7 +161,7 @@ Status check_segments(const std::vector<QuerySegmentMatches>& matches, Side side
 Status check_request(const Motion& query, const HandRig& query_rig,
                      const std::array<std::vector<QuerySegmentMatches>, 2>& matches,
                      const SynthesisOptions& options) {
-  MOTIONDB_TRY_STATUS(check_synthesis_options(options));
+  MOTIONDB_TRY_STATUS(options.validate());
   MOTIONDB_TRY_STATUS(check_motion(query, std::string(kWhere) + ": query"));
   MOTIONDB_TRY_STATUS(check_rig(query_rig, query.skeleton, std::string(kWhere) + ": query rig"));
   for (int s = 0; s < 2; ++s) {
@@ -332,52 +332,6 @@ Status synthesize_side(const Motion& query, const std::vector<QuerySegmentMatche
 }
 
 }  // namespace
-
-Status check_synthesis_options(const SynthesisOptions& options) {
-  if (!std::isfinite(options.consensus_weight) || options.consensus_weight < 0) {
-    return invalid(kWhere, "consensus_weight must be finite and >= 0, got " +
-                               std::to_string(options.consensus_weight));
-  }
-  if (!std::isfinite(options.transition_weight) || options.transition_weight < 0) {
-    return invalid(kWhere, "transition_weight must be finite and >= 0, got " +
-                               std::to_string(options.transition_weight));
-  }
-  if (!(options.time_warp >= 0 && options.time_warp <= 1)) {
-    return invalid(kWhere, "time_warp must be in [0, 1], got " + std::to_string(options.time_warp));
-  }
-  if (!std::isfinite(options.blend_seconds) || options.blend_seconds < 0) {
-    return invalid(kWhere, "blend_seconds must be finite and >= 0, got " +
-                               std::to_string(options.blend_seconds));
-  }
-  if (!(options.anchor_weight >= 0 && options.anchor_weight <= 1)) {
-    return invalid(kWhere,
-                   "anchor_weight must be in [0, 1], got " + std::to_string(options.anchor_weight));
-  }
-  if (!std::isfinite(options.anchor_confidence) || options.anchor_confidence < 0) {
-    return invalid(kWhere, "anchor_confidence must be finite and >= 0, got " +
-                               std::to_string(options.anchor_confidence));
-  }
-  if (options.pose_average < 1) {
-    return invalid(kWhere,
-                   "pose_average must be at least 1, got " + std::to_string(options.pose_average));
-  }
-  if (!std::isfinite(options.match_speed) || options.match_speed < 0) {
-    return invalid(
-        kWhere, "match_speed must be finite and >= 0, got " + std::to_string(options.match_speed));
-  }
-  if (!(options.motion_gain >= 0 && options.motion_gain <= 4)) {
-    return invalid(kWhere,
-                   "motion_gain must be in [0, 4], got " + std::to_string(options.motion_gain));
-  }
-  return {};
-}
-
-SynthesisOptions recommended_synthesis_options() {
-  SynthesisOptions options;
-  options.anchor_weight = 0.6;
-  options.match_speed = 1.0;
-  return options;
-}
 
 Result<SynthesisResult> synthesize_fingers(
     const Motion& query, const HandRig& query_rig,

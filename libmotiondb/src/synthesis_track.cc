@@ -149,12 +149,10 @@ Result<HandResult> choose_for_hand(const std::vector<QuerySegmentMatches>& match
     }
     seams.push_back(std::move(seam));
   }
-  if (options.normalize_costs) {
-    const double match_median = median(all_match);
-    const double seam_median = median(all_seam);
-    if (match_median > 0) result.match_scale = match_median;
-    if (seam_median > 0) result.seam_scale = seam_median;
-  }
+  const double match_median = median(all_match);
+  const double seam_median = median(all_seam);
+  if (match_median > 0) result.match_scale = match_median;
+  if (seam_median > 0) result.seam_scale = seam_median;
   for (std::vector<double>& costs : match_costs) {
     for (double& cost : costs) cost /= result.match_scale;
   }

@@ -16,7 +16,7 @@ mkdir -p "$dir"
 cd "$dir" || exit 99
 "$motiondb" generate --out g --variations 1 > /dev/null || exit 99
 "$motiondb" import --db q.db --labels g/labels.csv g/*.bvh > /dev/null || exit 99
-"$motiondb" index --db q.db --epochs 2 --hidden 16 --max-triplets 200 --exact > /dev/null || exit 99
+"$motiondb" index --db q.db --set epochs=2 --set hidden=16 --set max_triplets=200 --exact > /dev/null || exit 99
 first=$(ls g/*.bvh | head -n 1)
 second=$(ls g/*.bvh | sed -n 2p)
 case "$scenario" in

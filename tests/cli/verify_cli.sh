@@ -12,7 +12,7 @@ mkdir -p "$dir"
 cd "$dir" || exit 99
 "$motiondb" generate --out g --variations 1 > /dev/null || exit 99
 "$motiondb" import --db v.db --labels g/labels.csv g/*.bvh > /dev/null || exit 99
-"$motiondb" index --db v.db --epochs 2 --hidden 16 --max-triplets 200 --exact > /dev/null || exit 99
+"$motiondb" index --db v.db --set epochs=2 --set hidden=16 --set max_triplets=200 --exact > /dev/null || exit 99
 case "$scenario" in
   good) ;;
   corrupt-index)
@@ -28,11 +28,11 @@ case "$scenario" in
     mv v.db.indices moved ;;
   train-only)
     # A newer model trained without indices: model 1's indices still answer queries.
-    "$motiondb" index --db v.db --epochs 2 --hidden 16 --max-triplets 200 --train-only --seed 2 \
+    "$motiondb" index --db v.db --set epochs=2 --set hidden=16 --set max_triplets=200 --train-only --seed 2 \
       > /dev/null || exit 99 ;;
   reindexed)
     # A second index run: its model's set replaces the first one's, rows and files.
-    "$motiondb" index --db v.db --epochs 2 --hidden 16 --max-triplets 200 --exact --seed 2 \
+    "$motiondb" index --db v.db --set epochs=2 --set hidden=16 --set max_triplets=200 --exact --seed 2 \
       > /dev/null || exit 99
     ls v.db.indices ;;
   *) echo "unknown scenario $scenario"; exit 99 ;;

@@ -184,7 +184,7 @@ Status write_synthetic_case(const std::filesystem::path& out_dir, std::string* m
     return FingerSource{&source.motion, &source.rig};
   };
   MOTIONDB_TRY(const SynthesisResult out,
-               synthesize_fingers(query.motion, query.rig, matches, sources));
+               synthesize_fingers(query.motion, query.rig, matches, sources, without_recentring()));
   MOTIONDB_TRY_STATUS(write_case(out_dir, "synthetic_attached.bvh", out.motion, manifest));
   return {};
 }
@@ -210,7 +210,8 @@ Status run(const std::filesystem::path& out_dir, const std::filesystem::path& da
     };
     MOTIONDB_TRY(const Matches to_bandai, match_by_phase(bandai, zeggs, 1));
     MOTIONDB_TRY(const SynthesisResult attached,
-                 synthesize_fingers(bandai.motion, bandai.rig, to_bandai, from(zeggs)));
+                 synthesize_fingers(bandai.motion, bandai.rig, to_bandai, from(zeggs),
+                                    without_recentring()));
     MOTIONDB_TRY_STATUS(write_case(out_dir, "zeggs_to_bandai.bvh", attached.motion, &manifest));
 
     const int frames = zeggs.motion.num_frames();
@@ -218,8 +219,9 @@ Status run(const std::filesystem::path& out_dir, const std::filesystem::path& da
     const Take source{frames_of(zeggs.motion, 0, split), zeggs.rig};
     const Take query{frames_of(zeggs.motion, split, frames - split), zeggs.rig};
     MOTIONDB_TRY(const Matches to_query, match_by_phase(query, source, 1));
-    MOTIONDB_TRY(const SynthesisResult mapped,
-                 synthesize_fingers(query.motion, query.rig, to_query, from(source)));
+    MOTIONDB_TRY(
+        const SynthesisResult mapped,
+        synthesize_fingers(query.motion, query.rig, to_query, from(source), without_recentring()));
     MOTIONDB_TRY_STATUS(write_case(out_dir, "zeggs_70_30.bvh", mapped.motion, &manifest));
 
     // Cross-rig: a query with its own finger joints (GENEA; CMU's ASF/AMC thumb and mitten),
@@ -228,13 +230,15 @@ Status run(const std::filesystem::path& out_dir, const std::filesystem::path& da
     if (std::filesystem::exists(genea_path)) {
       MOTIONDB_TRY(const Take genea, read_take(genea_path));
       MOTIONDB_TRY(const Matches to_genea, match_by_phase(genea, zeggs, 1));
-      MOTIONDB_TRY(const SynthesisResult mapped_genea,
-                   synthesize_fingers(genea.motion, genea.rig, to_genea, from(zeggs)));
+      MOTIONDB_TRY(
+          const SynthesisResult mapped_genea,
+          synthesize_fingers(genea.motion, genea.rig, to_genea, from(zeggs), without_recentring()));
       MOTIONDB_TRY_STATUS(
           write_case(out_dir, "zeggs_to_genea.bvh", mapped_genea.motion, &manifest));
       MOTIONDB_TRY(const Matches genea_to_bandai, match_by_phase(bandai, genea, 1));
       MOTIONDB_TRY(const SynthesisResult attached_genea,
-                   synthesize_fingers(bandai.motion, bandai.rig, genea_to_bandai, from(genea)));
+                   synthesize_fingers(bandai.motion, bandai.rig, genea_to_bandai, from(genea),
+                                      without_recentring()));
       MOTIONDB_TRY_STATUS(
           write_case(out_dir, "genea_to_bandai.bvh", attached_genea.motion, &manifest));
     }
@@ -245,8 +249,9 @@ Status run(const std::filesystem::path& out_dir, const std::filesystem::path& da
       MOTIONDB_TRY(HandRig cmu_rig, find_hand_rig(cmu_motion.skeleton));
       const Take cmu{std::move(cmu_motion), std::move(cmu_rig)};
       MOTIONDB_TRY(const Matches to_cmu, match_by_phase(cmu, zeggs, 1));
-      MOTIONDB_TRY(const SynthesisResult mapped_cmu,
-                   synthesize_fingers(cmu.motion, cmu.rig, to_cmu, from(zeggs)));
+      MOTIONDB_TRY(
+          const SynthesisResult mapped_cmu,
+          synthesize_fingers(cmu.motion, cmu.rig, to_cmu, from(zeggs), without_recentring()));
       MOTIONDB_TRY_STATUS(write_case(out_dir, "zeggs_to_cmu.bvh", mapped_cmu.motion, &manifest));
     }
   } else {

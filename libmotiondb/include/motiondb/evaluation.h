@@ -1,8 +1,9 @@
 // Gesture-estimation evaluation (Mousas & Anagnostopoulos 2017, Sect. 6): hold segments out of
 // the labelled data, train a model on the rest, and estimate each held-out segment's gesture as
 // the gesture of its nearest training segment of the same phase under the model's metric (the
-// paper's Sect. 5 search, exact). Configurations compared side by side:
-//   full                the default model (default_model_spec(): 69 + context + wrist_pose,
+// paper's Sect. 5 search, exact). Configurations compared side by side (the compared presets of
+// model_spec.h):
+//   full                the default model (ModelSpec{}: 69 + context + wrist_pose,
 //                       standardized inputs and RBM hidden units weighed together, target-
 //                       neighbour triplets, Euclidean prior, C and k by inner cross-validation)
 //   paper               the paper's: 69 features, RBM, uniform triplets, 1/2 ||a||^2, C by inner CV
@@ -162,7 +163,7 @@ struct Tally {
 // The outcome of one configuration under one protocol.
 struct ConfigurationResult {
   std::string name;  // "full", "no-rbm", "jorg2012", "euclidean", or a grid point's name
-  ModelSpec spec;    // as given (fold seeds not included)
+  ModelSpec spec;    // as trained: as given, same_hand = match_hand (fold seeds not included)
   Protocol protocol = Protocol::kLeaveOneTakeOut;
   int folds = 0;  // number of folds run
   std::uint64_t seed = 1;
@@ -225,19 +226,11 @@ struct Configuration {
   std::string name;
   ModelSpec spec;
 };
-// full, paper, no-rbm, jorg2012, euclidean, euclidean-extended: full is `base` (normally
-// default_model_spec() with the caller's training settings), the others `base` with the settings
-// of the header comment changed.
+// The compared presets (model_spec.h) applied to `base` (normally ModelSpec{} with the caller's
+// training settings), in order: full, paper, no-rbm, jorg2012, euclidean, euclidean-extended.
 std::vector<Configuration> standard_configurations(const ModelSpec& base);
-// Diagnostics that swap one ingredient of the comparison (equal weights, no RBM, but the last):
-//   jorg-five-phase       Jörg's wrist features on the five-phase segments
-//   euclidean-two-phase   the 69 features on Jörg's two-phase segments
-//   euclidean-clipped     euclidean with base.feature_clip (the full method's feature scaling)
-//   paper-hidden-only     paper with the metric on the RBM's hidden units alone (rbm_inputs off)
-// The equal-weight configurations (jorg2012, euclidean and the first two diagnostics) use
-// feature_clip = 0: plainly standardized features.
-std::vector<Configuration> diagnostic_configurations(const ModelSpec& base);
-// The standard or diagnostic configuration of that name; kInvalidInput for another name.
+// The preset called `name` applied to `base` (also evaluate's diagnostics: jorg-five-phase,
+// euclidean-two-phase, euclidean-clipped, paper-hidden-only); kInvalidInput for another name.
 Result<Configuration> standard_configuration(std::string_view name, const ModelSpec& base);
 
 // One axis of the paper's Table 2 RBM grid, swept with the other settings fixed (Fig. 3).

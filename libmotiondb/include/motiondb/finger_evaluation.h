@@ -131,11 +131,13 @@ std::vector<SynthesisSetting> synthesis_sweep(const SynthesisOptions& base);
 struct FingerEvaluationOptions {
   double store_fraction = 0.7;
   int k = 5;  // candidates per query segment (method, jorg2012)
-  // Every method's synthesis (the command line's defaults: recommended_synthesis_options());
+  // Every method's synthesis (the default: the recommended one);
   // "finger-motion" turns re-centring off (anchor_weight 0, match_speed 0, motion_gain 1,
   // pose_average 1), the configuration measured before it.
-  SynthesisOptions synthesis = recommended_synthesis_options();
-  // Training settings of the finger-motion and Euclidean variants (seeds set from `seed`).
+  SynthesisOptions synthesis;
+  // The training settings every variant starts from (seeds set from `seed`): the finger-motion
+  // preset is applied to it for the default, finger-motion and Euclidean variants, and
+  // finger-neighbours for that one (model_spec.h).
   ModelSpec spec;
   FingerTripletOptions finger;
   // Method variants: keep only candidates of the query segment's own hand (the index holds both
@@ -157,6 +159,11 @@ struct FingerEvaluationOptions {
   // Synthesis settings to run on the default model's retrieval besides the methods (error against
   // liveliness: the trade-off map of issue 13); empty: none.
   std::vector<SynthesisSetting> sweep;
+
+  // kInvalidInput naming the first option out of range: store_fraction inside (0, 1), k and
+  // knn_k at least 1, a known method name, and the synthesis and the spec as their validate()
+  // says.
+  Status validate() const;
 };
 
 // "default" (what `motiondb query` does with no options on an unlabelled store: the finger-motion

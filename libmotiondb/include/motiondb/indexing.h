@@ -44,22 +44,13 @@ struct StoreTrainingSet {
 };
 Result<StoreTrainingSet> store_training_set(const Store& store, const TrainOptions& options);
 
-// The spec an unlabelled store trains with from finger-motion triplets: `spec` with the feature
-// set and metric settings of ModelSpec's own defaults (the 69 features, RBM hidden units only, the
-// paper's regularizer, matches of either hand, C as given) — the configuration the finger
-// protocols measure (doc/finger_evaluation.md). The labelled default (133 features, target
-// neighbours, Euclidean prior, inner cross-validation) needs gesture labels for its selection and
-// has not been measured on finger error.
-ModelSpec finger_motion_spec(const ModelSpec& spec);
-
-// The finger-objective spec (issue 13): `spec` with the default model's features and metric
-// (paper69+context+wrist_pose, [inputs, RBM units], Euclidean prior, same hand) and
-// finger-neighbour triplets, C and k chosen by three inner folds over ten-second blocks of the
-// takes, scored by finger error.
-ModelSpec finger_model_spec(const ModelSpec& spec);
-
 // Trains and stores a model; returns its id. Finger-motion triplets (asked for, or chosen by
-// kAuto for a store without two labelled gestures) train with finger_motion_spec(options.spec).
+// kAuto for a store without two labelled gestures) train with the finger-motion preset applied to
+// options.spec (model_spec.h: the 69 features, RBM hidden units only, the paper's regularizer,
+// matches of either hand, C as given — the configuration the finger protocols measure,
+// doc/finger_evaluation.md). The labelled default (133 features, target neighbours, Euclidean
+// prior, inner cross-validation) needs gesture labels for its selection and has not been
+// measured on finger error.
 // Trains on the calling thread alone (its OpenMP thread count set to 1, restored on return):
 // faster on a shared machine, and the model is the same bits whatever the core count.
 Result<std::int64_t> train_store_model(

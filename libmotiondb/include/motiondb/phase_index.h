@@ -77,7 +77,6 @@ struct IndexIdentity {
 // faster than the exact scan on the same batch is rebuilt on all points; if none does, exact.
 struct IndexBuildOptions {
   IndexAlgorithm algorithm = IndexAlgorithm::kAuto;
-  bool exact = false;         // true forces kLinear whatever `algorithm` says
   int kdtree_trees = 4;       // kKdTree: trees in the forest, 1..64
   int kmeans_branching = 32;  // kKMeans: children per node, 2..1024
   int kmeans_iterations = 7;  // kKMeans: Lloyd iterations per node, 1..1000

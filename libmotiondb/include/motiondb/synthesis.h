@@ -15,6 +15,8 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <string>
+#include <string_view>
 #include <vector>
 
 #include "motiondb/error.h"
@@ -45,6 +47,12 @@ struct FingerSource {
   const HandRig* rig = nullptr;
 };
 
+// A default SynthesisOptions is the recommended synthesis, what `motiondb query --synthesize` and
+// FingerFiller use: re-centring with anchor_weight 0.6 and match_speed 1.0, chosen on the shared
+// ZEGGS 70/30 split as the lowest finger error among the settings with liveliness 0.8-1.25 and
+// seams no rougher than captured (doc/finger_evaluation.md, "Re-centring"). Match costs are divided
+// by their median over all candidates and seam costs by theirs, so that the two terms are
+// comparable whatever the metric's scale.
 struct SynthesisOptions {
   double transition_weight = 1.0;  // weight of the seam cost against the match cost
   // > 0: finger-space voting. Each candidate's match cost also gets consensus_weight times its
@@ -57,9 +65,6 @@ struct SynthesisOptions {
   // largest seam step fell from 33.0 to 23.8 degrees (captured: 26.1) with 0.1 s -> 0.2 s, at a
   // liveliness of 0.83 instead of 0.87 (doc/finger_evaluation.md).
   double blend_seconds = 0.2;
-  // Match costs are divided by their median over all candidates and seam costs by theirs, so
-  // the two terms are comparable whatever the metric's scale.
-  bool normalize_costs = true;
   // How strongly a candidate is time-warped onto its query segment, in [0, 1]: 1 stretches it so
   // that its first and last frames meet the segment's (normalized time, the paper's time warp);
   // 0 plays it at its own speed from its first frame on (running past its end, or stopping short,
@@ -73,9 +78,9 @@ struct SynthesisOptions {
   // is the mean finger pose over every frame of the takes (and hands) the candidates come from,
   // carried to the query hand (with one store take, the store's mean pose); beta =
   // clamp(anchor_weight + anchor_confidence * (d / median d - 1), 0, 1) with d the chosen
-  // candidate's match distance: a poor match leans on the anchor. The defaults (0, 0, 1, 1) play
-  // each candidate as it is.
-  double anchor_weight = 0.0;
+  // candidate's match distance: a poor match leans on the anchor. (0, 0, 1, 1) and match_speed 0
+  // play each candidate as it is (without_recentring).
+  double anchor_weight = 0.6;
   double anchor_confidence = 0.0;
   int pose_average = 1;
   double motion_gain = 1.0;
@@ -83,24 +88,30 @@ struct SynthesisOptions {
   // speed is `match_speed` times the mean finger speed of the takes the candidates come from (the
   // performer's own pace; seams and re-centring slow a retrieval down). The output's speed is
   // measured at gains 0 and 1 and taken as linear in between.
-  double match_speed = 0.0;
+  double match_speed = 1.0;
   // Rest-pose-aware retargeting (doc/synthesis.md, "Rest-pose correction"): when source and
   // query skeletons differ, each carried local rotation is also corrected for where the two rigs'
   // finger bones point at rest (rest_corrections in rest_correction.h). false carries local
   // rotations through the wrist alignment alone, as before that correction (for comparisons).
   bool rest_correction = true;
+
+  // Ok if every option is in its range (the comments above); else kInvalidInput naming the
+  // option and its value. synthesize_fingers checks this first; callers that train before they
+  // synthesize (the finger protocol) check it before they start.
+  Status validate() const;
+  // Every option as key=value, joined by ';', numbers in their shortest form:
+  // "transition_weight=1;consensus_weight=0;...;rest_correction=1" (the keys are the names above).
+  std::string to_string() const;
+  // Changes the options `settings` names ("key=value" items separated by ';', to_string's keys;
+  // rest_correction 0 or 1), then validate(); kInvalidInput naming the item that is unknown or
+  // does not parse, or the option out of range. Unchanged on failure.
+  Status set(std::string_view settings);
 };
 
-// Ok if every option is in its range (the comments above); else kInvalidInput naming the option
-// and its value. synthesize_fingers checks this first; callers that train before they synthesize
-// (motiondb evaluate) check it before they start.
-Status check_synthesis_options(const SynthesisOptions& options);
-
-// What `motiondb query --synthesize` uses: the struct's defaults with re-centring, anchor_weight
-// 0.6 and match_speed 1.0, chosen on the shared ZEGGS 70/30 split as the lowest finger error among
-// the settings with liveliness 0.8-1.25 and seams no rougher than captured
-// (doc/finger_evaluation.md, "Re-centring").
-SynthesisOptions recommended_synthesis_options();
+// `options` without re-centring: each chosen candidate played as it is (anchor_weight and
+// anchor_confidence 0, pose_average 1, motion_gain 1, match_speed 0), the synthesis before issue
+// 13; for comparisons, and for tests of the warp, the seams and the retargeting alone.
+SynthesisOptions without_recentring(SynthesisOptions options = {});
 
 struct SynthesisReport {
   // Per hand (index = Side), the chosen candidate index per query segment.
@@ -108,8 +119,8 @@ struct SynthesisReport {
   // Sum over both hands of the chosen paths' costs (normalized match costs, with the consensus
   // term when consensus_weight > 0, + transition_weight * normalized seam costs).
   double total_cost = 0;
-  // Per hand: the divisors applied to match and seam costs (1 when normalize_costs is off or the
-  // median is zero), and whether finger chains were attached to the query skeleton.
+  // Per hand: the divisors applied to match and seam costs (1 when the median is zero), and
+  // whether finger chains were attached to the query skeleton.
   std::array<double, 2> match_cost_scale{1.0, 1.0};
   std::array<double, 2> seam_cost_scale{1.0, 1.0};
   std::array<bool, 2> attached{false, false};
@@ -144,7 +155,7 @@ Result<SynthesisResult> synthesize_fingers(
     const Motion& query, const HandRig& query_rig,
     const std::array<std::vector<QuerySegmentMatches>, 2>& matches,
     const std::function<Result<FingerSource>(std::int64_t take_id)>& sources,
-    const SynthesisOptions& options = {});
+    const SynthesisOptions& options);
 
 // The finger rotations single candidates give a query segment, as synthesize_fingers carries them
 // (time warp, rest-geometry alignment, mirroring across hands), without seams or re-centring:
