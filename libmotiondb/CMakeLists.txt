@@ -90,6 +90,7 @@ add_library(motiondb
   src/indexing.cc
   src/query.cc
   src/query_batch.cc
+  src/finger_filler.cc
   src/query_json.cc
   src/learning_codec.h
   src/learning_random.h

@@ -18,6 +18,7 @@ add_executable(motiondb_tests
   plot_fingers_test.cc
   plot_hands_test.cc
   pipeline_test.cc
+  finger_filler_test.cc
   hand_rig_test.cc
   generator_test.cc
   store_test.cc

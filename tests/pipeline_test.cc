@@ -27,40 +27,6 @@ ModelSpec small_spec() {
   return spec;
 }
 
-// A store of 2 variations x 8 gestures of the default generator, segmented on import.
-struct GeneratedStore {
-  std::filesystem::path path;
-  Store store;
-  std::vector<GeneratedTake> takes;
-};
-
-GeneratedStore generated_store(int variations, bool labelled) {
-  GeneratorOptions options;
-  options.variations = variations;
-  options.fps = 60;
-  const std::filesystem::path path = test::temp_dir("pipeline") / "store.db";
-  Store store = Store::open(path).value();
-  std::vector<GeneratedTake> takes = generate_gesture_set(options);
-  const SessionId session = store.insert_import_session("pipeline_test").value();
-  int i = 0;
-  for (const GeneratedTake& take : takes) {
-    const HandRig rig = find_hand_rig(take.motion.skeleton).value();
-    Transaction txn = store.begin().value();
-    const SkeletonId skeleton = store.insert_skeleton(take.motion.skeleton, rig).value();
-    NewTake row;
-    row.source_path = "/generated/" + take.name + ".bvh";
-    row.name = take.name;
-    row.sha256 = std::string(56, '0') + std::to_string(10000000 + i++);
-    row.format = "bvh";
-    if (labelled) row.gesture = take.gesture;
-    row.has_fingers = true;
-    const TakeId id = store.insert_take(session, row, skeleton, take.motion).value();
-    REQUIRE(segment_stored_take(store, id, take.motion, rig, SegmentationOptions()).ok());
-    REQUIRE(txn.commit().ok());
-  }
-  return {path, std::move(store), std::move(takes)};
-}
-
 TEST_CASE("ModelSpec round-trips through text", "[model]") {
   ModelSpec spec = small_spec();
   spec.use_rbm = false;
@@ -182,7 +148,7 @@ void check_finger_candidates(const QueryResult& result) {
 
 TEST_CASE("index, load and query a store: exact equals brute force, stale after a change",
           "[indexing][query]") {
-  GeneratedStore g = generated_store(2, true);
+  test::GeneratedStore g = test::generated_store(2, true);
   TrainOptions train;
   train.spec = small_spec();
   const Result<std::int64_t> model = train_store_model(g.store, train);
@@ -274,7 +240,7 @@ TEST_CASE("index, load and query a store: exact equals brute force, stale after 
 }
 
 TEST_CASE("a new model's indices replace the old set only once complete", "[indexing]") {
-  GeneratedStore g = generated_store(1, true);
+  test::GeneratedStore g = test::generated_store(1, true);
   TrainOptions train;
   train.spec = small_spec();
   train.spec.use_rbm = false;
@@ -347,7 +313,7 @@ TEST_CASE("a new model's indices replace the old set only once complete", "[inde
 
 TEST_CASE("unlabelled stores learn from finger motion, models transfer between stores",
           "[indexing]") {
-  GeneratedStore unlabelled = generated_store(1, false);
+  test::GeneratedStore unlabelled = test::generated_store(1, false);
   TrainOptions train;
   train.spec = small_spec();
   const Result<StoreTrainingSet> set = store_training_set(unlabelled.store, train);
@@ -356,7 +322,7 @@ TEST_CASE("unlabelled stores learn from finger motion, models transfer between s
   train.triplets = TripletSource::kLabels;
   CHECK_FALSE(store_training_set(unlabelled.store, train).ok());
 
-  GeneratedStore labelled = generated_store(1, true);
+  test::GeneratedStore labelled = test::generated_store(1, true);
   train.triplets = TripletSource::kAuto;
   const std::int64_t model = train_store_model(labelled.store, train).value();
   const Result<std::int64_t> copied = transfer_model(unlabelled.store, labelled.store, model);
@@ -387,7 +353,7 @@ TEST_CASE("unlabelled stores learn from finger motion, models transfer between s
 
 TEST_CASE("same-hand models match only segments of the query's hand, and --match overrides it",
           "[indexing][query]") {
-  GeneratedStore g = generated_store(1, true);
+  test::GeneratedStore g = test::generated_store(1, true);
   TrainOptions train;
   train.spec = ModelSpec{};
   train.spec.rbm.hidden = 8;
@@ -441,12 +407,12 @@ TEST_CASE("same-hand models match only segments of the query's hand, and --match
 // A generated store with one model's exact indices, and `count` of its takes written as BVH files
 // (the inputs of a batch) in <store folder>/in.
 struct BatchFixture {
-  GeneratedStore g;
+  test::GeneratedStore g;
   std::vector<std::filesystem::path> inputs;
 };
 
 BatchFixture batch_fixture(std::size_t count) {
-  BatchFixture f{generated_store(1, true), {}};
+  BatchFixture f{test::generated_store(1, true), {}};
   TrainOptions train;
   train.spec = small_spec();
   train.spec.use_rbm = false;
@@ -568,7 +534,7 @@ TEST_CASE("query_batch answers every good input once, reports bad ones and keeps
 
 TEST_CASE("list_phase_segment_ids gives list_segment_ids' ids without the feature rows",
           "[indexing][store]") {
-  GeneratedStore g = generated_store(1, true);
+  test::GeneratedStore g = test::generated_store(1, true);
   for (const Phase phase : {Phase::kP1, Phase::kP2, Phase::kP3, Phase::kP4, Phase::kP5}) {
     INFO(phase_name(phase));
     const std::vector<std::int64_t> ids =
@@ -581,7 +547,7 @@ TEST_CASE("list_phase_segment_ids gives list_segment_ids' ids without the featur
 
 TEST_CASE("store_segmentation_options reads the store's settings once for many queries",
           "[query][batch]") {
-  GeneratedStore g = generated_store(1, true);
+  test::GeneratedStore g = test::generated_store(1, true);
   SegmentationOptions changed;
   changed.smoothing_seconds *= 2;
   // A settings row no segment uses: the store's settings stay the ones its segments were made with.
@@ -612,7 +578,7 @@ TEST_CASE("store_segmentation_options reads the store's settings once for many q
 
 TEST_CASE("a load racing a finishing motiondb index retries once on the new set",
           "[indexing][concurrency]") {
-  GeneratedStore g = generated_store(1, true);
+  test::GeneratedStore g = test::generated_store(1, true);
   TrainOptions train;
   train.spec = small_spec();
   train.spec.use_rbm = false;

@@ -9,9 +9,11 @@
 #include <string>
 #include <vector>
 
+#include "motiondb/generator.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/model_spec.h"
 #include "motiondb/motion.h"
+#include "motiondb/store.h"
 
 namespace motiondb::test {
 
@@ -60,6 +62,15 @@ std::vector<std::string> query_rows(const std::filesystem::path& path, const std
 
 // rows x cols standard-normal entries (std::mt19937 seeded with `seed`).
 Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed);
+
+// A store of `variations` x 8 gestures of the default generator at 60 fps (labelled or not),
+// segmented as import segments, in a fresh temporary folder (test_util_catch.cc).
+struct GeneratedStore {
+  std::filesystem::path path;
+  Store store;
+  std::vector<GeneratedTake> takes;
+};
+GeneratedStore generated_store(int variations, bool labelled);
 
 // The finger-motion preset (model_spec.h): the paper's 69 features and uniform triplets as first
 // configured, RBM hidden units only, no inner folds. Quick to train on the tests' small sets.

@@ -1,10 +1,11 @@
 // The helpers of test_util.h that fail the running Catch test with REQUIRE (rig_of, raw_sql,
-// query_rows, parse_at_rest): only motiondb_tests links this file, not the programs that use
-// test_util.cc without Catch (tests/consumers/make_synth_bvh).
+// query_rows, parse_at_rest, generated_store): only motiondb_tests links this file, not the
+// programs that use test_util.cc without Catch (tests/consumers/make_synth_bvh).
 #include <sqlite3.h>
 
 #include <catch2/catch.hpp>
 
+#include "motiondb/analysis.h"
 #include "motiondb/bvh.h"
 #include "test_util.h"
 
@@ -55,6 +56,33 @@ std::vector<std::string> query_rows(const std::filesystem::path& path, const std
   sqlite3_finalize(stmt);
   sqlite3_close(db);
   return rows;
+}
+
+GeneratedStore generated_store(int variations, bool labelled) {
+  GeneratorOptions options;
+  options.variations = variations;
+  options.fps = 60;
+  const std::filesystem::path path = temp_dir("pipeline") / "store.db";
+  Store store = Store::open(path).value();
+  std::vector<GeneratedTake> takes = generate_gesture_set(options);
+  const SessionId session = store.insert_import_session("pipeline_test").value();
+  int i = 0;
+  for (const GeneratedTake& take : takes) {
+    const HandRig rig = find_hand_rig(take.motion.skeleton).value();
+    Transaction txn = store.begin().value();
+    const SkeletonId skeleton = store.insert_skeleton(take.motion.skeleton, rig).value();
+    NewTake row;
+    row.source_path = "/generated/" + take.name + ".bvh";
+    row.name = take.name;
+    row.sha256 = std::string(56, '0') + std::to_string(10000000 + i++);
+    row.format = "bvh";
+    if (labelled) row.gesture = take.gesture;
+    row.has_fingers = true;
+    const TakeId id = store.insert_take(session, row, skeleton, take.motion).value();
+    REQUIRE(segment_stored_take(store, id, take.motion, rig, SegmentationOptions()).ok());
+    REQUIRE(txn.commit().ok());
+  }
+  return {path, std::move(store), std::move(takes)};
 }
 
 }  // namespace motiondb::test

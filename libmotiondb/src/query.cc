@@ -25,6 +25,16 @@ std::vector<Neighbour> brute_force_search(const PhaseIndex& index,
   return all;
 }
 
+Result<HandRig> query_rig(const Skeleton& skeleton, std::string_view where) {
+  MOTIONDB_TRY(HandRig rig, find_hand_rig(skeleton));
+  if (!rig.arm(Side::kLeft).has_arm() && !rig.arm(Side::kRight).has_arm()) {
+    return Error(ErrorCode::kInvalidInput, std::string(where),
+                 "no arm (shoulder, elbow, wrist) found in the skeleton; see --rig-overrides "
+                 "of motiondb import for the joint roles");
+  }
+  return rig;
+}
+
 Result<SegmentationOptions> store_segmentation_options(const Store& store) {
   MOTIONDB_TRY(const std::optional<std::string> settings, store.segmentation_settings());
   SegmentationOptions segmentation;

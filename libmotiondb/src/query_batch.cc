@@ -1,8 +1,7 @@
-// query_batch (query.h): many body-only takes against one store. The model and indices are loaded
-// once and shared read-only by every worker thread (PhaseIndex and Model searches are const and
-// thread-safe; FLANN's const knnSearch keeps its state on the stack). SQLite connections are not
-// shared: each worker opens its own read-only Store, and keeps the source takes it loads for
-// synthesis (bounded) across its inputs.
+// query_batch (query.h): many body-only takes against one store, through one FingerFiller
+// (finger_filler.h) that every worker thread shares: the model and indices are loaded once, each
+// worker's calls borrow their own read-only connection, and the source takes synthesis loads are
+// cached across inputs.
 #include <algorithm>
 #include <atomic>
 #include <cctype>
@@ -14,6 +13,7 @@
 
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
+#include "motiondb/finger_filler.h"
 #include "motiondb/query.h"
 
 namespace motiondb {
@@ -43,13 +43,6 @@ double seconds_since(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
-// One worker's connection and the source takes it has loaded for synthesis.
-struct Worker {
-  Store store;
-  std::map<std::int64_t, StoredTake> takes;
-};
-constexpr std::size_t kMaxCachedTakes = 256;
-
 Result<Motion> read_input(const fs::path& path, const fs::path& skeleton) {
   if (lower(path.extension().string()) != ".amc") return read_bvh(path);
   if (skeleton.empty()) {
@@ -60,35 +53,21 @@ Result<Motion> read_input(const fs::path& path, const fs::path& skeleton) {
   return read_amc(path, asf);
 }
 
-Status synthesize_to(Worker* worker, const Motion& motion, const HandRig& rig,
+Status synthesize_to(const FingerFiller& filler, const Motion& motion, const HandRig& rig,
                      const BatchQueryRequest& request, BatchItem* item, const fs::path& output) {
-  const std::array<std::vector<QuerySegmentMatches>, 2> matches = finger_candidates(item->result);
-  std::set<std::int64_t> used;
-  auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
-    used.insert(take_id);
-    auto it = worker->takes.find(take_id);
-    if (it == worker->takes.end()) {
-      MOTIONDB_TRY(StoredTake take, worker->store.load_take(take_id));
-      it = worker->takes.emplace(take_id, std::move(take)).first;
-    }
-    return FingerSource{&it->second.motion, &it->second.rig};
-  };
-  MOTIONDB_TRY(const SynthesisResult synthesized,
-               synthesize_fingers(motion, rig, matches, sources, SynthesisOptions{}));
+  MOTIONDB_TRY(const FilledMotion filled, filler.synthesize(motion, rig, item->result));
   AtomicWriteOptions write;
   write.private_temp = true;
   write.no_replace = !request.force;
-  MOTIONDB_TRY_STATUS(save_bvh(synthesized.motion, output, write));
+  MOTIONDB_TRY_STATUS(save_bvh(filled.motion, output, write));
   item->output = output;
-  item->output_joints = synthesized.motion.skeleton.num_joints();
-  item->output_frames = synthesized.motion.num_frames();
-  item->source_takes = used.size();
+  item->output_joints = filled.motion.skeleton.num_joints();
+  item->output_frames = filled.motion.num_frames();
+  item->source_takes = filled.source_takes;
   return {};
 }
 
-Status run_input(Worker* worker, const LoadedIndices& indices,
-                 const SegmentationOptions& segmentation, const BatchQueryRequest& request,
-                 BatchItem* item) {
+Status run_input(const FingerFiller& filler, const BatchQueryRequest& request, BatchItem* item) {
   const fs::path output = request.outputs.empty() ? fs::path() : request.outputs[item->input];
   std::error_code ec;
   if (!output.empty() && !request.force && fs::exists(output, ec)) {
@@ -96,19 +75,10 @@ Status run_input(Worker* worker, const LoadedIndices& indices,
   }
   MOTIONDB_TRY(const Motion motion, read_input(item->path, request.skeleton));
   item->frame_time = motion.frame_time;
-  MOTIONDB_TRY(const HandRig rig, find_hand_rig(motion.skeleton));
-  if (!rig.arm(Side::kLeft).has_arm() && !rig.arm(Side::kRight).has_arm()) {
-    return Error(ErrorCode::kInvalidInput, item->path.string(),
-                 "no arm (shoulder, elbow, wrist) found in the skeleton; see --rig-overrides "
-                 "of motiondb import for the joint roles");
-  }
-  MOTIONDB_TRY(item->result,
-               query_motion(worker->store, indices, motion, rig, request.query, segmentation));
-  // Bounded, so that a store of many large takes never ends up wholly in memory; cleared only
-  // between inputs (the pointers synthesis holds stay valid during one input).
-  if (worker->takes.size() > kMaxCachedTakes) worker->takes.clear();
+  MOTIONDB_TRY(const HandRig rig, query_rig(motion.skeleton, item->path.string()));
+  MOTIONDB_TRY(item->result, filler.query(motion, rig));
   if (!output.empty())
-    MOTIONDB_TRY_STATUS(synthesize_to(worker, motion, rig, request, item, output));
+    MOTIONDB_TRY_STATUS(synthesize_to(filler, motion, rig, request, item, output));
   return {};
 }
 
@@ -172,23 +142,15 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
     return Error(ErrorCode::kInvalidInput, "query_batch", "outputs must match the inputs");
   }
   const auto start = std::chrono::steady_clock::now();
-  const StoreOptions read_only{false, true, 5000};
-  std::vector<Worker> workers;
-  MOTIONDB_TRY(Store first, Store::open(request.db, read_only));
-  workers.push_back({std::move(first), {}});
-  MOTIONDB_TRY(const LoadedIndices indices, load_store_indices(workers.front().store));
-  MOTIONDB_TRY(const SegmentationOptions segmentation,
-               store_segmentation_options(workers.front().store));
+  FillerOptions options;
+  options.query = request.query;
+  MOTIONDB_TRY(const FingerFiller filler, FingerFiller::open(request.db, options));
   const std::size_t n = request.inputs.size();
   const auto threads = static_cast<std::size_t>(std::clamp<std::size_t>(
       static_cast<std::size_t>(std::max(request.threads, 1)), 1, std::max<std::size_t>(n, 1)));
-  for (std::size_t t = 1; t < threads; ++t) {
-    MOTIONDB_TRY(Store more, Store::open(request.db, read_only));
-    workers.push_back({std::move(more), {}});
-  }
   BatchSummary summary;
-  summary.model_id = indices.model_id;
-  summary.note = indices.note;
+  summary.model_id = filler.model_id();
+  summary.note = filler.note();
   summary.load_seconds = seconds_since(start);
   const auto query_start = std::chrono::steady_clock::now();
 
@@ -196,13 +158,13 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
   std::vector<std::optional<BatchItem>> finished(n);
   std::size_t next_to_report = 0;
   std::atomic<std::size_t> next_input{0};
-  const auto work = [&](Worker* worker) {
+  const auto work = [&]() {
     for (std::size_t i = next_input++; i < n; i = next_input++) {
       BatchItem item;
       item.input = i;
       item.path = request.inputs[i];
       try {
-        const Status status = run_input(worker, indices, segmentation, request, &item);
+        const Status status = run_input(filler, request, &item);
         if (!status.ok()) item.error = status.error();
       } catch (const std::bad_alloc&) {
         item.error = Error(ErrorCode::kLimitExceeded, item.path.string(), "out of memory");
@@ -223,8 +185,8 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
     }
   };
   std::vector<std::thread> pool;
-  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work, &workers[t]);
-  work(&workers.front());
+  for (std::size_t t = 1; t < threads; ++t) pool.emplace_back(work);
+  work();
   for (std::thread& t : pool) t.join();
   summary.query_seconds = seconds_since(query_start);
   return summary;

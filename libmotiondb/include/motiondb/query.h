@@ -11,6 +11,7 @@
 #include <functional>
 #include <optional>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "motiondb/error.h"
@@ -72,6 +73,10 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
                                  const Motion& query, const HandRig& rig,
                                  const QueryOptions& options,
                                  const SegmentationOptions& segmentation);
+
+// The hand rig a query finds in `skeleton` (find_hand_rig); kInvalidInput naming `where` when it
+// has no arm (shoulder, elbow, wrist) on either side, as a query then has nothing to match.
+Result<HandRig> query_rig(const Skeleton& skeleton, std::string_view where);
 
 // The segmentation the store's segments were made with (its most used settings), which a query
 // must segment with; the defaults for a store without segments.
