@@ -134,7 +134,7 @@ Status Transaction::commit() {
 
 Status Transaction::rollback() {
   if (impl_ == nullptr) return Status();
-  Store::Impl* impl = std::exchange(impl_, nullptr);
+  internal::StoreConnection* impl = std::exchange(impl_, nullptr);
   impl->in_transaction = false;
   // A failed COMMIT may already have ended the transaction; then there is nothing to undo.
   if (sqlite3_get_autocommit(impl->db) != 0) return Status();

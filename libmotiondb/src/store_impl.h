@@ -1,6 +1,7 @@
-// Store::Impl: the SQLite connection behind a Store. Private to libmotiondb. A later module that
-// adds tables (segments, features, models) implements its Store methods in its own store_*.cc by
-// including this header, preparing Statements on impl_->db and naming rows with where().
+// internal::StoreConnection: the SQLite connection behind a Store (its private Store::Impl).
+// Private to libmotiondb. A later module that adds tables (segments, features, models) implements
+// its Store methods in its own store_*.cc by including this header, preparing Statements on
+// impl_->db and naming rows with where().
 #ifndef MOTIONDB_SRC_STORE_IMPL_H_
 #define MOTIONDB_SRC_STORE_IMPL_H_
 
@@ -18,8 +19,10 @@
 
 namespace motiondb {
 
-struct Store::Impl {
-  ~Impl() {
+namespace internal {
+
+struct StoreConnection {
+  ~StoreConnection() {
     cached_statements.clear();  // finalized before the connection closes
     if (db != nullptr) sqlite3_close_v2(db);
   }
@@ -59,6 +62,8 @@ struct Store::Impl {
   int savepoint_depth = 0;      // nesting of internal savepoints
 };
 
+}  // namespace internal
+
 // Resets a cached statement (Impl::cached) when the scope ends, clearing its bindings: a SELECT
 // left on a row would keep the connection's read snapshot open, and a blob bound without a copy
 // must not stay bound to memory that goes away.
@@ -77,7 +82,7 @@ class ResetAfterUse {
 // Rolled back to (and released) by the destructor unless release() was called.
 class Savepoint {
  public:
-  static Result<Savepoint> begin(Store::Impl* impl) {
+  static Result<Savepoint> begin(internal::StoreConnection* impl) {
     const std::string name = "motiondb_" + std::to_string(impl->savepoint_depth);
     MOTIONDB_TRY_STATUS(sqlite::execute(impl->db, ("SAVEPOINT " + name).c_str(), impl->where(),
                                         "starting a savepoint"));
@@ -98,7 +103,7 @@ class Savepoint {
   }
 
   Status release() {
-    Store::Impl* impl = impl_;
+    internal::StoreConnection* impl = impl_;
     MOTIONDB_TRY_STATUS(sqlite::execute(impl->db, ("RELEASE " + name_).c_str(), impl->where(),
                                         "releasing a savepoint"));
     impl_ = nullptr;
@@ -107,8 +112,9 @@ class Savepoint {
   }
 
  private:
-  Savepoint(Store::Impl* impl, std::string name) : impl_(impl), name_(std::move(name)) {}
-  Store::Impl* impl_;
+  Savepoint(internal::StoreConnection* impl, std::string name)
+      : impl_(impl), name_(std::move(name)) {}
+  internal::StoreConnection* impl_;
   std::string name_;
 };
 
@@ -117,7 +123,7 @@ namespace internal {
 // Identity checks on a freshly opened connection (application_id, user_version, no foreign
 // schema), then the missing migrations (unless options.read_only) and the check that the schema
 // is exactly the one of its version; sets impl.schema_version. store_schema.cc.
-Status prepare_schema(Store::Impl& impl, const StoreOptions& options);
+Status prepare_schema(internal::StoreConnection& impl, const StoreOptions& options);
 
 // "2026-12-17T10:11:12Z": the time stamps of the store's rows.
 std::string utc_now();

@@ -16,7 +16,7 @@ namespace {
 
 // Runs `sql` and returns row(statement) for each result row, in order.
 template <class Row, class F>
-Result<std::vector<Row>> collect(const Store::Impl& impl, const char* sql, F&& row) {
+Result<std::vector<Row>> collect(const internal::StoreConnection& impl, const char* sql, F&& row) {
   MOTIONDB_TRY(sqlite::Statement statement, impl.prepare(sql, impl.where()));
   std::vector<Row> rows;
   while (true) {

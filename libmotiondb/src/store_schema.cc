@@ -41,7 +41,7 @@ std::string hex32(std::int64_t value) {
 }
 
 // Applies migrations from_version+1 .. library version in one transaction.
-Status migrate(Store::Impl& impl, int from_version) {
+Status migrate(internal::StoreConnection& impl, int from_version) {
   const std::string where = impl.where();
   MOTIONDB_TRY_STATUS(
       sqlite::execute(impl.db, "BEGIN IMMEDIATE", where, "starting the schema migration"));
@@ -132,7 +132,7 @@ std::string join(const std::vector<std::string>& parts, const char* separator) {
 
 // The store must hold every table, index and view that migrations 1..version create, with the same
 // columns, and must record the same migration texts.
-Status verify_schema(Store::Impl& impl, int version) {
+Status verify_schema(internal::StoreConnection& impl, int version) {
   const std::string where = impl.where();
   sqlite3* reference = nullptr;
   if (sqlite3_open_v2(":memory:", &reference, SQLITE_OPEN_READWRITE, nullptr) != SQLITE_OK) {
@@ -191,7 +191,7 @@ Status verify_schema(Store::Impl& impl, int version) {
 
 }  // namespace
 
-Status prepare_schema(Store::Impl& impl, const StoreOptions& options) {
+Status prepare_schema(internal::StoreConnection& impl, const StoreOptions& options) {
   const std::string where = impl.where();
   // The three identity reads share one read transaction, hence one snapshot: read one by one,
   // another process creating the same store could commit its migration between two of them (seen

@@ -165,7 +165,8 @@ std::string segment_select_sql(std::string_view where_clause) {
          std::string(where_clause) + " ORDER BY segment.id";
 }
 
-Result<SegmentRecord> read_segment_row(const sqlite::Statement& select, const Store::Impl& impl) {
+Result<SegmentRecord> read_segment_row(const sqlite::Statement& select,
+                                       const internal::StoreConnection& impl) {
   SegmentRecord r;
   r.id = select.column_int64(0);
   r.take_id = select.column_int64(1);

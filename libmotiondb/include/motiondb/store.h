@@ -223,6 +223,9 @@ struct SegmentSpan {
 };
 
 class Transaction;
+namespace internal {
+struct StoreConnection;  // the SQLite connection behind a Store, private to libmotiondb
+}  // namespace internal
 
 class Store {
  public:
@@ -360,9 +363,8 @@ class Store {
   // The ids of every model row, ascending (list_model_ids reads no blobs).
   Result<std::vector<std::int64_t>> list_model_ids() const;
 
-  struct Impl;  // defined in src/store_impl.h, for the store*.cc files of later modules
-
  private:
+  using Impl = internal::StoreConnection;  // defined in src/store_impl.h
   explicit Store(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
@@ -385,8 +387,8 @@ class Transaction {
 
  private:
   friend class Store;
-  explicit Transaction(Store::Impl* impl) : impl_(impl) {}
-  Store::Impl* impl_;
+  explicit Transaction(internal::StoreConnection* impl) : impl_(impl) {}
+  internal::StoreConnection* impl_;
 };
 
 // SHA-256 (hex) identifying a skeleton's structure and rig: metres_per_unit and every joint's name,
