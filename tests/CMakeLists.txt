@@ -80,10 +80,23 @@ add_test(NAME ctest_entries
                  -DTEST_BINARY=$<TARGET_FILE:motiondb_tests> -DCTEST=${CMAKE_CTEST_COMMAND}
                  -P ${PROJECT_SOURCE_DIR}/tools/check_ctest_entries.cmake)
 
-# The exported CMake package works for a project outside this tree.
+# The installed package, and nothing of the build tree, serves a project outside this tree: one
+# install (a fixture), then tests/consumer's pipeline and doc/api.md's program against it.
+set(motiondb_test_prefix ${PROJECT_BINARY_DIR}/test-install)
+add_test(NAME install_package
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/install.sh ${PROJECT_BINARY_DIR}
+                 ${motiondb_test_prefix})
+set_tests_properties(install_package PROPERTIES FIXTURES_SETUP installed_package)
 add_test(NAME install_consumer
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints 3 frames 1 head_y 105")
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${motiondb_test_prefix}
+                 ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/test-consumer)
+set_tests_properties(install_consumer PROPERTIES FIXTURES_REQUIRED installed_package
+  PASS_REGULAR_EXPRESSION "imported 16 takes, model 1, [1-5] indices\nquery: [1-9][0-9]* of [0-9]+ segments matched by model 1, gesture vote [a-z-]+\nfill: [0-9]+ joints, [0-9]+ frames")
+add_test(NAME api_guide
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/api_guide.sh ${motiondb_test_prefix}
+                 ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/test-api-guide)
+set_tests_properties(api_guide PROPERTIES FIXTURES_REQUIRED installed_package
+  PASS_REGULAR_EXPRESSION "api guide: fill writes what motiondb query --synthesize writes")
 include(cli/import_cli.cmake)
 include(cli/evaluate_cli.cmake)
 include(cli/verify_cli.cmake)

@@ -1,12 +1,16 @@
 #!/bin/sh
-# Installs the built motiondb into a temporary prefix and builds + runs tests/consumer against it.
-# Usage: run.sh BUILD_DIR SOURCE_DIR
+# Builds tests/consumer against the installed package in PREFIX and runs doc/api.md's pipeline with
+# it on a small generated set: import -> index -> query -> fill.
+# Usage: run.sh PREFIX SOURCE_DIR WORK_DIR
 set -eu
-build=$1
+prefix=$1
 src=$2
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
-cmake --install "$build" --prefix "$work/prefix" > "$work/install.log"
-cmake -S "$src/tests/consumer" -B "$work/build" -G Ninja -DCMAKE_PREFIX_PATH="$work/prefix" > "$work/configure.log"
+work=$3
+rm -rf "$work"
+mkdir -p "$work"
+cmake -S "$src/tests/consumer" -B "$work/build" -G Ninja -DCMAKE_PREFIX_PATH="$prefix" \
+  > "$work/configure.log"
 cmake --build "$work/build" > "$work/build.log"
-"$work/build/consumer"
+"$prefix/bin/motiondb" generate --out "$work/takes" --variations 2 > /dev/null
+"$prefix/bin/motiondb" generate --out "$work/held_out" --seed 7 --variations 1 > /dev/null
+"$work/build/consumer" "$work/takes" "$work/held_out/ok_v1.bvh" "$work/store.db" "$work/ok.bvh"
