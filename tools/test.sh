@@ -1,6 +1,7 @@
 #!/bin/sh
-# The whole test suite: installs the packages, checks the formatting of every C++ file
-# (clang-format-14 with .clang-format; a file it would change fails the run), then
+# The whole test suite: installs the build and test packages (install-deps.sh --test), checks the
+# formatting of every C++ file (clang-format-14 with .clang-format; a file it would change fails
+# the run), then
 #   1. builds everything with g++ and warnings as errors and runs every CTest test (build/ci);
 #   2. builds the unit tests, the CLI and the fuzz targets with clang-14 and ASan + UBSan
 #      (build/ci-asan) and runs the unit tests and the CLI tests under the sanitizers, the
@@ -11,7 +12,7 @@
 # Environment: MOTIONDB_CI_SANITIZE=0 skips steps 2 and 3.
 set -eu
 root=$(cd "$(dirname "$0")/.." && pwd)
-"$root/tools/install-deps.sh"
+"$root/tools/install-deps.sh" --test
 start=$(date +%s)
 
 (cd "$root" && find libmotiondb importers indexer query cli tests bench \( -name '*.cc' -o -name '*.h' \) \
