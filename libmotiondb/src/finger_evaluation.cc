@@ -136,7 +136,7 @@ Status import_store_part(Store& store, const TakeSplit& split, const HandRig& ri
   MOTIONDB_TRY(Transaction transaction, store.begin());
   MOTIONDB_TRY(
       const SessionId session,
-      store.insert_import_session(std::string("motiondb evaluate --protocol fingers: ") + source +
+      store.insert_import_session(std::string("motiondb evaluate-fingers: ") + source +
                                   " frames [0, " + std::to_string(split.split_frame) + ")"));
   MOTIONDB_TRY(const SkeletonId skeleton, store.insert_skeleton(split.store_part.skeleton, rig));
   NewTake row;

@@ -18,7 +18,7 @@
 
 namespace motiondb::finger_evaluation_internal {
 
-constexpr const char* kWhere = "evaluate --protocol fingers";
+constexpr const char* kWhere = "evaluate-fingers";
 
 inline Error invalid(const std::string& what) {
   return Error(ErrorCode::kInvalidInput, kWhere, what);

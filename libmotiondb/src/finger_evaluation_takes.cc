@@ -115,8 +115,8 @@ Status copy_other_takes(const Store& store, const std::vector<TakeRecord>& takes
   MOTIONDB_TRY(Transaction transaction, scratch.begin());
   MOTIONDB_TRY(const SessionId session,
                scratch.insert_import_session(
-                   "motiondb evaluate --protocol fingers-loto: " + store.path().string() +
-                   " without take " + std::to_string(held.id) + " '" + held.name + "'"));
+                   "motiondb evaluate-fingers --loto: " + store.path().string() + " without take " +
+                   std::to_string(held.id) + " '" + held.name + "'"));
   for (const TakeRecord& t : takes) {
     if (t.id == held.id || t.sha256 == held.sha256 || same_path(t.source_path, held.source_path)) {
       continue;

@@ -4,9 +4,11 @@
 // itself, so the cache may be emptied (it is bounded) while other calls synthesize from them.
 #include "motiondb/finger_filler.h"
 
+#include <exception>
 #include <map>
 #include <mutex>
 #include <new>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -112,6 +114,11 @@ namespace {
 
 Error out_of_memory() { return Error(ErrorCode::kLimitExceeded, "fill", "out of memory"); }
 
+// A bug of ours or of a library's: the call fails, the filler stays usable.
+Error internal_error(const std::exception& e) {
+  return Error(ErrorCode::kInternal, "fill", std::string("internal error: ") + e.what());
+}
+
 }  // namespace
 
 FingerFiller::FingerFiller(std::unique_ptr<State> state) : state_(std::move(state)) {}
@@ -133,6 +140,8 @@ Result<FingerFiller> FingerFiller::open(const std::filesystem::path& store,
     return FingerFiller(std::move(state));
   } catch (const std::bad_alloc&) {
     return out_of_memory();
+  } catch (const std::exception& e) {
+    return internal_error(e);
   }
 }
 
@@ -147,6 +156,8 @@ Result<QueryResult> FingerFiller::query(const Motion& body, const HandRig& rig) 
     return state_->query(lease.store(), body, rig);
   } catch (const std::bad_alloc&) {
     return out_of_memory();
+  } catch (const std::exception& e) {
+    return internal_error(e);
   }
 }
 
@@ -159,6 +170,8 @@ Result<Motion> FingerFiller::fill(const Motion& body) const {
     return std::move(filled.motion);
   } catch (const std::bad_alloc&) {
     return out_of_memory();
+  } catch (const std::exception& e) {
+    return internal_error(e);
   }
 }
 
@@ -169,6 +182,8 @@ Result<FilledMotion> FingerFiller::synthesize(const Motion& body, const HandRig&
     return state_->synthesize(lease.store(), body, rig, matches);
   } catch (const std::bad_alloc&) {
     return out_of_memory();
+  } catch (const std::exception& e) {
+    return internal_error(e);
   }
 }
 

@@ -25,12 +25,13 @@ std::vector<Neighbour> brute_force_search(const PhaseIndex& index,
   return all;
 }
 
-Result<HandRig> query_rig(const Skeleton& skeleton, std::string_view where) {
-  MOTIONDB_TRY(HandRig rig, find_hand_rig(skeleton));
+Result<HandRig> query_rig(const Skeleton& skeleton, std::string_view where,
+                          const RigOverrides& overrides) {
+  MOTIONDB_TRY(HandRig rig, find_hand_rig(skeleton, overrides));
   if (!rig.arm(Side::kLeft).has_arm() && !rig.arm(Side::kRight).has_arm()) {
     return Error(ErrorCode::kInvalidInput, std::string(where),
-                 "no arm (shoulder, elbow, wrist) found in the skeleton; see --rig-overrides "
-                 "of motiondb import for the joint roles");
+                 "no arm (shoulder, elbow, wrist) found in the skeleton; name its joints with "
+                 "--rig-overrides FILE (lines 'joint_name role', e.g. 'RArm right.elbow')");
   }
   return rig;
 }

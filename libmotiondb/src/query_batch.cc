@@ -28,11 +28,6 @@ std::string lower(std::string text) {
   return text;
 }
 
-bool is_take_file(const fs::path& path) {
-  const std::string ext = lower(path.extension().string());
-  return ext == ".bvh" || ext == ".amc";
-}
-
 fs::path canonical_or_self(const fs::path& path) {
   std::error_code ec;
   const fs::path c = fs::weakly_canonical(path, ec);
@@ -74,8 +69,12 @@ Status run_input(const FingerFiller& filler, const BatchQueryRequest& request, B
     return Error(ErrorCode::kInvalidInput, output.string(), "already exists; --force replaces it");
   }
   MOTIONDB_TRY(const Motion motion, read_input(item->path, request.skeleton));
+  if (motion.num_frames() == 0) {
+    return Error(ErrorCode::kInvalidInput, item->path.string(), "has no frames: nothing to query");
+  }
   item->frame_time = motion.frame_time;
-  MOTIONDB_TRY(const HandRig rig, query_rig(motion.skeleton, item->path.string()));
+  MOTIONDB_TRY(const HandRig rig,
+               query_rig(motion.skeleton, item->path.string(), request.rig_overrides));
   MOTIONDB_TRY(item->result, filler.query(motion, rig));
   if (!output.empty())
     MOTIONDB_TRY_STATUS(synthesize_to(filler, motion, rig, request, item, output));
@@ -83,34 +82,6 @@ Status run_input(const FingerFiller& filler, const BatchQueryRequest& request, B
 }
 
 }  // namespace
-
-Result<std::vector<fs::path>> collect_query_inputs(const std::vector<fs::path>& paths) {
-  std::vector<fs::path> out;
-  std::set<fs::path> seen;
-  const auto add = [&](const fs::path& path) {
-    if (seen.insert(canonical_or_self(path)).second) out.push_back(path);
-  };
-  for (const fs::path& path : paths) {
-    std::error_code ec;
-    const fs::file_status status = fs::status(path, ec);
-    if (!fs::is_directory(status)) {  // missing files fail as inputs, where the reader says why
-      add(path);
-      continue;
-    }
-    std::vector<fs::path> found;
-    for (fs::directory_iterator it(path, ec), end; !ec && it != end; it.increment(ec)) {
-      std::error_code file_ec;
-      if (is_take_file(it->path()) && it->is_regular_file(file_ec)) found.push_back(it->path());
-    }
-    if (ec) return Error(ErrorCode::kIoError, path.string(), "cannot list: " + ec.message());
-    if (found.empty()) {
-      return Error(ErrorCode::kInvalidInput, path.string(), "folder holds no .bvh or .amc file");
-    }
-    std::sort(found.begin(), found.end());
-    for (const fs::path& f : found) add(f);
-  }
-  return out;
-}
 
 Result<std::vector<fs::path>> batch_output_paths(const std::vector<fs::path>& inputs,
                                                  const fs::path& out_dir) {
@@ -168,6 +139,9 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
         if (!status.ok()) item.error = status.error();
       } catch (const std::bad_alloc&) {
         item.error = Error(ErrorCode::kLimitExceeded, item.path.string(), "out of memory");
+      } catch (const std::exception& e) {  // a bug of ours or a library's: this input fails alone
+        item.error = Error(ErrorCode::kInternal, item.path.string(),
+                           std::string("internal error: ") + e.what());
       }
       const std::lock_guard<std::mutex> guard(lock);
       if (item.error) ++summary.failed;

@@ -248,8 +248,8 @@ struct FingerTakesReport {
 // take; per-phase errors weighted by frames. Percentiles do not pool: NaN (null in JSON).
 std::vector<FingerMethodResult> finger_totals(const std::vector<FingerEvaluationReport>& takes);
 
-// Leave one take out over a store of finger takes (`--protocol fingers-loto`): each take with
-// moving fingers in turn is queried whole (evaluate_finger_take) against a scratch store, in
+// Leave one take out over a store of finger takes (`motiondb evaluate-fingers --loto`): each take
+// with moving fingers in turn is queried whole (evaluate_finger_take) against a scratch store, in
 // `scratch_dir`, that holds the store's other takes (re-imported and segmented with the store's
 // settings; takes with the same bytes or source path as the held-out one are left out too) and
 // is deleted afterwards. `progress` (optional) hears "take i/n: name". The store is only read.
