@@ -41,8 +41,10 @@ endif()
 
 add_subdirectory(libmotiondb)
 add_subdirectory(importers)
+add_subdirectory(inspect)
 add_subdirectory(indexer)
 add_subdirectory(query)
+add_subdirectory(eval)
 add_subdirectory(cli)
 
 if(MOTIONDB_BUILD_TESTS)

@@ -5,15 +5,15 @@
 #include <vector>
 
 #include "cli/command.h"
-#include "importers/generate_command.h"
+#include "eval/evaluate_command.h"
+#include "eval/finger_evaluate_command.h"
+#include "eval/generate_command.h"
+#include "eval/plot_command.h"
 #include "importers/import_command.h"
-#include "importers/info_command.h"
-#include "importers/plot_command.h"
 #include "importers/segment_command.h"
-#include "indexer/evaluate_command.h"
-#include "indexer/finger_evaluate_command.h"
 #include "indexer/index_command.h"
-#include "indexer/verify_command.h"
+#include "inspect/info_command.h"
+#include "inspect/verify_command.h"
 #include "query/query_command.h"
 
 namespace {

@@ -6,7 +6,7 @@
 #include <sstream>
 
 #include "cli/command.h"
-#include "indexer/model_spec_options.h"
+#include "cli/model_spec_options.h"
 #include "motiondb/indexing.h"
 
 namespace motiondb::cli {

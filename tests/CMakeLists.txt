@@ -18,7 +18,7 @@ add_executable(motiondb_tests
   plot_test.cc
   plot_fingers_test.cc
   plot_hands_test.cc
-  pipeline_test.cc
+  indexing_test.cc
   finger_filler_test.cc
   hand_rig_test.cc
   generator_test.cc

@@ -1,4 +1,4 @@
-#include "../libmotiondb/src/byte_codec.h"
+#include "../libmotiondb/src/util/byte_codec.h"
 
 #include <catch2/catch.hpp>
 #include <cmath>

@@ -8,7 +8,7 @@
 #include <string>
 #include <vector>
 
-#include "motiondb/evaluation.h"
+#include "motiondb/eval/evaluation.h"
 #include "motiondb/model.h"
 
 namespace {

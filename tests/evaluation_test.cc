@@ -1,4 +1,4 @@
-#include "motiondb/evaluation.h"
+#include "motiondb/eval/evaluation.h"
 
 #include <Eigen/Core>
 #include <algorithm>
@@ -19,8 +19,8 @@
 #include <vector>
 
 #include "motiondb/analysis.h"
-#include "motiondb/evaluation_run.h"
-#include "motiondb/generator.h"
+#include "motiondb/eval/evaluation_run.h"
+#include "motiondb/eval/generator.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/import.h"
 #include "motiondb/labels.h"

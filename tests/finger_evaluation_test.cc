@@ -1,4 +1,4 @@
-#include "motiondb/finger_evaluation.h"
+#include "motiondb/eval/finger_evaluation.h"
 
 #include <algorithm>
 #include <catch2/catch.hpp>
@@ -13,7 +13,7 @@
 #include "finger_test_util.h"
 #include "motiondb/analysis.h"
 #include "motiondb/bvh.h"
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/import.h"
 #include "motiondb/sha256.h"

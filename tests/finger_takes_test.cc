@@ -10,7 +10,7 @@
 
 #include "finger_test_util.h"
 #include "motiondb/analysis.h"
-#include "motiondb/finger_evaluation.h"
+#include "motiondb/eval/finger_evaluation.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/sha256.h"
 #include "test_util.h"

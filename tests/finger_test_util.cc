@@ -1,6 +1,6 @@
 #include "finger_test_util.h"
 
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 
 namespace motiondb::test {
 

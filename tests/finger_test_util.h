@@ -2,7 +2,7 @@
 #ifndef MOTIONDB_TESTS_FINGER_TEST_UTIL_H_
 #define MOTIONDB_TESTS_FINGER_TEST_UTIL_H_
 
-#include "motiondb/finger_evaluation.h"
+#include "motiondb/eval/finger_evaluation.h"
 #include "motiondb/motion.h"
 
 namespace motiondb::test {

@@ -1,4 +1,4 @@
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 
 #include <Eigen/Geometry>
 #include <algorithm>

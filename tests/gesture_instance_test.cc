@@ -3,7 +3,7 @@
 #include <catch2/catch.hpp>
 
 #include "motiondb/analysis.h"
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 #include "motiondb/import.h"
 #include "test_util.h"
 

@@ -11,8 +11,8 @@
 #include <thread>
 #include <vector>
 
-#include "../libmotiondb/src/mapped_file.h"
-#include "../libmotiondb/src/phase_index_check_record.h"
+#include "../libmotiondb/src/index/phase_index_check_record.h"
+#include "../libmotiondb/src/util/mapped_file.h"
 #include "motiondb/phase_index.h"
 #include "test_util.h"
 

@@ -14,7 +14,7 @@
 #include <string>
 #include <vector>
 
-#include "../libmotiondb/src/crc32c.h"
+#include "../libmotiondb/src/util/crc32c.h"
 #include "test_util.h"
 
 namespace {

@@ -6,9 +6,9 @@
 #include <vector>
 
 #include "motiondb/bvh.h"
+#include "motiondb/eval/plot.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/kinematics.h"
-#include "motiondb/plot.h"
 #include "motiondb/segmentation.h"
 #include "test_util.h"
 

@@ -6,8 +6,8 @@
 
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
+#include "motiondb/eval/plot.h"
 #include "motiondb/hand_rig.h"
-#include "motiondb/plot.h"
 #include "test_util.h"
 
 namespace motiondb {

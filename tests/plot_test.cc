@@ -1,4 +1,4 @@
-#include "motiondb/plot.h"
+#include "motiondb/eval/plot.h"
 
 #include <algorithm>
 #include <catch2/catch.hpp>

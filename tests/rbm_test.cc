@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "../libmotiondb/src/learning_random.h"
-#include "../libmotiondb/src/rbm_sampling.h"
+#include "../libmotiondb/src/learning/learning_random.h"
+#include "../libmotiondb/src/learning/rbm_sampling.h"
 #include "motiondb/sha256.h"
 
 namespace {

@@ -9,7 +9,7 @@
 #include <vector>
 
 #include "motiondb/bvh.h"
-#include "motiondb/finger_evaluation.h"
+#include "motiondb/eval/finger_evaluation.h"
 #include "motiondb/kinematics.h"
 #include "motiondb/synthesis.h"
 #include "test_util.h"

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/model_spec.h"
 #include "motiondb/motion.h"

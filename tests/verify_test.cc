@@ -7,7 +7,7 @@
 
 #include "motiondb/analysis.h"
 #include "motiondb/bvh.h"
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 #include "motiondb/import.h"
 #include "motiondb/indexing.h"
 #include "test_util.h"

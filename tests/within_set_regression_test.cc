@@ -1,4 +1,4 @@
-#include "motiondb/within_set_regression.h"
+#include "motiondb/eval/within_set_regression.h"
 
 #include <catch2/catch.hpp>
 #include <random>

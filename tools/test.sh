@@ -15,7 +15,7 @@ root=$(cd "$(dirname "$0")/.." && pwd)
 "$root/tools/install-deps.sh" --test
 start=$(date +%s)
 
-(cd "$root" && find libmotiondb importers indexer query cli tests bench \( -name '*.cc' -o -name '*.h' \) \
+(cd "$root" && find libmotiondb importers inspect indexer query eval cli tests bench \( -name '*.cc' -o -name '*.h' \) \
   -print | sort | xargs clang-format-14 --dry-run -Werror)
 echo "test.sh: formatting checked"
 

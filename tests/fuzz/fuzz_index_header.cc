@@ -7,7 +7,7 @@
 #include <string>
 #include <string_view>
 
-#include "../../libmotiondb/src/crc32c.h"
+#include "../../libmotiondb/src/util/crc32c.h"
 #include "motiondb/phase_index.h"
 
 namespace {
