@@ -19,6 +19,8 @@ add_executable(motiondb_tests
   plot_fingers_test.cc
   plot_hands_test.cc
   indexing_test.cc
+  query_test.cc
+  finger_motion_test.cc
   finger_filler_test.cc
   hand_rig_test.cc
   generator_test.cc

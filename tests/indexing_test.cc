@@ -1,6 +1,7 @@
-// The stages after segmentation, end to end on a small generated store: model training (model.h),
-// finger-motion triplets (finger_motion.h), the store's model tables, index building and loading
-// (indexing.h) and queries (query.h).
+// indexing.h end to end on a small generated store: training a model of the store (labels or
+// finger motion, or one copied from another store), the store's model tables, building, replacing
+// and loading the indices (stale when the store changes, retried when an index run finishes
+// meanwhile), and the query that checks them against brute force. Queries: query_test.cc.
 #include "motiondb/indexing.h"
 
 #include <algorithm>
@@ -19,109 +20,6 @@
 
 namespace motiondb {
 namespace {
-
-ModelSpec small_spec() {
-  ModelSpec spec = test::simple_spec();
-  spec.rbm.hidden = 16;
-  spec.rbm.epochs = 5;
-  spec.triplets.max_triplets = 2000;
-  spec.metric.max_iterations = 200;
-  return spec;
-}
-
-TEST_CASE("ModelSpec round-trips through text", "[model]") {
-  ModelSpec spec = small_spec();
-  spec.use_rbm = false;
-  spec.metric.c = 0.25;
-  spec.scheme = Scheme::kTwoPhase;
-  const Result<ModelSpec> parsed = ModelSpec::parse(spec.to_string());
-  REQUIRE(parsed.ok());
-  CHECK(parsed.value().to_string() == spec.to_string());
-  CHECK_FALSE(ModelSpec::parse("hidden=abc").ok());
-  CHECK_FALSE(ModelSpec::parse("colour=3").ok());
-  CHECK(parse_feature_set("jorg_wrist").value() == FeatureSet::kJorgWrist);
-  CHECK_FALSE(parse_feature_set("x").ok());
-}
-
-TEST_CASE("Model::train: standardization, RBM, a metric per phase, embed", "[model]") {
-  TrainingSet data;
-  data.label_names = {"a", "b"};
-  const int rows = 60;
-  data.features.resize(rows, 4);
-  for (int r = 0; r < rows; ++r) {
-    const int label = r % 2;
-    data.features.row(r) << label * 3.0 + 0.1 * std::sin(r), std::cos(r * 1.3), 5.0, r * 0.01;
-    data.labels.push_back(label);
-    data.phases.push_back(r < 40 ? Phase::kP1 : Phase::kP2);
-  }
-  for (bool rbm : {false, true}) {
-    ModelSpec spec = small_spec();
-    spec.use_rbm = rbm;
-    const Result<Model> model = Model::train(data, spec);
-    REQUIRE(model.ok());
-    CHECK(model.value().has_metric(Phase::kP1));
-    CHECK(model.value().has_metric(Phase::kP2));
-    CHECK_FALSE(model.value().has_metric(Phase::kP3));
-    CHECK(model.value().output_dimension() == (rbm ? 16 : 4));
-    const Result<Eigen::MatrixXd> embedded = model.value().embed(data.features, Phase::kP1);
-    REQUIRE(embedded.ok());
-    CHECK(embedded.value().cols() == model.value().output_dimension());
-    CHECK_FALSE(model.value().embed(data.features, Phase::kP3).ok());
-    CHECK_FALSE(model.value().transform(Eigen::MatrixXd::Zero(2, 3)).ok());
-    if (!rbm) {
-      // The constant column is standardized with stddev 1, not divided by zero.
-      CHECK(model.value().stddev()[2] == 1.0);
-      // The weight goes to the informative first feature.
-      const Eigen::VectorXd& a = model.value().metrics().at(Phase::kP1).weights;
-      CHECK(a[0] >= a.maxCoeff() - 1e-12);
-    }
-  }
-  TrainingSet empty;
-  CHECK_FALSE(Model::train(empty, small_spec()).ok());
-  // The hash follows the content: an equal copy hashes the same, each field changes it.
-  const TrainingSet copy = data;
-  CHECK(copy.sha256() == data.sha256());
-  CHECK(data.sha256().size() == 64);
-  TrainingSet other = data;
-  other.labels[0] = 1;
-  CHECK(other.sha256() != data.sha256());
-  other = data;
-  other.features(7, 2) += 1e-9;
-  CHECK(other.sha256() != data.sha256());
-  other = data;
-  other.phases[0] = Phase::kP3;
-  CHECK(other.sha256() != data.sha256());
-}
-
-TEST_CASE("finger triplets order segments by finger motion", "[model]") {
-  std::vector<Eigen::VectorXd> descriptors;
-  for (int i = 0; i < 30; ++i) descriptors.push_back(Eigen::VectorXd::Constant(3, i * 1.0));
-  descriptors.push_back(Eigen::VectorXd());  // no fingers: in no triplet
-  const std::vector<Triplet> triplets = finger_triplets(descriptors, FingerTripletOptions());
-  REQUIRE_FALSE(triplets.empty());
-  for (const Triplet& t : triplets) {
-    CHECK(std::abs(t.f - t.r) < std::abs(t.g - t.r));
-    CHECK(t.r != 30);
-    CHECK(t.f != 30);
-    CHECK(t.g != 30);
-  }
-  CHECK(finger_triplets(descriptors, FingerTripletOptions()) == triplets);  // deterministic
-}
-
-TEST_CASE("finger_descriptor samples the hand's finger rotations", "[model]") {
-  const Skeleton skeleton = test::test_skeleton();
-  const Motion motion = test::random_motion(skeleton, 40, 3);
-  const HandRig rig = find_hand_rig(skeleton).value();
-  const Result<Eigen::VectorXd> d = finger_descriptor(motion, rig, Side::kRight, 5, 30, 4);
-  REQUIRE(d.ok());
-  CHECK(d.value().size() ==
-        4 * 3 * static_cast<Eigen::Index>(rig.arm(Side::kRight).finger_joints().size()));
-  CHECK_FALSE(finger_descriptor(motion, rig, Side::kRight, 5, 40, 4).ok());
-  HandRig no_fingers = rig;
-  for (auto& chain : no_fingers.arms[1].fingers) chain.clear();
-  CHECK(finger_descriptor(motion, no_fingers, Side::kRight, 0, 10).error().code() ==
-        ErrorCode::kNotFound);
-}
 
 // finger_candidates: per hand, the segments with matches, candidates in rank order.
 void check_finger_candidates(const QueryResult& result) {
@@ -152,7 +50,7 @@ TEST_CASE("index, load and query a store: exact equals brute force, stale after 
           "[indexing][query]") {
   test::GeneratedStore g = test::generated_store(2, true);
   TrainOptions train;
-  train.spec = small_spec();
+  train.spec = test::quick_spec();
   const Result<std::int64_t> model = train_store_model(g.store, train);
   REQUIRE(model.ok());
   CHECK(g.store.latest_model().value() == model.value());
@@ -244,7 +142,7 @@ TEST_CASE("index, load and query a store: exact equals brute force, stale after 
 TEST_CASE("a new model's indices replace the old set only once complete", "[indexing]") {
   test::GeneratedStore g = test::generated_store(1, true);
   TrainOptions train;
-  train.spec = small_spec();
+  train.spec = test::quick_spec();
   train.spec.use_rbm = false;
   IndexBuildOptions build;
   build.algorithm = IndexAlgorithm::kLinear;
@@ -317,7 +215,7 @@ TEST_CASE("unlabelled stores learn from finger motion, models transfer between s
           "[indexing]") {
   test::GeneratedStore unlabelled = test::generated_store(1, false);
   TrainOptions train;
-  train.spec = small_spec();
+  train.spec = test::quick_spec();
   const Result<StoreTrainingSet> set = store_training_set(unlabelled.store, train);
   REQUIRE(set.ok());
   CHECK(set.value().source == "finger_motion");
@@ -353,196 +251,6 @@ TEST_CASE("unlabelled stores learn from finger motion, models transfer between s
   CHECK(finger_record.spec == expected.to_string());
 }
 
-TEST_CASE("same-hand models match only segments of the query's hand, and --match overrides it",
-          "[indexing][query]") {
-  test::GeneratedStore g = test::generated_store(1, true);
-  TrainOptions train;
-  train.spec = ModelSpec{};
-  train.spec.rbm.hidden = 8;
-  train.spec.rbm.epochs = 3;
-  train.spec.c_grid = {1e-3};
-  train.spec.k_grid = {1};
-  const Result<std::int64_t> model = train_store_model(g.store, train);
-  REQUIRE(model.ok());
-  const Model loaded = g.store.load_model(model.value()).value();
-  CHECK(loaded.spec().same_hand);
-  CHECK(loaded.spec().feature_set == FeatureSet::kExtended);
-  CHECK(loaded.output_dimension() == 133 + 8);
-  // k and the selection survive the store.
-  for (const auto& [phase, metric] : loaded.metrics()) {
-    CHECK(metric.targets == 1);
-    CHECK_THAT(metric.selection, Catch::Contains("inner-cv"));
-  }
-  IndexBuildOptions build;
-  build.algorithm = IndexAlgorithm::kLinear;
-  REQUIRE(build_store_indices(g.store, model.value(), default_index_dir(g.path), build).ok());
-  const LoadedIndices indices = load_store_indices(g.store).value();
-  const GeneratedTake& take = g.takes[2];
-  const HandRig rig = find_hand_rig(take.motion.skeleton).value();
-  QueryOptions options;
-  options.k = 6;
-  const QueryResult same = query_motion(g.store, indices, take.motion, rig, options).value();
-  int matches = 0;
-  for (const QuerySegment& s : same.segments) {
-    for (const QueryMatch& m : s.matches) {
-      CHECK(m.hand == s.segment.hand);
-      ++matches;
-    }
-    if (!s.matches.empty()) CHECK(s.matches.size() == 6u);
-  }
-  CHECK(matches > 0);
-  options.hand_match = QueryOptions::HandMatch::kAny;
-  const QueryResult any = query_motion(g.store, indices, take.motion, rig, options).value();
-  REQUIRE(any.segments.size() == same.segments.size());
-  bool other_hand = false;
-  for (size_t i = 0; i < any.segments.size(); ++i) {
-    if (any.segments[i].matches.empty()) continue;
-    // The unrestricted nearest is at least as near as the same-hand nearest.
-    CHECK(any.segments[i].matches[0].distance <= same.segments[i].matches[0].distance + 1e-6);
-    for (const QueryMatch& m : any.segments[i].matches) {
-      other_hand = other_hand || m.hand != any.segments[i].segment.hand;
-    }
-  }
-  CHECK(other_hand);  // the generated gestures move both hands alike: some cross over
-}
-
-// A generated store with one model's exact indices, and `count` of its takes written as BVH files
-// (the inputs of a batch) in <store folder>/in.
-struct BatchFixture {
-  test::GeneratedStore g;
-  std::vector<std::filesystem::path> inputs;
-};
-
-BatchFixture batch_fixture(std::size_t count) {
-  BatchFixture f{test::generated_store(1, true), {}};
-  TrainOptions train;
-  train.spec = small_spec();
-  train.spec.use_rbm = false;
-  const std::int64_t model = train_store_model(f.g.store, train).value();
-  IndexBuildOptions build;
-  build.algorithm = IndexAlgorithm::kLinear;
-  REQUIRE(build_store_indices(f.g.store, model, default_index_dir(f.g.path), build).ok());
-  const std::filesystem::path in = f.g.path.parent_path() / "in";
-  std::filesystem::create_directories(in);
-  for (std::size_t i = 0; i < count; ++i) {
-    const GeneratedTake& take = f.g.takes[i];
-    f.inputs.push_back(in / (take.name + ".bvh"));
-    REQUIRE(save_bvh(take.motion, f.inputs.back()).ok());
-  }
-  return f;
-}
-
-// Runs a batch and returns its items by input position.
-std::map<std::size_t, BatchItem> run_batch(const BatchQueryRequest& request,
-                                           BatchSummary* summary) {
-  std::map<std::size_t, BatchItem> items;
-  std::vector<std::size_t> order;  // no Catch assertions on the workers: Catch is not thread-safe
-  const Result<BatchSummary> result = query_batch(request, [&](const BatchItem& item) {
-    order.push_back(item.input);
-    items.emplace(item.input, item);
-  });
-  REQUIRE(result.ok());
-  for (std::size_t i = 0; i < order.size(); ++i) CHECK(order[i] == i);  // in input order
-  *summary = result.value();
-  return items;
-}
-
-TEST_CASE("collect_take_files and batch_output_paths: folders, duplicates, collisions",
-          "[query][batch]") {
-  const std::filesystem::path dir = test::temp_dir("batch_inputs");
-  std::filesystem::create_directories(dir / "takes" / "sub");
-  for (const char* name : {"b.bvh", "a.BVH", "c.amc", "notes.txt", "sub/d.bvh"}) {
-    std::ofstream(dir / "takes" / name) << "x";
-  }
-  const auto inputs =
-      collect_take_files({dir / "takes", dir / "takes" / "b.bvh", dir / "gone.bvh"});
-  REQUIRE(inputs.ok());
-  CHECK(inputs.value() ==
-        std::vector<std::filesystem::path>{dir / "takes" / "a.BVH", dir / "takes" / "b.bvh",
-                                           dir / "takes" / "c.amc", dir / "gone.bvh"});
-  std::filesystem::create_directories(dir / "empty");
-  CHECK(collect_take_files({dir / "empty"}).error().code() == ErrorCode::kInvalidInput);
-  // Issue 24: links that cannot be followed are inputs (they fail, saying why), never skipped.
-  std::filesystem::create_directories(dir / "links");
-  std::filesystem::create_symlink("loop.bvh", dir / "links" / "loop.bvh");
-  std::filesystem::create_symlink("nowhere.bvh", dir / "links" / "dangling.bvh");
-  std::filesystem::create_directory_symlink(dir / "takes" / "sub", dir / "links" / "folder.bvh");
-  const auto links = collect_take_files({dir / "links"});
-  REQUIRE(links.ok());
-  CHECK(links.value() == std::vector<std::filesystem::path>{dir / "links" / "dangling.bvh",
-                                                            dir / "links" / "loop.bvh"});
-
-  const auto outputs = batch_output_paths(inputs.value(), dir / "out");
-  REQUIRE(outputs.ok());
-  CHECK(outputs.value()[0] == dir / "out" / "a.bvh");
-  CHECK(outputs.value()[2] == dir / "out" / "c.bvh");
-  const auto collide = batch_output_paths({dir / "x" / "t.bvh", dir / "y" / "t.amc"}, dir / "out");
-  REQUIRE_FALSE(collide.ok());
-  CHECK_THAT(collide.error().what(), Catch::Contains("would write it"));
-  const auto onto_input = batch_output_paths({dir / "takes" / "b.bvh"}, dir / "takes");
-  REQUIRE_FALSE(onto_input.ok());
-  CHECK_THAT(onto_input.error().what(), Catch::Contains("would overwrite an input"));
-}
-
-TEST_CASE("query_batch answers every good input once, reports bad ones and keeps going",
-          "[query][batch]") {
-  BatchFixture f = batch_fixture(3);
-  const std::filesystem::path bad = f.g.path.parent_path() / "in" / "broken.bvh";
-  std::ofstream(bad) << "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0\n";
-  const std::filesystem::path out = f.g.path.parent_path() / "out";
-  std::filesystem::create_directories(out);
-  BatchQueryRequest request;
-  request.db = f.g.path;
-  request.inputs = {f.inputs[0], bad, f.inputs[1], f.inputs[2]};
-  request.outputs = batch_output_paths(request.inputs, out).value();
-  request.query.k = 3;
-  std::ofstream(request.outputs[2]) << "mine";  // an existing output
-  const auto threads = GENERATE(1, 3);
-  request.threads = threads;
-  INFO("threads " << threads);
-  BatchSummary summary;
-  std::map<std::size_t, BatchItem> items = run_batch(request, &summary);
-  REQUIRE(items.size() == 4);
-  CHECK(summary.done == 4);
-  CHECK(summary.failed == 2);
-  REQUIRE(items[1].error.has_value());
-  CHECK_THAT(items[1].error->to_string(), Catch::StartsWith(bad.string() + ":"));
-  REQUIRE(items[2].error.has_value());
-  CHECK_THAT(items[2].error->to_string(), Catch::Contains("already exists; --force replaces it"));
-  CHECK(test::read_file(request.outputs[2]) == "mine");
-  CHECK_FALSE(std::filesystem::exists(request.outputs[1]));
-  for (const std::size_t i : {std::size_t{0}, std::size_t{3}}) {
-    INFO("input " << i);
-    REQUIRE_FALSE(items[i].error.has_value());
-    CHECK(items[i].output == request.outputs[i]);
-    CHECK(read_bvh(items[i].output).ok());
-    CHECK(items[i].source_takes > 0);
-    // The same answer as one query_motion on the same store.
-    const LoadedIndices indices = load_store_indices(f.g.store).value();
-    const Motion motion = read_bvh(request.inputs[i]).value();
-    const QueryResult single = query_motion(f.g.store, indices, motion,
-                                            find_hand_rig(motion.skeleton).value(), request.query)
-                                   .value();
-    REQUIRE(single.segments.size() == items[i].result.segments.size());
-    for (std::size_t s = 0; s < single.segments.size(); ++s) {
-      REQUIRE(single.segments[s].matches.size() == items[i].result.segments[s].matches.size());
-      for (std::size_t m = 0; m < single.segments[s].matches.size(); ++m) {
-        CHECK(single.segments[s].matches[m].segment_id ==
-              items[i].result.segments[s].matches[m].segment_id);
-      }
-    }
-  }
-  // With force the existing output is replaced; the others are rewritten the same way.
-  request.force = true;
-  items = run_batch(request, &summary);
-  CHECK(summary.failed == 1);
-  CHECK_FALSE(items[2].error.has_value());
-  CHECK(read_bvh(request.outputs[2]).ok());
-  for (const auto& entry : std::filesystem::directory_iterator(out)) {
-    CHECK(entry.path().extension() == ".bvh");  // no temporary file left behind
-  }
-}
-
 TEST_CASE("list_phase_segment_ids gives list_segment_ids' ids without the feature rows",
           "[indexing][store]") {
   test::GeneratedStore g = test::generated_store(1, true);
@@ -556,42 +264,11 @@ TEST_CASE("list_phase_segment_ids gives list_segment_ids' ids without the featur
   CHECK(g.store.list_phase_segment_ids(Scheme::kTwoPhase, Phase::kP1).value().empty());
 }
 
-TEST_CASE("store_segmentation_options reads the store's settings once for many queries",
-          "[query][batch]") {
-  test::GeneratedStore g = test::generated_store(1, true);
-  SegmentationOptions changed;
-  changed.smoothing_seconds *= 2;
-  // A settings row no segment uses: the store's settings stay the ones its segments were made with.
-  REQUIRE(g.store.insert_segmentation_params(changed.to_string()).ok());
-  const SegmentationOptions read = store_segmentation_options(g.store).value();
-  CHECK(read.to_string() == SegmentationOptions().to_string());
-  TrainOptions train;
-  train.spec = small_spec();
-  train.spec.use_rbm = false;
-  const std::int64_t model = train_store_model(g.store, train).value();
-  IndexBuildOptions build;
-  build.algorithm = IndexAlgorithm::kLinear;
-  REQUIRE(build_store_indices(g.store, model, default_index_dir(g.path), build).ok());
-  const LoadedIndices indices = load_store_indices(g.store).value();
-  const GeneratedTake& take = g.takes[2];
-  const HandRig rig = find_hand_rig(take.motion.skeleton).value();
-  const QueryResult once = query_motion(g.store, indices, take.motion, rig, {}).value();
-  const QueryResult given = query_motion(g.store, indices, take.motion, rig, {}, read).value();
-  CHECK(once.segmentation_settings == given.segmentation_settings);
-  REQUIRE(once.segments.size() == given.segments.size());
-  for (std::size_t i = 0; i < once.segments.size(); ++i) {
-    REQUIRE(once.segments[i].matches.size() == given.segments[i].matches.size());
-    for (std::size_t m = 0; m < once.segments[i].matches.size(); ++m) {
-      CHECK(once.segments[i].matches[m].segment_id == given.segments[i].matches[m].segment_id);
-    }
-  }
-}
-
 TEST_CASE("a load racing a finishing motiondb index retries once on the new set",
           "[indexing][concurrency]") {
   test::GeneratedStore g = test::generated_store(1, true);
   TrainOptions train;
-  train.spec = small_spec();
+  train.spec = test::quick_spec();
   train.spec.use_rbm = false;
   IndexBuildOptions build;
   build.algorithm = IndexAlgorithm::kLinear;

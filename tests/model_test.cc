@@ -212,5 +212,69 @@ TEST_CASE("pipeline defaults: RBM learning rates and triplet budget", "[model]")
   CHECK(spec.metric.tolerance == MetricOptions{}.tolerance);
 }
 
+TEST_CASE("ModelSpec round-trips through text", "[model]") {
+  ModelSpec spec = test::quick_spec();
+  spec.use_rbm = false;
+  spec.metric.c = 0.25;
+  spec.scheme = Scheme::kTwoPhase;
+  const Result<ModelSpec> parsed = ModelSpec::parse(spec.to_string());
+  REQUIRE(parsed.ok());
+  CHECK(parsed.value().to_string() == spec.to_string());
+  CHECK_FALSE(ModelSpec::parse("hidden=abc").ok());
+  CHECK_FALSE(ModelSpec::parse("colour=3").ok());
+  CHECK(parse_feature_set("jorg_wrist").value() == FeatureSet::kJorgWrist);
+  CHECK_FALSE(parse_feature_set("x").ok());
+}
+
+TEST_CASE("Model::train: standardization, RBM, a metric per phase, embed", "[model]") {
+  TrainingSet data;
+  data.label_names = {"a", "b"};
+  const int rows = 60;
+  data.features.resize(rows, 4);
+  for (int r = 0; r < rows; ++r) {
+    const int label = r % 2;
+    data.features.row(r) << label * 3.0 + 0.1 * std::sin(r), std::cos(r * 1.3), 5.0, r * 0.01;
+    data.labels.push_back(label);
+    data.phases.push_back(r < 40 ? Phase::kP1 : Phase::kP2);
+  }
+  for (bool rbm : {false, true}) {
+    ModelSpec spec = test::quick_spec();
+    spec.use_rbm = rbm;
+    const Result<Model> model = Model::train(data, spec);
+    REQUIRE(model.ok());
+    CHECK(model.value().has_metric(Phase::kP1));
+    CHECK(model.value().has_metric(Phase::kP2));
+    CHECK_FALSE(model.value().has_metric(Phase::kP3));
+    CHECK(model.value().output_dimension() == (rbm ? 16 : 4));
+    const Result<Eigen::MatrixXd> embedded = model.value().embed(data.features, Phase::kP1);
+    REQUIRE(embedded.ok());
+    CHECK(embedded.value().cols() == model.value().output_dimension());
+    CHECK_FALSE(model.value().embed(data.features, Phase::kP3).ok());
+    CHECK_FALSE(model.value().transform(Eigen::MatrixXd::Zero(2, 3)).ok());
+    if (!rbm) {
+      // The constant column is standardized with stddev 1, not divided by zero.
+      CHECK(model.value().stddev()[2] == 1.0);
+      // The weight goes to the informative first feature.
+      const Eigen::VectorXd& a = model.value().metrics().at(Phase::kP1).weights;
+      CHECK(a[0] >= a.maxCoeff() - 1e-12);
+    }
+  }
+  TrainingSet empty;
+  CHECK_FALSE(Model::train(empty, test::quick_spec()).ok());
+  // The hash follows the content: an equal copy hashes the same, each field changes it.
+  const TrainingSet copy = data;
+  CHECK(copy.sha256() == data.sha256());
+  CHECK(data.sha256().size() == 64);
+  TrainingSet other = data;
+  other.labels[0] = 1;
+  CHECK(other.sha256() != data.sha256());
+  other = data;
+  other.features(7, 2) += 1e-9;
+  CHECK(other.sha256() != data.sha256());
+  other = data;
+  other.phases[0] = Phase::kP3;
+  CHECK(other.sha256() != data.sha256());
+}
+
 }  // namespace
 }  // namespace motiondb

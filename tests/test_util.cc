@@ -242,6 +242,15 @@ Eigen::MatrixXd normal_matrix(int rows, int cols, std::uint32_t seed) {
 
 ModelSpec simple_spec() { return apply_model_preset(ModelSpec{}, "finger-motion").value(); }
 
+ModelSpec quick_spec() {
+  ModelSpec spec = simple_spec();
+  spec.rbm.hidden = 16;
+  spec.rbm.epochs = 5;
+  spec.triplets.max_triplets = 2000;
+  spec.metric.max_iterations = 200;
+  return spec;
+}
+
 ModelSpec paper_spec() { return apply_model_preset(ModelSpec{}, "paper").value(); }
 
 }  // namespace motiondb::test

@@ -76,6 +76,10 @@ GeneratedStore generated_store(int variations, bool labelled);
 // configured, RBM hidden units only, no inner folds. Quick to train on the tests' small sets.
 ModelSpec simple_spec();
 
+// simple_spec() small enough for unit tests: 16 hidden units, 5 epochs, 2000 triplets, 200
+// solver passes.
+ModelSpec quick_spec();
+
 // The paper preset applied to the default model.
 ModelSpec paper_spec();
 
