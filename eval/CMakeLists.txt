@@ -12,5 +12,5 @@ add_library(motiondb_eval_commands STATIC
 )
 target_include_directories(motiondb_eval_commands PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(motiondb_eval_commands
-  PUBLIC motiondb motiondb_cli_common
+  PUBLIC motiondb_eval motiondb_cli_common
   PRIVATE motiondb_warnings Threads::Threads)

@@ -15,18 +15,9 @@ add_library(motiondb
   src/features/features.cc
   src/features/analysis.cc
   src/util/json.cc
-  src/eval/plot.cc
-  src/eval/plot_fingers.cc
-  src/eval/plot_hands.cc
-  src/eval/svg_writer.cc
-  src/eval/svg_writer.h
   src/motion/hand_rig.cc
   src/motion/finger_phalanges.cc
   src/motion/rest_correction.cc
-  src/eval/generator.cc
-  src/eval/generator_internal.h
-  src/eval/generator_gestures.cc
-  src/eval/generator_arm.cc
   src/store/store.cc
   src/store/store_schema.cc
   src/store/store_takes.cc
@@ -64,11 +55,6 @@ add_library(motiondb
   src/learning/model_selection.cc
   src/learning/model_spec.cc
   src/learning/model.cc
-  src/eval/evaluation.cc
-  src/eval/evaluation_data.cc
-  src/eval/evaluation_configurations.cc
-  src/eval/evaluation_report.cc
-  src/eval/evaluation_run.cc
   src/synthesis/synthesis.cc
   src/synthesis/synthesis_options.cc
   src/synthesis/synthesis_align.cc
@@ -78,16 +64,7 @@ add_library(motiondb
   src/synthesis/synthesis_internal.h
   src/motion/finger_retarget.cc
   src/learning/finger_motion.cc
-  src/eval/finger_evaluation.cc
-  src/eval/finger_evaluation_metrics.cc
-  src/eval/finger_evaluation_methods.cc
-  src/eval/finger_evaluation_report.cc
-  src/eval/finger_evaluation_rerank.cc
-  src/eval/finger_evaluation_takes.cc
-  src/eval/finger_evaluation_internal.h
-  src/eval/finger_tradeoff.cc
   src/index/verify.cc
-  src/eval/within_set_regression.cc
   src/index/indexing.cc
   src/query/query.cc
   src/query/query_batch.cc
@@ -99,6 +76,7 @@ add_library(motiondb
   src/util/json_writer.h
   src/util/settings_text.cc
   src/util/settings_text.h
+
 )
 add_library(motiondb::motiondb ALIAS motiondb)
 
@@ -142,6 +120,45 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
                               "-fvect-cost-model=dynamic")
 endif()
 
+# motiondb_eval: the measurement half, outside the product library and never installed: gesture
+# and finger evaluation, their reports, the plots and their SVG, and the default-data generator
+# (headers in include/motiondb/eval/). The `motiondb` command's evaluate, evaluate-fingers, plot and
+# generate, and the tests, link it. Built with the library, it reads two of its private headers:
+# util/json_writer.h (every JSON document of motiondb is written one way) and
+# synthesis/synthesis_internal.h (the baselines carry fingers as synthesis carries them).
+add_library(motiondb_eval STATIC
+  src/eval/plot.cc
+  src/eval/plot_fingers.cc
+  src/eval/plot_hands.cc
+  src/eval/svg_writer.cc
+  src/eval/svg_writer.h
+  src/eval/generator.cc
+  src/eval/generator_internal.h
+  src/eval/generator_gestures.cc
+  src/eval/generator_arm.cc
+  src/eval/evaluation.cc
+  src/eval/evaluation_data.cc
+  src/eval/evaluation_configurations.cc
+  src/eval/evaluation_report.cc
+  src/eval/evaluation_run.cc
+  src/eval/finger_evaluation.cc
+  src/eval/finger_evaluation_metrics.cc
+  src/eval/finger_evaluation_methods.cc
+  src/eval/finger_evaluation_report.cc
+  src/eval/finger_evaluation_rerank.cc
+  src/eval/finger_evaluation_takes.cc
+  src/eval/finger_evaluation_internal.h
+  src/eval/finger_tradeoff.cc
+  src/eval/within_set_regression.cc
+)
+target_include_directories(motiondb_eval PRIVATE src)
+# The same code generation as the library's (the evaluation's figures are compared bit for bit).
+set_target_properties(motiondb_eval PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(motiondb_eval
+  PUBLIC motiondb
+  PRIVATE motiondb_warnings Boost::headers nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX
+          Threads::Threads)
+
 # Installation and the exported CMake package: find_package(motiondb) + motiondb::motiondb.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
@@ -149,7 +166,8 @@ install(TARGETS motiondb EXPORT motiondbTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY include/motiondb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/motiondb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+        PATTERN eval EXCLUDE)
 install(EXPORT motiondbTargets NAMESPACE motiondb::
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/motiondb)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/motiondbConfig.cmake.in

@@ -57,7 +57,7 @@ target_compile_definitions(motiondb_tests PRIVATE
   MOTIONDB_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   MOTIONDB_CLI_PATH="$<TARGET_FILE:motiondb_cli>")  # reliability_test runs the CLI
 add_dependencies(motiondb_tests motiondb_cli)
-target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain
+target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_eval motiondb_warnings Catch2::Catch2WithMain
                       nlohmann_json::nlohmann_json SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
 
 # Unit tests: one CTest entry per TEST_CASE, real-data ones excluded. "-w NoTests": an entry whose
@@ -95,6 +95,11 @@ add_test(NAME install_consumer
                  ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/test-consumer)
 set_tests_properties(install_consumer PROPERTIES FIXTURES_REQUIRED installed_package
   PASS_REGULAR_EXPRESSION "imported 16 takes, model 1, [1-5] indices\nquery: [1-9][0-9]* of [0-9]+ segments matched by model 1, gesture vote [a-z-]+\nfill: [0-9]+ joints, [0-9]+ frames")
+add_test(NAME installed_core
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/core_symbols.sh ${motiondb_test_prefix}
+                 $<TARGET_FILE:motiondb_eval>)
+set_tests_properties(installed_core PROPERTIES FIXTURES_REQUIRED installed_package
+  PASS_REGULAR_EXPRESSION "in both: 0, evaluation names in core: 0, eval headers installed: 0")
 add_test(NAME api_guide
          COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/api_guide.sh ${motiondb_test_prefix}
                  ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/test-api-guide)
