@@ -1,7 +1,7 @@
 // What every `motiondb` subcommand shares: the command table entry, exit codes, the progress bar
-// and the Error -> message mapping. Each stage folder (importers/, indexer/, query/) implements its
-// commands as `int run_xxx(const std::vector<std::string>& args)` (args exclude the program and
-// subcommand names) and registers them in cli/main.cc.
+// and the Error -> message mapping. Each command folder (importers/, inspect/, indexer/, query/,
+// eval/) implements its commands as `int run_xxx(const std::vector<std::string>& args)` (args
+// exclude the program and subcommand names) and registers them in cli/main.cc.
 #ifndef MOTIONDB_CLI_COMMAND_H_
 #define MOTIONDB_CLI_COMMAND_H_
 

@@ -2,8 +2,8 @@
 // share: `--set key=value` (repeatable), the keys of ModelSpec::to_string, read by ModelSpec::set
 // onto the command's starting spec (which checks every range: ModelSpec::validate), and the
 // help's list of every key with its default.
-#ifndef MOTIONDB_INDEXER_MODEL_SPEC_OPTIONS_H_
-#define MOTIONDB_INDEXER_MODEL_SPEC_OPTIONS_H_
+#ifndef MOTIONDB_CLI_MODEL_SPEC_OPTIONS_H_
+#define MOTIONDB_CLI_MODEL_SPEC_OPTIONS_H_
 
 #include <boost/program_options.hpp>
 #include <string>
@@ -31,4 +31,4 @@ std::string model_presets_help(const std::string& title);
 
 }  // namespace motiondb::cli
 
-#endif  // MOTIONDB_INDEXER_MODEL_SPEC_OPTIONS_H_
+#endif  // MOTIONDB_CLI_MODEL_SPEC_OPTIONS_H_

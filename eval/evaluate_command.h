@@ -4,8 +4,8 @@
 // Prints text tables or JSON, writes the confusion matrix (Fig. 4) and grid plot as SVG, and
 // records one evaluation row per configuration in the store. doc/evaluation.md describes it.
 // Exit 0, 1 on a failed evaluation, 2 on a usage error.
-#ifndef MOTIONDB_INDEXER_EVALUATE_COMMAND_H_
-#define MOTIONDB_INDEXER_EVALUATE_COMMAND_H_
+#ifndef MOTIONDB_EVAL_EVALUATE_COMMAND_H_
+#define MOTIONDB_EVAL_EVALUATE_COMMAND_H_
 
 #include <string>
 #include <vector>
@@ -17,4 +17,4 @@ int run_evaluate(const std::vector<std::string>& args);
 
 }  // namespace motiondb::cli
 
-#endif  // MOTIONDB_INDEXER_EVALUATE_COMMAND_H_
+#endif  // MOTIONDB_EVAL_EVALUATE_COMMAND_H_

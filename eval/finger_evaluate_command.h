@@ -4,8 +4,8 @@
 // fingers with each method variant and baseline, and prints accuracy, liveliness and smoothness as
 // a table or JSON; one evaluation row per method unless --no-record. --query-takes and --loto
 // query whole takes. Exit 0, 1 on a failed evaluation, 2 on a usage error.
-#ifndef MOTIONDB_INDEXER_FINGER_EVALUATE_COMMAND_H_
-#define MOTIONDB_INDEXER_FINGER_EVALUATE_COMMAND_H_
+#ifndef MOTIONDB_EVAL_FINGER_EVALUATE_COMMAND_H_
+#define MOTIONDB_EVAL_FINGER_EVALUATE_COMMAND_H_
 
 #include <string>
 #include <vector>
@@ -17,4 +17,4 @@ int run_finger_evaluate(const std::vector<std::string>& args);
 
 }  // namespace motiondb::cli
 
-#endif  // MOTIONDB_INDEXER_FINGER_EVALUATE_COMMAND_H_
+#endif  // MOTIONDB_EVAL_FINGER_EVALUATE_COMMAND_H_

@@ -2,8 +2,8 @@
 // default labelled finger-gesture capture set (generator.h, doc/default_data.md): one BVH per take,
 // labels.csv for `motiondb import --labels` and phases.csv. Exit 0, 1 if writing fails, 2 on a
 // usage error.
-#ifndef MOTIONDB_IMPORTERS_GENERATE_COMMAND_H_
-#define MOTIONDB_IMPORTERS_GENERATE_COMMAND_H_
+#ifndef MOTIONDB_EVAL_GENERATE_COMMAND_H_
+#define MOTIONDB_EVAL_GENERATE_COMMAND_H_
 
 #include <string>
 #include <vector>
@@ -15,4 +15,4 @@ int run_generate(const std::vector<std::string>& args);
 
 }  // namespace motiondb::cli
 
-#endif  // MOTIONDB_IMPORTERS_GENERATE_COMMAND_H_
+#endif  // MOTIONDB_EVAL_GENERATE_COMMAND_H_

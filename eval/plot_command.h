@@ -1,8 +1,8 @@
 // `motiondb plot segments|fingers|hands`: option parsing around libmotiondb's plots (plot.h);
 // each reads its input, makes one library call and writes the SVG atomically. cli/main.cc
 // registers the command.
-#ifndef MOTIONDB_IMPORTERS_PLOT_COMMAND_H_
-#define MOTIONDB_IMPORTERS_PLOT_COMMAND_H_
+#ifndef MOTIONDB_EVAL_PLOT_COMMAND_H_
+#define MOTIONDB_EVAL_PLOT_COMMAND_H_
 
 #include <string>
 #include <vector>
@@ -15,4 +15,4 @@ int run_plot(const std::vector<std::string>& args);
 
 }  // namespace motiondb::cli
 
-#endif  // MOTIONDB_IMPORTERS_PLOT_COMMAND_H_
+#endif  // MOTIONDB_EVAL_PLOT_COMMAND_H_

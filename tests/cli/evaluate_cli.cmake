@@ -33,7 +33,7 @@ motiondb_cli_realdata_test(evaluate_groups_realdata bandai1_gestures
   "rm -f groups.db* && \"$0\" import --db groups.db --label-pattern '^dataset-\\d+_(.+?)_[^_]+_\\d+\\.bvh$' \"$d\"/bandai1_gestures/*.bvh >/dev/null && \"$0\" evaluate --db groups.db --protocol groups --group-pattern '_([a-z-]+)_[0-9]+$' --configurations euclidean-extended,jorg2012 --format json --no-record"
   "\\{\"protocol\":\"groups\",\"configurations\":\\[\\{\"name\":\"euclidean-extended\".*\"folds\":10,.*\"group_pattern\":\"_\\(\\[a-z-\\]\\+\\)_\\[0-9\\]\\+\\$\".*\"name\":\"jorg2012\".*exit=0")
 
-# index and evaluate share their model-spec options (indexer/model_spec_options.h): --set
+# index and evaluate share their model-spec options (cli/model_spec_options.h): --set
 # key=value, checked by ModelSpec::validate; --help lists every key with its default in the
 # shortest form that reads back (not 0.0050000000000000001).
 motiondb_cli_test(evaluate_unknown_setting "--set colour=3: unknown setting 'colour=3'.*exit=2"
