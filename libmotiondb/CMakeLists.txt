@@ -12,6 +12,7 @@ add_library(motiondb
   src/motion/kinematics.cc
   src/features/segmentation.cc
   src/features/gesture_instance.cc
+  src/features/gesture_alignment.cc
   src/features/features.cc
   src/features/analysis.cc
   src/util/json.cc
@@ -67,6 +68,7 @@ add_library(motiondb
   src/index/verify.cc
   src/index/indexing.cc
   src/query/query.cc
+  src/query/instance_matching.cc
   src/query/query_batch.cc
   src/query/finger_filler.cc
   src/query/query_json.cc
@@ -88,7 +90,8 @@ set(MOTIONDB_SCHEMA_FILES
   ${PROJECT_SOURCE_DIR}/schemas/0003_models.sql
   ${PROJECT_SOURCE_DIR}/schemas/0004_extra_features.sql
   ${PROJECT_SOURCE_DIR}/schemas/0005_metric_selection.sql
-  ${PROJECT_SOURCE_DIR}/schemas/0006_gesture_instances.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0006_relative_index_paths.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0007_gesture_instances.sql
 )
 set(MOTIONDB_SCHEMA_CC ${CMAKE_CURRENT_BINARY_DIR}/generated/schema_migrations.cc)
 string(REPLACE ";" "|" motiondb_schema_inputs "${MOTIONDB_SCHEMA_FILES}")

@@ -10,6 +10,7 @@ add_executable(motiondb_tests
   kinematics_test.cc
   segmentation_test.cc
   gesture_instance_test.cc
+  gesture_alignment_test.cc
   features_test.cc
   feature_families_test.cc
   analysis_test.cc
@@ -47,6 +48,7 @@ add_executable(motiondb_tests
   within_set_regression_test.cc
   finger_takes_test.cc
   verify_test.cc
+  store_files_test.cc
   reliability_test.cc
   test_util.cc
   test_util_catch.cc
@@ -110,4 +112,5 @@ include(cli/evaluate_cli.cmake)
 include(cli/verify_cli.cmake)
 include(cli/query_cli.cmake)
 include(cli/finger_evaluate_cli.cmake)
+include(cli/store_files_cli.cmake)
 add_subdirectory(consumers)

@@ -36,6 +36,7 @@
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
 #include "motiondb/import.h"
+#include "motiondb/indexing.h"
 #include "motiondb/labels.h"
 #include "motiondb/phase_index.h"
 #include "motiondb/segmentation.h"
@@ -1040,6 +1041,67 @@ TEST_CASE("motiondb query refuses every changed header byte and every 8th-byte t
   WARN("damaged index files refused by motiondb query: " << refused);
 }
 
+// Issue 24: `motiondb index` builds FLANN structures only from 10,000 points a phase, so every
+// index the CLI tests damaged was exact. Here the store's set is rebuilt with a forced k-d forest
+// or k-means tree (same model, through build_store_indices) and its largest payload damaged:
+// every `motiondb query` refuses with exit 1, naming the payload and what is wrong with it.
+TEST_CASE("issue 24: motiondb query refuses damaged FLANN payloads by name",
+          "[reliability][corrupt][index]") {
+  const auto algorithm =
+      GENERATE(motiondb::IndexAlgorithm::kKdTree, motiondb::IndexAlgorithm::kKMeans);
+  INFO(motiondb::index_algorithm_name(algorithm));
+  const IndexedStore s = make_indexed_store("reliability_payload_corrupt");
+  {
+    Store store = Store::open(s.db, StoreOptions::existing()).value();
+    motiondb::IndexBuildOptions approximate;
+    approximate.algorithm = algorithm;
+    approximate.search_checks = 32;
+    approximate.kmeans_branching = 4;
+    const std::int64_t model = store.latest_model().value().value();
+    const auto built = motiondb::build_store_indices(store, model, s.index_dir, approximate);
+    INFO(outcome_of(built));
+    REQUIRE(built.ok());
+  }
+  REQUIRE(query_outcome(s) == "answered");
+  fs::path payload;
+  for (const auto& entry : fs::directory_iterator(s.index_dir)) {
+    if (entry.path().extension() != motiondb::kIndexPayloadExtension) continue;
+    if (payload.empty() || fs::file_size(entry.path()) > fs::file_size(payload)) {
+      payload = entry.path();
+    }
+  }
+  REQUIRE_FALSE(payload.empty());
+  const std::string original = motiondb::test::read_file(payload);
+  const std::size_t size = original.size();
+  int refused = 0;
+  const auto expect = [&](const std::string& bytes, const std::string& message,
+                          const std::string& what) {
+    expect_query_refuses(s, payload, bytes, {message}, what);
+    ++refused;
+  };
+  for (const std::size_t i : {std::size_t{0}, std::size_t{13}, std::size_t{40}, std::size_t{77},
+                              size / 3, size / 2, size - 1}) {
+    std::string bytes = original;
+    bytes[i] = static_cast<char>(bytes[i] ^ 0x5A);
+    expect(bytes, "payload's SHA-256 differs", "byte " + std::to_string(i));
+  }
+  for (const std::size_t n : {std::size_t{0}, std::size_t{16}, size / 2, size - 1}) {
+    expect(original.substr(0, n), "payload is " + std::to_string(n) + " bytes",
+           "truncated to " + std::to_string(n));
+  }
+  expect(original + "x", "payload is " + std::to_string(size + 1) + " bytes", "a byte appended");
+  fs::remove(payload);
+  const CliRun missing = run_cli(query_args(s), s.dir / "corrupt.out");
+  INFO(missing.output);
+  CHECK(missing.signal == 0);
+  CHECK(missing.exit_code == 1);
+  CHECK_THAT(missing.output, StartsWith("motiondb: " + payload.string() + ": ") &&
+                                 Contains("is missing; run `motiondb index --db"));
+  write_bytes(payload, original);
+  CHECK(query_outcome(s) == "answered");
+  CHECK(refused == 12);
+}
+
 // ---------------------------------------------------------------------------------------------
 // Concurrency: readers and a second writer while an import runs
 
@@ -1110,6 +1172,67 @@ TEST_CASE("queries keep answering while an import runs in another process",
   WARN("reads of the store during the import: " << reads << " (" << info_runs
                                                 << " with `motiondb info`), " << kReadsWhileHeld
                                                 << " of them while it waited at the FIFO");
+}
+
+// Issue 24: the test above reads the store; this one queries its indices. An import into an
+// indexed store made every query stale until `motiondb index` ran again; now the indices answer
+// during the import (held at a FIFO in its middle) and after it, saying how many takes they miss.
+TEST_CASE("issue 24: queries of an indexed store keep answering while and after takes import",
+          "[reliability][concurrency][index]") {
+  const IndexedStore s = make_indexed_store("reliability_query_during_import");
+  const fs::path more = s.dir / "more";
+  const CliRun generated =
+      run_cli({"generate", "--out", more.string(), "--variations", "1", "--seed", "7"},
+              s.dir / "generate_more.out");
+  INFO(generated.output);
+  REQUIRE(generated.exit_code == 0);
+  std::vector<fs::path> files;
+  for (const auto& entry : fs::directory_iterator(more)) {
+    if (entry.path().extension() == ".bvh") files.push_back(entry.path());
+  }
+  std::sort(files.begin(), files.end());
+  REQUIRE(files.size() == 8);
+  // The fourth file is a FIFO: the import commits three takes, then waits at it.
+  const std::string held_bytes = motiondb::test::read_file(files[3]);
+  fs::remove(files[3]);
+  REQUIRE(mkfifo(files[3].c_str(), 0600) == 0);
+  const pid_t importer = spawn_cli(import_args(s.db, files), s.dir / "import_more.out");
+  const auto spawned = std::chrono::steady_clock::now();
+  // 16 + 3 committed: the importer is at the FIFO.
+  const auto committed = [&] {
+    const std::vector<std::string> rows =
+        motiondb::test::query_rows(s.db, "SELECT count(*) FROM take");
+    return rows.empty() ? std::string() : rows.front();
+  };
+  while (committed() != "19") {
+    REQUIRE(waitpid(importer, nullptr, WNOHANG) == 0);
+    REQUIRE(seconds_since(spawned) < 300);  // a hang guard, not a rate
+    std::string output;
+    REQUIRE(query_outcome(s, &output) == "answered");
+  }
+  for (int i = 0; i < 3; ++i) {
+    std::string output;
+    REQUIRE(query_outcome(s, &output) == "answered");
+    CHECK_THAT(output, Contains("note: 3 takes of the store are not in the index"));
+  }
+  REQUIRE(waitpid(importer, nullptr, WNOHANG) == 0);  // still importing
+  {
+    std::ofstream fifo(files[3], std::ios::binary);
+    fifo << held_bytes;
+  }
+  int exited = 0;
+  REQUIRE(waitpid(importer, &exited, 0) == importer);
+  REQUIRE(WIFEXITED(exited));
+  CHECK(WEXITSTATUS(exited) == 0);
+  std::string output;
+  REQUIRE(query_outcome(s, &output) == "answered");
+  CHECK_THAT(output, Contains("note: 8 takes of the store are not in the index"));
+  // `motiondb index` takes them in.
+  const CliRun indexed = run_cli(fast_index_args(s.db, 3), s.dir / "reindex.out");
+  INFO(indexed.output);
+  REQUIRE(indexed.exit_code == 0);
+  REQUIRE(query_outcome(s, &output) == "answered");
+  CHECK_FALSE(Contains("not in the index").match(output));
 }
 
 TEST_CASE("issue: a Store::open that waited out another's migration kept the write lock",

@@ -10,9 +10,9 @@
 // are built on this class, so the default pipeline lives here once. doc/api.md is the user guide.
 //
 // Threading: a FingerFiller is safe to use from several threads at once. The model and indices are
-// shared read-only; each call borrows one of the filler's read-only SQLite connections (opening
-// another when all are busy), and the source takes synthesis loads are shared through a bounded
-// cache. The filler must outlive every call on it; moving it while calls run is not allowed.
+// shared read-only; each call borrows one of the filler's workers (a read-only SQLite connection
+// with a bounded cache of the store takes it reads; another is opened when all are busy). The
+// filler must outlive every call on it; moving it while calls run is not allowed.
 #ifndef MOTIONDB_FINGER_FILLER_H_
 #define MOTIONDB_FINGER_FILLER_H_
 
@@ -31,8 +31,13 @@
 namespace motiondb {
 
 struct FillerOptions {
-  QueryOptions query;          // k = 5 matches per segment, both hands, the model's hand matching
+  // k = 5 matches per segment, both hands, the model's hand matching, whole-gesture matching as
+  // InstanceMatchOptions says.
+  QueryOptions query;
   SynthesisOptions synthesis;  // the recommended synthesis (SynthesisOptions{})
+  // Where the index files are (IndexLoadRequest::index_dir, `motiondb query --index DIR`); empty:
+  // the paths the store records.
+  std::filesystem::path index_dir;
 };
 
 // A body motion with its synthesized fingers.
@@ -45,9 +50,10 @@ struct FilledMotion {
 class FingerFiller {
  public:
   // Opens the store at `store` read-only and loads its model and indices (load_store_indices: the
-  // newest model that has indices). Fails with the store's error (kNotFound for a missing file),
-  // kNotFound or kStale naming `motiondb index` when there are no usable indices, and
-  // kInvalidInput for options out of range (QueryOptions::k < 1, SynthesisOptions::validate).
+  // newest model that has indices, from options.index_dir if given). Fails with the store's error
+  // (kNotFound for a missing file), kNotFound or kStale naming `motiondb index` when there are no
+  // usable indices, and kInvalidInput for options out of range (QueryOptions::k < 1,
+  // SynthesisOptions::validate).
   static Result<FingerFiller> open(const std::filesystem::path& store,
                                    const FillerOptions& options = {});
 

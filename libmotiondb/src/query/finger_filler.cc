@@ -1,28 +1,33 @@
-// FingerFiller (finger_filler.h). SQLite connections are not shared between threads: a call
-// borrows an idle read-only connection or opens one, and gives it back when it returns. Source
-// takes are shared through one cache of shared pointers: a call keeps the takes it uses alive
-// itself, so the cache may be emptied (it is bounded) while other calls synthesize from them.
+// FingerFiller (finger_filler.h). Neither SQLite connections nor take caches are shared between
+// threads: a call borrows an idle worker (a read-only connection and the TakeCache of the store
+// takes whole-gesture matching and synthesis read through it), or opens one, and gives it back
+// when it returns; a worker's cache is emptied then once it holds more than kMaxCachedTakes.
 #include "motiondb/finger_filler.h"
 
 #include <exception>
-#include <map>
 #include <mutex>
 #include <new>
+#include <set>
 #include <string>
 #include <utility>
 #include <vector>
 
 #include "motiondb/indexing.h"
+#include "motiondb/instance_matching.h"
 #include "motiondb/store.h"
 
 namespace motiondb {
 
 namespace {
 
-// Bounded, so that a store of many large takes never ends up wholly in memory.
+// Bounded, so that a store of many large takes never ends up wholly in memory; cleared only
+// between calls (the pointers synthesis holds stay valid during one).
 constexpr std::size_t kMaxCachedTakes = 256;
 
-using TakeMap = std::map<std::int64_t, std::shared_ptr<const StoredTake>>;
+struct Worker {
+  Store store;
+  TakeCache takes;
+};
 
 }  // namespace
 
@@ -39,69 +44,54 @@ struct FingerFiller::State {
   const LoadedIndices indices;
   const SegmentationOptions segmentation;
 
-  std::mutex lock;  // guards idle and takes
-  std::vector<std::unique_ptr<Store>> idle;
-  TakeMap takes;
+  std::mutex lock;  // guards idle
+  std::vector<std::unique_ptr<Worker>> idle;
 
-  // A connection borrowed for one call; returned to `idle` when it goes.
+  // A worker borrowed for one call; returned to `idle` when it goes.
   class Lease {
    public:
-    Lease(State* state, std::unique_ptr<Store> store) : state_(state), store_(std::move(store)) {}
+    Lease(State* state, std::unique_ptr<Worker> worker)
+        : state_(state), worker_(std::move(worker)) {}
     Lease(Lease&&) noexcept = default;
     Lease& operator=(Lease&&) = delete;
     ~Lease() {
-      if (!store_) return;
+      if (!worker_) return;
+      if (worker_->takes.size() > kMaxCachedTakes) worker_->takes.clear();
       const std::lock_guard<std::mutex> guard(state_->lock);
-      state_->idle.push_back(std::move(store_));
+      state_->idle.push_back(std::move(worker_));
     }
-    Store& store() const { return *store_; }
+    Worker& worker() const { return *worker_; }
 
    private:
     State* state_;
-    std::unique_ptr<Store> store_;
+    std::unique_ptr<Worker> worker_;
   };
 
   Result<Lease> borrow() {
     {
       const std::lock_guard<std::mutex> guard(lock);
       if (!idle.empty()) {
-        std::unique_ptr<Store> store = std::move(idle.back());
+        std::unique_ptr<Worker> worker = std::move(idle.back());
         idle.pop_back();
-        return Lease(this, std::move(store));
+        return Lease(this, std::move(worker));
       }
     }
     MOTIONDB_TRY(Store store, Store::open(path, StoreOptions::existing_read_only()));
-    return Lease(this, std::make_unique<Store>(std::move(store)));
+    return Lease(this, std::make_unique<Worker>(Worker{std::move(store), {}}));
   }
 
-  // The take from the cache, or loaded through `store` and cached.
-  Result<std::shared_ptr<const StoredTake>> take(const Store& store, std::int64_t take_id) {
-    {
-      const std::lock_guard<std::mutex> guard(lock);
-      const auto it = takes.find(take_id);
-      if (it != takes.end()) return it->second;
-    }
-    MOTIONDB_TRY(StoredTake loaded, store.load_take(take_id));
-    auto shared = std::make_shared<const StoredTake>(std::move(loaded));
-    const std::lock_guard<std::mutex> guard(lock);
-    if (takes.size() >= kMaxCachedTakes) takes.clear();
-    return takes.emplace(take_id, std::move(shared)).first->second;
+  Result<QueryResult> query(Worker& worker, const Motion& body, const HandRig& rig) const {
+    return query_motion(worker.store, indices, body, rig, options.query, segmentation,
+                        &worker.takes);
   }
 
-  Result<QueryResult> query(const Store& store, const Motion& body, const HandRig& rig) const {
-    return query_motion(store, indices, body, rig, options.query, segmentation);
-  }
-
-  Result<FilledMotion> synthesize(const Store& store, const Motion& body, const HandRig& rig,
-                                  const QueryResult& matches) {
-    TakeMap used;  // keeps every take synthesis points into alive for the call
+  Result<FilledMotion> synthesize(Worker& worker, const Motion& body, const HandRig& rig,
+                                  const QueryResult& matches) const {
+    std::set<std::int64_t> used;
     auto sources = [&](std::int64_t take_id) -> Result<FingerSource> {
-      auto it = used.find(take_id);
-      if (it == used.end()) {
-        MOTIONDB_TRY(std::shared_ptr<const StoredTake> loaded, take(store, take_id));
-        it = used.emplace(take_id, std::move(loaded)).first;
-      }
-      return FingerSource{&it->second->motion, &it->second->rig};
+      used.insert(take_id);
+      MOTIONDB_TRY(const StoredTake* take, worker.takes.take(worker.store, take_id));
+      return FingerSource{&take->motion, &take->rig};
     };
     MOTIONDB_TRY(
         SynthesisResult synthesized,
@@ -132,11 +122,13 @@ Result<FingerFiller> FingerFiller::open(const std::filesystem::path& store,
   MOTIONDB_TRY_STATUS(options.synthesis.validate());
   try {
     MOTIONDB_TRY(Store first, Store::open(store, StoreOptions::existing_read_only()));
-    MOTIONDB_TRY(LoadedIndices indices, load_store_indices(first));
+    IndexLoadRequest load;
+    if (!options.index_dir.empty()) load.index_dir = options.index_dir;
+    MOTIONDB_TRY(LoadedIndices indices, load_store_indices(first, load));
     MOTIONDB_TRY(SegmentationOptions segmentation, store_segmentation_options(first));
     auto state =
         std::make_unique<State>(store, options, std::move(indices), std::move(segmentation));
-    state->idle.push_back(std::make_unique<Store>(std::move(first)));
+    state->idle.push_back(std::make_unique<Worker>(Worker{std::move(first), {}}));
     return FingerFiller(std::move(state));
   } catch (const std::bad_alloc&) {
     return out_of_memory();
@@ -153,7 +145,7 @@ Result<QueryResult> FingerFiller::query(const Motion& body) const {
 Result<QueryResult> FingerFiller::query(const Motion& body, const HandRig& rig) const {
   try {
     MOTIONDB_TRY(const State::Lease lease, state_->borrow());
-    return state_->query(lease.store(), body, rig);
+    return state_->query(lease.worker(), body, rig);
   } catch (const std::bad_alloc&) {
     return out_of_memory();
   } catch (const std::exception& e) {
@@ -165,8 +157,8 @@ Result<Motion> FingerFiller::fill(const Motion& body) const {
   MOTIONDB_TRY(const HandRig rig, query_rig(body.skeleton, "query motion"));
   try {
     MOTIONDB_TRY(const State::Lease lease, state_->borrow());
-    MOTIONDB_TRY(const QueryResult matches, state_->query(lease.store(), body, rig));
-    MOTIONDB_TRY(FilledMotion filled, state_->synthesize(lease.store(), body, rig, matches));
+    MOTIONDB_TRY(const QueryResult matches, state_->query(lease.worker(), body, rig));
+    MOTIONDB_TRY(FilledMotion filled, state_->synthesize(lease.worker(), body, rig, matches));
     return std::move(filled.motion);
   } catch (const std::bad_alloc&) {
     return out_of_memory();
@@ -179,7 +171,7 @@ Result<FilledMotion> FingerFiller::synthesize(const Motion& body, const HandRig&
                                               const QueryResult& matches) const {
   try {
     MOTIONDB_TRY(const State::Lease lease, state_->borrow());
-    return state_->synthesize(lease.store(), body, rig, matches);
+    return state_->synthesize(lease.worker(), body, rig, matches);
   } catch (const std::bad_alloc&) {
     return out_of_memory();
   } catch (const std::exception& e) {

@@ -13,6 +13,7 @@
 
 #include "motiondb/asf_amc.h"
 #include "motiondb/bvh.h"
+#include "motiondb/file_io.h"
 #include "motiondb/finger_filler.h"
 #include "motiondb/query.h"
 
@@ -81,6 +82,28 @@ Status run_input(const FingerFiller& filler, const BatchQueryRequest& request, B
   return {};
 }
 
+// Removes the private temporaries of `outputs` that a killed batch left (their writer is gone),
+// and nothing else: a live writer's, and any other file, stay. Best effort.
+void remove_abandoned_temporaries(const std::vector<fs::path>& outputs) {
+  std::map<fs::path, std::set<std::string>> by_folder;
+  for (const fs::path& output : outputs) {
+    if (!output.empty()) by_folder[output.parent_path()].insert(output.filename().string());
+  }
+  for (const auto& [folder, names] : by_folder) {
+    std::error_code ec;
+    std::vector<fs::path> doomed;
+    const fs::path listed = folder.empty() ? fs::path(".") : folder;
+    for (fs::directory_iterator it(listed, ec), end; !ec && it != end; it.increment(ec)) {
+      const std::optional<PrivateTempName> temp =
+          parse_private_temp_name(it->path().filename().string());
+      if (temp && names.count(temp->target) > 0 && !temp->writer_running()) {
+        doomed.push_back(it->path());
+      }
+    }
+    for (const fs::path& path : doomed) fs::remove(path, ec);
+  }
+}
+
 }  // namespace
 
 Result<std::vector<fs::path>> batch_output_paths(const std::vector<fs::path>& inputs,
@@ -115,7 +138,9 @@ Result<BatchSummary> query_batch(const BatchQueryRequest& request,
   const auto start = std::chrono::steady_clock::now();
   FillerOptions options;
   options.query = request.query;
+  options.index_dir = request.index_dir;
   MOTIONDB_TRY(const FingerFiller filler, FingerFiller::open(request.db, options));
+  remove_abandoned_temporaries(request.outputs);
   const std::size_t n = request.inputs.size();
   const auto threads = static_cast<std::size_t>(std::clamp<std::size_t>(
       static_cast<std::size_t>(std::max(request.threads, 1)), 1, std::max<std::size_t>(n, 1)));
