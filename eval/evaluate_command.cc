@@ -10,6 +10,7 @@
 #include "cli/model_spec_options.h"
 #include "motiondb/eval/evaluation.h"
 #include "motiondb/eval/evaluation_run.h"
+#include "motiondb/eval/evaluation_shots.h"
 #include "motiondb/file_io.h"
 #include "motiondb/store.h"
 
@@ -19,8 +20,8 @@ namespace {
 namespace po = boost::program_options;
 
 constexpr const char* kUsage =
-    "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold|groups] [--folds K]\n"
-    "                         [--group-pattern RE] [--any-hand]\n"
+    "usage: motiondb evaluate --db FILE [--protocol loto|loo|kfold|groups|shots] [--folds K]\n"
+    "                         [--group-pattern RE] [--shots N] [--any-hand]\n"
     "                         [--configurations full,paper,no-rbm,...] [--threads N]\n"
     "                         [--set KEY=VALUE ...]\n"
     "                         [--format text|json] [--svg PATH] [--estimates PATH]\n"
@@ -30,7 +31,9 @@ constexpr const char* kUsage =
     "gesture of its nearest training segment of the same phase under the metric trained without\n"
     "it. Protocols: loto (leave one take out; default), loo (leave one segment out, as the paper;\n"
     "one model per segment), kfold (--folds K folds of whole takes), groups (one group of takes\n"
-    "held out per fold: the first capture group of --group-pattern in the take name).\n"
+    "held out per fold: the first capture group of --group-pattern in the take name), shots (a\n"
+    "store of --shots N takes per gesture of one group, queried with every take of the others;\n"
+    "configurations full, segment-knn, jorg2012, euclidean, instances-unweighted).\n"
     "Each configuration is a preset (listed below) applied to the default model with the --set\n"
     "settings; the preset's own settings win. Segments are matched with the same hand only unless\n"
     "--any-hand. C and k are chosen by cross-validation inside each training part. Results go to\n"
@@ -40,7 +43,7 @@ constexpr const char* kUsage =
 struct EvaluateFlags {
   std::string db, protocol, configurations, format, svg, grid_svg, estimates, grid_axis,
       grid_values, group_pattern;
-  int folds = 0, threads = 1;
+  int folds = 0, threads = 1, shots = 1;
   unsigned long long seed = 1;
   bool grid = false, no_record = false, any_hand = false;
   std::vector<std::string> settings;
@@ -62,7 +65,9 @@ void add_evaluate_options(po::options_description* options, EvaluateFlags* f) {
       ("help,h", "print this help")
       ("db", po::value(&f->db)->required()->value_name("FILE"), "the store")
       ("protocol", po::value(&f->protocol)->value_name("P"),
-       "loto (default), loo, kfold or groups")
+       "loto (default), loo, kfold, groups or shots")
+      ("shots", po::value(&f->shots)->value_name("N"),
+       "--protocol shots: takes per gesture in each fold's store (default 1)")
       ("group-pattern", po::value(&f->group_pattern)->value_name("RE"),
        "the first capture group of RE in a take's name is its group (needed by --protocol "
        "groups; with another protocol, target neighbours and inner folds use the groups)")
@@ -108,9 +113,13 @@ Result<Protocol> chosen_protocol(const EvaluateFlags& f, const po::variables_map
     protocol = Protocol::kTakeFolds;
   }
   auto bad = [](const std::string& what) { return Error(ErrorCode::kInvalidInput, "", what); };
-  if (protocol == Protocol::kGroups && f.group_pattern.empty()) {
-    return bad("--protocol groups needs --group-pattern RE");
+  if ((protocol == Protocol::kGroups || protocol == Protocol::kShots) && f.group_pattern.empty()) {
+    return bad(std::string("--protocol ") + protocol_name(protocol) + " needs --group-pattern RE");
   }
+  if (protocol != Protocol::kShots && vm.count("shots")) {
+    return bad("--shots applies to --protocol shots only");
+  }
+  if (f.shots < 1) return bad("--shots must be at least 1");
   if (protocol == Protocol::kTakeFolds && !vm.count("folds")) {
     return bad("--protocol kfold needs --folds K");
   }
@@ -147,7 +156,10 @@ Result<EvaluationRequest> make_request(const EvaluateFlags& f, const po::variabl
   }
   if (f.threads < 1) return Error(ErrorCode::kInvalidInput, "", "--threads must be at least 1");
   MOTIONDB_TRY_STATUS(apply_model_spec_settings(f.settings, &request.base));
-  for (const std::string& name : split_list(f.configurations)) {
+  // The shots protocol names its own configurations (run_shots).
+  const std::string names =
+      request.options.protocol == Protocol::kShots ? std::string("full") : f.configurations;
+  for (const std::string& name : split_list(names)) {
     MOTIONDB_TRY(Configuration configuration, standard_configuration(name, request.base));
     request.configurations.push_back(std::move(configuration));
   }
@@ -218,6 +230,48 @@ Status write_files(const EvaluateFlags& f, const EvaluationRun& run) {
   return Status();
 }
 
+// --protocol shots: evaluate_shots with the configurations asked for (all five by default).
+int run_shots(const EvaluateFlags& f, const po::variables_map& vm, const EvaluationRequest& request,
+              Store* store) {
+  ShotsOptions options;
+  options.shots = f.shots;
+  options.group_pattern = f.group_pattern;
+  options.match_hand = !f.any_hand;
+  options.seed = f.seed;
+  if (const char* w = std::getenv("MOTIONDB_VOTE_WEIGHT"))
+    options.instances.vote_weight = std::atof(w);
+  std::vector<ShotsConfiguration> configurations = shots_configurations(request.base);
+  if (vm.count("configurations") && !vm["configurations"].defaulted()) {
+    std::vector<ShotsConfiguration> chosen;
+    for (const std::string& name : split_list(f.configurations)) {
+      const auto found = std::find_if(configurations.begin(), configurations.end(),
+                                      [&](const ShotsConfiguration& c) { return c.name == name; });
+      if (found == configurations.end()) {
+        return usage_error("unknown shots configuration '" + name +
+                           "' (full, segment-knn, jorg2012, euclidean, instances-unweighted)");
+      }
+      chosen.push_back(*found);
+    }
+    configurations = std::move(chosen);
+  }
+  std::unique_ptr<Progress> progress;
+  options.on_fold = [&progress](int done, int total) {
+    if (!progress) progress = std::make_unique<Progress>("evaluating", total);
+    progress->update(static_cast<std::size_t>(done));
+  };
+  const Result<EvaluationReport> result = evaluate_shots(*store, configurations, options);
+  if (progress) progress->finish();
+  if (!result.ok()) return report(result.error());
+  std::cout << (f.format == "json" ? report_json(result.value()) : report_text(result.value()))
+            << std::flush;
+  if (!f.no_record) {
+    if (const Status recorded = record_evaluation(*store, result.value()); !recorded.ok()) {
+      return report(recorded.error());
+    }
+  }
+  return kExitOk;
+}
+
 }  // namespace
 
 int run_evaluate(const std::vector<std::string>& args) {
@@ -238,6 +292,9 @@ int run_evaluate(const std::vector<std::string>& args) {
   Result<Store> store = Store::open(
       flags.db, flags.no_record ? StoreOptions::existing_read_only() : StoreOptions::existing());
   if (!store.ok()) return report(store.error());
+  if (request.value().options.protocol == Protocol::kShots) {
+    return run_shots(flags, vm, request.value(), &store.value());
+  }
   std::unique_ptr<Progress> progress;
   const Result<EvaluationRun> run = evaluate_store(
       store.value(), request.value(), progress_callbacks(request.value().grid_axis, &progress));

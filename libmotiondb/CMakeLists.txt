@@ -144,6 +144,8 @@ add_library(motiondb_eval STATIC
   src/eval/evaluation_configurations.cc
   src/eval/evaluation_report.cc
   src/eval/evaluation_run.cc
+  src/eval/evaluation_shots.cc
+  src/eval/evaluation_fold.h
   src/eval/finger_evaluation.cc
   src/eval/finger_evaluation_metrics.cc
   src/eval/finger_evaluation_methods.cc
