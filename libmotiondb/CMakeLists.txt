@@ -1,103 +1,84 @@
 add_library(motiondb
-  src/error.cc
-  src/file_io.cc
-  src/posix_fd.h
-  src/motion.cc
-  src/bvh_lexer.h
-  src/bvh_reader.cc
-  src/bvh_writer.cc
-  src/asf.cc
-  src/amc.cc
-  src/asf_amc_lexer.h
-  src/kinematics.cc
-  src/segmentation.cc
-  src/gesture_instance.cc
-  src/gesture_alignment.cc
-  src/instance_matching.cc
-  src/features.cc
-  src/analysis.cc
-  src/json.cc
-  src/plot.cc
-  src/plot_fingers.cc
-  src/plot_hands.cc
-  src/svg_writer.cc
-  src/svg_writer.h
-  src/hand_rig.cc
-  src/finger_phalanges.cc
-  src/rest_correction.cc
-  src/generator.cc
-  src/generator_internal.h
-  src/generator_gestures.cc
-  src/generator_arm.cc
-  src/store.cc
-  src/store_schema.cc
-  src/store_takes.cc
-  src/store_segments.cc
-  src/store_models.cc
-  src/store_inspection.cc
-  src/store_index_state.cc
-  src/store_impl.h
-  src/sqlite_statement.h
-  src/schema_migrations.h
-  src/sha256.cc
-  src/crc32c.cc
-  src/crc32c.h
-  src/byte_codec.h
-  src/mapped_file.cc
-  src/mapped_file.h
-  src/phase_index.cc
-  src/phase_index_check_record.cc
-  src/phase_index_check_record.h
-  src/phase_index_build.cc
-  src/phase_index_exact.cc
-  src/phase_index_exact.h
-  src/phase_index_flann.cc
-  src/phase_index_flann.h
-  src/phase_index_format.cc
-  src/phase_index_format.h
-  src/phase_index_impl.h
-  src/import.cc
-  src/labels.cc
-  src/rbm.cc
-  src/rbm_sampling.cc
-  src/rbm_sampling.h
-  src/metric.cc
-  src/metric_triplets.cc
-  src/model_selection.cc
-  src/model.cc
-  src/evaluation.cc
-  src/evaluation_data.cc
-  src/evaluation_configurations.cc
-  src/evaluation_report.cc
-  src/evaluation_run.cc
-  src/evaluation_shots.cc
-  src/evaluation_fold.h
-  src/synthesis.cc
-  src/synthesis_align.cc
-  src/synthesis_attach.cc
-  src/synthesis_track.cc
-  src/synthesis_warp.cc
-  src/synthesis_internal.h
-  src/finger_retarget.cc
-  src/finger_motion.cc
-  src/finger_evaluation.cc
-  src/finger_evaluation_metrics.cc
-  src/finger_evaluation_methods.cc
-  src/finger_evaluation_report.cc
-  src/finger_evaluation_rerank.cc
-  src/finger_evaluation_takes.cc
-  src/finger_evaluation_internal.h
-  src/finger_tradeoff.cc
-  src/verify.cc
-  src/within_set_regression.cc
-  src/indexing.cc
-  src/query.cc
-  src/query_batch.cc
-  src/query_json.cc
-  src/learning_codec.h
-  src/learning_random.h
-  src/json_writer.cc
-  src/json_writer.h
+  src/util/error.cc
+  src/util/file_io.cc
+  src/util/posix_fd.h
+  src/motion/motion.cc
+  src/formats/bvh_lexer.h
+  src/formats/bvh_reader.cc
+  src/formats/bvh_writer.cc
+  src/formats/asf.cc
+  src/formats/amc.cc
+  src/formats/asf_amc_lexer.h
+  src/motion/kinematics.cc
+  src/features/segmentation.cc
+  src/features/gesture_instance.cc
+  src/features/gesture_alignment.cc
+  src/features/features.cc
+  src/features/analysis.cc
+  src/util/json.cc
+  src/motion/hand_rig.cc
+  src/motion/finger_phalanges.cc
+  src/motion/rest_correction.cc
+  src/store/store.cc
+  src/store/store_schema.cc
+  src/store/store_takes.cc
+  src/store/store_segments.cc
+  src/store/store_models.cc
+  src/store/store_inspection.cc
+  src/store/store_index_state.cc
+  src/store/store_impl.h
+  src/store/sqlite_statement.h
+  src/store/schema_migrations.h
+  src/util/sha256.cc
+  src/util/crc32c.cc
+  src/util/crc32c.h
+  src/util/byte_codec.h
+  src/util/mapped_file.cc
+  src/util/mapped_file.h
+  src/index/phase_index.cc
+  src/index/phase_index_check_record.cc
+  src/index/phase_index_check_record.h
+  src/index/phase_index_build.cc
+  src/index/phase_index_exact.cc
+  src/index/phase_index_exact.h
+  src/index/phase_index_flann.cc
+  src/index/phase_index_flann.h
+  src/index/phase_index_format.cc
+  src/index/phase_index_format.h
+  src/index/phase_index_impl.h
+  src/store/import.cc
+  src/formats/labels.cc
+  src/learning/rbm.cc
+  src/learning/rbm_sampling.cc
+  src/learning/rbm_sampling.h
+  src/learning/metric.cc
+  src/learning/metric_triplets.cc
+  src/learning/model_selection.cc
+  src/learning/model_spec.cc
+  src/learning/model.cc
+  src/synthesis/synthesis.cc
+  src/synthesis/synthesis_options.cc
+  src/synthesis/synthesis_align.cc
+  src/synthesis/synthesis_attach.cc
+  src/synthesis/synthesis_track.cc
+  src/synthesis/synthesis_warp.cc
+  src/synthesis/synthesis_internal.h
+  src/motion/finger_retarget.cc
+  src/learning/finger_motion.cc
+  src/index/verify.cc
+  src/index/indexing.cc
+  src/query/query.cc
+  src/query/instance_matching.cc
+  src/query/query_batch.cc
+  src/query/finger_filler.cc
+  src/query/query_json.cc
+  src/learning/learning_codec.h
+  src/learning/learning_random.h
+  src/util/json_writer.cc
+  src/util/json_writer.h
+  src/util/settings_text.cc
+  src/util/settings_text.h
+
 )
 add_library(motiondb::motiondb ALIAS motiondb)
 
@@ -138,9 +119,50 @@ set_target_properties(motiondb PROPERTIES POSITION_INDEPENDENT_CODE ON)
 # model). The RBM's sampling pass runs over batch-sized columns, so its file gets the dynamic model
 # (an element-wise loop: the same results; doc/performance.md, section 4).
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
-  set_source_files_properties(src/rbm_sampling.cc PROPERTIES COMPILE_OPTIONS
+  set_source_files_properties(src/learning/rbm_sampling.cc PROPERTIES COMPILE_OPTIONS
                               "-fvect-cost-model=dynamic")
 endif()
+
+# motiondb_eval: the measurement half, outside the product library and never installed: gesture
+# and finger evaluation, their reports, the plots and their SVG, and the default-data generator
+# (headers in include/motiondb/eval/). The `motiondb` command's evaluate, evaluate-fingers, plot and
+# generate, and the tests, link it. Built with the library, it reads two of its private headers:
+# util/json_writer.h (every JSON document of motiondb is written one way) and
+# synthesis/synthesis_internal.h (the baselines carry fingers as synthesis carries them).
+add_library(motiondb_eval STATIC
+  src/eval/plot.cc
+  src/eval/plot_fingers.cc
+  src/eval/plot_hands.cc
+  src/eval/svg_writer.cc
+  src/eval/svg_writer.h
+  src/eval/generator.cc
+  src/eval/generator_internal.h
+  src/eval/generator_gestures.cc
+  src/eval/generator_arm.cc
+  src/eval/evaluation.cc
+  src/eval/evaluation_data.cc
+  src/eval/evaluation_configurations.cc
+  src/eval/evaluation_report.cc
+  src/eval/evaluation_run.cc
+  src/eval/evaluation_shots.cc
+  src/eval/evaluation_fold.h
+  src/eval/finger_evaluation.cc
+  src/eval/finger_evaluation_metrics.cc
+  src/eval/finger_evaluation_methods.cc
+  src/eval/finger_evaluation_report.cc
+  src/eval/finger_evaluation_rerank.cc
+  src/eval/finger_evaluation_takes.cc
+  src/eval/finger_evaluation_internal.h
+  src/eval/finger_tradeoff.cc
+  src/eval/within_set_regression.cc
+)
+target_include_directories(motiondb_eval PRIVATE src)
+# The same code generation as the library's (the evaluation's figures are compared bit for bit).
+set_target_properties(motiondb_eval PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(motiondb_eval
+  PUBLIC motiondb
+  PRIVATE motiondb_warnings Boost::headers nlohmann_json::nlohmann_json OpenMP::OpenMP_CXX
+          Threads::Threads)
 
 # Installation and the exported CMake package: find_package(motiondb) + motiondb::motiondb.
 include(GNUInstallDirs)
@@ -149,7 +171,8 @@ install(TARGETS motiondb EXPORT motiondbTargets
         ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(DIRECTORY include/motiondb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY include/motiondb DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+        PATTERN eval EXCLUDE)
 install(EXPORT motiondbTargets NAMESPACE motiondb::
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/motiondb)
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/motiondbConfig.cmake.in

@@ -20,7 +20,10 @@ add_executable(motiondb_tests
   plot_test.cc
   plot_fingers_test.cc
   plot_hands_test.cc
-  pipeline_test.cc
+  indexing_test.cc
+  query_test.cc
+  finger_motion_test.cc
+  finger_filler_test.cc
   hand_rig_test.cc
   generator_test.cc
   store_test.cc
@@ -35,9 +38,11 @@ add_executable(motiondb_tests
   metric_test.cc
   model_selection_test.cc
   model_test.cc
+  model_spec_test.cc
   evaluation_test.cc
   evaluation_groups_test.cc
   synthesis_test.cc
+  synthesis_options_test.cc
   finger_retarget_test.cc
   rest_correction_test.cc
   finger_evaluation_test.cc
@@ -55,7 +60,7 @@ target_compile_definitions(motiondb_tests PRIVATE
   MOTIONDB_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}"
   MOTIONDB_CLI_PATH="$<TARGET_FILE:motiondb_cli>")  # reliability_test runs the CLI
 add_dependencies(motiondb_tests motiondb_cli)
-target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_warnings Catch2::Catch2WithMain
+target_link_libraries(motiondb_tests PRIVATE motiondb motiondb_eval motiondb_warnings Catch2::Catch2WithMain
                       nlohmann_json::nlohmann_json SQLite::SQLite3)  # store_test crafts damaged stores with raw SQL
 
 # Unit tests: one CTest entry per TEST_CASE, real-data ones excluded. "-w NoTests": an entry whose
@@ -81,10 +86,28 @@ add_test(NAME ctest_entries
                  -DTEST_BINARY=$<TARGET_FILE:motiondb_tests> -DCTEST=${CMAKE_CTEST_COMMAND}
                  -P ${PROJECT_SOURCE_DIR}/tools/check_ctest_entries.cmake)
 
-# The exported CMake package works for a project outside this tree.
+# The installed package, and nothing of the build tree, serves a project outside this tree: one
+# install (a fixture), then tests/consumer's pipeline and doc/api.md's program against it.
+set(motiondb_test_prefix ${PROJECT_BINARY_DIR}/test-install)
+add_test(NAME install_package
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/install.sh ${PROJECT_BINARY_DIR}
+                 ${motiondb_test_prefix})
+set_tests_properties(install_package PROPERTIES FIXTURES_SETUP installed_package)
 add_test(NAME install_consumer
-         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${PROJECT_BINARY_DIR} ${PROJECT_SOURCE_DIR})
-set_tests_properties(install_consumer PROPERTIES PASS_REGULAR_EXPRESSION "joints 3 frames 1 head_y 105")
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/run.sh ${motiondb_test_prefix}
+                 ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/test-consumer)
+set_tests_properties(install_consumer PROPERTIES FIXTURES_REQUIRED installed_package
+  PASS_REGULAR_EXPRESSION "imported 16 takes, model 1, [1-5] indices\nquery: [1-9][0-9]* of [0-9]+ segments matched by model 1, gesture vote [a-z-]+\nfill: [0-9]+ joints, [0-9]+ frames")
+add_test(NAME installed_core
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/core_symbols.sh ${motiondb_test_prefix}
+                 $<TARGET_FILE:motiondb_eval>)
+set_tests_properties(installed_core PROPERTIES FIXTURES_REQUIRED installed_package
+  PASS_REGULAR_EXPRESSION "in both: 0, evaluation names in core: 0, eval headers installed: 0")
+add_test(NAME api_guide
+         COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/consumer/api_guide.sh ${motiondb_test_prefix}
+                 ${PROJECT_SOURCE_DIR} ${PROJECT_BINARY_DIR}/test-api-guide)
+set_tests_properties(api_guide PROPERTIES FIXTURES_REQUIRED installed_package
+  PASS_REGULAR_EXPRESSION "api guide: fill writes what motiondb query --synthesize writes")
 include(cli/import_cli.cmake)
 include(cli/evaluate_cli.cmake)
 include(cli/verify_cli.cmake)

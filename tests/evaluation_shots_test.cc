@@ -1,9 +1,9 @@
-#include "motiondb/evaluation_shots.h"
+#include "motiondb/eval/evaluation_shots.h"
 
 #include <catch2/catch.hpp>
 
 #include "motiondb/analysis.h"
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 #include "motiondb/import.h"
 #include "test_util.h"
 
@@ -29,7 +29,7 @@ Store labelled_store(const std::string& name) {
 }
 
 ModelSpec small_spec() {
-  ModelSpec spec = default_model_spec();
+  ModelSpec spec;
   spec.rbm.hidden = 16;
   spec.rbm.epochs = 2;
   spec.inner_folds = 0;

@@ -3,7 +3,7 @@
 #include <catch2/catch.hpp>
 #include <cmath>
 
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 #include "test_util.h"
 
 namespace motiondb {

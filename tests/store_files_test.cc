@@ -19,7 +19,7 @@
 
 #include "motiondb/analysis.h"
 #include "motiondb/bvh.h"
-#include "motiondb/generator.h"
+#include "motiondb/eval/generator.h"
 #include "motiondb/import.h"
 #include "motiondb/indexing.h"
 #include "motiondb/query.h"
@@ -63,6 +63,7 @@ void import_into(Store& store, const std::vector<fs::path>& files, bool replace 
 
 std::int64_t train_small(Store& store, std::uint64_t seed = 1) {
   TrainOptions train;
+  train.spec = test::simple_spec();
   train.spec.use_rbm = false;
   train.spec.triplets.max_triplets = 100;
   train.spec.triplets.seed = seed;
@@ -75,7 +76,7 @@ std::int64_t train_small(Store& store, std::uint64_t seed = 1) {
 
 void index_into(Store& store, std::int64_t model, const fs::path& dir) {
   IndexBuildOptions build;
-  build.exact = true;
+  build.algorithm = motiondb::IndexAlgorithm::kLinear;
   const Result<std::vector<BuiltIndex>> built = build_store_indices(store, model, dir, build);
   INFO((built.ok() ? "" : built.error().to_string()));
   REQUIRE(built.ok());

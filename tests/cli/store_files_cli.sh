@@ -35,7 +35,7 @@ if [ "$scenario" = first-import ]; then
   exit 0
 fi
 "$motiondb" import --db s/q.db --labels g/labels.csv g/*.bvh > /dev/null || exit 99
-"$motiondb" index --db s/q.db --epochs 2 --hidden 16 --max-triplets 200 --exact > /dev/null ||
+"$motiondb" index --db s/q.db --set epochs=2 --set hidden=16 --set max_triplets=200 --exact > /dev/null ||
   exit 99
 body=g/ok_v1.bvh
 query() {  # query DB [options]: the last line of its table and its exit code
@@ -140,7 +140,7 @@ case "$scenario" in
     "$motiondb" verify --db s/q.db > verify.out
     echo "exit=$?"
     grep '^warn' verify.out
-    "$motiondb" index --db s/q.db --epochs 2 --hidden 16 --max-triplets 200 --exact > /dev/null ||
+    "$motiondb" index --db s/q.db --set epochs=2 --set hidden=16 --set max_triplets=200 --exact > /dev/null ||
       exit 99
     ls s/q.db.indices | grep -c 'tmp$' | sed 's/^/temporaries after index: /' ;;
   batch-leftovers)

@@ -237,6 +237,9 @@ struct SegmentSpan {
 };
 
 class Transaction;
+namespace internal {
+struct StoreConnection;  // the SQLite connection behind a Store, private to libmotiondb
+}  // namespace internal
 
 class Store {
  public:
@@ -392,9 +395,8 @@ class Store {
   // The ids of every model row, ascending (list_model_ids reads no blobs).
   Result<std::vector<std::int64_t>> list_model_ids() const;
 
-  struct Impl;  // defined in src/store_impl.h, for the store*.cc files of later modules
-
  private:
+  using Impl = internal::StoreConnection;  // defined in src/store_impl.h
   explicit Store(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
@@ -417,8 +419,8 @@ class Transaction {
 
  private:
   friend class Store;
-  explicit Transaction(Store::Impl* impl) : impl_(impl) {}
-  Store::Impl* impl_;
+  explicit Transaction(internal::StoreConnection* impl) : impl_(impl) {}
+  internal::StoreConnection* impl_;
 };
 
 // The folder a store's phase_index paths are relative to, and where `motiondb index` writes the
