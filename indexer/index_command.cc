@@ -8,6 +8,7 @@
 #include "cli/command.h"
 #include "cli/model_spec_options.h"
 #include "motiondb/indexing.h"
+#include "motiondb/query.h"
 
 namespace motiondb::cli {
 
@@ -140,6 +141,24 @@ void print_indices(const std::vector<BuiltIndex>& built) {
   }
 }
 
+// The model's instance calibration (finger_plan.h), which FingerFiller would otherwise compute at
+// every open.
+int record_calibration(Store& store, std::int64_t model_id) {
+  IndexLoadRequest request;
+  request.model_id = model_id;
+  const Result<LoadedIndices> indices = load_store_indices(store, request);
+  if (!indices.ok()) return report(indices.error());
+  const Result<InstanceCalibration> calibration =
+      record_instance_calibration(store, indices.value());
+  if (!calibration.ok()) return report(calibration.error());
+  const InstanceCalibration& c = calibration.value();
+  std::printf("  instance calibration: %s over %d gesture instances of %d takes\n",
+              c.median_cost ? ("median alignment cost " + number_text(*c.median_cost)).c_str()
+                            : "no whole-gesture matches (fingers from segments alone)",
+              c.instances, c.takes_queried);
+  return kExitOk;
+}
+
 }  // namespace
 
 int run_index(const std::vector<std::string>& args) {
@@ -175,7 +194,7 @@ int run_index(const std::vector<std::string>& args) {
       build_store_indices(store, model_id.value(), dir, build);
   if (!built.ok()) return report(built.error());
   print_indices(built.value());
-  return kExitOk;
+  return record_calibration(store, model_id.value());
 }
 
 }  // namespace motiondb::cli

@@ -69,6 +69,7 @@ add_library(motiondb
   src/index/indexing.cc
   src/query/query.cc
   src/query/instance_matching.cc
+  src/query/finger_plan.cc
   src/query/query_batch.cc
   src/query/finger_filler.cc
   src/query/query_json.cc
@@ -92,6 +93,7 @@ set(MOTIONDB_SCHEMA_FILES
   ${PROJECT_SOURCE_DIR}/schemas/0005_metric_selection.sql
   ${PROJECT_SOURCE_DIR}/schemas/0006_relative_index_paths.sql
   ${PROJECT_SOURCE_DIR}/schemas/0007_gesture_instances.sql
+  ${PROJECT_SOURCE_DIR}/schemas/0008_instance_calibration.sql
 )
 set(MOTIONDB_SCHEMA_CC ${CMAKE_CURRENT_BINARY_DIR}/generated/schema_migrations.cc)
 string(REPLACE ";" "|" motiondb_schema_inputs "${MOTIONDB_SCHEMA_FILES}")

@@ -24,6 +24,8 @@ add_executable(motiondb_tests
   query_test.cc
   finger_motion_test.cc
   finger_filler_test.cc
+  finger_plan_test.cc
+  instance_matching_test.cc
   hand_rig_test.cc
   generator_test.cc
   store_test.cc

@@ -288,7 +288,7 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
   CHECK(r.split_frame == static_cast<int>(std::lround(0.7 * take.num_frames())));
   CHECK(r.query_segments > 0);
   CHECK(r.store_segments > 0);
-  REQUIRE(r.results.size() == 11);  // every method but the transfer (no labelled store)
+  REQUIRE(r.results.size() == 12);  // every method but the transfer (no labelled store)
   // The transfer's skip (and finger-neighbours' choice of C and k per phase, where the store part
   // has two ten-second blocks to hold out).
   REQUIRE_FALSE(r.notes.empty());
@@ -308,17 +308,25 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
     CHECK_FALSE(method.per_phase.empty());
   }
   CHECK(r.results[0].name == "default");
-  CHECK(r.results[1].name == "oracle-all");
-  CHECK(r.results[2].name == "oracle-top-k");
-  CHECK(r.results[3].name == "finger-neighbours");
-  CHECK(r.results[4].name == "finger-rerank");
-  CHECK(r.results[5].name == "finger-motion");
-  CHECK(r.results[7].name == "mean-pose");
-  CHECK(r.results[7].metrics.liveliness == 0);
+  CHECK(r.results[1].name == "segment-path");
+  CHECK(r.results[2].name == "oracle-all");
+  CHECK(r.results[3].name == "oracle-top-k");
+  CHECK(r.results[4].name == "finger-neighbours");
+  CHECK(r.results[5].name == "finger-rerank");
+  CHECK(r.results[6].name == "finger-motion");
+  CHECK(r.results[8].name == "mean-pose");
+  CHECK(r.results[8].metrics.liveliness == 0);
   CHECK(r.results[0].metrics.liveliness > 0);
   CHECK(r.results[0].metrics.seams > 0);
-  CHECK(r.results[0].spec == r.results[5].spec);  // the same model, re-centred or not
-  CHECK(r.results[4].spec == r.results[0].spec);  // the same top k, re-ranked
+  CHECK(r.results[1].metrics.seams > 0);
+  // The default plans pieces of its own, the segment path plays one piece per segment (or more):
+  // the same model's retrieval either way.
+  CHECK(r.results[0].spec == r.results[1].spec);
+  CHECK(r.results[0].spec == r.results[6].spec);  // the same model, re-centred or not
+  CHECK(r.results[5].spec == r.results[0].spec);  // the same top k, re-ranked
+  CHECK(std::count_if(r.notes.begin(), r.notes.end(), [](const std::string& note) {
+          return note.rfind("default: calibration ", 0) == 0;
+        }) == 1);
   // The re-ranker reports what it learned and how it does on the store's own segments.
   CHECK(std::count_if(r.notes.begin(), r.notes.end(), [](const std::string& note) {
           return note.rfind("finger-rerank weights", 0) == 0;
@@ -329,10 +337,10 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
         }) == 1);
   // The bounds: the best of every candidate beats the best of the top k, which beats the
   // ranking's own first choices played the same way (finger-motion, no re-centring).
-  CHECK(r.results[1].kind == "bound");
   CHECK(r.results[2].kind == "bound");
-  CHECK(r.results[1].metrics.error_mean_deg <= r.results[2].metrics.error_mean_deg + 1e-9);
-  CHECK(r.results[2].metrics.error_mean_deg <= r.results[5].metrics.error_mean_deg + 1e-9);
+  CHECK(r.results[3].kind == "bound");
+  CHECK(r.results[2].metrics.error_mean_deg <= r.results[3].metrics.error_mean_deg + 1e-9);
+  CHECK(r.results[3].metrics.error_mean_deg <= r.results[6].metrics.error_mean_deg + 1e-9);
 
   const auto records = motiondb::finger_evaluation_records(r);
   REQUIRE(records.size() == r.results.size());
@@ -354,7 +362,7 @@ TEST_CASE("evaluate_fingers runs every method on a split of generated takes",
   CHECK(store.value().list_takes().value().size() == 1);
   CHECK(again.value().results.size() == 1);
   CHECK(again.value().results[0].metrics.error_mean_deg ==
-        Approx(r.results[7].metrics.error_mean_deg));
+        Approx(r.results[8].metrics.error_mean_deg));
 
   options.methods = {"no-such-method"};
   CHECK_FALSE(

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "motiondb/bvh.h"
+#include "motiondb/finger_plan.h"
 #include "motiondb/indexing.h"
 #include "test_util.h"
 
@@ -35,17 +36,21 @@ IndexedStore indexed_store() {
   return s;
 }
 
-// The motion synthesize_fingers gives from the matches, with the takes loaded from `store`.
+// The motion synthesize_fingers gives from the finger plan of the matches, with the takes loaded
+// from `store`.
 std::string synthesized_text(const Store& store, const Motion& body, const HandRig& rig,
-                             const QueryResult& matches) {
-  std::map<std::int64_t, StoredTake> takes;
+                             const QueryResult& matches, const InstanceCalibration& calibration) {
+  TakeCache cache;
+  const SegmentationOptions segmentation = store_segmentation_options(store).value();
+  const auto plan = plan_fingers(store, matches, body.frame_time, segmentation, calibration,
+                                 FingerPlanOptions{}, &cache);
+  REQUIRE(plan.ok());
   auto sources = [&](std::int64_t id) -> Result<FingerSource> {
-    auto it = takes.find(id);
-    if (it == takes.end()) it = takes.emplace(id, store.load_take(id).value()).first;
-    return FingerSource{&it->second.motion, &it->second.rig};
+    const StoredTake* take = cache.take(store, id).value();
+    return FingerSource{&take->motion, &take->rig};
   };
   const Result<SynthesisResult> out =
-      synthesize_fingers(body, rig, finger_candidates(matches), sources, SynthesisOptions{});
+      synthesize_fingers(body, rig, plan.value(), sources, SynthesisOptions{});
   REQUIRE(out.ok());
   return write_bvh(out.value().motion);
 }
@@ -58,6 +63,13 @@ TEST_CASE("FingerFiller answers as query_motion and synthesize_fingers do", "[fi
   CHECK(filler.value().note().empty());
   CHECK(filler.value().options().query.k == 5);
   const LoadedIndices indices = load_store_indices(s.g.store).value();
+  // Not recorded by build_store_indices: the filler computed it as calibrate_instances does.
+  TakeCache cache;
+  const InstanceCalibration calibration =
+      calibrate_instances(s.g.store, indices, QueryOptions{}, &cache).value();
+  CHECK(filler.value().calibration().median_cost == calibration.median_cost);
+  CHECK(filler.value().calibration().instances == calibration.instances);
+  REQUIRE(calibration.median_cost.has_value());
   for (const std::size_t t : {std::size_t{0}, std::size_t{5}}) {
     const Motion& body = s.g.takes[t].motion;
     INFO("take " << s.g.takes[t].name);
@@ -71,7 +83,7 @@ TEST_CASE("FingerFiller answers as query_motion and synthesize_fingers do", "[fi
     CHECK(query_result_json(filler.value().query(body, rig).value(), body.frame_time) ==
           query_result_json(expected, body.frame_time));
 
-    const std::string text = synthesized_text(s.g.store, body, rig, expected);
+    const std::string text = synthesized_text(s.g.store, body, rig, expected, calibration);
     const Result<Motion> filled = filler.value().fill(body);
     REQUIRE(filled.ok());
     CHECK(write_bvh(filled.value()) == text);
@@ -81,6 +93,34 @@ TEST_CASE("FingerFiller answers as query_motion and synthesize_fingers do", "[fi
     CHECK(synthesized.value().source_takes >= 1);
     CHECK(synthesized.value().rig.arm(Side::kRight).has_fingers());
   }
+}
+
+TEST_CASE("FingerFiller plays along the calibration `motiondb index` records", "[filler][query]") {
+  IndexedStore s = indexed_store();
+  REQUIRE(s.g.store.get_instance_calibration(s.model_id).value() == std::nullopt);
+  const LoadedIndices indices = load_store_indices(s.g.store).value();
+  const Result<InstanceCalibration> recorded = record_instance_calibration(s.g.store, indices);
+  REQUIRE(recorded.ok());
+  const std::optional<InstanceCalibration> read =
+      s.g.store.get_instance_calibration(s.model_id).value();
+  REQUIRE(read.has_value());
+  CHECK(read->median_cost == recorded.value().median_cost);
+  CHECK(read->takes_queried == static_cast<int>(s.g.takes.size()));
+
+  // The recorded row is what the filler uses: a calibration under which no match is confident
+  // enough gives the per-segment plan's fingers, the measured one other fingers.
+  const Motion& body = s.g.takes[2].motion;
+  const HandRig rig = query_rig(body.skeleton, "body").value();
+  const std::string measured = write_bvh(FingerFiller::open(s.g.path).value().fill(body).value());
+  InstanceCalibration strict = *read;
+  strict.median_cost = *read->median_cost * 1e-6;
+  REQUIRE(s.g.store.put_instance_calibration(s.model_id, strict).ok());
+  const FingerFiller filler = FingerFiller::open(s.g.path).value();
+  CHECK(filler.calibration().median_cost == strict.median_cost);
+  const QueryResult matches = filler.query(body).value();
+  CHECK(write_bvh(filler.fill(body).value()) ==
+        synthesized_text(s.g.store, body, rig, matches, strict));
+  CHECK(write_bvh(filler.fill(body).value()) != measured);
 }
 
 TEST_CASE("FingerFiller: concurrent fills give what one thread gives", "[filler][query]") {

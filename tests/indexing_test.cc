@@ -305,3 +305,52 @@ TEST_CASE("a load racing a finishing motiondb index retries once on the new set"
 
 }  // namespace
 }  // namespace motiondb
+
+namespace motiondb {
+namespace {
+
+TEST_CASE("instance calibration rows: round trip, checks, gone with their model", "[indexing]") {
+  test::GeneratedStore g = test::generated_store(1, true);
+  TrainOptions train;
+  train.spec = test::quick_spec();
+  const std::int64_t first = train_store_model(g.store, train).value();
+  CHECK(g.store.get_instance_calibration(first).value() == std::nullopt);
+  InstanceCalibration c;
+  c.takes_queried = 7;
+  c.instances = 12;
+  c.median_cost = 0.25;
+  REQUIRE(g.store.put_instance_calibration(first, c).ok());
+  std::optional<InstanceCalibration> read = g.store.get_instance_calibration(first).value();
+  REQUIRE(read.has_value());
+  CHECK(read->takes_queried == 7);
+  CHECK(read->instances == 12);
+  CHECK(read->median_cost == 0.25);
+  // A second put replaces the first; none found is a valid calibration (no median).
+  const InstanceCalibration none{3, 0, std::nullopt};
+  REQUIRE(g.store.put_instance_calibration(first, none).ok());
+  read = g.store.get_instance_calibration(first).value();
+  REQUIRE(read.has_value());
+  CHECK(read->instances == 0);
+  CHECK_FALSE(read->median_cost.has_value());
+
+  for (const InstanceCalibration& bad :
+       {InstanceCalibration{1, 2, std::nullopt}, InstanceCalibration{1, 0, 0.5},
+        InstanceCalibration{1, 2, 0.0}, InstanceCalibration{-1, 2, 0.5}}) {
+    const Status refused = g.store.put_instance_calibration(first, bad);
+    REQUIRE_FALSE(refused.ok());
+    CHECK(refused.error().code() == ErrorCode::kInvalidInput);
+    CHECK_THAT(refused.error().to_string(), Catch::Contains("instance_calibration"));
+  }
+  CHECK_FALSE(g.store.put_instance_calibration(first + 100, c).ok());  // no such model
+
+  // When the model goes (a newer one's indices replace its own), its calibration goes with it.
+  train.spec.rbm.seed = 2;
+  const std::int64_t second = train_store_model(g.store, train).value();
+  IndexBuildOptions build;
+  build.algorithm = IndexAlgorithm::kLinear;
+  REQUIRE(build_store_indices(g.store, second, default_index_dir(g.path), build).ok());
+  CHECK(g.store.get_instance_calibration(first).value() == std::nullopt);
+}
+
+}  // namespace
+}  // namespace motiondb

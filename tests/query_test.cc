@@ -238,3 +238,91 @@ TEST_CASE("store_segmentation_options reads the store's settings once for many q
 
 }  // namespace
 }  // namespace motiondb
+
+namespace motiondb {
+namespace {
+
+// A store of two variations of every generated gesture (each gesture repeats across takes), with
+// a small model's exact indices.
+LoadedIndices small_model_indices(test::GeneratedStore& g) {
+  TrainOptions train;
+  train.spec = test::simple_spec();
+  train.spec.rbm.hidden = 16;
+  train.spec.rbm.epochs = 3;
+  train.spec.triplets.max_triplets = 500;
+  const std::int64_t model = train_store_model(g.store, train).value();
+  IndexBuildOptions build;
+  build.algorithm = IndexAlgorithm::kLinear;
+  REQUIRE(build_store_indices(g.store, model, default_index_dir(g.path), build).ok());
+  return load_store_indices(g.store).value();
+}
+
+struct RepeatedStore {
+  test::GeneratedStore g = test::generated_store(2, true);
+  LoadedIndices indices = small_model_indices(g);
+};
+
+TEST_CASE("exclude_take keeps a store take out of its own query, and calibrate_instances",
+          "[query][instances]") {
+  RepeatedStore s;
+  const std::vector<TakeRecord> takes = s.g.store.list_takes().value();
+  REQUIRE(takes.size() >= 4);
+  const StoredTake take = s.g.store.load_take(takes[1].id).value();
+  QueryOptions options;
+  const QueryResult all =
+      query_motion(s.g.store, s.indices, take.motion, take.rig, options).value();
+  bool itself = false;
+  for (const QuerySegment& q : all.segments) {
+    for (const QueryMatch& m : q.matches) itself = itself || m.take_id == takes[1].id;
+  }
+  CHECK(itself);  // a store take finds itself ...
+  options.exclude_take = takes[1].id;
+  const QueryResult others =
+      query_motion(s.g.store, s.indices, take.motion, take.rig, options).value();
+  REQUIRE(others.segments.size() == all.segments.size());
+  for (size_t i = 0; i < others.segments.size(); ++i) {
+    // ... and, excluded, still gets k matches from the others.
+    CHECK(others.segments[i].matches.size() == all.segments[i].matches.size());
+    for (const QueryMatch& m : others.segments[i].matches) CHECK(m.take_id != takes[1].id);
+  }
+  REQUIRE_FALSE(others.instances.empty());
+  for (const QueryInstance& i : others.instances) {
+    for (const InstanceMatch& m : i.matches) CHECK(m.take_id != takes[1].id);
+  }
+
+  // The calibration of 4 takes, spread over the store: the median of their instances' best costs.
+  TakeCache cache;
+  const Result<InstanceCalibration> calibration =
+      calibrate_instances(s.g.store, s.indices, QueryOptions{}, &cache, 4);
+  REQUIRE(calibration.ok());
+  CHECK(calibration.value().takes_queried == 4);
+  std::vector<double> costs;
+  for (size_t n = 0; n < 4; ++n) {
+    const TakeRecord& queried = takes[n * takes.size() / 4];
+    const StoredTake stored = s.g.store.load_take(queried.id).value();
+    QueryOptions self;
+    self.exclude_take = queried.id;
+    const QueryResult r =
+        query_motion(s.g.store, s.indices, stored.motion, stored.rig, self).value();
+    for (const QueryInstance& i : r.instances) {
+      if (!i.matches.empty()) costs.push_back(i.matches.front().cost);
+    }
+  }
+  REQUIRE_FALSE(costs.empty());
+  std::sort(costs.begin(), costs.end());
+  CHECK(calibration.value().instances == static_cast<int>(costs.size()));
+  REQUIRE(calibration.value().median_cost.has_value());
+  CHECK(*calibration.value().median_cost == Approx(costs[costs.size() / 2]));
+
+  // Recorded for the model, read back by the store.
+  const Result<InstanceCalibration> recorded = record_instance_calibration(s.g.store, s.indices);
+  REQUIRE(recorded.ok());
+  const std::optional<InstanceCalibration> read =
+      s.g.store.get_instance_calibration(s.indices.model_id).value();
+  REQUIRE(read.has_value());
+  CHECK(read->takes_queried == static_cast<int>(takes.size()));
+  CHECK(read->median_cost == recorded.value().median_cost);
+}
+
+}  // namespace
+}  // namespace motiondb

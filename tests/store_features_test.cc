@@ -152,7 +152,7 @@ TEST_CASE("ensure_feature_defs completes a feature_def holding only the paper's 
 void downgrade_to_schema_3(const fs::path& path) {
   const std::string segments_sql =
       test::read_file(test::source_dir() / ".." / "schemas" / "0002_segments.sql");
-  test::undo_gesture_instances(path);
+  test::undo_versions_after_6(path);
   const std::size_t view = segments_sql.find("CREATE VIEW segment_feature AS");
   REQUIRE(view != std::string::npos);
   const std::string models_sql =

@@ -175,7 +175,7 @@ void downgrade_to_schema_5(const fs::path& db) {
   const std::size_t begin = models_sql.find("CREATE TABLE phase_index (");
   const std::size_t end = models_sql.find(") WITHOUT ROWID;", begin);
   REQUIRE(end != std::string::npos);
-  test::undo_gesture_instances(db);
+  test::undo_versions_after_6(db);
   test::raw_sql(db,
                 "CREATE TABLE old_rows AS SELECT * FROM phase_index; DROP TABLE phase_index; " +
                     models_sql.substr(begin, end + 16 - begin) +

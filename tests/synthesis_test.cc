@@ -486,6 +486,82 @@ TEST_CASE("re-centring: match_speed chooses the gain that gives the sources' fin
   }
 }
 
+// FingerCandidate::source_frames, anchor_weight and as_captured (finger_plan.h's pieces).
+TEST_CASE("synthesize_fingers plays source_frames frame by frame", "[synthesis]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const HandRig rig = rig_of(skeleton);
+  Takes takes;
+  takes.add(1, turning_source(skeleton, rig));  // 0.02 rad per frame over 41 frames
+  // Query frames 0..10 play source frames 2j (twice the speed), then 20.5 at query frame 10.
+  const Motion query = still_motion(skeleton, 11, 1.0 / 30);
+  FingerCandidate c = candidate(1, Side::kRight, 0, 40, 1);
+  for (int j = 0; j < 10; ++j) c.source_frames.push_back(2.0 * j);
+  c.source_frames.push_back(20.5);
+  Matches matches;
+  matches[kRight].push_back(segment(Side::kRight, 0, 10, {c}));
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, matches, takes.callback(), without_recentring());
+  REQUIRE(out.ok());
+  CHECK(largest_z_error(out.value().motion, rig,
+                        [](int j) { return j < 10 ? 0.04 * j : 0.02 * 20.5; }) < 1e-9);
+
+  // Two pieces, cut without a blend: the first along its path (to source frame 10), the second
+  // time-warped.
+  const Motion longer = still_motion(skeleton, 31, 1.0 / 30);
+  FingerCandidate first = candidate(1, Side::kRight, 0, 40, 1);
+  for (int j = 0; j <= 15; ++j) first.source_frames.push_back(j * 10.0 / 15);
+  Matches two;
+  two[kRight].push_back(segment(Side::kRight, 0, 15, {first}));
+  two[kRight].push_back(segment(Side::kRight, 16, 30, {candidate(1, Side::kRight, 20, 34, 1)}));
+  SynthesisOptions no_blend = without_recentring();
+  no_blend.blend_seconds = 0;
+  const Result<SynthesisResult> cut =
+      synthesize_fingers(longer, rig, two, takes.callback(), no_blend);
+  REQUIRE(cut.ok());
+  CHECK(largest_z_error(cut.value().motion, rig, [](int j) {
+          return j <= 15 ? 0.02 * j * 10.0 / 15 : 0.02 * (20 + (j - 16));
+        }) < 1e-9);
+}
+
+TEST_CASE("a candidate's anchor_weight and as_captured override the synthesis options",
+          "[synthesis]") {
+  const Skeleton skeleton = test::test_skeleton();
+  const HandRig rig = rig_of(skeleton);
+  Takes takes;
+  takes.add(1, turning_source(skeleton, rig));  // mean pose 0.4 rad
+  const Motion query = still_motion(skeleton, 11, 1.0 / 30);
+  SynthesisOptions options = without_recentring();
+  options.anchor_weight = 1;  // every candidate held at the take's mean pose ...
+  options.motion_gain = 0;
+  FingerCandidate c = candidate(1, Side::kRight, 0, 10, 1);
+  Matches held;
+  held[kRight].push_back(segment(Side::kRight, 0, 10, {c}));
+  const Result<SynthesisResult> mean =
+      synthesize_fingers(query, rig, held, takes.callback(), options);
+  REQUIRE(mean.ok());
+  CHECK(largest_z_error(mean.value().motion, rig, [](int) { return 0.4; }) < 1e-9);
+
+  // ... but this one leans on the anchor not at all and keeps its motion: as captured.
+  c.anchor_weight = 0.0;
+  c.as_captured = true;
+  Matches captured;
+  captured[kRight].push_back(segment(Side::kRight, 0, 10, {c}));
+  const Result<SynthesisResult> out =
+      synthesize_fingers(query, rig, captured, takes.callback(), options);
+  REQUIRE(out.ok());
+  CHECK(largest_z_error(out.value().motion, rig, [](int j) { return 0.02 * j; }) < 1e-9);
+
+  // Half its own weight, no gain: halfway between its segment mean (0.1) and the anchor (0.4).
+  c.anchor_weight = 0.5;
+  c.as_captured = false;
+  Matches half;
+  half[kRight].push_back(segment(Side::kRight, 0, 10, {c}));
+  const Result<SynthesisResult> leaned =
+      synthesize_fingers(query, rig, half, takes.callback(), options);
+  REQUIRE(leaned.ok());
+  CHECK(largest_z_error(leaned.value().motion, rig, [](int) { return 0.25; }) < 1e-9);
+}
+
 TEST_CASE("re-centring options are checked and the default is the recommended synthesis",
           "[synthesis]") {
   const Skeleton skeleton = test::test_skeleton();
@@ -995,6 +1071,30 @@ TEST_CASE("synthesize_fingers rejects bad input with the place named", "[synthes
   Matches no_candidates;
   no_candidates[kRight] = {segment(Side::kRight, 0, 39, {})};
   CHECK_FALSE(run(no_candidates).ok());
+
+  FingerCandidate short_path = candidate(1, Side::kRight, 0, 20, 1);
+  short_path.source_frames = {0, 1, 2};
+  Matches wrong_path;
+  wrong_path[kRight] = {segment(Side::kRight, 0, 39, {short_path})};
+  out = run(wrong_path);
+  REQUIRE_FALSE(out.ok());
+  CHECK_THAT(out.error().to_string(), Catch::Contains("3 source frames for a segment of 40"));
+
+  FingerCandidate outside_path = candidate(1, Side::kRight, 0, 20, 1);
+  outside_path.source_frames = {0, 25};
+  Matches path_outside;
+  path_outside[kRight] = {segment(Side::kRight, 0, 1, {outside_path})};
+  out = run(path_outside);
+  REQUIRE_FALSE(out.ok());
+  CHECK_THAT(out.error().to_string(), Catch::Contains("source frame 25 lies outside"));
+
+  FingerCandidate over_anchor = candidate(1, Side::kRight, 0, 20, 1);
+  over_anchor.anchor_weight = 1.5;
+  Matches bad_anchor;
+  bad_anchor[kRight] = {segment(Side::kRight, 0, 39, {over_anchor})};
+  out = run(bad_anchor);
+  REQUIRE_FALSE(out.ok());
+  CHECK_THAT(out.error().to_string(), Catch::Contains("anchor_weight must be in [0, 1]"));
 
   Matches past_take;
   past_take[kRight] = {segment(Side::kRight, 0, 39, {candidate(1, Side::kRight, 0, 30, 1)})};

@@ -57,10 +57,10 @@ HandRig arm_rig(const Skeleton& skeleton);
 // Runs SQL on a store file behind the library's back, to build damaged or foreign stores (a failed
 // REQUIRE, with SQLite's message, if it fails).
 void raw_sql(const std::filesystem::path& path, const std::string& sql);
-// Undoes migration 7 (gesture instances, segment.rest_frames, the audit views) on a store file,
-// leaving its schema at version 6 for the tests of older stores; its schema_migration row stays
-// for the caller to delete with those of the versions it undoes.
-void undo_gesture_instances(const std::filesystem::path& path);
+// Undoes migrations 7 (gesture instances, segment.rest_frames, the audit views) and 8 (instance
+// calibration) on a store file, leaving its schema at version 6 for the tests of older stores;
+// their schema_migration rows stay for the caller to delete with those of the versions it undoes.
+void undo_versions_after_6(const std::filesystem::path& path);
 // Every row of a query on a store file, columns joined by '|' (NULL as "NULL").
 std::vector<std::string> query_rows(const std::filesystem::path& path, const std::string& sql);
 

@@ -38,13 +38,14 @@ void raw_sql(const std::filesystem::path& path, const std::string& sql) {
   REQUIRE(rc == SQLITE_OK);
 }
 
-void undo_gesture_instances(const std::filesystem::path& path) {
+void undo_versions_after_6(const std::filesystem::path& path) {
   const std::string segments_sql = read_file(source_dir() / ".." / "schemas" / "0002_segments.sql");
   const std::size_t suspicious = segments_sql.find("CREATE VIEW suspicious_segment AS");
   const std::size_t after_suspicious = segments_sql.find("-- Per take and hand", suspicious);
   REQUIRE(after_suspicious != std::string::npos);
   raw_sql(path,
-          "DROP VIEW segmentation_audit; DROP VIEW gesture_instance_overview; "
+          "DROP TABLE instance_calibration; DROP VIEW segmentation_audit; DROP VIEW "
+          "gesture_instance_overview; "
           "DROP VIEW suspicious_segment; DROP TABLE gesture_instance; "
           "ALTER TABLE segment DROP COLUMN rest_frames; "
           "DELETE FROM audit_threshold WHERE name = 'long_segment_s'; " +

@@ -3,8 +3,9 @@
 //   FingerFiller::open(store)  opens the store read-only and loads its model, its per-phase
 //                              indices and its segmentation settings, once;
 //   filler.fill(body)          segments the body motion, ranks the store's finger segments for
-//                              each query segment and synthesizes the fingers (`query` stops after
-//                              the ranking and returns it with the gesture vote).
+//                              each query segment, aligns its gesture instances with the store's,
+//                              plans the fingers (finger_plan.h) and synthesizes them (`query`
+//                              stops after the ranking and returns it with the gesture vote).
 //
 // fill() is exactly what `motiondb query --synthesize` writes: the CLI and query_batch (query.h)
 // are built on this class, so the default pipeline lives here once. doc/api.md is the user guide.
@@ -23,6 +24,7 @@
 #include <string>
 
 #include "motiondb/error.h"
+#include "motiondb/finger_plan.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/motion.h"
 #include "motiondb/query.h"
@@ -34,6 +36,10 @@ struct FillerOptions {
   // k = 5 matches per segment, both hands, the model's hand matching, whole-gesture matching as
   // InstanceMatchOptions says.
   QueryOptions query;
+  // How the matches become what synthesis plays (finger_plan.h): whole gestures along their
+  // alignments where the store's calibration trusts them, rests at their own speed, the rest by
+  // segments.
+  FingerPlanOptions plan;
   SynthesisOptions synthesis;  // the recommended synthesis (SynthesisOptions{})
   // Where the index files are (IndexLoadRequest::index_dir, `motiondb query --index DIR`); empty:
   // the paths the store records.
@@ -50,10 +56,12 @@ struct FilledMotion {
 class FingerFiller {
  public:
   // Opens the store at `store` read-only and loads its model and indices (load_store_indices: the
-  // newest model that has indices, from options.index_dir if given). Fails with the store's error
+  // newest model that has indices, from options.index_dir if given) and the model's instance
+  // calibration (computed here, at the cost of up to 64 queries, when `motiondb index` did not
+  // record one). Fails with the store's error
   // (kNotFound for a missing file), kNotFound or kStale naming `motiondb index` when there are no
   // usable indices, and kInvalidInput for options out of range (QueryOptions::k < 1,
-  // SynthesisOptions::validate).
+  // check_finger_plan_options, SynthesisOptions::validate).
   static Result<FingerFiller> open(const std::filesystem::path& store,
                                    const FillerOptions& options = {});
 
@@ -79,6 +87,7 @@ class FingerFiller {
   // because the newest has no indices).
   std::int64_t model_id() const;
   const std::string& note() const;
+  const InstanceCalibration& calibration() const;
   const FillerOptions& options() const;
 
  private:

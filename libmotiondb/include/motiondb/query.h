@@ -38,6 +38,9 @@ struct QueryOptions {
   HandMatch hand_match = HandMatch::kModel;
   // Whole-gesture matching of the query's instances against the store's (instance_matching.h).
   InstanceMatchOptions instances;
+  // Set: no segment of this store take matches (a take of the store queried against the others,
+  // as calibrate_instances does).
+  std::optional<std::int64_t> exclude_take;
 };
 
 struct QueryMatch {
@@ -97,6 +100,19 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
 // to match.
 Result<HandRig> query_rig(const Skeleton& skeleton, std::string_view where,
                           const RigOverrides& overrides = {});
+
+// The store's own leave-one-take-out instance costs (InstanceCalibration): up to `max_takes`
+// takes of the store, evenly spread over its take ids, are queried body-only against the others
+// (QueryOptions::exclude_take, whole-gesture matching on), and the best match cost of each of
+// their instances is kept. Through `cache`. An empty store or one without two takes gives no
+// median.
+Result<InstanceCalibration> calibrate_instances(const Store& store, const LoadedIndices& indices,
+                                                const QueryOptions& options, TakeCache* cache,
+                                                int max_takes = 64);
+// calibrate_instances with the default QueryOptions, recorded as the model's calibration
+// (Store::put_instance_calibration), which FingerFiller reads; `motiondb index` runs it after the
+// indices are built.
+Result<InstanceCalibration> record_instance_calibration(Store& store, const LoadedIndices& indices);
 
 // The segmentation the store's segments were made with (its most used settings), which a query
 // must segment with; the defaults for a store without segments.

@@ -163,6 +163,17 @@ struct InstanceRecord {
   std::optional<std::string> gesture;
 };
 
+// What a typical whole-gesture alignment cost is in this store under one model (the
+// instance_calibration table, schema 8; calibrate_instances in query.h): the median, over store
+// instances, of their best match among the other takes' instances. Whole-gesture matches are
+// judged against it (finger_plan.h): a store whose gestures repeat has low costs between repeats;
+// a single conversational take has none to compare.
+struct InstanceCalibration {
+  int takes_queried = 0;
+  int instances = 0;                  // store instances that found a match
+  std::optional<double> median_cost;  // none exactly when instances == 0
+};
+
 // Where a model came from (the model table's provenance columns).
 struct ModelProvenance {
   std::string source = "labels";  // "labels", "finger_motion" or "transferred"
@@ -374,6 +385,11 @@ class Store {
   // rows; evaluation rows stay, their model_id set to NULL. Returns how many models went.
   Result<std::int64_t> delete_models_before(std::int64_t model);
   Result<std::int64_t> insert_evaluation(const EvaluationRecord& record);
+  // The model's instance calibration, replacing any earlier one (schema 8). kInvalidInput when
+  // median_cost is set but not positive or set exactly when instances is 0.
+  Status put_instance_calibration(std::int64_t model, const InstanceCalibration& calibration);
+  // None: never calibrated (a store indexed before schema 8, or by build_store_indices alone).
+  Result<std::optional<InstanceCalibration>> get_instance_calibration(std::int64_t model) const;
 
   // --- Inspection (`motiondb verify`; store_inspection.cc) ---
   // Opens `path` read-only without checking or migrating its schema, so that the inspect_*

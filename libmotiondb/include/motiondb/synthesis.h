@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -33,6 +34,18 @@ struct FingerCandidate {
   int first_frame = 0;       // inclusive, in the source take
   int last_frame = 0;
   double distance = 0;  // match cost (learned distance), >= 0
+  // Empty: the candidate is time-warped onto its query segment (SynthesisOptions::time_warp).
+  // Otherwise one source frame (fractional, in the source take) per frame of the query segment,
+  // e.g. an alignment path (InstanceMatch::source_frames): played frame by frame; before and after
+  // the segment (blends) the source continues at its own speed.
+  std::vector<double> source_frames;
+  // Set: this candidate's SynthesisOptions::anchor_weight (how far re-centring leans on the
+  // anchor), e.g. from the confidence of its match.
+  std::optional<double> anchor_weight;
+  // true: played at its captured amplitude: re-centring's motion gain (motion_gain, match_speed)
+  // is not applied to it, e.g. a whole gesture carried along its alignment, which keeps its own
+  // pace.
+  bool as_captured = false;
 };
 
 // One query segment (of one hand) with its ranked candidates (best first, at least one).

@@ -13,6 +13,7 @@
 #include "finger_evaluation_internal.h"
 #include "motiondb/analysis.h"
 #include "motiondb/features.h"
+#include "motiondb/finger_plan.h"
 #include "motiondb/finger_retarget.h"
 #include "motiondb/indexing.h"
 #include "motiondb/kinematics.h"
@@ -124,7 +125,7 @@ Result<HandMatches> retrieve_from(const Store& store, const LoadedIndices& indic
     for (const QueryMatch& q : s.matches) {
       if (same_hand && q.hand != s.segment.hand) continue;
       if (static_cast<int>(m.candidates.size()) == k) break;
-      m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance});
+      m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance, {}, {}});
     }
     if (m.candidates.empty()) continue;
     matches[static_cast<int>(s.segment.hand)].push_back(std::move(m));
@@ -205,7 +206,7 @@ Result<HandMatches> whole_phase_pools(Context& ctx) {
     for (const SegmentRecord& s : segments) {
       if (s.segment.phase != q.phase || s.segment.hand != q.hand) continue;
       m.candidates.push_back(
-          {s.take_id, s.segment.hand, s.segment.first_frame, s.segment.last_frame, 0.0});
+          {s.take_id, s.segment.hand, s.segment.first_frame, s.segment.last_frame, 0.0, {}, {}});
     }
     if (!m.candidates.empty()) pools[static_cast<int>(q.hand)].push_back(std::move(m));
   }
@@ -230,8 +231,13 @@ Result<Output> run_random_segment(Context& ctx) {
     const SegmentRecord& chosen = *pool[pick(random)];
     QuerySegmentMatches m;
     m.segment = q;
-    m.candidates.push_back({chosen.take_id, chosen.segment.hand, chosen.segment.first_frame,
-                            chosen.segment.last_frame, 0.0});
+    m.candidates.push_back({chosen.take_id,
+                            chosen.segment.hand,
+                            chosen.segment.first_frame,
+                            chosen.segment.last_frame,
+                            0.0,
+                            {},
+                            {}});
     matches[static_cast<int>(q.hand)].push_back(std::move(m));
   }
   return synthesize(ctx, matches);
@@ -385,8 +391,13 @@ Result<Output> run_jorg(Context& ctx) {
     m.segment = d.segment;
     for (size_t i = 0; i < ranked.size() && static_cast<int>(i) < ctx.options->k; ++i) {
       const SegmentRecord& s = *row_segment[ranked[i].second];
-      m.candidates.push_back({s.take_id, s.segment.hand, s.segment.first_frame,
-                              s.segment.last_frame, ranked[i].first});
+      m.candidates.push_back({s.take_id,
+                              s.segment.hand,
+                              s.segment.first_frame,
+                              s.segment.last_frame,
+                              ranked[i].first,
+                              {},
+                              {}});
     }
     matches[static_cast<int>(d.segment.hand)].push_back(std::move(m));
   }
@@ -510,16 +521,55 @@ Result<std::optional<Output>> run_finger_neighbours(Context& ctx, FingerMethodRe
   return ran(run_model(ctx, model));
 }
 
-Result<std::optional<Output>> run_default(Context& ctx, FingerMethodResult* result) {
+// Retrieval with the default model, each segment's candidates warped onto it (the paper's path).
+Result<std::optional<Output>> run_segment_path(Context& ctx, FingerMethodResult* result) {
   MOTIONDB_TRY(const LoadedIndices* indices, ctx.default_retrieval());
   result->spec = indices->model.spec().to_string();
   MOTIONDB_TRY(const HandMatches matches, retrieve(ctx, *indices));
   return ran(synthesize(ctx, matches));
 }
 
+// Whole-gesture matching (issue 25): the default model's retrieval, the query's instances
+// aligned with the store's, the fingers planned along the alignments where the store's own
+// calibration says they are confident, rests chained at their own speed, the rest by segments.
+Result<std::optional<Output>> run_whole_gesture(Context& ctx, FingerMethodResult* result) {
+  MOTIONDB_TRY(const LoadedIndices* indices, ctx.default_retrieval());
+  result->spec = indices->model.spec().to_string();
+  TakeCache cache;
+  QueryOptions query;
+  query.k = ctx.options->k;
+  query.exact = true;
+  query.hand_match =
+      ctx.options->same_hand ? QueryOptions::HandMatch::kSame : QueryOptions::HandMatch::kModel;
+  MOTIONDB_TRY(const InstanceCalibration calibration,
+               calibrate_instances(*ctx.store, *indices, query, &cache));
+  MOTIONDB_TRY(const QueryResult found, query_motion(*ctx.store, *indices, ctx.query_body, ctx.rig,
+                                                     query, ctx.segmentation, &cache));
+  MOTIONDB_TRY(const HandMatches plan,
+               plan_fingers(*ctx.store, found, ctx.query_body.frame_time, ctx.segmentation,
+                            calibration, FingerPlanOptions{}, &cache));
+  int instance_pieces = 0;
+  for (const auto& hand : plan) {
+    for (const QuerySegmentMatches& piece : hand) {
+      if (!piece.candidates.empty() && !piece.candidates.front().source_frames.empty() &&
+          piece.candidates.front().anchor_weight.has_value()) {
+        ++instance_pieces;
+      }
+    }
+  }
+  ctx.notes->push_back(result->name + ": calibration " +
+                       (calibration.median_cost
+                            ? "median cost " + number_text(*calibration.median_cost)
+                            : std::string("none")) +
+                       " over " + std::to_string(calibration.instances) + " store instances; " +
+                       std::to_string(found.instances.size()) + " query instances, " +
+                       std::to_string(instance_pieces) + " hand pieces played along an alignment");
+  return ran(synthesize(ctx, plan));
+}
+
 Result<std::optional<Output>> run_finger_motion(Context& ctx, FingerMethodResult* result) {
   ctx.synthesis = without_recentring(ctx.synthesis);
-  return run_default(ctx, result);
+  return run_segment_path(ctx, result);
 }
 
 Result<std::optional<Output>> run_euclidean(Context& ctx, FingerMethodResult* result) {
@@ -565,7 +615,14 @@ Result<std::optional<Output>> run_frame_knn_baseline(Context& ctx, FingerMethodR
 std::vector<FingerMethod> make_table() {
   return {
       {"default", "method",
-       "what motiondb query does: the finger-motion model, re-centred synthesis", run_default},
+       "what motiondb query does: the finger-motion model's retrieval, whole gestures aligned and "
+       "carried along their paths where the store's own alignment costs say so, rests chained at "
+       "their own speed, the rest by segments; re-centred synthesis",
+       run_whole_gesture},
+      {"segment-path", "method",
+       "the default before whole gestures: each segment's top k time-warped onto it, re-centred "
+       "synthesis",
+       run_segment_path},
       {"oracle-all", "bound",
        "bound: per segment the best single store segment of its phase and hand, chosen with the "
        "captured fingers",

@@ -33,16 +33,18 @@ struct Worker {
 
 struct FingerFiller::State {
   State(std::filesystem::path store_path, const FillerOptions& filler_options, LoadedIndices loaded,
-        SegmentationOptions store_segmentation)
+        SegmentationOptions store_segmentation, InstanceCalibration store_calibration)
       : path(std::move(store_path)),
         options(filler_options),
         indices(std::move(loaded)),
-        segmentation(std::move(store_segmentation)) {}
+        segmentation(std::move(store_segmentation)),
+        calibration(store_calibration) {}
 
   const std::filesystem::path path;
   const FillerOptions options;
   const LoadedIndices indices;
   const SegmentationOptions segmentation;
+  const InstanceCalibration calibration;
 
   std::mutex lock;  // guards idle
   std::vector<std::unique_ptr<Worker>> idle;
@@ -93,9 +95,10 @@ struct FingerFiller::State {
       MOTIONDB_TRY(const StoredTake* take, worker.takes.take(worker.store, take_id));
       return FingerSource{&take->motion, &take->rig};
     };
-    MOTIONDB_TRY(
-        SynthesisResult synthesized,
-        synthesize_fingers(body, rig, finger_candidates(matches), sources, options.synthesis));
+    MOTIONDB_TRY(const auto plan, plan_fingers(worker.store, matches, body.frame_time, segmentation,
+                                               calibration, options.plan, &worker.takes));
+    MOTIONDB_TRY(SynthesisResult synthesized,
+                 synthesize_fingers(body, rig, plan, sources, options.synthesis));
     return FilledMotion{std::move(synthesized.motion), std::move(synthesized.rig), used.size()};
   }
 };
@@ -119,6 +122,7 @@ FingerFiller::~FingerFiller() = default;
 Result<FingerFiller> FingerFiller::open(const std::filesystem::path& store,
                                         const FillerOptions& options) {
   if (options.query.k < 1) return Error(ErrorCode::kInvalidInput, "query", "k must be at least 1");
+  MOTIONDB_TRY_STATUS(check_finger_plan_options(options.plan));
   MOTIONDB_TRY_STATUS(options.synthesis.validate());
   try {
     MOTIONDB_TRY(Store first, Store::open(store, StoreOptions::existing_read_only()));
@@ -126,9 +130,16 @@ Result<FingerFiller> FingerFiller::open(const std::filesystem::path& store,
     if (!options.index_dir.empty()) load.index_dir = options.index_dir;
     MOTIONDB_TRY(LoadedIndices indices, load_store_indices(first, load));
     MOTIONDB_TRY(SegmentationOptions segmentation, store_segmentation_options(first));
-    auto state =
-        std::make_unique<State>(store, options, std::move(indices), std::move(segmentation));
-    state->idle.push_back(std::make_unique<Worker>(Worker{std::move(first), {}}));
+    auto worker = std::make_unique<Worker>(Worker{std::move(first), {}});
+    MOTIONDB_TRY(std::optional<InstanceCalibration> calibration,
+                 worker->store.get_instance_calibration(indices.model_id));
+    if (!calibration) {
+      MOTIONDB_TRY(calibration,
+                   calibrate_instances(worker->store, indices, options.query, &worker->takes));
+    }
+    auto state = std::make_unique<State>(store, options, std::move(indices),
+                                         std::move(segmentation), *calibration);
+    state->idle.push_back(std::move(worker));
     return FingerFiller(std::move(state));
   } catch (const std::bad_alloc&) {
     return out_of_memory();
@@ -181,6 +192,7 @@ Result<FilledMotion> FingerFiller::synthesize(const Motion& body, const HandRig&
 
 std::int64_t FingerFiller::model_id() const { return state_->indices.model_id; }
 const std::string& FingerFiller::note() const { return state_->indices.note; }
+const InstanceCalibration& FingerFiller::calibration() const { return state_->calibration; }
 const FillerOptions& FingerFiller::options() const { return state_->options; }
 
 }  // namespace motiondb

@@ -119,7 +119,7 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
     // exhausted.
     const PhaseIndex& phase_index = index->second;
     const int available = static_cast<int>(phase_index.size());
-    int fetch = same_hand ? std::min(available, 4 * options.k) : options.k;
+    int fetch = same_hand || options.exclude_take ? std::min(available, 4 * options.k) : options.k;
     std::vector<std::pair<Neighbour, SegmentRecord>> kept;
     std::map<std::int64_t, SegmentRecord> read;  // each store segment read once per query segment
     for (;;) {
@@ -138,9 +138,13 @@ Result<QueryResult> query_motion(const Store& store, const LoadedIndices& indice
           record = read.emplace(neighbour.segment_id, std::move(fetched)).first;
         }
         if (same_hand && record->second.segment.hand != d.segment.hand) continue;
+        if (options.exclude_take && record->second.take_id == *options.exclude_take) continue;
         kept.emplace_back(neighbour, record->second);
       }
-      if (!same_hand || static_cast<int>(kept.size()) == options.k || fetch >= available) break;
+      if ((!same_hand && !options.exclude_take) || static_cast<int>(kept.size()) == options.k ||
+          fetch >= available) {
+        break;
+      }
       fetch = std::min(available, fetch * 4);
     }
     for (size_t rank = 0; rank < kept.size(); ++rank) {
@@ -184,11 +188,52 @@ std::array<std::vector<QuerySegmentMatches>, 2> finger_candidates(const QueryRes
     QuerySegmentMatches m;
     m.segment = s.segment;
     for (const QueryMatch& q : s.matches) {
-      m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance});
+      m.candidates.push_back({q.take_id, q.hand, q.first_frame, q.last_frame, q.distance, {}, {}});
     }
     matches[static_cast<int>(s.segment.hand)].push_back(std::move(m));
   }
   return matches;
+}
+
+Result<InstanceCalibration> calibrate_instances(const Store& store, const LoadedIndices& indices,
+                                                const QueryOptions& options, TakeCache* cache,
+                                                int max_takes) {
+  MOTIONDB_TRY(const std::vector<TakeRecord> takes, store.list_takes());
+  MOTIONDB_TRY(const SegmentationOptions segmentation, store_segmentation_options(store));
+  InstanceCalibration out;
+  if (takes.size() < 2) return out;
+  const size_t count = std::min(takes.size(), static_cast<size_t>(std::max(1, max_takes)));
+  out.takes_queried = static_cast<int>(count);
+  std::vector<double> costs;
+  for (size_t n = 0; n < count; ++n) {
+    const TakeRecord& take = takes[n * takes.size() / count];
+    MOTIONDB_TRY(const StoredTake* stored, cache->take(store, take.id));
+    QueryOptions self = options;
+    self.instances.enabled = true;
+    self.exclude_take = take.id;
+    MOTIONDB_TRY(const QueryResult result, query_motion(store, indices, stored->motion, stored->rig,
+                                                        self, segmentation, cache));
+    for (const QueryInstance& i : result.instances) {
+      if (!i.matches.empty()) costs.push_back(i.matches.front().cost);
+    }
+  }
+  out.instances = static_cast<int>(costs.size());
+  if (!costs.empty()) {
+    std::nth_element(costs.begin(), costs.begin() + static_cast<std::ptrdiff_t>(costs.size() / 2),
+                     costs.end());
+    // Above 0 even where repeats are exact copies, so that a ratio to it is defined.
+    out.median_cost = std::max(costs[costs.size() / 2], 1e-9);
+  }
+  return out;
+}
+
+Result<InstanceCalibration> record_instance_calibration(Store& store,
+                                                        const LoadedIndices& indices) {
+  TakeCache cache;
+  MOTIONDB_TRY(const InstanceCalibration calibration,
+               calibrate_instances(store, indices, QueryOptions{}, &cache));
+  MOTIONDB_TRY_STATUS(store.put_instance_calibration(indices.model_id, calibration));
+  return calibration;
 }
 
 }  // namespace motiondb

@@ -1,4 +1,5 @@
 // Store methods for schema 3: models, metrics, phase indices and evaluations.
+#include <cmath>
 #include <iterator>
 #include <set>
 #include <string>
@@ -348,6 +349,41 @@ Result<std::int64_t> Store::insert_evaluation(const EvaluationRecord& r) {
   }
   MOTIONDB_TRY_STATUS(insert.run());
   return static_cast<std::int64_t>(sqlite3_last_insert_rowid(impl_->db));
+}
+
+Status Store::put_instance_calibration(std::int64_t model, const InstanceCalibration& c) {
+  const std::string where = impl_->where("instance_calibration", model);
+  if (c.takes_queried < 0 || c.instances < 0 || c.median_cost.has_value() != (c.instances > 0) ||
+      (c.median_cost && !(*c.median_cost > 0 && std::isfinite(*c.median_cost)))) {
+    return Error(ErrorCode::kInvalidInput, where,
+                 "a calibration has a positive median cost exactly when it has instances");
+  }
+  MOTIONDB_TRY(sqlite::Statement insert,
+               impl_->prepare("INSERT OR REPLACE INTO instance_calibration (model_id, "
+                              "takes_queried, instances, median_cost, computed_at) VALUES "
+                              "(?, ?, ?, ?, strftime('%Y-%m-%dT%H:%M:%SZ', 'now'))",
+                              where));
+  MOTIONDB_TRY_STATUS(
+      insert.bind_all(model, std::int64_t{c.takes_queried}, std::int64_t{c.instances}));
+  MOTIONDB_TRY_STATUS(c.median_cost ? insert.bind(4, *c.median_cost) : insert.bind_null(4));
+  return insert.run();
+}
+
+Result<std::optional<InstanceCalibration>> Store::get_instance_calibration(
+    std::int64_t model) const {
+  const std::string where = impl_->where("instance_calibration", model);
+  MOTIONDB_TRY(sqlite::Statement select,
+               impl_->prepare("SELECT takes_queried, instances, median_cost FROM "
+                              "instance_calibration WHERE model_id = ?",
+                              where));
+  MOTIONDB_TRY_STATUS(select.bind(1, model));
+  MOTIONDB_TRY(const bool found, select.step());
+  if (!found) return std::optional<InstanceCalibration>();
+  InstanceCalibration c;
+  c.takes_queried = static_cast<int>(select.column_int64(0));
+  c.instances = static_cast<int>(select.column_int64(1));
+  if (!select.is_null(2)) c.median_cost = select.column_double(2);
+  return std::optional<InstanceCalibration>(c);
 }
 
 }  // namespace motiondb

@@ -150,6 +150,26 @@ Status check_segments(const std::vector<QuerySegmentMatches>& matches, Side side
                        "bad frame range " + std::to_string(candidate.first_frame) + ".." +
                            std::to_string(candidate.last_frame));
       }
+      if (!candidate.source_frames.empty() &&
+          static_cast<int>(candidate.source_frames.size()) != segment.num_frames()) {
+        return invalid(candidate_where(side, i, c),
+                       "has " + std::to_string(candidate.source_frames.size()) +
+                           " source frames for a segment of " +
+                           std::to_string(segment.num_frames()));
+      }
+      for (const double u : candidate.source_frames) {
+        if (!(u >= candidate.first_frame && u <= candidate.last_frame)) {
+          return invalid(candidate_where(side, i, c),
+                         "source frame " + number_text(u) + " lies outside its frames " +
+                             std::to_string(candidate.first_frame) + ".." +
+                             std::to_string(candidate.last_frame));
+        }
+      }
+      if (candidate.anchor_weight &&
+          !(*candidate.anchor_weight >= 0 && *candidate.anchor_weight <= 1)) {
+        return invalid(candidate_where(side, i, c), "anchor_weight must be in [0, 1], got " +
+                                                        number_text(*candidate.anchor_weight));
+      }
     }
   }
   return {};
@@ -304,7 +324,7 @@ Status synthesize_side(const Motion& query, const std::vector<QuerySegmentMatche
   std::vector<Warp> warps = synthesis_internal::hand_warps(matches, setup, chosen.chosen,
                                                            query.frame_time, options, anchor);
   const auto track_at_gain = [&](double gain) {
-    for (Warp& warp : warps) warp.gain = gain;
+    for (Warp& warp : warps) warp.gain = warp.fixed_gain ? 1.0 : gain;
     return synthesize_hand(matches, warps, query.num_frames(), query.frame_time,
                            options.blend_seconds);
   };

@@ -228,12 +228,25 @@ struct Warp {
   double u0 = 0;
   double slope = 0;
   int anchor = 0;
+  // Set: the source frame of each query frame from `anchor` on (FingerCandidate::source_frames);
+  // before and after them the source goes on at `slope` (its own speed). Owned by the candidate.
+  const std::vector<double>* frames = nullptr;
   // Re-centring (SynthesisOptions::anchor_weight ...): per slot, out = target * pow(P * mean^-1,
   // gain); empty: none.
   Pose target, mean_inverse;
   double gain = 1;
+  bool fixed_gain = false;  // FingerCandidate::as_captured: gain stays 1
 
-  double source_frame(int j) const { return u0 + slope * (j - anchor); }
+  double source_frame(double j) const {
+    if (frames == nullptr || frames->empty()) return u0 + slope * (j - anchor);
+    const double x = j - anchor;
+    const double last = static_cast<double>(frames->size() - 1);
+    if (x <= 0) return frames->front() + slope * x;
+    if (x >= last) return frames->back() + slope * (x - last);
+    const auto a = static_cast<size_t>(x);
+    const double t = x - static_cast<double>(a);
+    return (*frames)[a] + t * ((*frames)[a + 1] - (*frames)[a]);
+  }
 
   void sample(int j, Pose* pose) const {
     sampler->sample(source_frame(j), pose);

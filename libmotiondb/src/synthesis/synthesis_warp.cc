@@ -52,6 +52,11 @@ Warp make_warp(const Sampler& sampler, const Segment& segment, const FingerCandi
   const int query_span = segment.last_frame - segment.first_frame;
   const int source_span = candidate.last_frame - candidate.first_frame;
   const double real_time = query_frame_time / sampler.frame_time();
+  if (!candidate.source_frames.empty()) {
+    warp.frames = &candidate.source_frames;
+    warp.slope = real_time;
+    return warp;
+  }
   if (query_span > 0) {
     warp.u0 = candidate.first_frame;
     warp.slope =
@@ -86,7 +91,7 @@ Pose segment_mean_pose(const Warp& warp, const Segment& segment) {
     const double x = samples == 1
                          ? segment.first_frame
                          : segment.first_frame + span * static_cast<double>(n) / (samples - 1);
-    warp.sampler->sample(warp.u0 + warp.slope * (x - warp.anchor), &poses[n]);
+    warp.sampler->sample(warp.source_frame(x), &poses[n]);
   }
   return mean_pose(poses, std::vector<double>(poses.size(), 1.0));
 }
@@ -155,12 +160,13 @@ void recentre_warps(const std::vector<QuerySegmentMatches>& matches, const HandS
       weights.push_back(1.0 / (0.1 + matches[i].candidates[o].distance / scale));
     }
     const Pose centre = mean_pose(poses, weights);
-    const double beta =
-        std::clamp(options.anchor_weight +
-                       options.anchor_confidence * (matches[i].candidates[c].distance / scale - 1),
-                   0.0, 1.0);
+    const FingerCandidate& candidate = matches[i].candidates[c];
+    const double beta = std::clamp(candidate.anchor_weight.value_or(options.anchor_weight) +
+                                       options.anchor_confidence * (candidate.distance / scale - 1),
+                                   0.0, 1.0);
     Warp& warp = (*warps)[i];
-    warp.gain = options.motion_gain;
+    warp.fixed_gain = candidate.as_captured;
+    warp.gain = warp.fixed_gain ? 1.0 : options.motion_gain;
     warp.target.resize(centre.size());
     warp.mean_inverse.resize(centre.size());
     for (size_t k = 0; k < centre.size(); ++k) {
