@@ -152,10 +152,17 @@ int record_calibration(Store& store, std::int64_t model_id) {
       record_instance_calibration(store, indices.value());
   if (!calibration.ok()) return report(calibration.error());
   const InstanceCalibration& c = calibration.value();
-  std::printf("  instance calibration: %s over %d gesture instances of %d takes\n",
-              c.median_cost ? ("median alignment cost " + number_text(*c.median_cost)).c_str()
-                            : "no whole-gesture matches (fingers from segments alone)",
-              c.instances, c.takes_queried);
+  if (c.median_cost) {
+    std::printf(
+        "  instance calibration: median alignment cost %.4g over %d gesture instances of %d "
+        "takes\n",
+        *c.median_cost, c.instances, c.takes_queried);
+  } else {
+    std::printf(
+        "  instance calibration: no whole-gesture matches among %d takes (fingers from "
+        "segments alone)\n",
+        c.takes_queried);
+  }
   return kExitOk;
 }
 

@@ -133,6 +133,39 @@ TEST_CASE("plan_fingers: a confident instance, a rest at its own speed, stretch 
   }
 }
 
+TEST_CASE("plan_fingers smooths an alignment path's steps, keeping a steady pace as it is",
+          "[finger_plan]") {
+  Fixture f;
+  // A path that stands still for 10 frames, then jumps to twice the speed: the steps of a DTW path.
+  std::vector<double> stepped;
+  for (int j = 0; j < 30; ++j) stepped.push_back(j < 10 ? 10.0 : 10.0 + 2 * (j - 10) * 0.25);
+  f.result.instances[0].matches[0].source_frames = stepped;
+  FingerPlanOptions raw;
+  raw.path_smoothing_seconds = 0;
+  const auto as_aligned = f.plan(calibrated(1.0), raw);
+  REQUIRE(as_aligned.ok());
+  CHECK(as_aligned.value()[kRight][0].candidates[0].source_frames == stepped);
+
+  const auto smoothed = f.plan(calibrated(1.0));
+  REQUIRE(smoothed.ok());
+  const std::vector<double>& path = smoothed.value()[kRight][0].candidates[0].source_frames;
+  REQUIRE(path.size() == stepped.size());
+  for (size_t j = 0; j < path.size(); ++j) {
+    CHECK(path[j] >= 10);
+    CHECK(path[j] <= 25);
+    if (j > 0) CHECK(path[j] >= path[j - 1]);
+  }
+  // At the kink the pace changes gradually: half-way between standing and the new speed.
+  CHECK(path[10] > stepped[10]);
+  CHECK(path[11] - path[10] > 0.1);
+  CHECK(path[11] - path[10] < 0.4);
+  // A steady pace (the second match's path) is not changed at all, to its ends.
+  const std::vector<double>& steady = smoothed.value()[kRight][0].candidates[1].source_frames;
+  const std::vector<double>& given = f.result.instances[0].matches[1].source_frames;
+  REQUIRE(steady.size() == given.size());
+  for (size_t j = 0; j < steady.size(); ++j) CHECK(steady[j] == Approx(given[j]).margin(1e-9));
+}
+
 TEST_CASE("plan_fingers: without a calibration or confidence the segments play", "[finger_plan]") {
   Fixture f;
   for (const InstanceCalibration& calibration : {InstanceCalibration{}, calibrated(0.1)}) {
@@ -190,11 +223,19 @@ TEST_CASE("plan_fingers checks its options and the takes it reads", "[finger_pla
   o = {};
   o.max_stretch = 0.5;
   bad(o, "max_stretch");
+  o = {};
+  o.path_smoothing_seconds = -1;
+  bad(o, "path_smoothing_seconds");
 
   Fixture f;
   FingerPlanOptions wrong;
   wrong.max_stretch = 0;
   CHECK_FALSE(f.plan(calibrated(1.0), wrong).ok());
+  TakeCache cache;
+  const auto no_time = plan_fingers(f.g.store, f.result, 0.0, f.segmentation, calibrated(1.0),
+                                    FingerPlanOptions{}, &cache);
+  REQUIRE_FALSE(no_time.ok());
+  CHECK_THAT(no_time.error().to_string(), Catch::Contains("frame time must be positive"));
   f.result.segments[2].matches[0].take_id = 999;  // not in the store
   const auto missing = f.plan(calibrated(1.0));
   REQUIRE_FALSE(missing.ok());

@@ -36,11 +36,14 @@ struct FingerPlanOptions {
   double usable_ratio = 2.0;
   double lean_max = 0.6;
   int instance_candidates = 3;  // matches offered per instance piece
-  double max_stretch = 2.0;     // no segment candidate is stretched more than this
+  // An alignment path is smoothed by a Gaussian of this standard deviation before it is played
+  // (its 15-per-second steps would otherwise change the source's speed in jumps); 0: as aligned.
+  double path_smoothing_seconds = 0.1;
+  double max_stretch = 2.0;  // no segment candidate is stretched more than this
 };
 
-// Ok if 0 < confident_ratio <= usable_ratio, lean_max in [0, 1], instance_candidates >= 1 and
-// max_stretch >= 1; else kInvalidInput naming the option.
+// Ok if 0 < confident_ratio <= usable_ratio, lean_max in [0, 1], instance_candidates >= 1,
+// path_smoothing_seconds in [0, 10] and max_stretch >= 1; else kInvalidInput naming the option.
 Status check_finger_plan_options(const FingerPlanOptions& options);
 
 // The pieces of both hands (index = Side) for synthesize_fingers. Frame rates of the source takes

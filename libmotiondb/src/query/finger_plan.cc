@@ -15,6 +15,9 @@ Status check_finger_plan_options(const FingerPlanOptions& o) {
   }
   if (!(o.lean_max >= 0 && o.lean_max <= 1)) return bad("lean_max must lie in [0, 1]");
   if (o.instance_candidates < 1) return bad("instance_candidates must be at least 1");
+  if (!(o.path_smoothing_seconds >= 0 && o.path_smoothing_seconds <= 10)) {
+    return bad("path_smoothing_seconds must lie in [0, 10]");
+  }
   if (!(o.max_stretch >= 1)) return bad("max_stretch must be at least 1");
   return {};
 }
@@ -28,10 +31,43 @@ std::optional<double> lean(double r, const FingerPlanOptions& o) {
   return o.lean_max * (r - o.confident_ratio) / (o.usable_ratio - o.confident_ratio);
 }
 
+// `path` smoothed by a Gaussian of `sigma` frames (cut at 3 sigma; beyond its ends the path is
+// continued point-symmetrically about them, so that a steady pace stays exactly as it is up to the
+// ends), kept non-decreasing and within [first, last].
+std::vector<double> smoothed_path(const std::vector<double>& path, double sigma, double first,
+                                  double last) {
+  if (!(sigma > 0) || path.size() < 3) return path;
+  const int n = static_cast<int>(path.size());
+  const int radius = std::min(n - 1, static_cast<int>(std::ceil(3 * sigma)));
+  const auto at = [&](int i) {
+    if (i < 0) return 2 * path.front() - path[static_cast<size_t>(-i)];
+    if (i >= n) return 2 * path.back() - path[static_cast<size_t>(2 * (n - 1) - i)];
+    return path[static_cast<size_t>(i)];
+  };
+  std::vector<double> kernel;
+  double total = 0;
+  for (int k = -radius; k <= radius; ++k) {
+    kernel.push_back(std::exp(-0.5 * k * k / (sigma * sigma)));
+    total += kernel.back();
+  }
+  std::vector<double> out(path.size());
+  double running = first;
+  for (int i = 0; i < n; ++i) {
+    double sum = 0;
+    for (int k = -radius; k <= radius; ++k)
+      sum += kernel[static_cast<size_t>(k + radius)] * at(i + k);
+    running = std::max(running, std::clamp(sum / total, first, last));
+    out[static_cast<size_t>(i)] = running;
+  }
+  return out;
+}
+
 // Instance pieces of one hand: [first, last] -> candidates.
 std::vector<QuerySegmentMatches> instance_pieces(const QueryResult& result, Side hand,
+                                                 double query_frame_time,
                                                  const InstanceCalibration& calibration,
                                                  const FingerPlanOptions& options) {
+  const double sigma = options.path_smoothing_seconds / query_frame_time;
   std::vector<QuerySegmentMatches> out;
   if (!options.whole_gestures || !calibration.median_cost || !(*calibration.median_cost > 0)) {
     return out;
@@ -54,7 +90,7 @@ std::vector<QuerySegmentMatches> instance_pieces(const QueryResult& result, Side
       c.first_frame = m.first_frame;
       c.last_frame = m.last_frame;
       c.distance = m.cost;
-      c.source_frames = m.source_frames;
+      c.source_frames = smoothed_path(m.source_frames, sigma, m.first_frame, m.last_frame);
       c.anchor_weight = *weight;
       c.as_captured = true;
       piece.candidates.push_back(std::move(c));
@@ -150,9 +186,14 @@ Result<std::array<std::vector<QuerySegmentMatches>, 2>> plan_fingers(
     const SegmentationOptions& segmentation, const InstanceCalibration& calibration,
     const FingerPlanOptions& options, TakeCache* cache) {
   MOTIONDB_TRY_STATUS(check_finger_plan_options(options));
+  if (!(query_frame_time > 0)) {
+    return Error(ErrorCode::kInvalidInput, "finger plan",
+                 "the query's frame time must be positive, got " + number_text(query_frame_time));
+  }
   std::array<std::vector<QuerySegmentMatches>, 2> plan;
   for (Side hand : {Side::kLeft, Side::kRight}) {
-    std::vector<QuerySegmentMatches> pieces = instance_pieces(result, hand, calibration, options);
+    std::vector<QuerySegmentMatches> pieces =
+        instance_pieces(result, hand, query_frame_time, calibration, options);
     const auto covered = [&](int frame) {
       return std::any_of(pieces.begin(), pieces.end(), [&](const QuerySegmentMatches& p) {
         return frame >= p.segment.first_frame && frame <= p.segment.last_frame;
