@@ -3,8 +3,10 @@
 // for every five-phase segment of every query file, the time of embedding its features with the
 // model and searching its phase's index (top-k), and of the same plus reading the k matched rows
 // from the store; repeated --repeat times; median and p99 over all (segment, repeat) samples. Also
-// the time to load the indices and the whole query_motion call per segment. One run's numbers on
-// this machine: read the ratios (doc/finger_evaluation.md, "Speed").
+// the time to load the indices and the whole query_motion call per segment, and per take with and
+// without whole-gesture matching (QueryOptions::instances, issue 25: the DTW stage), the two
+// interleaved. One run's numbers on this machine: read the ratios (doc/finger_evaluation.md,
+// "Speed"; doc/performance.md).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -16,6 +18,8 @@
 #include "motiondb/features.h"
 #include "motiondb/hand_rig.h"
 #include "motiondb/indexing.h"
+#include "motiondb/instance_matching.h"
+#include "motiondb/model_spec.h"
 #include "motiondb/query.h"
 #include "motiondb/store.h"
 
@@ -77,7 +81,7 @@ int main(int argc, char** argv) {
   if (settings.ok() && settings.value()) {
     segmentation = motiondb::SegmentationOptions::parse(*settings.value()).value();
   }
-  std::vector<double> search, with_rows, whole;
+  std::vector<double> search, with_rows, whole, take_without, take_with;
   int segments = 0;
   for (const std::string& file : files) {
     auto motion = motiondb::read_bvh(file);
@@ -93,9 +97,10 @@ int main(int argc, char** argv) {
         if (index == indices.value().indices.end()) continue;
         if (r == 0) ++segments;
         start = Clock::now();
-        Eigen::MatrixXd raw(1, motiondb::kNumFeatures);
-        raw.row(0) = d.features.transpose();
-        auto embedded = indices.value().model.embed(raw, d.segment.phase);
+        auto raw =
+            motiondb::feature_row(indices.value().model.spec().feature_set, d.features, d.extra);
+        if (!raw.ok()) return fail(raw.error());
+        auto embedded = indices.value().model.embed(raw.value(), d.segment.phase);
         if (!embedded.ok()) return fail(embedded.error());
         const Eigen::RowVectorXf point = embedded.value().row(0).cast<float>();
         auto found = index->second.search(point, k);
@@ -109,12 +114,20 @@ int main(int argc, char** argv) {
       }
       motiondb::QueryOptions options;
       options.k = k;
-      start = Clock::now();
-      auto result = motiondb::query_motion(store.value(), indices.value(), motion.value(),
-                                           rig.value(), options);
-      if (!result.ok()) return fail(result.error());
-      whole.push_back(seconds_since(start) /
-                      static_cast<double>(std::max<size_t>(1, result.value().segments.size())));
+      for (const bool instances : {false, true}) {
+        options.instances.enabled = instances;
+        motiondb::TakeCache cache;  // a fresh one: every store take it aligns with is read
+        start = Clock::now();
+        auto result = motiondb::query_motion(store.value(), indices.value(), motion.value(),
+                                             rig.value(), options, segmentation, &cache);
+        if (!result.ok()) return fail(result.error());
+        const double took = seconds_since(start);
+        (instances ? take_with : take_without).push_back(took);
+        if (!instances) {
+          whole.push_back(took /
+                          static_cast<double>(std::max<size_t>(1, result.value().segments.size())));
+        }
+      }
     }
   }
   std::printf("store %s: %zu indices, %lld points, loaded in %.1f ms\n", db.c_str(),
@@ -127,5 +140,10 @@ int main(int argc, char** argv) {
   std::printf(
       "query_motion per segment (incl. segmentation and features): median %.1f us   p99 %.1f us\n",
       quantile(whole, 0.5) * 1e6, quantile(whole, 0.99) * 1e6);
+  std::printf(
+      "query_motion per take: segments only median %.2f ms, with whole-gesture matching %.2f ms "
+      "(%.2fx; store takes read through a fresh cache)\n",
+      quantile(take_without, 0.5) * 1e3, quantile(take_with, 0.5) * 1e3,
+      quantile(take_with, 0.5) / std::max(1e-12, quantile(take_without, 0.5)));
   return 0;
 }
