@@ -23,7 +23,7 @@ struct IndexedStore {
 };
 
 IndexedStore indexed_store() {
-  IndexedStore s{test::generated_store(1, true), 0};
+  IndexedStore s{test::generated_store(2, true), 0};  // every gesture twice: repeats
   TrainOptions train;
   train.spec = test::simple_spec();
   train.spec.rbm.hidden = 16;

@@ -63,7 +63,7 @@ struct Fixture {
     instance.instance.hands = InstanceHands::kRight;
     instance.instance.first_frame = 0;
     instance.instance.last_frame = 29;
-    instance.matches = {instance_match(2, 10, 25, 1.0, 30), instance_match(1, 0, 15, 1.5, 30),
+    instance.matches = {instance_match(2, 10, 25, 1.0, 30), instance_match(1, 0, 15, 1.75, 30),
                         instance_match(1, 0, 15, 3.0, 30)};
     result.instances.push_back(instance);
   }
@@ -108,7 +108,8 @@ TEST_CASE("plan_fingers: a confident instance, a rest at its own speed, stretch 
   REQUIRE(whole.candidates.size() == 2);  // cost 3 = 3 x the median: not used
   CHECK(whole.candidates[0].take_id == 2);
   CHECK(whole.candidates[0].anchor_weight == 0.0);
-  CHECK(whole.candidates[1].anchor_weight == Approx(0.3));  // halfway from 1 to 2: 0.6 / 2
+  // Halfway from confident (1.5) to usable (2): half of lean_max (0.45).
+  CHECK(whole.candidates[1].anchor_weight == Approx(0.225));
   for (const FingerCandidate& c : whole.candidates) {
     CHECK(c.as_captured);
     CHECK(c.source_frames.size() == 30);

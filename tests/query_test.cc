@@ -290,7 +290,8 @@ TEST_CASE("exclude_take keeps a store take out of its own query, and calibrate_i
     for (const InstanceMatch& m : i.matches) CHECK(m.take_id != takes[1].id);
   }
 
-  // The calibration of 4 takes, spread over the store: the median of their instances' best costs.
+  // The calibration of 4 takes, spread over the store: the median of their instances' costs of the
+  // best match of their own gesture (every take here is labelled and has a repeat).
   TakeCache cache;
   const Result<InstanceCalibration> calibration =
       calibrate_instances(s.g.store, s.indices, QueryOptions{}, &cache, 4);
@@ -302,10 +303,17 @@ TEST_CASE("exclude_take keeps a store take out of its own query, and calibrate_i
     const StoredTake stored = s.g.store.load_take(queried.id).value();
     QueryOptions self;
     self.exclude_take = queried.id;
+    self.instances.matches = self.instances.proposals;
     const QueryResult r =
         query_motion(s.g.store, s.indices, stored.motion, stored.rig, self).value();
+    REQUIRE(queried.gesture.has_value());
     for (const QueryInstance& i : r.instances) {
-      if (!i.matches.empty()) costs.push_back(i.matches.front().cost);
+      for (const InstanceMatch& m : i.matches) {
+        if (m.gesture == queried.gesture) {
+          costs.push_back(m.cost);
+          break;
+        }
+      }
     }
   }
   REQUIRE_FALSE(costs.empty());
@@ -322,6 +330,17 @@ TEST_CASE("exclude_take keeps a store take out of its own query, and calibrate_i
   REQUIRE(read.has_value());
   CHECK(read->takes_queried == static_cast<int>(takes.size()));
   CHECK(read->median_cost == recorded.value().median_cost);
+
+  // A library of one capture per gesture has no repeats to calibrate against.
+  test::GeneratedStore one = test::generated_store(1, true);
+  const LoadedIndices one_indices = small_model_indices(one);
+  TakeCache one_cache;
+  const Result<InstanceCalibration> none =
+      calibrate_instances(one.store, one_indices, QueryOptions{}, &one_cache);
+  REQUIRE(none.ok());
+  CHECK(none.value().takes_queried == static_cast<int>(one.takes.size()));
+  CHECK(none.value().instances == 0);
+  CHECK_FALSE(none.value().median_cost.has_value());
 }
 
 }  // namespace

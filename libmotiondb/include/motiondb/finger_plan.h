@@ -32,9 +32,11 @@ struct FingerPlanOptions {
   // Confidence of an instance match, r = its cost / the calibration's median cost: at most
   // confident_ratio, played as captured (anchor weight 0); up to usable_ratio, leaning linearly
   // toward the anchor up to lean_max; beyond, not used.
-  double confident_ratio = 1.0;
+  // confident_ratio and lean_max were chosen on a dev session (doc/finger_evaluation.md, "Results,
+  // issue 25"): the lowest error whose seams stay no rougher than the captured motion.
+  double confident_ratio = 1.5;
   double usable_ratio = 2.0;
-  double lean_max = 0.6;
+  double lean_max = 0.45;
   int instance_candidates = 3;  // matches offered per instance piece
   // An alignment path is smoothed by a Gaussian of this standard deviation before it is played
   // (its 15-per-second steps would otherwise change the source's speed in jumps); 0: as aligned.

@@ -103,9 +103,11 @@ Result<HandRig> query_rig(const Skeleton& skeleton, std::string_view where,
 
 // The store's own leave-one-take-out instance costs (InstanceCalibration): up to `max_takes`
 // takes of the store, evenly spread over its take ids, are queried body-only against the others
-// (QueryOptions::exclude_take, whole-gesture matching on), and the best match cost of each of
-// their instances is kept. Through `cache`. An empty store or one without two takes gives no
-// median.
+// (QueryOptions::exclude_take, whole-gesture matching on, every aligned proposal kept), and each of
+// their instances keeps the cost of its best repeat: for a labelled take the best match of its own
+// gesture (none when no other take holds it), for an unlabelled take its best match. Through
+// `cache`. No median for a store without two takes or without repeats (a library of one capture
+// per gesture): its fingers then come from segments.
 Result<InstanceCalibration> calibrate_instances(const Store& store, const LoadedIndices& indices,
                                                 const QueryOptions& options, TakeCache* cache,
                                                 int max_takes = 64);

@@ -165,7 +165,8 @@ struct InstanceRecord {
 
 // What a typical whole-gesture alignment cost is in this store under one model (the
 // instance_calibration table, schema 8; calibrate_instances in query.h): the median, over store
-// instances, of their best match among the other takes' instances. Whole-gesture matches are
+// instances, of the cost of their best repeat among the other takes' instances (of the same
+// gesture where the takes are labelled). Whole-gesture matches are
 // judged against it (finger_plan.h): a store whose gestures repeat has low costs between repeats;
 // a single conversational take has none to compare.
 struct InstanceCalibration {

@@ -210,11 +210,17 @@ Result<InstanceCalibration> calibrate_instances(const Store& store, const Loaded
     MOTIONDB_TRY(const StoredTake* stored, cache->take(store, take.id));
     QueryOptions self = options;
     self.instances.enabled = true;
+    self.instances.matches = self.instances.proposals;  // every aligned proposal
     self.exclude_take = take.id;
     MOTIONDB_TRY(const QueryResult result, query_motion(store, indices, stored->motion, stored->rig,
                                                         self, segmentation, cache));
     for (const QueryInstance& i : result.instances) {
-      if (!i.matches.empty()) costs.push_back(i.matches.front().cost);
+      // A labelled take's repeats are the instances of its own gesture: the best of those (none
+      // in a library of one capture per gesture); an unlabelled take's, its best match.
+      const auto repeat = std::find_if(i.matches.begin(), i.matches.end(), [&](const auto& m) {
+        return !take.gesture || m.gesture == take.gesture;
+      });
+      if (repeat != i.matches.end()) costs.push_back(repeat->cost);
     }
   }
   out.instances = static_cast<int>(costs.size());
